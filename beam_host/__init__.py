@@ -1,0 +1,1 @@
+"""Finite-element beam host co-simulating with the damper FMU (see issue 3)."""

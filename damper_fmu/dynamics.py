@@ -1,0 +1,248 @@
+"""The damper stepped in time: amplitude and frequency estimators, one step.
+
+:class:`DamperCore` is what one FMU instance computes in ``doStep``; the FMU
+slave is a thin adapter around it, and the host's ``inprocess`` backend calls
+it directly, so both give the same numbers. Standard library only.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from typing import NamedTuple
+
+from .model import DamperParameters, evaluate, janssen_coefficient, particle_mass, \
+    split_ratio, janssen_exponent, static_forces
+
+__all__ = ["StepRejected", "AmplitudeEstimator", "FrequencyEstimator", "DamperOutputs",
+           "DamperCore", "OUTPUT_NAMES"]
+
+
+class StepRejected(ValueError):
+    """An input that a step cannot use; the damper's state is unchanged."""
+
+
+class AmplitudeEstimator:
+    """Velocity amplitude V = sqrt(2 <v^2>) over the last period (spec section 4).
+
+    Each sample is held over its communication step. The mean is taken over
+    the last period T; until T has elapsed, over the elapsed time. Prefix
+    sums of v^2 dt make each query O(log n); history older than the longest
+    window asked for so far is dropped.
+    """
+
+    def __init__(self):
+        self._t = []      # segment end times
+        self._s = []      # integral of v^2 dt up to each end time
+        self._t0 = None   # start of the first kept segment
+        self._s0 = 0.0    # integral at _t0
+        self._keep = 0.0  # longest window asked for
+
+    def _integral(self, time: float) -> float:
+        """Integral of v^2 dt from the origin up to ``time`` (inside history)."""
+        i = bisect.bisect_left(self._t, time)
+        t_lo = self._t0 if i == 0 else self._t[i - 1]
+        s_lo = self._s0 if i == 0 else self._s[i - 1]
+        t_hi, s_hi = self._t[i], self._s[i]
+        rate = (s_hi - s_lo) / (t_hi - t_lo)
+        return s_lo + rate * (time - t_lo)
+
+    def peek(self, t: float, h: float, v: float, period: float) -> tuple:
+        """V after adding the sample v over [t, t+h], without storing it.
+
+        Returns (V, token); pass the token to :meth:`commit` to store.
+        """
+        t0 = t if self._t0 is None else self._t0
+        s_prev = self._s[-1] if self._s else self._s0
+        t_end = t + h
+        s_end = s_prev + v * v * h
+        start = t_end - period
+        if start <= t0:
+            mean = (s_end - self._s0) / (t_end - t0)
+        elif start >= (self._t[-1] if self._t else t0):
+            mean = v * v      # the window holds only this step's sample
+        else:
+            mean = (s_end - self._integral(start)) / period
+        return math.sqrt(2.0 * max(mean, 0.0)), (t0, t_end, s_end, period)
+
+    def commit(self, token: tuple) -> None:
+        t0, t_end, s_end, period = token
+        self._t0 = t0
+        self._t.append(t_end)
+        self._s.append(s_end)
+        self._keep = max(self._keep, period)
+        # drop history no window can reach, in bulk to keep appends O(1)
+        cut = bisect.bisect_left(self._t, t_end - self._keep) - 1
+        if cut > 64 and cut > len(self._t) // 2:
+            self._t0 = self._t[cut - 1]
+            base = self._s[cut - 1]
+            self._t = self._t[cut:]
+            self._s = [s - base for s in self._s[cut:]]
+            self._s0 = 0.0
+
+
+class FrequencyEstimator:
+    """Frequency from zero crossings of v (spec section 4, frequency_source 1).
+
+    Crossing instants are found by linear interpolation between consecutive
+    samples of opposite sign (zero samples skipped); f = 1 / (2 mean spacing)
+    over the last (up to) four half-periods. Until two crossings are seen it
+    has no estimate.
+    """
+
+    def __init__(self):
+        self._last = None        # (t, v) of the last non-zero sample
+        self._crossings = []     # the last five crossing instants
+
+    def peek(self, t: float, v: float) -> tuple:
+        """(f or None, token) after the sample v at t; :meth:`commit` stores it."""
+        last, crossings = self._last, self._crossings
+        if v != 0.0:
+            if last is not None and (last[1] < 0.0) != (v < 0.0):
+                t1, v1 = last
+                crossings = (crossings + [t1 + (t - t1) * v1 / (v1 - v)])[-5:]
+            last = (t, v)
+        f = None
+        if len(crossings) >= 2:
+            f = (len(crossings) - 1) / (2.0 * (crossings[-1] - crossings[0]))
+        return f, (last, crossings)
+
+    def commit(self, token: tuple) -> None:
+        self._last, self._crossings = token
+
+
+#: The FMU's output names (spec section 7), in the order of :class:`DamperOutputs`.
+OUTPUT_NAMES = (
+    "force_bottom", "force_lateral", "force", "damping_bottom", "damping_lateral",
+    "damping", "damping_collision", "damping_friction", "velocity_amplitude",
+    "frequency_used", "power", "energy", "series_x_collision", "series_x_friction",
+    "in_validity",
+)
+
+
+class DamperOutputs(NamedTuple):
+    """The outputs of one step (names and units as the FMU's, spec section 7)."""
+
+    force_bottom: float
+    force_lateral: float
+    force: float
+    damping_bottom: float
+    damping_lateral: float
+    damping: float
+    damping_collision: float
+    damping_friction: float
+    velocity_amplitude: float
+    frequency_used: float
+    power: float
+    energy: float
+    series_x_collision: float
+    series_x_friction: float
+    in_validity: float
+
+
+class DamperCore:
+    """One particle-filled hole stepped through time.
+
+    Parameters
+    ----------
+    params : DamperParameters
+    frequency : float
+        The frequency input's value at initialisation [Hz], reported as
+        ``frequency_used`` before the first step.
+
+    Notes
+    -----
+    ``step(t, h, v, f)`` reads the inputs at t, updates the estimators with v
+    held over [t, t+h], computes every output and adds c_eq v^2 h to the
+    dissipated energy (spec section 7). A rejected step raises
+    :class:`StepRejected` and leaves the state as it was.
+    """
+
+    def __init__(self, params: DamperParameters, frequency: float = 10.0):
+        self.params = params
+        self.particle_mass = particle_mass(params)
+        self.janssen_coefficient = janssen_coefficient(params.particle_friction)
+        self.epsilon = split_ratio(janssen_exponent(params))
+        self.static_force_bottom, self.static_force_lateral = static_forces(params)
+        self._amplitude = AmplitudeEstimator()
+        self._frequency = FrequencyEstimator()
+        self._energy = 0.0
+        self._warned = set()
+        self.warnings = []
+        f0 = float(frequency) if math.isfinite(frequency) and frequency > 0 else 0.0
+        self.outputs = DamperOutputs(*([0.0] * 9), f0, 0.0, 0.0, 0.0, 0.0, 1.0)
+
+    def _warn_once(self, key: str, message: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.warnings.append(message)
+
+    def step(self, t: float, h: float, velocity: float, frequency: float) -> DamperOutputs:
+        """Advance over [t, t+h] with the inputs held at their values at t.
+
+        Returns
+        -------
+        DamperOutputs
+            Also stored as ``self.outputs``.
+
+        Raises
+        ------
+        StepRejected
+            For a non-finite input, ``frequency <= 0`` while it is the
+            frequency in use, or ``h <= 0``; nothing is changed.
+        """
+        p = self.params
+        if not math.isfinite(velocity):
+            raise StepRejected(f"velocity = {velocity!r} at t = {t!r} s: must be finite")
+        if not math.isfinite(frequency):
+            raise StepRejected(f"frequency = {frequency!r} at t = {t!r} s: must be finite")
+        if not (math.isfinite(h) and h > 0.0):
+            raise StepRejected(f"communication step h = {h!r} s at t = {t!r} s: must be > 0")
+        f, f_token = None, None
+        if p.frequency_source == 1:
+            f, f_token = self._frequency.peek(t, velocity)
+        if f is None:
+            if not frequency > 0.0:
+                raise StepRejected(
+                    f"frequency = {frequency!r} Hz at t = {t!r} s: must be > 0 "
+                    "while it is the frequency in use")
+            f = frequency
+        if p.amplitude_mode == 0:
+            amp, a_token = self._amplitude.peek(t, h, velocity, 1.0 / f)
+        else:
+            amp, a_token = abs(velocity), None
+        r = evaluate(p, amp, f, self.epsilon)
+        # commit: nothing above may fail after this point
+        if a_token is not None:
+            self._amplitude.commit(a_token)
+        if f_token is not None:
+            self._frequency.commit(f_token)
+        power = r.total * velocity * velocity
+        self._energy += power * h
+        f_b = -r.bottom * velocity
+        f_w = -r.lateral * velocity
+        self.outputs = DamperOutputs(
+            f_b, f_w, f_b + f_w, r.bottom, r.lateral, r.total, r.collision, r.friction,
+            amp, f, power, self._energy, r.series_x_collision, r.series_x_friction,
+            1.0 if r.in_validity else 0.0)
+        if not r.in_validity:
+            if r.series_x_collision > 1.0:
+                self._warn_once("x_c", f"collision series parameter x_c = "
+                                f"{r.series_x_collision:.4g} > 1 at t = {t!r} s (V = "
+                                f"{amp:.4g} m/s, f = {f:.4g} Hz): outside the series' validity")
+            if r.series_x_friction > 1.0:
+                self._warn_once("x_f", f"friction series parameter x_f = "
+                                f"{r.series_x_friction:.4g} > 1 at t = {t!r} s (V = "
+                                f"{amp:.4g} m/s, f = {f:.4g} Hz): outside the series' validity")
+            if r.collision_clamped:
+                self._warn_once("clamp_c", f"collision damping clamped at zero at t = {t!r} s"
+                                f" (V = {amp:.4g} m/s, f = {f:.4g} Hz)")
+            if r.friction_clamped:
+                self._warn_once("clamp_f", f"friction damping clamped at zero at t = {t!r} s"
+                                f" (V = {amp:.4g} m/s, f = {f:.4g} Hz)")
+        return self.outputs
+
+    def pop_warnings(self) -> list:
+        """The warnings raised since the last call (each condition once per core)."""
+        out, self.warnings = self.warnings, []
+        return out

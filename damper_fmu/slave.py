@@ -1,0 +1,80 @@
+"""The pythonfmu slave: a thin FMI adapter around :class:`DamperCore`.
+
+It registers the variables of ``interface``, builds the validated
+parameters at ``exitInitializationMode`` and delegates each ``doStep``.
+Inside the FMU this file is the top-level module
+``nopd_particle_damper_slave`` and the physics is the package
+``nopd_particle_damper`` (a copy of this package's standard-library modules),
+so that it cannot collide with other FMUs' modules or the host's.
+"""
+
+from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, \
+    Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+try:  # imported as damper_fmu.slave
+    from . import __version__
+    from .dynamics import DamperCore, StepRejected
+    from .interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, SWITCHES
+    from .model import DamperParameters
+except ImportError:  # the FMU's top-level slave module
+    from nopd_particle_damper import __version__
+    from nopd_particle_damper.dynamics import DamperCore, StepRejected
+    from nopd_particle_damper.interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, \
+        SWITCHES
+    from nopd_particle_damper.model import DamperParameters
+
+
+class ParticleDamper(Fmi2Slave):
+    """One powder-filled hole: equivalent viscous damping split bottom/wall."""
+
+    author = "NOPD damper project"
+    license = "MIT"
+    version = __version__
+    description = ("Non-obstructive particle damper, Lei & Wu gas-solid flow model with "
+                   "Janssen bottom/wall split (errata-corrected); one instance per hole")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.0, step_size=1e-3)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        defaults = DamperParameters()
+        for name in DamperParameters.names():
+            setattr(self, name, getattr(defaults, name))
+            kind = Integer if name in SWITCHES else Real
+            self.register_variable(kind(
+                name, causality=Fmi2Causality.parameter,
+                variability=Fmi2Variability.fixed, description=PARAMETERS[name][1]))
+        for name, (_, start, text) in INPUTS.items():
+            setattr(self, name, start)
+            self.register_variable(Real(
+                name, causality=Fmi2Causality.input,
+                variability=Fmi2Variability.continuous, description=text))
+        self._core = DamperCore(defaults, INPUTS["frequency"][1])
+        for name, (_, text) in OUTPUTS.items():
+            self.register_variable(Real(
+                name, causality=Fmi2Causality.output,
+                variability=Fmi2Variability.continuous, description=text,
+                getter=lambda n=name: getattr(self._core.outputs, n)))
+        for name, (_, text) in CALCULATED.items():
+            self.register_variable(Real(
+                name, causality=Fmi2Causality.calculatedParameter,
+                variability=Fmi2Variability.fixed, description=text,
+                getter=lambda n=name: getattr(self._core, n)))
+
+    def exit_initialization_mode(self):
+        # A ParameterError propagates: pythonfmu reports it as fmi2Fatal and
+        # logs its message, which names the variable, its value and the range.
+        params = DamperParameters(**{n: getattr(self, n) for n in DamperParameters.names()})
+        self._core = DamperCore(params, self.frequency)
+        for message in params.warnings():
+            self.log(message, Fmi2Status.warning)
+
+    def do_step(self, current_time, step_size):
+        try:
+            self._core.step(current_time, step_size, self.velocity, self.frequency)
+        except StepRejected as err:
+            self.log(str(err), Fmi2Status.error)
+            return False
+        for message in self._core.pop_warnings():
+            self.log(message, Fmi2Status.warning)
+        return True

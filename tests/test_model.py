@@ -1,0 +1,183 @@
+"""The pure damper model against hand arithmetic and the spec's worked values."""
+
+import math
+
+import pytest
+
+from damper_fmu.model import DamperParameters, ParameterError, PARAMETER_INFO, coefficients, \
+    evaluate, janssen_coefficient, janssen_exponent, particle_mass, radial_distribution, \
+    split_ratio, static_forces
+
+# Spec section 8 (default parameters, f = 12 Hz); printed to 6 significant digits.
+RTOL_PRINTED = 5e-6
+
+SPEC_COEFFICIENTS = {
+    0: (0.779947, 0.0890391, 0.0101647, 9.9957, 14.6244, 21.3964),
+    1: (1.55989, 0.356156, 0.0203295, 13.0454, 24.9096, 11.8909),
+}
+SPEC_DAMPING = {  # V: {set: (c_c, c_f, c_eq)}
+    0.001: {0: (0.0247528, 0.0100103, 0.0347631), 1: (0.0496837, 0.0130703, 0.062754)},
+    0.01: {0: (0.0788749, 0.101398, 0.180273), 1: (0.159531, 0.132933, 0.292464)},
+    0.1: {0: (0.255223, 1.12442, 1.37964), 1: (0.528255, 1.54175, 2.07)},
+}
+
+
+def test_hand_arithmetic_default_parameters():
+    """Every intermediate of eqs 2-14 worked out by hand for the defaults."""
+    p = DamperParameters()
+    a, rho_p, d_p, e = 0.4, 17000.0, 3e-4, 0.6
+    # eq 2: g_p = 1/0.6 + 1.2/(2*0.36) + 0.16/(2*0.216) = 1.666667 + 1.666667 + 0.370370
+    gp = 1 / 0.6 + 1.2 / 0.72 + 0.16 / 0.432
+    assert radial_distribution(a) == pytest.approx(gp, rel=1e-15)
+    assert gp == pytest.approx(100 / 27, rel=1e-14), "g_p(0.4) = 100/27 = 3.703704"
+    # eq 4: rho_m = 0.6 * 1.204 + 0.4 * 17000 = 6800.7224 kg/m3
+    rho_m = 0.6 * 1.204 + 0.4 * 17000
+    # eq 9: K1 = 0.2 sqrt(6/pi) (1 - 0.6) 0.16 g_p 17000 3e-4
+    k1 = 0.2 * math.sqrt(6 / math.pi) * (1 - e) * a * a * gp * rho_p * d_p
+    # eq 13: K2 = [0.4*17000 + 17000*1.6*0.16*g_p] sin(atan 0.3) / (12 * 10)
+    sin_phi = 0.3 / math.sqrt(1.09)
+    k2 = (a * rho_p + rho_p * (1 + e) * a * a * gp) * sin_phi / (12 * math.sqrt(100.0))
+    k3 = math.pi * 0.01 ** 2 * rho_m                            # eq 9
+    cbar = 9 / 16 * math.pi ** 3 * 0.01 ** 2 * 0.012 * rho_m    # eq 7
+    alpha, alpha1, f = k1 / k3, k2 / k3, 12.0
+    expected = (4 * cbar * math.sqrt(alpha * f), 4 * cbar * alpha,
+                4 * cbar * alpha ** 1.5 / math.sqrt(f), 4 * cbar * math.sqrt(alpha1 * f),
+                4 * cbar * alpha1, 4 * cbar * alpha1 ** 1.5 / math.sqrt(f))
+    got = coefficients(p, f)[:6]
+    for name, g, x in zip(("c1", "c2", "c3", "c11", "c21", "c31"), got, expected):
+        assert g == pytest.approx(x, rel=1e-13), f"{name}: {g} vs hand {x}"
+    # eqs 5, 10, 14 at V = 0.01 m/s
+    c1, c2, c3, c11, c21, c31 = expected
+    V = 0.01
+    c_c = c1 * V ** 0.5 + c2 * V - c3 * V ** 1.5
+    c_f = c11 * V + c21 * V ** 2 - c31 * V ** 3
+    r = evaluate(p, V, f)
+    assert r.collision == pytest.approx(c_c, rel=1e-13), "eq 5"
+    assert r.friction == pytest.approx(c_f, rel=1e-13), "eq 10"
+    assert r.total == pytest.approx(c_c + c_f, rel=1e-13), "eq 14"
+    # eq 20 with x = 4 * 0.2 * J * 0.012 / 0.01, J = 1 - 0.3/sqrt(1.09)
+    x = 4 * 0.2 * (1 - sin_phi) * 1.2
+    eps = (x - 1 + math.exp(-x)) / (1 - math.exp(-x))
+    assert r.bottom == pytest.approx((c_c + c_f) / (1 + eps), rel=1e-13), "bottom share"
+    assert r.lateral == pytest.approx(eps * (c_c + c_f) / (1 + eps), rel=1e-13), "wall share"
+
+
+def test_spec_worked_values():
+    """Spec section 8: m_p, J, x, epsilon, static forces."""
+    p = DamperParameters()
+    checks = {
+        "m_p [kg]": (particle_mass(p), 6.40885e-3),
+        "J": (janssen_coefficient(p.particle_friction), 0.712652),
+        "x": (janssen_exponent(p), 0.684146),
+        "epsilon": (split_ratio(janssen_exponent(p)), 0.380777),
+        "f_b [N]": (static_forces(p)[0], 45.5329e-3),
+        "f_w [N]": (static_forces(p)[1], 17.3379e-3),
+    }
+    for name, (got, spec) in checks.items():
+        assert got == pytest.approx(spec, rel=RTOL_PRINTED), f"{name}: {got} vs spec {spec}"
+
+
+@pytest.mark.parametrize("cset", [0, 1])
+def test_spec_coefficient_table(cset):
+    got = coefficients(DamperParameters(coefficient_set=cset), 12.0)[:6]
+    for name, g, spec in zip(("c1", "c2", "c3", "c11", "c21", "c31"), got,
+                             SPEC_COEFFICIENTS[cset]):
+        assert g == pytest.approx(spec, rel=RTOL_PRINTED), f"set {cset} {name}: {g} vs {spec}"
+
+
+@pytest.mark.parametrize("V", sorted(SPEC_DAMPING))
+@pytest.mark.parametrize("cset", [0, 1])
+def test_spec_damping_table(V, cset):
+    r = evaluate(DamperParameters(coefficient_set=cset), V, 12.0)
+    for name, g, spec in zip(("c_c", "c_f", "c_eq"), (r.collision, r.friction, r.total),
+                             SPEC_DAMPING[V][cset]):
+        assert g == pytest.approx(spec, rel=RTOL_PRINTED), f"set {cset} V={V} {name}"
+
+
+def test_consistent_set_differs_exactly_as_specified():
+    """Set 1 vs 0: (1+e)/(1-e) on K1, factor 2 on K2's collisional term, 1/4 on c3, c31."""
+    p0, p1 = DamperParameters(), DamperParameters(coefficient_set=1)
+    c0, c1 = coefficients(p0, 12.0), coefficients(p1, 12.0)
+    assert c1.alpha / c0.alpha == pytest.approx(1.6 / 0.4, rel=1e-14), "K1 factor (1+e)/(1-e)"
+    gp = radial_distribution(0.4)
+    k2_ratio = (0.4 + 2 * 1.6 * 0.16 * gp) / (0.4 + 1.6 * 0.16 * gp)
+    assert c1.alpha1 / c0.alpha1 == pytest.approx(k2_ratio, rel=1e-14), "K2 factor 2"
+    assert c1.c3 / c1.c2 == pytest.approx(c1.alpha ** 0.5 / 4 / 12 ** 0.5, rel=1e-14), \
+        "set 1: c3 carries cbar, not 4 cbar"
+
+
+def test_erratum_e1_units_scale_with_sqrt_frequency():
+    """E1: c11 grows as f^(+1/2) (c11 V in N.s/m), c31 falls as f^(-1/2)."""
+    p = DamperParameters()
+    a, b = coefficients(p, 10.0), coefficients(p, 40.0)
+    assert b.c11 / a.c11 == pytest.approx(2.0, rel=1e-14), "c11 ~ f^(1/2)"
+    assert b.c31 / a.c31 == pytest.approx(0.5, rel=1e-14), "c31 ~ f^(-1/2)"
+    assert b.c21 == pytest.approx(a.c21, rel=1e-14), "c21 independent of f"
+
+
+def test_clamping_at_large_amplitude():
+    """E4: at large V alpha/f the truncated series would go negative; it is clamped."""
+    p = DamperParameters()
+    r = evaluate(p, 50.0, 12.0)
+    assert r.friction_clamped and r.friction == 0.0, f"friction not clamped: {r}"
+    assert r.total >= 0.0 and not r.in_validity, f"{r}"
+
+
+def test_split_ratio_limits():
+    """epsilon -> x/2 for shallow holes, x - 1 for deep ones, continuous at 1e-3."""
+    for x in (1e-9, 1e-6, 1e-4):
+        assert split_ratio(x) == pytest.approx(x / 2, rel=x), f"x={x}"
+    assert split_ratio(0.0) == 0.0, "mu_w = 0 gives no wall share"
+    for x in (30.0, 60.0):
+        assert split_ratio(x) == pytest.approx(x - 1, rel=1e-12), f"x={x}"
+    below, above = split_ratio(1e-3 * (1 - 1e-12)), split_ratio(1e-3 * (1 + 1e-12))
+    assert above == pytest.approx(below, rel=1e-11), "series and closed form meet at 1e-3"
+
+
+def test_static_forces_sum_to_weight_and_shallow_limit():
+    p = DamperParameters()
+    f_b, f_w = static_forces(p)
+    weight = particle_mass(p) * p.gravity
+    assert f_b + f_w == pytest.approx(weight, rel=1e-15), "f_b + f_w = W (E2)"
+    shallow = DamperParameters(wall_friction=0.0)
+    assert static_forces(shallow) == (pytest.approx(weight, rel=1e-15), 0.0), \
+        "no wall friction: the bottom carries all"
+    # ratio of the static forces is the split ratio (E3)
+    assert f_w / f_b == pytest.approx(split_ratio(janssen_exponent(p)), rel=1e-12)
+
+
+BAD_VALUES = {
+    "packing_ratio": [0.0, 1.0, -0.1, float("nan")],
+    "particle_density": [0.0, -1.0, float("inf")],
+    "particle_diameter": [0.0, 0.01, 0.02],
+    "restitution": [-0.01, 1.01],
+    "particle_friction": [-0.1],
+    "wall_friction": [-0.1],
+    "strain_rate_invariant": [0.0, -5.0],
+    "hole_diameter": [0.0, -0.01, 2e-4],   # 2e-4 is below particle_diameter
+    "hole_depth": [0.0, -1.0],
+    "gas_density": [-1.0],
+    "gravity": [0.0, -9.81],
+    "coefficient_set": [2, -1, 0.5],
+    "amplitude_mode": [3],
+    "frequency_source": [-1],
+}
+
+
+@pytest.mark.parametrize("name,value", [(n, v) for n, vs in BAD_VALUES.items() for v in vs])
+def test_parameters_reject_out_of_range(name, value):
+    with pytest.raises(ParameterError) as info:
+        DamperParameters(**{name: value})
+    err = info.value
+    blamed = "particle_diameter" if name == "hole_diameter" and value > 0 else name
+    assert err.name == blamed, f"blamed {err.name} for {name}={value}"
+    assert blamed in str(err) and repr(err.value) in str(err), str(err)
+    assert PARAMETER_INFO[blamed].allowed.split()[0] in str(err), str(err)
+
+
+def test_parameters_are_frozen_and_warn():
+    p = DamperParameters(packing_ratio=0.8)
+    with pytest.raises(AttributeError):
+        p.packing_ratio = 0.5
+    assert any("random close packing" in w for w in p.warnings()), p.warnings()
+    assert DamperParameters().warnings() == [], "defaults are not doubtful"
