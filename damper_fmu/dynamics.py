@@ -103,8 +103,9 @@ class FrequencyEstimator:
                 crossings = (crossings + [t1 + (t - t1) * v1 / (v1 - v)])[-5:]
             last = (t, v)
         f = None
-        if len(crossings) >= 2:
-            f = (len(crossings) - 1) / (2.0 * (crossings[-1] - crossings[0]))
+        span = crossings[-1] - crossings[0] if len(crossings) >= 2 else 0.0
+        if span > 0.0:   # coincident crossings (a sample at ~0) give no estimate
+            f = (len(crossings) - 1) / (2.0 * span)
         return f, (last, crossings)
 
     def commit(self, token: tuple) -> None:

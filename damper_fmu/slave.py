@@ -62,12 +62,32 @@ class ParticleDamper(Fmi2Slave):
                 getter=lambda n=name: getattr(self._core, n)))
 
     def exit_initialization_mode(self):
-        # A ParameterError propagates: pythonfmu reports it as fmi2Fatal and
-        # logs its message, which names the variable, its value and the range.
-        params = DamperParameters(**{n: getattr(self, n) for n in DamperParameters.names()})
+        try:
+            params = DamperParameters(
+                **{n: getattr(self, n) for n in DamperParameters.names()})
+        except ValueError as err:
+            # pythonfmu reports a raised exception as fmi2Fatal; the message
+            # names the variable, its value and the allowed range.
+            self.log(str(err), Fmi2Status.error)
+            self._survive_double_release()
+            raise
         self._core = DamperCore(params, self.frequency)
         for message in params.warnings():
             self.log(message, Fmi2Status.warning)
+
+    def _survive_double_release(self):
+        """Work around pythonfmu 0.7.0 releasing its objects twice after a fatal.
+
+        Its C++ side drops its references to the class, this instance and the
+        log queue when an exception escapes, and drops them again in
+        fmi2FreeInstance. One extra, unowned reference to each makes the
+        second release harmless (freeInstance after a fatal would otherwise
+        crash the importer); without freeInstance it costs one leaked instance.
+        """
+        import ctypes
+
+        for obj in (type(self), self, self.log_queue):
+            ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
 
     def do_step(self, current_time, step_size):
         try:

@@ -18,7 +18,7 @@ class Instance:
         self.log = []        # (status, category, message)
 
         def logger(env, instance, status, category, message):
-            self.log.append((status, category.decode(), message.decode()))
+            self.log.append((status, (category or b"").decode(), (message or b"").decode()))
 
         cb = fmi2CallbackFunctions()
         cb.logger = fmi2CallbackLoggerTYPE(logger)

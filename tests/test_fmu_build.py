@@ -1,0 +1,128 @@
+"""The built FMU: validation by two tools, the interface of spec section 7."""
+
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+import pytest
+
+from damper_fmu.model import DamperParameters
+
+# Spec section 7: name -> (causality, variability, unit); "1" or None for dimensionless.
+PARAMETER_UNITS = {
+    "packing_ratio": "1", "particle_density": "kg/m3", "particle_diameter": "m",
+    "restitution": "1", "particle_friction": "1", "wall_friction": "1",
+    "strain_rate_invariant": "1/s2", "hole_diameter": "m", "hole_depth": "m",
+    "gas_density": "kg/m3", "gravity": "m/s2",
+}
+SWITCHES = ("coefficient_set", "amplitude_mode", "frequency_source")
+OUTPUT_UNITS = {
+    "force_bottom": "N", "force_lateral": "N", "force": "N",
+    "damping_bottom": "N.s/m", "damping_lateral": "N.s/m", "damping": "N.s/m",
+    "damping_collision": "N.s/m", "damping_friction": "N.s/m",
+    "velocity_amplitude": "m/s", "frequency_used": "Hz", "power": "W", "energy": "J",
+    "series_x_collision": "1", "series_x_friction": "1", "in_validity": "1",
+}
+CALCULATED_UNITS = {"particle_mass": "kg", "epsilon": "1", "janssen_coefficient": "1",
+                    "static_force_bottom": "N", "static_force_lateral": "N"}
+INPUT_UNITS = {"velocity": "m/s", "frequency": "Hz"}
+
+
+def test_fmpy_validation_has_no_problems(fmu_path):
+    from fmpy.validation import validate_fmu
+
+    problems = validate_fmu(str(fmu_path))
+    assert problems == [], f"validate_fmu problems: {problems}"
+
+
+def test_fmu_manipulation_toolbox_check(fmu_path):
+    exe = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
+    done = subprocess.run([exe, "-input", str(fmu_path), "-check"], capture_output=True,
+                          text=True, timeout=300)
+    text = done.stdout + done.stderr
+    assert done.returncode == 0, text
+    assert "compliant with FMI-2.0" in text, text
+    assert "No semantic error" in text, text
+    assert "ERROR" not in text.upper().replace("NO SEMANTIC ERROR", ""), text
+
+
+def _variables(md):
+    return {v.name: v for v in md.modelVariables}
+
+
+def test_every_spec_variable_has_causality_variability_unit_description(fmu):
+    md, _ = fmu
+    v = _variables(md)
+    expected = {}
+    expected.update({n: ("parameter", "fixed", u, "Real") for n, u in PARAMETER_UNITS.items()})
+    expected.update({n: ("parameter", "fixed", None, "Integer") for n in SWITCHES})
+    expected.update({n: ("input", "continuous", u, "Real") for n, u in INPUT_UNITS.items()})
+    expected.update({n: ("output", "continuous", u, "Real") for n, u in OUTPUT_UNITS.items()})
+    expected.update({n: ("calculatedParameter", "fixed", u, "Real")
+                     for n, u in CALCULATED_UNITS.items()})
+    assert set(v) == set(expected), f"extra {set(v) - set(expected)}, " \
+                                    f"missing {set(expected) - set(v)}"
+    units = {u.name for u in md.unitDefinitions}
+    for name, (causality, variability, unit, vtype) in expected.items():
+        var = v[name]
+        assert var.causality == causality, f"{name}: causality {var.causality}"
+        assert var.variability == variability, f"{name}: variability {var.variability}"
+        assert var.type == vtype, f"{name}: type {var.type}"
+        assert var.description and len(var.description) > 10, f"{name}: no description"
+        if unit is not None:
+            assert var.unit == unit, f"{name}: unit {var.unit!r}, expected {unit!r}"
+            assert unit in units, f"{name}: unit {unit} not in UnitDefinitions"
+
+
+def test_start_values_are_the_spec_defaults(fmu):
+    md, _ = fmu
+    v = _variables(md)
+    defaults = DamperParameters()
+    for name in DamperParameters.names():
+        assert float(v[name].start) == float(getattr(defaults, name)), name
+    assert float(v["velocity"].start) == 0.0
+    assert float(v["frequency"].start) == 10.0
+
+
+def test_model_structure_and_metadata(fmu_path):
+    with zipfile.ZipFile(fmu_path) as zf:
+        root = ElementTree.fromstring(zf.read("modelDescription.xml"))
+    for attr in ("author", "version", "license", "description"):
+        assert root.get(attr), f"modelDescription has no {attr}"
+    assert root.find("DefaultExperiment") is not None, "no DefaultExperiment"
+    variables = list(root.find("ModelVariables"))
+    names = {str(i): sv.get("name") for i, sv in enumerate(variables, start=1)}
+    outputs = root.find("ModelStructure/Outputs")
+    assert {names[u.get("index")] for u in outputs} == set(OUTPUT_UNITS)
+    for u in outputs:
+        assert u.get("dependencies") == "", f"{names[u.get('index')]}: dependencies " \
+                                            f"{u.get('dependencies')!r}; must be empty"
+    initial = root.find("ModelStructure/InitialUnknowns")
+    assert initial is not None, "no InitialUnknowns"
+    assert {names[u.get("index")] for u in initial} == set(OUTPUT_UNITS) | set(CALCULATED_UNITS)
+
+
+def test_resources_have_unique_top_level_names_and_loader(fmu_path):
+    with zipfile.ZipFile(fmu_path) as zf:
+        files = zf.namelist()
+    top = {f.split("/")[1] for f in files if f.startswith("resources/")}
+    assert top == {"nopd_particle_damper", "nopd_particle_damper_slave.py", "pythonfmu",
+                   "slavemodule.txt"}, top
+    assert "binaries/linux64/ParticleDamper.so" in files
+    assert "binaries/linux64/libnopd_python_loader.so" in files, \
+        "no loader shim: was the FMU built without a C compiler?"
+
+
+def test_binary_needs_loader_with_origin_runpath(fmu):
+    _, unzipdir = fmu
+    readelf = shutil.which("readelf")
+    if readelf is None:
+        pytest.skip("readelf not installed")
+    out = subprocess.run([readelf, "-d", str(Path(unzipdir, "binaries", "linux64",
+                                                     "ParticleDamper.so"))],
+                         capture_output=True, text=True).stdout
+    assert "[libnopd_python_loader.so]" in out, out
+    assert "[$ORIGIN]" in out, out
