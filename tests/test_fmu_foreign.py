@@ -1,0 +1,128 @@
+"""The FMU outside fmpy: Ecos's C++ master, and a bare interpreter (criterion 8)."""
+
+import csv
+import shutil
+import stat
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from damper_fmu.dynamics import OUTPUT_NAMES
+from fmi_helpers import instance
+
+# (time, velocity [m/s], frequency [Hz]) actions; each holds until the next.
+ACTIONS = [(0.0, 0.3, 30.0), (0.004, -0.5, 30.0), (0.011, 0.2, 45.0), (0.019, -0.6, 45.0),
+           (0.027, 0.45, 20.0)]
+STEP, STEPS = 1e-3, 40
+
+
+def ecos_binary(tmp_path: Path) -> Path:
+    """Ecos's command-line master from the ecospy wheel, made executable."""
+    import ecospy
+
+    src = Path(ecospy.__file__).parent / "binaries"
+    dst = tmp_path / "ecos-bin"
+    dst.mkdir()
+    for name in ("ecos", "libecosc.so", "proxyfmu"):
+        shutil.copy2(src / name, dst / name)
+        (dst / name).chmod((dst / name).stat().st_mode | stat.S_IXUSR)
+    return dst / "ecos"
+
+
+def scenario_xml() -> str:
+    rows = []
+    for t, v, f in ACTIONS:
+        rows.append(f'  <ecos:Action t="{t!r}">'
+                    f'<ecos:Variable id="instance::velocity"><ecos:real value="{v!r}"/>'
+                    f'</ecos:Variable><ecos:Variable id="instance::frequency">'
+                    f'<ecos:real value="{f!r}"/></ecos:Variable></ecos:Action>')
+    return ('<?xml version="1.0" encoding="UTF-8"?>\n<ecos:Scenario '
+            'xmlns:ecos="http://github.com/Ecos-platform/ecos">\n' + "\n".join(rows)
+            + "\n</ecos:Scenario>\n")
+
+
+def inputs_at(t: float):
+    current = ACTIONS[0]
+    for action in ACTIONS:
+        if action[0] <= t + 1e-9 * STEP:
+            current = action
+    return current[1], current[2]
+
+
+def test_ecos_runs_the_fmu_in_a_clean_environment_like_fmpy(fmu, fmu_path, tmp_path):
+    ecos = ecos_binary(tmp_path)
+    work = tmp_path / "run"
+    work.mkdir()
+    (work / "scenario.xml").write_text(scenario_xml())
+    cmd = [str(ecos), "simulate", "--path", str(fmu_path), "--stepSize", repr(STEP),
+           # Ecos accumulates time: a half step of margin gives exactly STEPS steps
+           "--stopTime", repr(STEP * (STEPS + 0.5)), "--scenarioConfig", "scenario.xml",
+           "--noParallel"]
+    done = subprocess.run(["env", "-i"] + cmd, cwd=work, capture_output=True, text=True,
+                          timeout=300)
+    log = done.stdout + done.stderr
+    assert done.returncode == 0, log
+    out = work / "ParticleDamper.csv"
+    assert out.exists(), f"no CSV from ecos:\n{log}"
+    with open(out) as fh:
+        rows = list(csv.reader(fh, skipinitialspace=True))
+    header, data = rows[0], rows[1:]
+    assert len(data) == STEPS + 1, f"{len(data)} rows"
+    col = {h.split("::")[-1].split("[")[0]: i for i, h in enumerate(header)}
+
+    # fmpy, the same inputs: the action in force at t_n drives step [t_n, t_n+1]
+    md, unzipdir = fmu
+    expected = []
+    with instance(md, unzipdir, frequency=ACTIONS[0][2]) as fm:
+        for n in range(STEPS):
+            v, f = inputs_at(n * STEP)
+            fm.set(velocity=v, frequency=f)
+            fm.slave.doStep(n * STEP, STEP)
+            expected.append(dict(zip(OUTPUT_NAMES, fm.get(*OUTPUT_NAMES))))
+    # Ecos prints with std::to_string (6 decimals): compare fmpy printed alike.
+    for n, row in enumerate(data[1:]):
+        assert float(row[col["time"]]) == pytest.approx((n + 1) * STEP, abs=1e-12)
+        for name in OUTPUT_NAMES:
+            got = float(row[col[name]])
+            want = float(f"{expected[n][name]:f}")
+            assert abs(got - want) <= 1e-9, \
+                f"step {n} {name}: ecos {row[col[name]]}, fmpy {expected[n][name]!r}"
+    energy = float(data[-1][col["energy"]])
+    assert energy > 1e-3, f"ecos run dissipated only {energy} J: inputs not applied?"
+
+
+def test_slave_runs_on_the_standard_library_alone(fmu):
+    """The FMU's own resources under `python -I -S`: no site-packages, no project."""
+    _, unzipdir = fmu
+    resources = Path(unzipdir, "resources")
+    code = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(resources)!r})
+        for name in ("numpy", "damper_fmu", "fmpy"):
+            try:
+                __import__(name)
+            except ImportError:
+                pass
+            else:
+                raise SystemExit(name + " is importable: the check proves nothing")
+        import nopd_particle_damper_slave as m
+        slave = m.ParticleDamper(instance_name="bare", resources={str(resources)!r})
+        slave.packing_ratio = 0.57
+        slave.exit_initialization_mode()
+        for k in range(100):
+            slave.velocity = 0.02 * (-1) ** k
+            slave.frequency = 25.0
+            assert slave.do_step(k * 1e-3, 1e-3)
+        assert slave._core.outputs.energy > 0
+        third = [n for n in sys.modules if n.split(".")[0] in ("numpy", "scipy", "fmpy")]
+        assert not third, third
+        print("ok", slave._core.outputs.damping, m.__file__)
+    """)
+    done = subprocess.run([sys.executable, "-I", "-S", "-c", code], capture_output=True,
+                          text=True, timeout=60, env={})
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("ok "), done.stdout
+    assert str(resources) in done.stdout, "slave not imported from the FMU's resources"

@@ -1,0 +1,128 @@
+"""Instances: independence, memory over many cycles, reset (criterion 7)."""
+
+import math
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from damper_fmu.dynamics import OUTPUT_NAMES, DamperCore
+from damper_fmu.model import DamperParameters
+from fmi_helpers import Instance, instance
+
+HERE = Path(__file__).resolve().parent
+
+
+def test_instances_with_different_parameters_do_not_interfere(fmu):
+    md, unzipdir = fmu
+    configs = [dict(packing_ratio=0.35, particle_density=17000.0),
+               dict(packing_ratio=0.8, particle_density=7858.0, coefficient_set=1),
+               dict(packing_ratio=0.57, amplitude_mode=1, frequency_source=1)]
+    cores = [DamperCore(DamperParameters(**c), 30.0) for c in configs]
+    insts = [Instance(md, unzipdir, name=f"hole{i}") for i in range(len(configs))]
+    try:
+        for inst, c in zip(insts, configs):
+            inst.initialize(frequency=30.0, **c)
+        h = 5e-4
+        for k in range(200):          # interleaved steps, different inputs each
+            for j, (inst, core) in enumerate(zip(insts, cores)):
+                v = (0.01 + 0.02 * j) * math.sin(2 * math.pi * 30.0 * k * h + j)
+                inst.set(velocity=v, frequency=30.0)
+                inst.slave.doStep(k * h, h)
+                expected = core.step(k * h, h, v, 30.0)
+                assert inst.get(*OUTPUT_NAMES) == list(expected), f"instance {j}, step {k}"
+        masses = [inst.get("particle_mass")[0] for inst in insts]
+        assert len(set(masses)) == 3, masses
+    finally:
+        for inst in insts:
+            inst.free()
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as fh:
+        pages = int(fh.read().split()[1])
+    import os
+
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
+
+
+def test_500_instantiate_free_cycles_grow_memory_less_than_20mb(fmu):
+    md, unzipdir = fmu
+
+    def cycle(k):
+        with instance(md, unzipdir, name=f"c{k}", packing_ratio=0.3 + 0.0005 * k) as fm:
+            for j in range(5):
+                fm.set(velocity=0.01 * j)
+                fm.slave.doStep(j * 1e-3, 1e-3)
+
+    for k in range(20):          # warm-up: imports, allocator pools
+        cycle(k)
+    start = _rss_mb()
+    for k in range(500):
+        cycle(k)
+    growth = _rss_mb() - start
+    assert growth < 20.0, f"resident memory grew {growth:.1f} MB over 500 cycles"
+
+
+def test_reset_returns_every_variable_to_its_start_value(fmu):
+    md, unzipdir = fmu
+    names = [v.name for v in md.modelVariables]
+    fresh = Instance(md, unzipdir, name="fresh")
+    try:
+        initial = fresh.get(*names)
+    finally:
+        fresh.slave.freeInstance()
+    starts = {v.name: float(v.start) for v in md.modelVariables if v.start is not None}
+    for name, value in zip(names, initial):
+        if name in starts:
+            assert value == starts[name], f"{name}: {value} vs start {starts[name]}"
+    with instance(md, unzipdir, packing_ratio=0.7, hole_depth=0.03, coefficient_set=1,
+                  frequency=50.0) as fm:
+        for k in range(50):
+            fm.set(velocity=0.05 * math.sin(k), frequency=50.0)
+            fm.slave.doStep(k * 1e-3, 1e-3)
+        changed = fm.get(*names)
+        assert changed != initial, "nothing changed before reset"
+        fm.slave.reset()
+        after = fm.get(*names)
+        for name, a, b in zip(names, after, initial):
+            assert a == b, f"{name} after reset: {a}, start {b}"
+        # usable again after reset
+        fm.slave.setupExperiment(startTime=0.0)
+        fm.slave.enterInitializationMode()
+        fm.slave.exitInitializationMode()
+        fm.set(velocity=0.01)
+        fm.slave.doStep(0.0, 1e-3)
+        assert fm.get("energy")[0] > 0.0
+
+
+def test_free_after_fatal_does_not_crash_the_importer(fmu_path, tmp_path):
+    """pythonfmu 0.7.0 releases its objects twice after a fatal; the slave copes."""
+    script = tmp_path / "fatal.py"
+    script.write_text(textwrap.dedent(f"""
+        import gc, sys
+        sys.path.insert(0, {str(HERE)!r})
+        from fmpy import extract, read_model_description
+        from fmi_helpers import Instance
+        md = read_model_description({str(fmu_path)!r})
+        unzipdir = extract({str(fmu_path)!r})
+        for k in range(30):
+            inst = Instance(md, unzipdir)
+            inst.slave.setupExperiment(startTime=0.0)
+            inst.slave.enterInitializationMode()
+            inst.set(packing_ratio=2.0)
+            try:
+                inst.slave.exitInitializationMode()
+                raise SystemExit("exitInitializationMode accepted packing_ratio = 2")
+            except Exception as err:
+                assert "fatal" in str(err), err
+            inst.slave.freeInstance()
+            gc.collect()
+        print("survived")
+    """))
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0 and "survived" in done.stdout, \
+        f"exit {done.returncode}\n{done.stdout}\n{done.stderr[-2000:]}"
