@@ -1,0 +1,84 @@
+"""Damper tools: ``python -m damper_fmu characterize [--fmu PATH] --out DIR``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .model import DamperParameters, ParameterError
+from .interface import SWITCHES
+
+
+def _parameter(text: str) -> tuple:
+    name, sep, value = text.partition("=")
+    if not sep or name not in DamperParameters.names():
+        raise argparse.ArgumentTypeError(
+            f"--set {text!r}: expected NAME=VALUE with NAME one of "
+            f"{', '.join(DamperParameters.names())}")
+    try:
+        return name, (int(value) if name in SWITCHES else float(value))
+    except ValueError:
+        kind = "an integer" if name in SWITCHES else "a number"
+        raise argparse.ArgumentTypeError(f"--set {text!r}: {value!r} is not {kind}")
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return value
+
+
+def _count(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m damper_fmu")
+    sub = parser.add_subparsers(dest="command", required=True)
+    ch = sub.add_parser("characterize", help="drive the FMU over a V x f grid")
+    ch.add_argument("--fmu", type=Path, help="the FMU (default: dist/ParticleDamper.fmu, "
+                    "built on first use)")
+    ch.add_argument("--out", type=Path, required=True, help="output directory")
+    ch.add_argument("--fmin", type=_positive, default=5.0, help="lowest frequency [Hz] (5)")
+    ch.add_argument("--fmax", type=_positive, default=500.0, help="highest frequency [Hz] (500)")
+    ch.add_argument("--nf", type=_count, default=7, help="number of frequencies (7)")
+    ch.add_argument("--vmin", type=_positive, default=1e-4,
+                    help="lowest velocity amplitude [m/s] (1e-4)")
+    ch.add_argument("--vmax", type=_positive, default=1.0,
+                    help="highest velocity amplitude [m/s] (1)")
+    ch.add_argument("--nv", type=_count, default=25, help="number of amplitudes (25)")
+    ch.add_argument("--set", dest="parameters", type=_parameter, action="append", default=[],
+                    metavar="NAME=VALUE", help="an FMU parameter, e.g. packing_ratio=0.8")
+    args = parser.parse_args(argv)
+
+    from .characterize import geomspace, run
+    from .fmu_file import ensure_fmu
+
+    for lo, hi, what in ((args.fmin, args.fmax, "frequency"), (args.vmin, args.vmax, "velocity")):
+        if lo > hi:
+            parser.error(f"{what} range: minimum {lo} is above maximum {hi}")
+    params = dict(args.parameters)
+    for fixed in ("amplitude_mode", "frequency_source"):
+        if fixed in params:
+            parser.error(f"--set {fixed}: characterize always uses envelope mode with the "
+                         "frequency input (amplitude_mode=0, frequency_source=0)")
+    try:
+        DamperParameters(**params)
+        fmu = ensure_fmu(args.fmu)
+        csv_path, png = run(fmu, args.out, geomspace(args.fmin, args.fmax, args.nf),
+                            geomspace(args.vmin, args.vmax, args.nv), params)
+    except (ParameterError, FileNotFoundError, RuntimeError) as err:
+        print(f"python -m damper_fmu characterize: error: {err}", file=sys.stderr)
+        return 2
+    print(csv_path)
+    print(png)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
