@@ -192,6 +192,15 @@ class DamperCore:
             For a non-finite input, ``frequency <= 0`` while it is the
             frequency in use, or ``h <= 0``; nothing is changed.
         """
+        outputs, commit = self._compute(t, h, velocity, frequency)
+        commit()
+        return outputs
+
+    def trial(self, t: float, h: float, velocity: float, frequency: float) -> DamperOutputs:
+        """The outputs :meth:`step` would give, without changing any state."""
+        return self._compute(t, h, velocity, frequency)[0]
+
+    def _compute(self, t, h, velocity, frequency):
         p = self.params
         if not math.isfinite(velocity):
             raise StepRejected(f"velocity = {velocity!r} at t = {t!r} s: must be finite")
@@ -213,35 +222,41 @@ class DamperCore:
         else:
             amp, a_token = abs(velocity), None
         r = evaluate(p, amp, f, self.epsilon)
-        # commit: nothing above may fail after this point
-        if a_token is not None:
-            self._amplitude.commit(a_token)
-        if f_token is not None:
-            self._frequency.commit(f_token)
         power = r.total * velocity * velocity
-        self._energy += power * h
+        energy = self._energy + power * h
         f_b = -r.bottom * velocity
         f_w = -r.lateral * velocity
-        self.outputs = DamperOutputs(
+        outputs = DamperOutputs(
             f_b, f_w, f_b + f_w, r.bottom, r.lateral, r.total, r.collision, r.friction,
-            amp, f, power, self._energy, r.series_x_collision, r.series_x_friction,
+            amp, f, power, energy, r.series_x_collision, r.series_x_friction,
             1.0 if r.in_validity else 0.0)
-        if not r.in_validity:
-            if r.series_x_collision > 1.0:
-                self._warn_once("x_c", f"collision series parameter x_c = "
-                                f"{r.series_x_collision:.4g} > 1 at t = {t!r} s (V = "
-                                f"{amp:.4g} m/s, f = {f:.4g} Hz): outside the series' validity")
-            if r.series_x_friction > 1.0:
-                self._warn_once("x_f", f"friction series parameter x_f = "
-                                f"{r.series_x_friction:.4g} > 1 at t = {t!r} s (V = "
-                                f"{amp:.4g} m/s, f = {f:.4g} Hz): outside the series' validity")
-            if r.collision_clamped:
-                self._warn_once("clamp_c", f"collision damping clamped at zero at t = {t!r} s"
-                                f" (V = {amp:.4g} m/s, f = {f:.4g} Hz)")
-            if r.friction_clamped:
-                self._warn_once("clamp_f", f"friction damping clamped at zero at t = {t!r} s"
-                                f" (V = {amp:.4g} m/s, f = {f:.4g} Hz)")
-        return self.outputs
+
+        def commit():
+            if a_token is not None:
+                self._amplitude.commit(a_token)
+            if f_token is not None:
+                self._frequency.commit(f_token)
+            self._energy = energy
+            self.outputs = outputs
+            if not r.in_validity:
+                self._note_validity(r, t, amp, f)
+
+        return outputs, commit
+
+    def _note_validity(self, r, t, amp, f):
+        where = f"at t = {t!r} s (V = {amp:.4g} m/s, f = {f:.4g} Hz)"
+        if r.series_x_collision > 1.0:
+            self._warn_once("x_c", f"collision series parameter x_c = "
+                            f"{r.series_x_collision:.4g} > 1 {where}: outside the series' "
+                            "validity")
+        if r.series_x_friction > 1.0:
+            self._warn_once("x_f", f"friction series parameter x_f = "
+                            f"{r.series_x_friction:.4g} > 1 {where}: outside the series' "
+                            "validity")
+        if r.collision_clamped:
+            self._warn_once("clamp_c", f"collision damping clamped at zero {where}")
+        if r.friction_clamped:
+            self._warn_once("clamp_f", f"friction damping clamped at zero {where}")
 
     def pop_warnings(self) -> list:
         """The warnings raised since the last call (each condition once per core)."""
