@@ -1,0 +1,78 @@
+"""The dampers of all holes behind one interface, whatever the backend.
+
+A bank steps every hole's damper over [t, t+h] with the hole velocities at t
+and returns, per hole, (force_bottom, force_lateral, damping_bottom,
+damping_lateral). ``inprocess`` calls :class:`damper_fmu.DamperCore`
+directly; ``fmu`` drives the built FMU through fmpy (``fmu_backend``).
+For the same inputs both give the same numbers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from damper_fmu.dynamics import DamperCore, StepRejected
+from damper_fmu.model import DamperParameters, ParameterError
+
+__all__ = ["DamperError", "STEP_OUTPUTS", "InProcessBank", "open_bank"]
+
+#: Outputs read every communication step, in this order.
+STEP_OUTPUTS = ("force_bottom", "force_lateral", "damping_bottom", "damping_lateral")
+
+
+class DamperError(RuntimeError):
+    """A damper rejected its parameters or a step; the message says which and why."""
+
+
+class InProcessBank:
+    """One :class:`DamperCore` per hole."""
+
+    def __init__(self, parameter_sets: list, frequency: float):
+        try:
+            self.cores = [DamperCore(DamperParameters(**p), frequency) for p in parameter_sets]
+        except ParameterError as err:
+            raise DamperError(str(err)) from None
+        self.particle_masses = np.array([c.particle_mass for c in self.cores])
+        self._out = np.zeros((len(self.cores), len(STEP_OUTPUTS)))
+
+    def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
+        out = self._out
+        for j, core in enumerate(self.cores):
+            try:
+                o = core.step(t, h, float(velocities[j]), frequency)
+            except StepRejected as err:
+                raise DamperError(f"hole {j + 1}: {err}") from None
+            out[j] = (o.force_bottom, o.force_lateral, o.damping_bottom, o.damping_lateral)
+        return out.copy()
+
+    def trial(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
+        """Like :meth:`step` without changing any state (monolithic iterations)."""
+        rows = []
+        for j, core in enumerate(self.cores):
+            o = core.trial(t, h, float(velocities[j]), frequency)
+            rows.append((o.force_bottom, o.force_lateral, o.damping_bottom, o.damping_lateral))
+        return np.array(rows)
+
+    def energies(self) -> np.ndarray:
+        return np.array([c.outputs.energy for c in self.cores])
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def open_bank(backend: str, parameter_sets: list, frequency: float, fmu_path=None):
+    """A damper bank for ``backend`` ("fmu" or "inprocess"); close it after use."""
+    if backend == "inprocess":
+        return InProcessBank(parameter_sets, frequency)
+    if backend == "fmu":
+        from .fmu_backend import FmuBank
+        from damper_fmu.fmu_file import ensure_fmu
+
+        return FmuBank(ensure_fmu(fmu_path), parameter_sets, frequency)
+    raise ValueError(f"backend {backend!r}: one of fmu, inprocess")

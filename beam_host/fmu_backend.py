@@ -1,0 +1,137 @@
+"""The damper FMU through fmpy: one FMU2Slave instance per hole.
+
+The only module of the host that imports fmpy. It follows the FMI 2.0
+co-simulation lifecycle (instantiate, setupExperiment, enter/exit
+initialisation, doStep, terminate, freeInstance), looks every variable up by
+name, and always frees its instances and the extracted FMU, also on errors.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, \
+    fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, calloc, free
+
+from .dampers import STEP_OUTPUTS, DamperError
+
+__all__ = ["FmuBank"]
+
+_ERROR = 3   # fmi2Error and worse
+
+
+class FmuBank:
+    """The dampers of all holes as instances of one FMU.
+
+    Parameters
+    ----------
+    fmu_path : Path
+        The ParticleDamper FMU.
+    parameter_sets : list of dict
+        FMU parameters (variable name -> value) per hole.
+    frequency : float
+        Initial value of the ``frequency`` input [Hz].
+    """
+
+    def __init__(self, fmu_path, parameter_sets: list, frequency: float):
+        self._slaves, self._live, self._log = [], [], []
+        self._unzipdir = None
+        md = read_model_description(str(fmu_path))
+        self._vr = {v.name: v.valueReference for v in md.modelVariables}
+        self._type = {v.name: v.type for v in md.modelVariables}
+        missing = [n for n in ("velocity", "frequency", "particle_mass", "energy")
+                   + STEP_OUTPUTS if n not in self._vr]
+        if missing:
+            raise DamperError(f"{fmu_path}: the FMU has no variable {', '.join(missing)}")
+        self._inputs = [self._vr["velocity"], self._vr["frequency"]]
+        self._outputs = [self._vr[n] for n in STEP_OUTPUTS]
+        self._callbacks = self._make_callbacks()
+        try:
+            self._unzipdir = extract(str(fmu_path))
+            for j, params in enumerate(parameter_sets):
+                self._open(md, j, params, frequency)
+            self.particle_masses = np.array(
+                [s.getReal([self._vr["particle_mass"]])[0] for s in self._slaves])
+        except BaseException:
+            self.close()
+            raise
+
+    def _make_callbacks(self):
+        def logger(env, name, status, category, message):
+            self._log.append((status, (name or b"").decode(), (message or b"").decode()))
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        return cb
+
+    def _errors(self, name: str) -> str:
+        lines = [m for s, n, m in self._log if s >= _ERROR and n == name]
+        return lines[0] if lines else "no message in the FMI log"
+
+    def _open(self, md, j: int, params: dict, frequency: float) -> None:
+        name = f"hole{j + 1}"
+        slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipdir,
+                          modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+        saved_path = list(sys.path)
+        try:
+            slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        finally:
+            sys.path[:] = saved_path   # pythonfmu prepends resources/ on every instance
+        self._slaves.append(slave)
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        for pname, value in params.items():
+            if pname not in self._type:
+                raise DamperError(f"{name}: the FMU has no parameter {pname!r}")
+            if self._type[pname] == "Integer":
+                slave.setInteger([self._vr[pname]], [int(value)])
+            else:
+                slave.setReal([self._vr[pname]], [float(value)])
+        slave.setReal([self._vr["frequency"]], [float(frequency)])
+        try:
+            slave.exitInitializationMode()
+        except FMICallException:
+            raise DamperError(f"{name}: {self._errors(name)}") from None
+        self._live.append(slave)
+
+    def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
+        out = np.empty((len(self._slaves), len(STEP_OUTPUTS)))
+        for j, slave in enumerate(self._slaves):
+            slave.setReal(self._inputs, [float(velocities[j]), float(frequency)])
+            try:
+                slave.doStep(t, h)
+            except FMICallException:
+                name = f"hole{j + 1}"
+                raise DamperError(f"{name}: {self._errors(name)}") from None
+            out[j] = slave.getReal(self._outputs)
+        return out
+
+    def energies(self) -> np.ndarray:
+        vr = [self._vr["energy"]]
+        return np.array([s.getReal(vr)[0] for s in self._slaves])
+
+    def close(self) -> None:
+        """Terminate and free every instance, remove the extracted FMU. Idempotent."""
+        for slave in self._slaves:
+            if slave in self._live:
+                try:
+                    slave.terminate()
+                except FMICallException:
+                    pass
+            slave.freeInstance()
+        self._slaves, self._live = [], []
+        if self._unzipdir is not None:
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            self._unzipdir = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

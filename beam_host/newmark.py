@@ -1,0 +1,114 @@
+"""Generalized-alpha (Chung-Hulbert) integration of M a + C v + K u = F.
+
+With rho_inf = 1 it is Newmark's average-acceleration rule (beta = 1/4,
+gamma = 1/2): unconditionally stable, second order, no numerical damping.
+Its only error on an undamped mode of circular frequency w is a phase
+error: one step rotates the mode by exactly Omega h = 2 atan(w h / 2)
+instead of w h (:func:`discrete_phase`). With rho_inf < 1 the rule stays
+second order but damps the highest modes (spectral radius rho_inf as
+w h -> infinity), so that the stiff modes of a fine FE mesh that a release
+or a point force excites do not ring at the Nyquist frequency; the low
+modes are damped only at O((w h)^3).
+
+Equation at t_n+1-alpha: M a_{n+1-am} + C v_{n+1-af} + K u_{n+1-af} = F_{n+1-af},
+x_{n+1-a} = (1-a) x_n+1 + a x_n, with Newmark's update of u, v, a.
+The effective matrix is factorised once per step size. Point dampers at
+p_j with coefficients c_j that change every step (implicit coupling) add a
+low-rank term, handled by the Woodbury identity: nothing is refactorised
+per step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+
+__all__ = ["Newmark", "discrete_phase", "alpha_parameters"]
+
+
+def discrete_phase(omega: float, h: float) -> float:
+    """Phase [rad] that one average-acceleration step gives an undamped mode."""
+    return 2.0 * math.atan(omega * h / 2.0)
+
+
+def alpha_parameters(rho_inf: float) -> tuple:
+    """(alpha_m, alpha_f, beta, gamma) of generalized-alpha for rho_inf in [0, 1]."""
+    if not 0.0 <= rho_inf <= 1.0:
+        raise ValueError(f"rho_inf = {rho_inf!r}: must be in [0, 1]")
+    am = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
+    af = rho_inf / (rho_inf + 1.0)
+    gamma = 0.5 - am + af
+    beta = 0.25 * (1.0 - am + af) ** 2
+    return am, af, beta, gamma
+
+
+class Newmark:
+    """One-step integrator for fixed M, C, K and step h.
+
+    Parameters
+    ----------
+    M, C, K : ndarray (n, n)
+    h : float
+        Time step [s].
+    P : ndarray (n, m), optional
+        Attachment vectors of point dampers as columns.
+    rho_inf : float
+        High-frequency spectral radius; 1 is average-acceleration Newmark.
+    """
+
+    def __init__(self, M, C, K, h, P=None, rho_inf: float = 1.0):
+        self.M, self.C, self.K, self.h = M, C, K, h
+        am, af, beta, gamma = alpha_parameters(rho_inf)
+        self.am, self.af = am, af
+        self.a0 = 1.0 / (beta * h * h)
+        self.a1 = gamma / (beta * h)
+        self.a2 = 1.0 / (beta * h)
+        self.a3 = 1.0 / (2.0 * beta) - 1.0
+        self.a4 = gamma / beta - 1.0
+        self.a5 = h * (gamma / (2.0 * beta) - 1.0)
+        self.gamma = gamma
+        self.cd = (1.0 - af) * self.a1          # weight of C in the effective matrix
+        self.factor = scipy.linalg.cho_factor(
+            (1.0 - am) * self.a0 * M + self.cd * C + (1.0 - af) * K)
+        self.P = P
+        if P is not None:
+            self.Z = scipy.linalg.cho_solve(self.factor, P)      # K_eff^-1 P
+            self.PtZ = P.T @ self.Z
+
+    def initial_acceleration(self, u, v, F):
+        """a0 from M a = F - C v - K u."""
+        return scipy.linalg.solve(self.M, F - self.C @ v - self.K @ u, assume_a="sym")
+
+    def step(self, u, v, a, F, c=None, F_prev=None):
+        """(u, v, a) at t + h.
+
+        Parameters
+        ----------
+        F : ndarray (n,)
+            External forces at t + h (explicitly coupled damper forces
+            included, held over the step).
+        F_prev : ndarray (n,), optional
+            External forces at t (needed when rho_inf < 1; default F).
+        c : ndarray (m,), optional
+            Damping coefficients [N.s/m] of the point dampers P for this
+            step, acting like C (implicitly).
+        """
+        am, af = self.am, self.af
+        ru = self.a1 * u + self.a4 * v + self.a5 * a        # v_n+1 = a1 u_n+1 - ru
+        rm = self.a0 * u + self.a2 * v + self.a3 * a        # a_n+1 = a0 u_n+1 - rm
+        rc = (1.0 - af) * ru - af * v
+        load = F if (af == 0.0 or F_prev is None) else (1.0 - af) * F + af * F_prev
+        rhs = load + self.M @ ((1.0 - am) * rm - am * a) + self.C @ rc - af * (self.K @ u)
+        if c is not None:
+            rhs = rhs + self.P @ (c * (self.P.T @ rc))
+        y = scipy.linalg.cho_solve(self.factor, rhs)
+        if c is not None:
+            # (K_eff + cd P diag(c) P^T)^-1 rhs by Woodbury, valid for c = 0 too
+            dc = self.cd * c
+            small = np.eye(len(c)) + dc[:, None] * self.PtZ
+            y = y - self.Z @ np.linalg.solve(small, dc * (self.P.T @ y))
+        a_new = self.a0 * y - rm
+        v_new = v + self.h * ((1.0 - self.gamma) * a + self.gamma * a_new)
+        return y, v_new, a_new

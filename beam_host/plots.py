@@ -1,0 +1,62 @@
+"""Figures: titles, axis labels with units and legends on every plot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from damper_fmu.results import save_figure
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def free_vibration_figure(path: Path, empty, loaded, title: str) -> Path:
+    """Acceleration at P1..P6 over time, empty and loaded."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    for i, ax in enumerate(axes.T.flat):
+        ax.plot(empty.time, empty.acceleration[:, i], color="0.6", lw=0.8,
+                label="empty (holes, no powder)")
+        ax.plot(loaded.time, loaded.acceleration[:, i], color="C0", lw=0.8,
+                label="loaded (powder)")
+        ax.set_title(f"P{i + 1}", fontsize=10)
+        ax.set_ylabel("acceleration [m/s²]")
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    axes[0, 0].legend(fontsize=8, loc="upper right")
+    fig.suptitle(title)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def frf_figure(path: Path, frequency, mag_empty, mag_loaded, title: str) -> Path:
+    """Inertance magnitude at P1..P6, log scale, empty and loaded."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
+    for i, ax in enumerate(axes.T.flat):
+        ax.semilogy(frequency, np.maximum(mag_empty[:, i], 1e-12), color="0.5", lw=1,
+                    label="empty (holes, no powder)")
+        ax.semilogy(frequency, np.maximum(mag_loaded[:, i], 1e-12), color="C3", lw=1,
+                    label="loaded (powder)")
+        ax.set_title(f"P{i + 1}", fontsize=10)
+        ax.set_ylabel("|H| [(m/s²)/N]")
+        ax.grid(which="both", alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("frequency [Hz]")
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
