@@ -86,6 +86,24 @@ class BeamModel:
         full[2 * e:2 * e + 4] = n
         return full[2:]
 
+    def remove_hole(self, x: float, diameter: float, depth: float, density: float) -> None:
+        """Take a drilled cylinder's material out of the mass matrix.
+
+        The hole (axis through the thickness, centre x) removes, at each
+        position x + s of its footprint, a chord of width 2 sqrt(r^2 - s^2)
+        and the hole's depth: dM = -density * integral A(s) p p^T ds. With
+        s = r sin(theta) the integrand is smooth; Gauss-Legendre on theta,
+        rescaled so that exactly density * pi r^2 depth is removed.
+        """
+        r = diameter / 2.0
+        theta, w = np.polynomial.legendre.leggauss(24)
+        theta = theta * math.pi / 2.0
+        weights = w * np.cos(theta) ** 2
+        weights *= density * math.pi * r * r * depth / weights.sum()
+        for th, wt in zip(theta, weights):
+            p = self.attachment(min(max(x + r * math.sin(th), 0.0), self.length))
+            self.M -= wt * np.outer(p, p)
+
     def add_point_mass(self, x: float, mass: float) -> None:
         """Add (or, with mass < 0, remove) a point mass at x [kg]."""
         p = self.attachment(x)
@@ -115,8 +133,8 @@ def build_beam(case: Case, configuration: str, particle_masses=None,
     Parameters
     ----------
     configuration : {"bare", "empty", "loaded"}
-        bare: no holes; empty: holes drilled (their aluminium removed, the
-        stiffness loss neglected); loaded: empty plus the powder's mass at
+        bare: no holes; empty: holes drilled (their aluminium removed over
+        each hole's footprint, the stiffness loss neglected); loaded: empty plus the powder's mass at
         each hole centre.
     particle_masses : sequence of float
         With "loaded": m_p of each hole [kg], as the damper FMU reports it
@@ -130,7 +148,7 @@ def build_beam(case: Case, configuration: str, particle_masses=None,
     for pm in case.point_masses:
         beam.add_point_mass(pm.position, pm.mass)
     for hole in case.holes:
-        beam.add_point_mass(hole.position, -case.beam.density * hole.volume)
+        beam.remove_hole(hole.position, hole.diameter, hole.depth, case.beam.density)
     if configuration == "loaded":
         if particle_masses is None or len(particle_masses) != len(case.holes):
             raise ValueError("loaded beam: one particle mass per hole is needed")

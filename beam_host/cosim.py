@@ -131,7 +131,6 @@ class Master:
         self._integrators = {}
         H = structure.holes
         self._P = np.hstack([H, H]) if split else H
-        self._bound = 10.0 * structure.case.beam.length
 
     def set_state(self, u, v=None, t: float = 0.0, force=None) -> None:
         """Start from displacement u, velocity v at time t (acceleration from M a = F - C v - K u)."""
@@ -161,13 +160,14 @@ class Master:
 
     def advance(self, n: int, h: float, load=None, amplitude: float = 0.0,
                 frequency: float = 10.0, damper_frequency: float | None = None,
-                record: bool = True) -> Segment | None:
+                record: bool = True, phase_origin: float = 0.0) -> Segment | None:
         """Advance n steps of h from the current time t0: t_k = t0 + k h.
 
         Parameters
         ----------
         load : ndarray (ndof,), optional
-            Spatial load vector; the load is ``amplitude sin(2 pi frequency t) load``.
+            Spatial load vector; the load is
+            ``amplitude sin(2 pi frequency (t - phase_origin)) load``.
         frequency : float
             Drive frequency [Hz].
         damper_frequency : float, optional
@@ -187,11 +187,13 @@ class Master:
             acc = np.empty((n + 1, s.points.shape[1]))
             disp = np.empty_like(acc)
             acc[0], disp[0] = s.points.T @ a, s.points.T @ u
-        F_prev = zero if load is None else amplitude * math.sin(w * t0) * load
+        F_prev = zero if load is None else amplitude * math.sin(w * (t0 - phase_origin)) * load
+        # passive dampers: the beam never holds more than it had plus the work put in
+        budget = s.energy(u, v)
         for k in range(n):
             t = t0 + k * h
             t_next = t0 + (k + 1) * h
-            F = zero if load is None else amplitude * math.sin(w * t_next) * load
+            F = zero if load is None else amplitude * math.sin(w * (t_next - phase_origin)) * load
             if bank is None:
                 u1, v1, a1 = nm.step(u, v, a, F, F_prev=F_prev)
             else:
@@ -206,21 +208,53 @@ class Master:
                     u1, v1, a1 = self._monolithic_step(nm, u, v, a, F, F_prev, t, h, f_in)
             vm = 0.5 * (v + v1)
             self.structural_dissipation += h * float(vm @ C0 @ vm)
-            self.external_work += float((u1 - u) @ (0.5 * (F + F_prev)))
+            work = float((u1 - u) @ (0.5 * (F + F_prev)))
+            self.external_work += work
+            budget += abs(work)
             F_prev = F
             u, v, a = u1, v1, a1
             if record:
                 acc[k + 1], disp[k + 1] = s.points.T @ a, s.points.T @ u
-            if self.coupling == "explicit" and (k % 50 == 0 or k == n - 1):
-                if not (np.all(np.isfinite(u)) and np.max(np.abs(u)) < self._bound):
+            if self.coupling == "explicit" and bank is not None and (k % 20 == 0 or k == n - 1):
+                energy = s.energy(u, v)
+                if not (math.isfinite(energy) and energy <= 1.5 * budget + 1e-15):
                     raise CouplingUnstable(
-                        f"explicit coupling diverged at t = {t_next:.6g} s with step "
-                        f"h = {h:g} s; use --coupling implicit or a smaller --step")
+                        f"explicit coupling is unstable at t = {t_next:.6g} s with step "
+                        f"h = {h:g} s (the beam gained energy the dampers cannot give); "
+                        "use --coupling implicit or a smaller --step")
         self.u, self.v, self.a = u, v, a
         self.t = t0 + n * h
         if record:
             return Segment(times, acc, disp)
         return None
+
+    def periodic_state(self, n: int, h: float, load, amplitude: float, frequency: float) -> None:
+        """Jump to the periodic steady state under the drive, dampers absent.
+
+        For the linear beam (no bank) one period of n steps is an affine map
+        x -> Phi x + g of the state x = (u, v, a); its fixed point
+        x* = (I - Phi)^-1 g is the state that an endless dwell converges to,
+        for this very discretisation. The drive's phase origin is the
+        current time.
+        """
+        if self.bank is not None:
+            raise ValueError("periodic_state is for the beam without dampers")
+        nm = self._integrator(h)
+        ndof = self.s.beam.ndof
+        eye = np.eye(3 * ndof)
+        u1, v1, a1 = nm.step(eye[:ndof], eye[ndof:2 * ndof], eye[2 * ndof:],
+                             np.zeros((ndof, 3 * ndof)), F_prev=np.zeros((ndof, 3 * ndof)))
+        A = np.vstack([u1, v1, a1])
+        phi = np.linalg.matrix_power(A, n)
+        saved = self.u, self.v, self.a, self.t, self.structural_dissipation, self.external_work
+        self.u = self.v = self.a = np.zeros(ndof)
+        t0 = self.t
+        self.advance(n, h, load, amplitude, frequency, record=False, phase_origin=t0)
+        g = np.concatenate([self.u, self.v, self.a])
+        x = np.linalg.solve(eye - phi, g)
+        _, _, _, _, dissipation, work = saved
+        self.u, self.v, self.a = x[:ndof], x[ndof:2 * ndof], x[2 * ndof:]
+        self.t, self.structural_dissipation, self.external_work = t0, dissipation, work
 
     def _monolithic_step(self, nm, u, v, a, F, F_prev, t, h, f_in):
         H = self.s.holes

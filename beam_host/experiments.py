@@ -144,29 +144,32 @@ class SteppedSine:
     unsettled: list = field(default_factory=list)
 
 
-def _period_amplitudes(seg, f: float) -> np.ndarray:
-    """Single-frequency DFT of one period of samples (the last sample excluded)."""
+def _period_amplitudes(seg, f: float, origin: float) -> np.ndarray:
+    """Single-frequency DFT of one period of samples (the first sample excluded)."""
     t = seg.time[1:]
     a = seg.acceleration[1:]
-    phasor = np.exp(-2j * math.pi * f * t)
+    phasor = np.exp(-2j * math.pi * f * (t - origin))
     return 2.0 / len(t) * (phasor @ a)
 
 
 def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = None,
                  coupling: str | None = None, fmu_path=None, excite: int | None = None,
-                 tol: float = 1e-4, min_periods: int = 3, max_periods: int = 2000,
-                 measure_periods: int = 2, min_steps_per_period: int = 64,
+                 tol: float = 1e-3, min_periods: int = 3, max_periods: int = 2000,
+                 measure_periods: int = 2, min_steps_per_period: int = 256,
                  progress=None) -> SteppedSine:
     """Stepped-sine forced response, each frequency continuing from the last.
 
-    At each frequency the drive F0 sin(2 pi f t) acts at P<excite>; the step
+    At each frequency the drive F0 sin(2 pi f (t - t_f)) acts at P<excite>,
+    t_f the time the frequency starts (the force stays continuous); the step
     is h = T/N with N = max(ceil(T / case.step), min_steps_per_period), so
-    that periods are whole numbers of steps. The run dwells, period by
-    period, until the complex amplitude at every point changes by less than
-    ``tol`` (relative to the largest) between consecutive periods, then
-    measures it by a single-frequency DFT over ``measure_periods`` whole
-    periods. Frequencies that do not settle within ``max_periods`` are
-    listed in ``unsettled``.
+    that periods are whole numbers of steps. The loaded beam dwells, period
+    by period, until the complex amplitude at every point changes by less
+    than ``tol`` (relative to the largest) between consecutive periods;
+    frequencies that do not settle within ``max_periods`` are listed in
+    ``unsettled``. The empty beam is linear: its dwell is replaced by the
+    periodic steady state it converges to (:meth:`Master.periodic_state`).
+    Either way the amplitudes are then measured by a single-frequency DFT
+    over ``measure_periods`` whole periods.
     """
     backend = backend or case.backend
     coupling = coupling or case.coupling
@@ -190,22 +193,29 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
             T = 1.0 / f
             N = max(int(math.ceil(T / case.step - 1e-9)), min_steps_per_period)
             h = T / N
-            previous, count, settled = None, 0, False
-            while count < max_periods:
-                seg = master.advance(N, h, load, F0, f)
-                count += 1
-                amp = _period_amplitudes(seg, f)
-                if previous is not None and count >= min_periods:
-                    change = np.max(np.abs(amp - previous)) / max(np.max(np.abs(amp)), 1e-300)
-                    if change < tol:
-                        settled = True
-                        break
-                previous = amp
-            if not settled:
-                unsettled.append(float(f))
+            origin = master.t
+            count = 0
+            if bank is None:
+                master.periodic_state(N, h, load, F0, f)
+            else:
+                previous, settled = None, False
+                while count < max_periods:
+                    seg = master.advance(N, h, load, F0, f, phase_origin=origin)
+                    count += 1
+                    amp = _period_amplitudes(seg, f, origin)
+                    if previous is not None and count >= min_periods:
+                        change = np.max(np.abs(amp - previous)) \
+                            / max(np.max(np.abs(amp)), 1e-300)
+                        if change < tol:
+                            settled = True
+                            break
+                    previous = amp
+                if not settled:
+                    unsettled.append(float(f))
             total = np.zeros(6, dtype=complex)
             for _ in range(measure_periods):
-                total += _period_amplitudes(master.advance(N, h, load, F0, f), f)
+                seg = master.advance(N, h, load, F0, f, phase_origin=origin)
+                total += _period_amplitudes(seg, f, origin)
             H[i] = total / measure_periods / F0
             periods[i] = count + measure_periods
             if progress is not None:
