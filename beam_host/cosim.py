@@ -89,12 +89,13 @@ class Segment:
     """What one call of :meth:`Master.advance` recorded; time first.
 
     ``time`` has n+1 entries (t0 ... t0 + n h); ``acceleration`` and
-    ``displacement`` are (n+1, 6) at P1..P6.
+    ``displacement`` are (n+1, 6) at P1..P6, ``hole_velocity`` (n+1, holes).
     """
 
     time: np.ndarray
     acceleration: np.ndarray
     displacement: np.ndarray
+    hole_velocity: np.ndarray
 
 
 class Master:
@@ -186,10 +187,12 @@ class Master:
             times = t0 + h * np.arange(n + 1)
             acc = np.empty((n + 1, s.points.shape[1]))
             disp = np.empty_like(acc)
-            acc[0], disp[0] = s.points.T @ a, s.points.T @ u
+            hv = np.empty((n + 1, H.shape[1]))
+            acc[0], disp[0], hv[0] = s.points.T @ a, s.points.T @ u, H.T @ v
         F_prev = zero if load is None else amplitude * math.sin(w * (t0 - phase_origin)) * load
         # passive dampers: the beam never holds more than it had plus the work put in
         budget = s.energy(u, v)
+        damper_work = 0.0           # work of the dampers on the beam over the check window
         for k in range(n):
             t = t0 + k * h
             t_next = t0 + (k + 1) * h
@@ -202,6 +205,7 @@ class Master:
                 if self.coupling == "explicit":
                     fd = self._damper_force(out)       # held over the step
                     u1, v1, a1 = nm.step(u, v, a, F + fd, F_prev=F_prev + fd)
+                    damper_work += float((u1 - u) @ fd)
                 elif self.coupling == "implicit":
                     u1, v1, a1 = nm.step(u, v, a, F, self._coefficients(out), F_prev)
                 else:
@@ -214,18 +218,22 @@ class Master:
             F_prev = F
             u, v, a = u1, v1, a1
             if record:
-                acc[k + 1], disp[k + 1] = s.points.T @ a, s.points.T @ u
-            if self.coupling == "explicit" and bank is not None and (k % 20 == 0 or k == n - 1):
+                acc[k + 1], disp[k + 1], hv[k + 1] = s.points.T @ a, s.points.T @ u, H.T @ v
+            if self.coupling == "explicit" and bank is not None and (k % 20 == 19 or k == n - 1):
+                # passive dampers can only take energy out: growth beyond the budget,
+                # or net positive damper work over a window, is the ZOH's instability
                 energy = s.energy(u, v)
-                if not (math.isfinite(energy) and energy <= 1.5 * budget + 1e-15):
+                if not (math.isfinite(energy) and energy <= 1.5 * budget + 1e-15) \
+                        or damper_work > 1e-9 * budget:
                     raise CouplingUnstable(
                         f"explicit coupling is unstable at t = {t_next:.6g} s with step "
-                        f"h = {h:g} s (the beam gained energy the dampers cannot give); "
+                        f"h = {h:g} s (the dampers fed energy into the beam); "
                         "use --coupling implicit or a smaller --step")
+                damper_work = 0.0
         self.u, self.v, self.a = u, v, a
         self.t = t0 + n * h
         if record:
-            return Segment(times, acc, disp)
+            return Segment(times, acc, disp, hv)
         return None
 
     def periodic_state(self, n: int, h: float, load, amplitude: float, frequency: float) -> None:

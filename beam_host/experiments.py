@@ -136,18 +136,22 @@ def decay_fit(time, signal, f_guess: float) -> tuple:
 
 @dataclass
 class SteppedSine:
-    """Inertance FRF at P1..P6: ``frequency`` (k,), ``H`` (k, 6) complex [(m/s2)/N]."""
+    """Inertance FRF at P1..P6: ``frequency`` (k,), ``H`` (k, 6) complex [(m/s2)/N].
+
+    ``hole_velocity`` (k, holes): complex velocity amplitude of each hole [m/s].
+    """
 
     frequency: np.ndarray
     H: np.ndarray
+    hole_velocity: np.ndarray
     periods: np.ndarray
     unsettled: list = field(default_factory=list)
 
 
-def _period_amplitudes(seg, f: float, origin: float) -> np.ndarray:
+def _period_amplitudes(seg, f: float, origin: float, values=None) -> np.ndarray:
     """Single-frequency DFT of one period of samples (the first sample excluded)."""
     t = seg.time[1:]
-    a = seg.acceleration[1:]
+    a = (seg.acceleration if values is None else values)[1:]
     phasor = np.exp(-2j * math.pi * f * (t - origin))
     return 2.0 / len(t) * (phasor @ a)
 
@@ -155,7 +159,7 @@ def _period_amplitudes(seg, f: float, origin: float) -> np.ndarray:
 def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = None,
                  coupling: str | None = None, fmu_path=None, excite: int | None = None,
                  tol: float = 1e-3, min_periods: int = 3, max_periods: int = 2000,
-                 measure_periods: int = 2, min_steps_per_period: int = 256,
+                 measure_periods: int = 2, min_steps_per_period: int = 512,
                  progress=None) -> SteppedSine:
     """Stepped-sine forced response, each frequency continuing from the last.
 
@@ -176,6 +180,7 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
     excite = excite or case.excite_point
     freqs = np.asarray(frequencies, dtype=float)
     H = np.zeros((len(freqs), 6), dtype=complex)
+    V = np.zeros((len(freqs), len(case.holes)), dtype=complex)
     periods = np.zeros(len(freqs), dtype=int)
     unsettled = []
     bank = None
@@ -216,6 +221,7 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
             for _ in range(measure_periods):
                 seg = master.advance(N, h, load, F0, f, phase_origin=origin)
                 total += _period_amplitudes(seg, f, origin)
+                V[i] += _period_amplitudes(seg, f, origin, seg.hole_velocity) / measure_periods
             H[i] = total / measure_periods / F0
             periods[i] = count + measure_periods
             if progress is not None:
@@ -223,7 +229,7 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
     finally:
         if bank is not None:
             bank.close()
-    return SteppedSine(freqs, H, periods, unsettled)
+    return SteppedSine(freqs, H, V, periods, unsettled)
 
 
 def direct_frf(structure, frequencies, excite: int, extra_damping=None) -> np.ndarray:

@@ -1,0 +1,124 @@
+"""`python -m beam_host`: files and columns of the interfaces spec, clear errors."""
+
+import csv
+import json
+import subprocess
+import sys
+import tomllib
+
+import pytest
+
+from beam_host.case import DEFAULT_CASE_TOML, default_case, parse_case
+from beam_host.dampers import DamperError
+from beam_host.fmu_backend import FmuBank
+
+POINTS = [f"P{i}" for i in range(1, 7)]
+
+
+def run(*args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "beam_host", *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def header(path):
+    with open(path) as fh:
+        return next(csv.reader(fh))
+
+
+def test_case_prints_the_effective_case_as_toml():
+    done = run("case", "--packing", "0.57", "--particles", "steel")
+    assert done.returncode == 0, done.stderr
+    case = parse_case(tomllib.loads(done.stdout))
+    assert case.packing_ratio == 0.57 and case.particle_set == "steel"
+    assert case.with_options(packing_ratio=0.4, particle_set="tungsten") == default_case()
+
+
+def test_free_writes_its_files(fmu_path, tmp_path):
+    done = run("free", "--fmu", fmu_path, "--out", tmp_path, "--duration", "1.0")
+    assert done.returncode == 0, done.stderr
+    for name in ("free.csv", "free_empty.csv"):
+        assert header(tmp_path / name) == ["time"] + POINTS, name
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for key in ("f1_empty", "f1_loaded", "zeta_empty", "zeta_loaded"):
+        assert isinstance(summary[key], float), key
+    assert summary["f1_loaded"] < summary["f1_empty"]
+    assert summary["zeta_loaded"] > 2 * summary["zeta_empty"], summary
+    assert (tmp_path / "free.png").stat().st_size > 20_000
+    with open(tmp_path / "free.csv") as fh:
+        rows = sum(1 for _ in fh) - 1
+    assert rows == 10_001, "1 s at 1e-4 s: t0 .. t0 + 10000 h"
+
+
+def test_frf_cosim_writes_its_files(tmp_path):
+    done = run("frf", "--backend", "inprocess", "--fmin", "10", "--fmax", "14", "--df", "1",
+               "--out", tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert header(tmp_path / "frf.csv") == ["frequency"] + [f"empty_{p}" for p in POINTS] \
+        + [f"loaded_{p}" for p in POINTS]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["method"] == "cosim"
+    assert summary["particle_mass"] == pytest.approx(4 * 0.00640885, rel=1e-5)
+    keys = {"mode", "point", "frequency_empty", "frequency_loaded", "a_f", "a_p", "delta_a",
+            "delta_a_per_mass"}
+    assert summary["peaks"] and all(set(p) == keys for p in summary["peaks"])
+    tip = [p for p in summary["peaks"] if p["point"] == 6 and p["mode"] == 1][0]
+    assert tip["delta_a"] > 0, "the powder lowers the first peak at the tip"
+    assert tip["delta_a_per_mass"] == pytest.approx(tip["delta_a"] / summary["particle_mass"])
+    assert (tmp_path / "frf.png").stat().st_size > 20_000
+
+
+BAD_CASES = [
+    ("[beam]\nlength = 1.0", "[beam]\nlength = -2.0", "beam.length = -2.0", "> 0"),
+    ("packing_ratio = 0.4", "packing_ratio = 1.4", "particles.packing_ratio = 1.4",
+     "0 < packing_ratio < 1"),
+    ("[[holes]]\nposition = 0.92\ndiameter = 0.010", "[[holes]]\nposition = 0.92\n"
+     "diameter = 0.0001", "particle_diameter", "hole_diameter"),
+    ('coupling = "implicit"', 'coupling = "sideways"', "simulation.coupling = 'sideways'",
+     "implicit, explicit"),
+    ("[damping]\nzeta = 0.003", "[damping]\nzeta = 0.003\nmystery = 1", "damping.mystery",
+     "unknown field"),
+]
+
+
+@pytest.mark.parametrize("old,new,field,allowed", BAD_CASES)
+def test_bad_case_exits_2_with_one_line_and_writes_nothing(tmp_path, old, new, field, allowed):
+    assert old in DEFAULT_CASE_TOML
+    path = tmp_path / "case.toml"
+    path.write_text(DEFAULT_CASE_TOML.replace(old, new, 1))
+    out = tmp_path / "out"
+    done = run("free", "--case", path, "--backend", "inprocess", "--out", out)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert field in lines[0] and allowed in lines[0], lines[0]
+    assert not out.exists() or not any(out.iterdir()), "partial results written"
+
+
+@pytest.mark.parametrize("args,needle", [(["--packing", "1.5"], "--packing = 1.5"),
+                                         (["--particles", "sand"], "--particles = 'sand'"),
+                                         (["--step", "-1"], "--step = -1.0")])
+def test_bad_options_exit_2(tmp_path, args, needle):
+    done = run("modes", *args)
+    assert done.returncode == 2 and needle in done.stderr, done.stderr
+
+
+def test_fmu_rejection_names_the_hole_variable_and_range(fmu_path):
+    params = default_case().damper_parameters(0)
+    params["restitution"] = 1.7
+    with pytest.raises(DamperError) as info:
+        FmuBank(fmu_path, [default_case().damper_parameters(0), params], 12.0)
+    text = str(info.value)
+    assert "hole2" in text and "restitution = 1.7" in text and "<= 1" in text, text
+
+
+def test_explicit_instability_ends_the_command_without_files(tmp_path):
+    text = DEFAULT_CASE_TOML.replace("diameter = 0.010", "diameter = 0.030") \
+        .replace("depth = 0.012", "depth = 0.014").replace("packing_ratio = 0.4",
+                                                           "packing_ratio = 0.9")
+    path = tmp_path / "big.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    done = run("free", "--case", path, "--coupling", "explicit", "--step", "0.01",
+               "--backend", "inprocess", "--out", out)
+    assert done.returncode not in (0, 2) and "implicit" in done.stderr, done.stderr
+    assert not out.exists() or not any(out.iterdir()), "results written after divergence"

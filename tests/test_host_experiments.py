@@ -1,0 +1,103 @@
+"""Free vibration and stepped-sine FRFs against closed forms (issue 3, criteria 6-7)."""
+
+import numpy as np
+import pytest
+from scipy.signal import argrelextrema
+
+from beam_host.beam import build_beam, natural_frequencies
+from beam_host.case import default_case
+from beam_host.cosim import assemble
+from beam_host.experiments import decay_fit, direct_frf, free_vibration, stepped_sine
+from damper_fmu.model import DamperParameters, evaluate
+
+
+def test_empty_free_vibration_gives_f1_and_zeta0():
+    case = default_case()
+    fv = free_vibration(case, False, duration=2.0)
+    f_modes = natural_frequencies(build_beam(case, "empty"), 1)[0][0]
+    f1, zeta = decay_fit(fv.time, fv.acceleration[:, 5], f_modes)
+    assert f1 == pytest.approx(f_modes, rel=5e-3), f"f1 {f1} vs modes {f_modes}"
+    assert zeta == pytest.approx(case.zeta, rel=0.05), f"zeta {zeta} vs zeta0 {case.zeta}"
+
+
+def test_decay_fit_recovers_a_synthetic_decay():
+    t = np.arange(40001) * 5e-5
+    w = 2 * np.pi * 20.0
+    x = np.exp(-0.01 * w * t) * np.cos(w * np.sqrt(1 - 1e-4) * t)
+    f1, zeta = decay_fit(t, x + 0.3 * np.exp(-0.01 * 6 * w * t) * np.sin(6.3 * w * t), 20.0)
+    assert f1 == pytest.approx(20.0, rel=1e-3) and zeta == pytest.approx(0.01, rel=0.02)
+
+
+def _bands(f_fine, mag_fine):
+    """Half-power bands of every resonance and antiresonance of one FRF."""
+    bands = []
+    for i in argrelextrema(mag_fine, np.greater)[0]:
+        lo = hi = i
+        while lo > 0 and mag_fine[lo] >= mag_fine[i] / np.sqrt(2):
+            lo -= 1
+        while hi < len(mag_fine) - 1 and mag_fine[hi] >= mag_fine[i] / np.sqrt(2):
+            hi += 1
+        bands.append((f_fine[lo], f_fine[hi]))
+    for i in argrelextrema(mag_fine, np.less)[0]:
+        lo = hi = i
+        while lo > 0 and mag_fine[lo] <= mag_fine[i] * np.sqrt(2):
+            lo -= 1
+        while hi < len(mag_fine) - 1 and mag_fine[hi] <= mag_fine[i] * np.sqrt(2):
+            hi += 1
+        bands.append((f_fine[lo], f_fine[hi]))
+    return bands
+
+
+def test_empty_stepped_sine_matches_the_direct_solve():
+    case = default_case()
+    structure = assemble(case, "empty")
+    fn = natural_frequencies(structure.beam, 2)[0]
+    grid = np.arange(2.0, 121.0, 3.0)
+    # the exact resonances too, where the peak heights are compared
+    freqs = np.sort(np.concatenate([grid, fn]))
+    r = stepped_sine(case, False, freqs, excite=6)
+    direct = direct_frf(structure, freqs, 6)
+    f_fine = np.arange(1.0, 125.0, 0.002)
+    mag_fine = np.abs(direct_frf(structure, f_fine, 6))
+    checked = 0
+    for point in range(6):
+        bands = _bands(f_fine, mag_fine[:, point])
+        for i, f in enumerate(freqs):
+            if any(lo <= f <= hi for lo, hi in bands) or f in fn:
+                continue
+            checked += 1
+            assert abs(r.H[i, point]) == pytest.approx(abs(direct[i, point]), rel=1e-2), \
+                f"P{point + 1} at {f} Hz"
+        for k, f in enumerate(fn):
+            i = int(np.flatnonzero(freqs == f)[0])
+            assert abs(r.H[i, point]) == pytest.approx(abs(direct[i, point]), rel=2e-2), \
+                f"P{point + 1}: peak of mode {k + 1} at {f:.4f} Hz"
+    assert checked > 150, f"only {checked} points outside the half-power bands"
+
+
+def test_loaded_peak_drops_and_shifts_as_mass_and_damping_say():
+    """The loaded stepped sine equals the linear beam with c_eq(V_j, f) at the holes.
+
+    V_j is the measured velocity amplitude of hole j; the peak moves to the
+    loaded (mass-shifted) mode and drops far below the empty peak.
+    """
+    case = default_case()
+    freqs = np.round(np.arange(11.2, 12.81, 0.2), 10)
+    r = stepped_sine(case, True, freqs, backend="inprocess")
+    assert not r.unsettled
+    params = [DamperParameters(**case.damper_parameters(j)) for j in range(len(case.holes))]
+    masses = np.array([0.00640884901] * 4)
+    loaded = assemble(case, "loaded", masses)
+    empty = assemble(case, "empty")
+    for i, f in enumerate(freqs):
+        c = [evaluate(p, abs(v), f).total for p, v in zip(params, r.hole_velocity[i])]
+        extra = loaded.holes @ np.diag(c) @ loaded.holes.T
+        linear = direct_frf(loaded, [f], 6, extra)[0]
+        np.testing.assert_allclose(np.abs(r.H[i]), np.abs(linear), rtol=2e-2,
+                                   err_msg=f"{f} Hz: stepped sine vs c_eq(V) linear beam")
+    f_empty = natural_frequencies(empty.beam, 1)[0][0]
+    f_loaded = natural_frequencies(loaded.beam, 1)[0][0]
+    empty_peak = np.abs(direct_frf(empty, [f_empty], 6)[0, 5])
+    loaded_mag = np.abs(r.H[:, 5])
+    assert loaded_mag.max() < 0.2 * empty_peak, (loaded_mag.max(), empty_peak)
+    assert f_loaded < f_empty, "the powder's mass lowers the mode"
