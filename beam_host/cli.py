@@ -100,28 +100,25 @@ def _describe(case) -> str:
             f"{case.backend}/{case.coupling}, h={case.step:g} s")
 
 
-def cmd_free(args) -> int:
+def run_free(case, out: Path, duration: float, fmu_path=None) -> dict:
+    """Free vibration, empty and loaded: the files of ``free``; returns the summary."""
     from .beam import build_beam, natural_frequencies
     from .experiments import TIP_DEFLECTION, decay_fit, free_vibration, loaded_first_frequency
     from .plots import free_vibration_figure
 
-    case = effective_case(args)
-    if not (math.isfinite(args.duration) and 0 < args.duration <= 100):
-        raise CaseError("--duration", args.duration, "0 < duration <= 100 [s]")
-    empty = free_vibration(case, False, args.duration)
-    loaded = free_vibration(case, True, args.duration, fmu_path=args.fmu)
+    empty = free_vibration(case, False, duration)
+    loaded = free_vibration(case, True, duration, fmu_path=fmu_path)
     f_empty = float(natural_frequencies(build_beam(case, "empty"), 1)[0][0])
     f_loaded = loaded_first_frequency(case, loaded.particle_masses)
     f1e, ze = decay_fit(empty.time, empty.acceleration[:, 5], f_empty)
     f1l, zl = decay_fit(loaded.time, loaded.acceleration[:, 5], f_loaded)
-    out = args.out
     header = ["time"] + POINTS
     write_csv(out / "free_empty.csv", header, np.column_stack([empty.time, empty.acceleration]))
     write_csv(out / "free.csv", header, np.column_stack([loaded.time, loaded.acceleration]))
     free_vibration_figure(out / "free.png", empty, loaded,
                           f"Free vibration from {1000 * TIP_DEFLECTION:g} mm tip deflection "
                           f"({_describe(case)})")
-    write_json(out / "summary.json", {
+    summary = {
         "f1_empty": f1e, "f1_loaded": f1l, "zeta_empty": ze, "zeta_loaded": zl,
         "f1_modes_empty": f_empty, "f1_modes_loaded": f_loaded,
         "particle_mass": float(np.sum(loaded.particle_masses)),
@@ -129,69 +126,99 @@ def cmd_free(args) -> int:
                    "structural_dissipation": loaded.structural_dissipation,
                    "damper_dissipation": float(np.sum(loaded.damper_energy))},
         "case": _describe(case),
-    })
-    print(f"f1 empty {f1e:.4f} Hz, zeta {ze:.5f}; loaded {f1l:.4f} Hz, zeta {zl:.5f}")
-    print(f"wrote {out / 'free.csv'}, {out / 'free_empty.csv'}, {out / 'free.png'}, "
-          f"{out / 'summary.json'}")
+    }
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def cmd_free(args) -> int:
+    case = effective_case(args)
+    if not (math.isfinite(args.duration) and 0 < args.duration <= 100):
+        raise CaseError("--duration", args.duration, "0 < duration <= 100 [s]")
+    s = run_free(case, args.out, args.duration, args.fmu)
+    print(f"f1 empty {s['f1_empty']:.4f} Hz, zeta {s['zeta_empty']:.5f}; loaded "
+          f"{s['f1_loaded']:.4f} Hz, zeta {s['zeta_loaded']:.5f}")
+    print(f"wrote {args.out / 'free.csv'}, {args.out / 'free_empty.csv'}, "
+          f"{args.out / 'free.png'}, {args.out / 'summary.json'}")
     return 0
-
-
-def sweep_frequencies(fmin: float, fmax: float, df: float) -> np.ndarray:
-    for name, value in (("--fmin", fmin), ("--fmax", fmax), ("--df", df)):
-        if not (math.isfinite(value) and value > 0):
-            raise CaseError(name, value, "> 0 [Hz]")
-    if fmax < fmin:
-        raise CaseError("--fmax", fmax, f">= --fmin = {fmin}")
-    n = int(math.floor((fmax - fmin) / df + 1e-9)) + 1
-    return fmin + df * np.arange(n)
 
 
 def cmd_frf(args) -> int:
     from tqdm import tqdm
 
-    from .beam import build_beam, natural_frequencies
-    from .experiments import resonance_peaks, stepped_sine
-    from .plots import frf_figure
+    from .frf import compute_frf, sweep_frequencies, write_frf
 
     case = effective_case(args)
     if args.excite is not None:
         if args.excite not in range(1, MEASUREMENT_POINTS + 1):
             raise CaseError("--excite", args.excite, f"a point 1..{MEASUREMENT_POINTS}")
         case = case.with_options(excite_point=args.excite)
-    if args.method != "cosim":
-        raise CaseError("--method", args.method,
-                        "only cosim is available in this version (hb: not yet implemented)")
     freqs = sweep_frequencies(args.fmin, args.fmax, args.df)
-    with tqdm(total=2 * len(freqs), desc="stepped sine", unit="freq") as bar:
-        empty = stepped_sine(case, False, freqs, progress=bar)
-        loaded = stepped_sine(case, True, freqs, fmu_path=args.fmu, progress=bar)
-    masses = _masses(case, args.fmu)
-    f_empty = natural_frequencies(build_beam(case, "empty"), 12)[0]
-    f_loaded = natural_frequencies(build_beam(case, "loaded", masses), 12)[0]
-    mag_e, mag_l = np.abs(empty.H), np.abs(loaded.H)
-    peaks = resonance_peaks(freqs, mag_e, mag_l, f_empty, f_loaded, float(masses.sum()))
-    out = args.out
-    header = ["frequency"] + [f"empty_{p}" for p in POINTS] + [f"loaded_{p}" for p in POINTS]
-    write_csv(out / "frf.csv", header, np.column_stack([freqs, mag_e, mag_l]))
-    frf_figure(out / "frf.png", freqs, mag_e, mag_l,
-               f"Inertance, excitation at P{case.excite_point}, stepped sine ({_describe(case)})")
-    write_json(out / "summary.json", {
-        "method": "cosim", "particle_mass": float(masses.sum()),
-        "excite": case.excite_point, "peaks": peaks,
-        "unsettled_empty": empty.unsettled, "unsettled_loaded": loaded.unsettled,
-        "case": _describe(case),
-    })
-    if empty.unsettled or loaded.unsettled:
-        print(f"warning: {len(empty.unsettled) + len(loaded.unsettled)} frequencies did not "
-              "settle within the dwell limit (listed in summary.json)", file=sys.stderr)
-    print(f"wrote {out / 'frf.csv'}, {out / 'frf.png'}, {out / 'summary.json'}")
+    from .frf import METHODS
+
+    if args.method not in METHODS:
+        raise CaseError("--method", args.method, f"one of {', '.join(METHODS)}")
+    desc = "stepped sine" if args.method == "cosim" else "harmonic balance"
+    with tqdm(total=2 * len(freqs), desc=desc, unit="freq") as bar:
+        result = compute_frf(case, freqs, args.method, args.fmu, progress=bar)
+    paths = write_frf(args.out, result)
+    print("wrote " + ", ".join(map(str, paths)))
     return 0
 
 
-def _masses(case, fmu_path):
-    from .experiments import particle_masses
+def cmd_study(args) -> int:
+    from tqdm import tqdm
 
-    return particle_masses(case, case.backend, fmu_path)
+    from .studies import DEFAULT_VALUES, STUDIES, run_study
+
+    case = effective_case(args)
+    if args.kind not in STUDIES:
+        raise CaseError("study", args.kind, f"one of {', '.join(STUDIES)}")
+    if args.values is None:
+        values = DEFAULT_VALUES[args.kind]
+    else:
+        try:
+            values = [float(v) for v in args.values.split(",") if v.strip()]
+        except ValueError:
+            raise CaseError("--values", args.values, "comma-separated numbers") from None
+        if not values or not all(math.isfinite(v) and v > 0 for v in values):
+            raise CaseError("--values", args.values, "one or more numbers > 0")
+    if args.point not in range(1, MEASUREMENT_POINTS + 1):
+        raise CaseError("--point", args.point, f"a point 1..{MEASUREMENT_POINTS}")
+    if not 1 <= args.modes <= 6:
+        raise CaseError("--modes", args.modes, "1..6")
+    with tqdm(total=len(values), desc=f"study {args.kind}", unit="value") as bar:
+        rows, warnings = run_study(case, args.kind, values, args.point, args.modes,
+                                   fmu_path=args.fmu, progress=bar)
+    if not rows:
+        raise CaseError("--values", args.values, "no value gave a hole that fits in the beam")
+    write_study(args.out, args.kind, rows, case)
+    print(f"wrote {args.out / 'study.csv'}, {args.out / 'study.png'}")
+    return 0
+
+
+STUDY_COLUMNS = ["value", "mode", "point", "particle_mass", "a_f", "a_p", "delta_a",
+                 "delta_a_per_mass"]
+
+
+def write_study(out, kind, rows, case):
+    from .studies import study_figure
+
+    write_csv(out / "study.csv", STUDY_COLUMNS, [[r[c] for c in STUDY_COLUMNS] for r in rows])
+    what = {"packing": "packing ratio", "density": "particle density at packing 0.9",
+            "aspect": "hole D/h at constant volume, packing and particle mass"}[kind]
+    study_figure(out / "study.png", kind, rows,
+                 f"Study of the {what}: peak drop at P{rows[0]['point']} "
+                 f"({case.particle_set}, harmonic balance)")
+
+
+def cmd_run(args) -> int:
+    from .paper import run_paper
+
+    case = effective_case(args)
+    report = run_paper(case, args.out, args.fmu, quick=args.quick)
+    print(f"results in {args.out}/ ; report: {report}")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -217,8 +244,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fmin", type=float, default=1.0, help="first frequency [Hz] (1)")
     p.add_argument("--fmax", type=float, default=450.0, help="last frequency [Hz] (450)")
     p.add_argument("--df", type=float, default=1.0, help="frequency step [Hz] (1)")
-    p.add_argument("--method", default="cosim", help="cosim (time domain)")
+    p.add_argument("--method", default="cosim",
+                   help="cosim (stepped sine, time domain) | hb (harmonic balance)")
     p.set_defaults(func=cmd_frf)
+    p = sub.add_parser("study", help="parameter study (paper Figs. 11-13), harmonic balance")
+    p.add_argument("kind", help="packing | density | aspect")
+    _common(p)
+    p.add_argument("--values", help="comma-separated values of the studied parameter")
+    p.add_argument("--point", type=int, default=6, help="measurement point 1..6 (6)")
+    p.add_argument("--modes", type=int, default=3, help="number of first modes (3)")
+    p.set_defaults(func=cmd_study)
+    p = sub.add_parser("run", help="the paper's cases into --out with report.md")
+    _common(p)
+    p.add_argument("--quick", action="store_true",
+                   help="shorter runs and coarser sweeps (a smoke test of the job)")
+    p.set_defaults(func=cmd_run)
     return parser
 
 

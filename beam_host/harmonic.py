@@ -1,0 +1,146 @@
+"""Harmonic balance: the FRF in the frequency domain with amplitude-dependent dampers.
+
+At each frequency f (w = 2 pi f) the beam's complex amplitude X solves
+
+    (K - w^2 M + i w (C0 + sum_j c_j p_j p_j^T)) X = F0 p_exc,
+
+with c_j = c_eq(V_j, f) and V_j = w |p_j . X| the velocity amplitude of hole
+j, iterated to a fixed point. With A = K - w^2 M + i w C0 factorised once,
+X(c) = y - Z (I + i w D P^T Z)^-1 i w D P^T y (Woodbury, D = diag(c),
+y = A^-1 F, Z = A^-1 P), so each iteration costs an m x m solve and one
+damper evaluation per hole.
+
+c_eq(V, f) comes from the dampers in ``amplitude_mode = 1`` (instantaneous,
+memoryless): the damper FMU through fmpy, or the in-process model.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from .dampers import open_bank
+
+__all__ = ["HarmonicResult", "harmonic_balance", "DampingCurve"]
+
+
+class DampingCurve:
+    """c_eq(V, f) of every hole from a damper bank in instantaneous mode.
+
+    Each call is one ``doStep`` of every instance with ``velocity = V_j`` and
+    ``frequency = f`` (the FMU is memoryless in this mode); the result is
+    ``damping_bottom + damping_lateral``.
+    """
+
+    def __init__(self, backend: str, parameter_sets: list, fmu_path=None):
+        sets = [dict(p, amplitude_mode=1, frequency_source=0) for p in parameter_sets]
+        self.bank = open_bank(backend, sets, 10.0, fmu_path)
+        self.particle_masses = self.bank.particle_masses.copy()
+        self._t = 0.0
+        self.calls = 0
+
+    def __call__(self, amplitudes, frequency: float) -> np.ndarray:
+        h = 1e-3
+        out = self.bank.step(self._t, h, amplitudes, frequency)
+        self._t += h
+        self.calls += 1
+        return out[:, 2] + out[:, 3]
+
+    def close(self) -> None:
+        self.bank.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+@dataclass
+class HarmonicResult:
+    """``frequency`` (k,), ``H`` (k, 6) inertance [(m/s2)/N], ``hole_velocity`` (k, m)
+    complex [m/s], ``damping`` (k, m) [N.s/m], ``iterations`` (k,)."""
+
+    frequency: np.ndarray
+    H: np.ndarray
+    hole_velocity: np.ndarray
+    damping: np.ndarray
+    iterations: np.ndarray
+    unconverged: list = field(default_factory=list)
+
+
+def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
+                     curve: DampingCurve | None = None, tol: float = 1e-10,
+                     max_iterations: int = 300, progress=None,
+                     initial=None) -> HarmonicResult:
+    """Harmonic-balance FRF at P1..P6; ``curve`` None gives the linear beam.
+
+    The fixed point starts from the previous frequency's hole velocity
+    amplitudes (at the first frequency from ``initial``, else from the
+    undamped beam's) and is relaxed (the relaxation halves whenever the
+    change grows); a frequency that does not converge to ``tol`` (relative
+    change of c) within ``max_iterations`` is listed in ``unconverged``.
+
+    The damper makes the problem nonlinear and, where the series are
+    clamped (erratum E4), a second, undamped fixed point can exist near a
+    resonance. Sweeping upward in small steps follows the branch that a
+    stepped-sine experiment (and the time-domain co-simulation) follows.
+    """
+    K, M, C0 = structure.beam.K, structure.beam.M, structure.C0
+    P = structure.holes
+    m = P.shape[1]
+    load = force * structure.force_vector(excite)
+    freqs = np.asarray(frequencies, dtype=float)
+    H = np.zeros((len(freqs), structure.points.shape[1]), dtype=complex)
+    V = np.zeros((len(freqs), m), dtype=complex)
+    C = np.zeros((len(freqs), m))
+    iters = np.zeros(len(freqs), dtype=int)
+    unconverged = []
+    amp = None if initial is None else np.abs(np.asarray(initial, dtype=float))
+    for i, f in enumerate(freqs):
+        w = 2.0 * math.pi * f
+        lu = scipy.linalg.lu_factor(K - w * w * M + 1j * w * C0)
+        y = scipy.linalg.lu_solve(lu, load)
+        if curve is None or m == 0:
+            X, c, count = y, np.zeros(m), 0
+        else:
+            Z = scipy.linalg.lu_solve(lu, P)
+            PtZ, Pty = P.T @ Z, P.T @ y
+
+            def hole_amplitudes(c):
+                d = 1j * w * c
+                q = np.linalg.solve(np.eye(m) + d[:, None] * PtZ, d * Pty)
+                return Pty - PtZ @ q, q               # p_j . X and the Woodbury weights
+
+            if amp is None:
+                amp = w * np.abs(Pty)
+            c = curve(amp, f)
+            relax, last_change, count, done = 1.0, np.inf, 0, False
+            while count < max_iterations:
+                count += 1
+                px, _ = hole_amplitudes(c)
+                amp = w * np.abs(px)
+                c_new = curve(amp, f)
+                change = np.max(np.abs(c_new - c)) / max(np.max(np.abs(c_new)), 1e-300)
+                if change > last_change:
+                    relax = max(relax / 2.0, 1.0 / 64.0)
+                last_change = change
+                c = c + relax * (c_new - c)
+                if change < tol:
+                    done = True
+                    break
+            if not done:
+                unconverged.append(float(f))
+            px, q = hole_amplitudes(c)
+            X = y - Z @ q
+            amp = w * np.abs(px)
+        H[i] = -w * w * (structure.points.T @ X)
+        V[i] = 1j * w * (P.T @ X)
+        C[i] = c
+        iters[i] = count
+        if progress is not None:
+            progress.update(1)
+    return HarmonicResult(freqs, H, V, C, iters, unconverged)

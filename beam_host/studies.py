@@ -1,0 +1,176 @@
+"""Parameter studies of the paper's section 4 (Figs. 11-13), by harmonic balance.
+
+For every value of the studied parameter the first modes' resonance peaks at
+one point are found without powder (a_f, the linear empty beam) and with it
+(a_p, harmonic balance), each refined to its maximum: a coarse scan over
++-10 % of the natural frequency, then a bounded scalar search. The metrics
+are Δa = a_f - a_p (eq 23) and Δa / m_p (eq 24, m_p the total powder mass).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import replace
+
+import numpy as np
+import scipy.optimize
+
+from .beam import build_beam, natural_frequencies
+from .case import Case, Hole
+from .cosim import assemble
+from .harmonic import DampingCurve, harmonic_balance
+
+__all__ = ["STUDIES", "DEFAULT_VALUES", "study_case", "refine_peak", "mode_peaks", "run_study"]
+
+STUDIES = ("packing", "density", "aspect")
+
+DEFAULT_VALUES = {
+    "packing": [0.35, 0.40, 0.57, 0.70, 0.80, 0.90],
+    "density": [2500.0, 4500.0, 7858.0, 11340.0, 17000.0, 19300.0],
+    "aspect": [0.25, 0.5, 10.0 / 12.0, 1.0, 1.5, 2.0, 3.0],
+}
+LABELS = {"packing": "packing ratio α_p [–]", "density": "particle density ρ_p [kg/m³]",
+          "aspect": "hole diameter / depth D/h [–]"}
+
+
+def study_case(case: Case, kind: str, value: float) -> tuple:
+    """(case for this value, warning or None). The powder is the case's set
+    (tungsten by default), d_p as in the set.
+
+    - packing: the packing ratio;
+    - density: the particle density, at packing 0.9 in the same holes;
+    - aspect: D/h at the case's hole volume, packing and particle mass.
+    A value whose holes no longer fit in the beam (deeper than the
+    thickness, wider than the width, or overlapping their neighbours) gives
+    the warning and no case.
+    """
+    if kind == "packing":
+        return case.with_options(packing_ratio=value), None
+    if kind == "density":
+        sets = dict(case.particle_sets)
+        sets[case.particle_set] = dict(sets[case.particle_set], particle_density=value)
+        return case.with_options(particle_sets=sets, packing_ratio=0.9), None
+    if kind == "aspect":
+        holes = []
+        xs = sorted(h.position for h in case.holes)
+        spacing = min((b - a for a, b in zip(xs, xs[1:])), default=math.inf)
+        for h in case.holes:
+            d = (4.0 * h.volume * value / math.pi) ** (1.0 / 3.0)
+            depth = d / value
+            problems = []
+            if depth >= case.beam.thickness:
+                problems.append(f"depth {1000 * depth:.1f} mm >= thickness "
+                                f"{1000 * case.beam.thickness:g} mm")
+            if d >= case.beam.width:
+                problems.append(f"diameter {1000 * d:.1f} mm >= width "
+                                f"{1000 * case.beam.width:g} mm")
+            if d >= spacing:
+                problems.append(f"diameter {1000 * d:.1f} mm >= hole spacing "
+                                f"{1000 * spacing:g} mm")
+            if problems:
+                return None, f"D/h = {value:g}: the hole no longer fits ({'; '.join(problems)})"
+            holes.append(Hole(h.position, d, depth))
+        return case.with_options(holes=tuple(holes)), None
+    raise ValueError(f"study {kind!r}: one of {', '.join(STUDIES)}")
+
+
+def refine_peak(func, grid) -> tuple:
+    """(frequency, value) of the largest func(f) near the best point of ``grid``.
+
+    ``func(f, i)`` gets the index of the grid point the search started from.
+    """
+    vals = np.array([func(f, i) for i, f in enumerate(grid)])
+    i = int(np.argmax(vals))
+    step = grid[1] - grid[0]
+    lo, hi = max(grid[0], grid[i] - step), min(grid[-1], grid[i] + step)
+    res = scipy.optimize.minimize_scalar(lambda f: -func(f, i), bounds=(lo, hi),
+                                         method="bounded", options={"xatol": 1e-7 * grid[i]})
+    if -res.fun >= vals[i]:
+        return float(res.x), float(-res.fun)
+    return float(grid[i]), float(vals[i])
+
+
+def _band(freqs, k: int) -> tuple:
+    lo = 0.5 * (freqs[k - 1] + freqs[k]) if k > 0 else 0.5 * freqs[0]
+    hi = 0.5 * (freqs[k] + freqs[k + 1])
+    return max(lo, 0.9 * freqs[k]), min(hi, 1.1 * freqs[k])
+
+
+def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) -> list:
+    """Peak metrics of the first ``modes`` modes at P<point> for one case."""
+    params = [case.damper_parameters(i) for i in range(len(case.holes))]
+    with DampingCurve(backend, params, fmu_path) as curve:
+        masses = curve.particle_masses.copy()
+        empty = assemble(case, "empty")
+        loaded = assemble(case, "loaded", masses)
+        fe = natural_frequencies(empty.beam, modes + 1)[0]
+        fl = natural_frequencies(loaded.beam, modes + 1)[0]
+        excite = case.excite_point
+
+        def empty_mag(f, i):
+            return abs(harmonic_balance(empty, [f], excite, case.force_amplitude).H[0, point - 1])
+
+        rows = []
+        for k in range(modes):
+            f_f, a_f = refine_peak(empty_mag, np.linspace(*_band(fe, k), 200))
+            # the loaded peak: an upward sweep (continuation), then a local search
+            # started from the neighbouring sweep point's solution
+            grid = np.linspace(*_band(fl, k), 200)
+            sweep = harmonic_balance(loaded, grid, excite, case.force_amplitude, curve)
+
+            def loaded_mag(f, i):
+                if f == grid[i]:
+                    return abs(sweep.H[i, point - 1])
+                r = harmonic_balance(loaded, [f], excite, case.force_amplitude, curve,
+                                     initial=np.abs(sweep.hole_velocity[i]))
+                return abs(r.H[0, point - 1])
+
+            f_p, a_p = refine_peak(loaded_mag, grid)
+            rows.append(dict(mode=k + 1, point=point, particle_mass=float(masses.sum()),
+                             frequency_empty=f_f, frequency_loaded=f_p, a_f=a_f, a_p=a_p,
+                             delta_a=a_f - a_p, delta_a_per_mass=(a_f - a_p) / masses.sum()))
+    return rows
+
+
+def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
+              backend: str | None = None, fmu_path=None, progress=None, warn=None) -> tuple:
+    """(rows, warnings): one row per value and mode, in study.csv's columns."""
+    rows, warnings = [], []
+    for value in values:
+        variant, warning = study_case(case, kind, float(value))
+        if warning is not None:
+            warnings.append(warning)
+            (warn or (lambda m: print(f"warning: {m}", file=sys.stderr)))(warning)
+        else:
+            for r in mode_peaks(variant, point, modes, backend or case.backend, fmu_path):
+                rows.append(dict(value=float(value), **r))
+        if progress is not None:
+            progress.update(1)
+    return rows, warnings
+
+
+def study_figure(path, kind: str, rows: list, title: str):
+    from damper_fmu.results import save_figure
+    from .plots import _pyplot
+
+    plt = _pyplot()
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for mode in sorted({r["mode"] for r in rows}):
+        sel = [r for r in rows if r["mode"] == mode]
+        x = [r["value"] for r in sel]
+        ax1.plot(x, [r["delta_a"] for r in sel], "o-", label=f"mode {mode}")
+        ax2.plot(x, [r["delta_a_per_mass"] for r in sel], "o-", label=f"mode {mode}")
+    ax1.set_ylabel("peak drop Δa [(m/s²)/N]")
+    ax2.set_ylabel("Δa / m_p [(m/s²)/(N·kg)]")
+    for ax in (ax1, ax2):
+        ax.set_xlabel(LABELS[kind])
+        if all(r["delta_a"] > 0 for r in rows):
+            ax.set_yscale("log")
+        ax.grid(which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
