@@ -159,14 +159,16 @@ def _period_amplitudes(seg, f: float, origin: float, values=None) -> np.ndarray:
 def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = None,
                  coupling: str | None = None, fmu_path=None, excite: int | None = None,
                  tol: float = 1e-3, min_periods: int = 3, max_periods: int = 2000,
-                 measure_periods: int = 2, min_steps_per_period: int = 512,
+                 measure_periods: int = 2, min_steps_per_period: int | None = None,
                  progress=None) -> SteppedSine:
     """Stepped-sine forced response, each frequency continuing from the last.
 
     At each frequency the drive F0 sin(2 pi f (t - t_f)) acts at P<excite>,
     t_f the time the frequency starts (the force stays continuous); the step
     is h = T/N with N = max(ceil(T / case.step), min_steps_per_period), so
-    that periods are whole numbers of steps. The loaded beam dwells, period
+    that periods are whole numbers of steps; the default minimum is 512 for
+    the lightly damped empty beam (Newmark's phase error near its
+    antiresonances) and 128 for the loaded one. The loaded beam dwells, period
     by period, until the complex amplitude at every point changes by less
     than ``tol`` (relative to the largest) between consecutive periods;
     frequencies that do not settle within ``max_periods`` are listed in
@@ -179,6 +181,8 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
     coupling = coupling or case.coupling
     excite = excite or case.excite_point
     freqs = np.asarray(frequencies, dtype=float)
+    if min_steps_per_period is None:
+        min_steps_per_period = 128 if loaded else 512
     H = np.zeros((len(freqs), 6), dtype=complex)
     V = np.zeros((len(freqs), len(case.holes)), dtype=complex)
     periods = np.zeros(len(freqs), dtype=int)

@@ -1,0 +1,66 @@
+"""Harmonic balance against the direct solve and the time domain (issue 4, criterion 1)."""
+
+import numpy as np
+import pytest
+
+from beam_host.case import default_case
+from beam_host.cosim import assemble
+from beam_host.experiments import direct_frf, stepped_sine
+from beam_host.harmonic import DampingCurve, harmonic_balance
+from damper_fmu.model import DamperParameters, evaluate
+
+
+def test_hb_on_the_empty_beam_is_the_direct_solve():
+    case = default_case()
+    s = assemble(case, "empty")
+    freqs = np.arange(1.0, 451.0, 7.0)
+    r = harmonic_balance(s, freqs, 6)
+    # two LU solves of K - w^2 M + i w C0 (condition up to ~1e7 near resonances)
+    cond = max(np.linalg.cond(s.beam.K - (2 * np.pi * f) ** 2 * s.beam.M
+                              + 2j * np.pi * f * s.C0) for f in freqs)
+    np.testing.assert_allclose(r.H, direct_frf(s, freqs, 6), rtol=100 * cond * 2.2e-16,
+                               atol=0, err_msg=f"condition {cond:.3g}")
+
+
+def test_hb_fixed_point_is_consistent(fmu_path):
+    """At convergence c_j = c_eq(V_j, f) with V_j the hole's velocity amplitude."""
+    case = default_case()
+    params = [case.damper_parameters(i) for i in range(4)]
+    freqs = np.array([5.0, 11.9, 40.0, 74.0, 209.0])
+    with DampingCurve("fmu", params, fmu_path) as curve:
+        r = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
+                             curve=curve)
+    assert not r.unconverged
+    for i, f in enumerate(freqs):
+        for j, p in enumerate(params):
+            c = evaluate(DamperParameters(**p), abs(r.hole_velocity[i, j]), f).total
+            assert r.damping[i, j] == pytest.approx(c, rel=1e-8), f"{f} Hz, hole {j + 1}"
+
+
+def peaks(freqs, mag, windows):
+    out = []
+    for lo, hi in windows:
+        sel = (freqs >= lo) & (freqs <= hi)
+        i = np.flatnonzero(sel)[np.argmax(mag[sel])]
+        out.append((freqs[i], mag[i]))
+    return out
+
+
+@pytest.mark.parametrize("packing", [0.40, 0.80])
+def test_hb_and_cosim_peaks_agree_on_the_loaded_beam(packing):
+    """Envelope mode in the time domain, instantaneous c_eq(V, f) in hb: same peaks."""
+    case = default_case().with_options(packing_ratio=packing, backend="inprocess")
+    df = 4.0
+    freqs = np.arange(6.0, 85.0, df)             # holds modes 1 (~12 Hz) and 2 (~74 Hz)
+    params = [case.damper_parameters(i) for i in range(4)]
+    with DampingCurve("inprocess", params) as curve:
+        hb = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
+                              curve=curve)
+    td = stepped_sine(case, True, freqs)
+    assert not hb.unconverged and not td.unsettled
+    windows = [(6.0, 40.0), (40.0, 85.0)]
+    for point in range(6):
+        for (fh, ah), (ft, at) in zip(peaks(freqs, np.abs(hb.H[:, point]), windows),
+                                      peaks(freqs, np.abs(td.H[:, point]), windows)):
+            assert abs(fh - ft) <= df, f"P{point + 1}: peak at {fh} (hb) vs {ft} Hz (cosim)"
+            assert ah == pytest.approx(at, rel=2e-2), f"P{point + 1}: {ah} vs {at} at {fh} Hz"
