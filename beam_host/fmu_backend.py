@@ -19,9 +19,24 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFre
 
 from .dampers import STEP_OUTPUTS, DamperError
 
-__all__ = ["FmuBank"]
+__all__ = ["FmuBank", "logging_callbacks"]
 
 _ERROR = 3   # fmi2Error and worse
+
+
+def logging_callbacks(log: list):
+    """FMI 2.0 callbacks that append (status, instance, message) to ``log``.
+
+    Keep the returned object alive as long as the instances that use it.
+    """
+    def logger(env, name, status, category, message):
+        log.append((status, (name or b"").decode(), (message or b"").decode()))
+
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    return cb
 
 
 class FmuBank:
@@ -49,7 +64,7 @@ class FmuBank:
             raise DamperError(f"{fmu_path}: the FMU has no variable {', '.join(missing)}")
         self._inputs = [self._vr["velocity"], self._vr["frequency"]]
         self._outputs = [self._vr[n] for n in STEP_OUTPUTS]
-        self._callbacks = self._make_callbacks()
+        self._callbacks = logging_callbacks(self._log)
         try:
             self._unzipdir = extract(str(fmu_path))
             for j, params in enumerate(parameter_sets):
@@ -59,16 +74,6 @@ class FmuBank:
         except BaseException:
             self.close()
             raise
-
-    def _make_callbacks(self):
-        def logger(env, name, status, category, message):
-            self._log.append((status, (name or b"").decode(), (message or b"").decode()))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        return cb
 
     def _errors(self, name: str) -> str:
         lines = [m for s, n, m in self._log if s >= _ERROR and n == name]

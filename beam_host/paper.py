@@ -185,7 +185,8 @@ def _cosim_check(case: Case, out: Path, fmu_path, quick: bool) -> str:
     ax.plot(freqs, cos.loaded[:, 5], "o", label="stepped sine co-simulation (FMU, envelope V)")
     ax.set_xlabel("frequency [Hz]")
     ax.set_ylabel("|H| at P6 [(m/s²)/N]")
-    ax.set_title(f"Time domain vs frequency domain, loaded beam ({describe(case)})")
+    ax.set_title(f"Time domain vs frequency domain, loaded beam\n({describe(case)})",
+                 fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()

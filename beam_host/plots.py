@@ -30,10 +30,17 @@ def free_vibration_figure(path: Path, empty, loaded, title: str) -> Path:
         ax.set_title(f"P{i + 1}", fontsize=10)
         ax.set_ylabel("acceleration [m/s²]")
         ax.grid(alpha=0.3)
+        # scale to the response, not to the release transient of the stiff modes
+        later = empty.time > 0.05 * empty.time[-1]
+        top = max(np.max(np.abs(empty.acceleration[later, i])),
+                  np.max(np.abs(loaded.acceleration[later, i])))
+        if top > 0:
+            ax.set_ylim(-1.3 * top, 1.3 * top)
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=8, loc="upper right")
-    fig.suptitle(title)
+    fig.suptitle(title + "\n(axes scaled to the response after the first 5 % of the record)",
+                 fontsize=10)
     fig.tight_layout()
     save_figure(fig, path, dpi=110)
     plt.close(fig)

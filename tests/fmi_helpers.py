@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, \
-    fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, calloc, free
+from fmpy.fmi2 import FMU2Slave
+
+from beam_host.fmu_backend import logging_callbacks
 
 
 class Instance:
@@ -15,20 +16,12 @@ class Instance:
         self.md = md
         self.vr = {v.name: v.valueReference for v in md.modelVariables}
         self.types = {v.name: v.type for v in md.modelVariables}
-        self.log = []        # (status, category, message)
-
-        def logger(env, instance, status, category, message):
-            self.log.append((status, (category or b"").decode(), (message or b"").decode()))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._callbacks = cb           # keep the ctypes callbacks alive
+        self.log = []        # (status, instance name, message)
+        self._callbacks = logging_callbacks(self.log)     # kept alive with the instance
         self.slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
                                modelIdentifier=md.coSimulation.modelIdentifier,
                                instanceName=name)
-        self.slave.instantiate(callbacks=cb, loggingOn=True)
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
 
     def set(self, **values):
         for name, value in values.items():
