@@ -126,3 +126,23 @@ def test_binary_needs_loader_with_origin_runpath(fmu):
                          capture_output=True, text=True).stdout
     assert "[libnopd_python_loader.so]" in out, out
     assert "[$ORIGIN]" in out, out
+
+
+def test_without_a_c_compiler_the_plain_fmu_is_built_and_said(tmp_path):
+    """No cc/gcc on PATH: the plain pythonfmu FMU, a warning saying what it costs."""
+    from fmpy.validation import validate_fmu
+
+    root = Path(__file__).resolve().parents[1]
+    empty_bin = tmp_path / "bin"
+    empty_bin.mkdir()
+    env = {"PATH": str(empty_bin), "HOME": str(tmp_path)}
+    done = subprocess.run([sys.executable, str(root / "build_fmu.py"), "--out",
+                           str(tmp_path / "out")], capture_output=True, text=True, env=env,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "plain pythonfmu FMU" in done.stderr and "no C compiler" in done.stderr, done.stderr
+    assert "LD_PRELOAD" in done.stderr, "the warning must say what the plain FMU costs"
+    fmu = tmp_path / "out" / "ParticleDamper.fmu"
+    with zipfile.ZipFile(fmu) as zf:
+        assert "binaries/linux64/libnopd_python_loader.so" not in zf.namelist()
+    assert validate_fmu(str(fmu)) == []
