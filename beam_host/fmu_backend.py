@@ -15,7 +15,8 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, \
-    fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, calloc, free
+    fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, fmi2True, fmi2ValueReference, \
+    calloc, free
 
 from .dampers import STEP_OUTPUTS, DamperError
 
@@ -62,8 +63,12 @@ class FmuBank:
                    + STEP_OUTPUTS if n not in self._vr]
         if missing:
             raise DamperError(f"{fmu_path}: the FMU has no variable {', '.join(missing)}")
-        self._inputs = [self._vr["velocity"], self._vr["frequency"]]
-        self._outputs = [self._vr[n] for n in STEP_OUTPUTS]
+        # ctypes arrays built once: the per-step calls only fill and read them
+        n_out = len(STEP_OUTPUTS)
+        self._in_vr = (fmi2ValueReference * 2)(self._vr["velocity"], self._vr["frequency"])
+        self._in_val = (fmi2Real * 2)()
+        self._out_vr = (fmi2ValueReference * n_out)(*[self._vr[n] for n in STEP_OUTPUTS])
+        self._out_val = (fmi2Real * n_out)()
         self._callbacks = logging_callbacks(self._log)
         try:
             self._unzipdir = extract(str(fmu_path))
@@ -106,15 +111,21 @@ class FmuBank:
         self._live.append(slave)
 
     def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
+        """One doStep of every instance: set velocity and frequency, step, read."""
         out = np.empty((len(self._slaves), len(STEP_OUTPUTS)))
+        in_vr, in_val, out_vr, out_val = self._in_vr, self._in_val, self._out_vr, self._out_val
+        n_out = len(out_vr)
+        in_val[1] = frequency
         for j, slave in enumerate(self._slaves):
-            slave.setReal(self._inputs, [float(velocities[j]), float(frequency)])
+            in_val[0] = velocities[j]
+            slave.fmi2SetReal(slave.component, in_vr, 2, in_val)
             try:
-                slave.doStep(t, h)
+                slave.fmi2DoStep(slave.component, t, h, fmi2True)
             except FMICallException:
                 name = f"hole{j + 1}"
                 raise DamperError(f"{name}: {self._errors(name)}") from None
-            out[j] = slave.getReal(self._outputs)
+            slave.fmi2GetReal(slave.component, out_vr, n_out, out_val)
+            out[j] = out_val
         return out
 
     def energies(self) -> np.ndarray:

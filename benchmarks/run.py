@@ -1,0 +1,132 @@
+"""Speed measurements, side by side, one run each: ``python benchmarks/run.py``.
+
+(a) the same forced run with the ``fmu`` and the ``inprocess`` backend (the
+    cost of the FMU layer);
+(b) stepped-sine co-simulation vs harmonic balance on the same sweep: time
+    and largest peak difference;
+(c) how wall time grows with the number of holes, of steps and of
+    elements, with the fitted exponent of each (log-log slope).
+
+Prints a Markdown table (``--write FILE`` also writes it). These are
+measurements, not tests: nothing here asserts a time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from beam_host.case import Hole, default_case                # noqa: E402
+from beam_host.cosim import Master, assemble                 # noqa: E402
+from beam_host.dampers import open_bank                      # noqa: E402
+from beam_host.experiments import stepped_sine               # noqa: E402
+from beam_host.frf import compute_frf                        # noqa: E402
+from beam_host.harmonic import DampingCurve, harmonic_balance  # noqa: E402
+from damper_fmu.fmu_file import ensure_fmu                   # noqa: E402
+
+
+def forced_run(case, backend, duration, h=1e-4, f=30.0, fmu=None) -> float:
+    params = [case.damper_parameters(i) for i in range(len(case.holes))]
+    with open_bank(backend, params, f, fmu) as bank:
+        s = assemble(case, "loaded", bank.particle_masses)
+        master = Master(s, bank, "implicit")
+        start = time.perf_counter()
+        master.advance(int(round(duration / h)), h, s.force_vector(6), 1.0, f)
+        return time.perf_counter() - start
+
+
+def with_holes(case, n):
+    xs = np.linspace(0.90, 0.98, n) if n > 1 else [0.98]
+    return dataclasses.replace(case, holes=tuple(Hole(float(x), 0.008, 0.012) for x in xs))
+
+
+def with_elements(case, n):
+    return dataclasses.replace(case, beam=dataclasses.replace(case.beam, elements=n))
+
+
+def slope(xs, ts) -> float:
+    return float(np.polyfit(np.log(xs), np.log(ts), 1)[0])
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--write", type=Path, help="also write the table to this file")
+    parser.add_argument("--quick", action="store_true", help="shorter runs")
+    args = parser.parse_args(argv)
+    fmu = ensure_fmu(None)
+    case = default_case()
+    dur = 0.1 if args.quick else 0.5
+    rows = []
+
+    # (a) the FMU layer
+    t_in = forced_run(case, "inprocess", dur)
+    t_fmu = forced_run(case, "fmu", dur, fmu=fmu)
+    steps = int(round(dur / 1e-4))
+    rows.append(("(a) forced run, 4 holes, %d steps: fmu / inprocess" % steps,
+                 f"{t_fmu:.2f} s / {t_in:.2f} s", f"{t_fmu / t_in:.2f}×"))
+    rows.append(("(a) per step: fmu / inprocess",
+                 f"{1e6 * t_fmu / steps:.0f} µs / {1e6 * t_in / steps:.0f} µs", ""))
+
+    # (b) time domain vs frequency domain, same sweep
+    freqs = np.arange(9.0, 15.01, 1.0 if args.quick else 0.5)
+    start = time.perf_counter()
+    td = stepped_sine(case, True, freqs, fmu_path=fmu)
+    t_td = time.perf_counter() - start
+    params = [case.damper_parameters(i) for i in range(4)]
+    start = time.perf_counter()
+    with DampingCurve("fmu", params, fmu) as curve:
+        hb = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
+                              curve=curve)
+    t_hb = time.perf_counter() - start
+    peak_diff = abs(np.max(np.abs(td.H[:, 5])) / np.max(np.abs(hb.H[:, 5])) - 1)
+    rows.append((f"(b) loaded FRF {freqs[0]:g}–{freqs[-1]:g} Hz, {len(freqs)} frequencies, "
+                 "FMU: cosim / hb", f"{t_td:.1f} s / {t_hb:.3f} s", f"{t_td / t_hb:.0f}×"))
+    rows.append(("(b) tip peak, cosim vs hb", f"{100 * peak_diff:.3f} %", ""))
+    full = np.arange(1.0, 451.0, 1.0)
+    start = time.perf_counter()
+    compute_frf(case, full, "hb", fmu)
+    rows.append(("(b) hb, 1–450 Hz at 1 Hz, P1…P6, empty + loaded, FMU",
+                 f"{time.perf_counter() - start:.2f} s", ""))
+
+    # (c) scaling
+    holes = [1, 2, 4, 8]
+    t = [forced_run(with_holes(case, n), "inprocess", dur / 2) for n in holes]
+    rows.append(("(c) holes 1, 2, 4, 8 (inprocess)", ", ".join(f"{x:.2f}" for x in t) + " s",
+                 f"exponent {slope(holes, t):.2f}"))
+    t = [forced_run(with_holes(case, n), "fmu", dur / 2, fmu=fmu) for n in holes]
+    rows.append(("(c) holes 1, 2, 4, 8 (fmu)", ", ".join(f"{x:.2f}" for x in t) + " s",
+                 f"exponent {slope(holes, t):.2f}"))
+    durations = [dur / 4, dur / 2, dur]
+    t = [forced_run(case, "fmu", d, fmu=fmu) for d in durations]
+    n_steps = [int(round(d / 1e-4)) for d in durations]
+    rows.append((f"(c) steps {', '.join(map(str, n_steps))} (fmu)",
+                 ", ".join(f"{x:.2f}" for x in t) + " s", f"exponent {slope(n_steps, t):.2f}"))
+    elements = [20, 40, 80, 160]
+    t = [forced_run(with_elements(case, n), "inprocess", dur / 2) for n in elements]
+    rows.append(("(c) elements 20, 40, 80, 160 (inprocess)",
+                 ", ".join(f"{x:.2f}" for x in t) + " s", f"exponent {slope(elements, t):.2f}"))
+
+    machine = (f"{platform.machine()}, {os.cpu_count()} cores, Python "
+               f"{platform.python_version()}, numpy {np.__version__}")
+    lines = [f"Machine: {machine}.", "", "| measurement | wall time | ratio / exponent |",
+             "|---|---|---|"]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    table = "\n".join(lines)
+    print(table)
+    if args.write:
+        args.write.write_text(table + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
