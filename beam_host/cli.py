@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -187,9 +188,13 @@ def cmd_study(args) -> int:
         raise CaseError("--point", args.point, f"a point 1..{MEASUREMENT_POINTS}")
     if not 1 <= args.modes <= 6:
         raise CaseError("--modes", args.modes, "1..6")
+    if args.workers is None:
+        args.workers = min(os.cpu_count() or 1, len(values))
+    if args.workers < 1:
+        raise CaseError("--workers", args.workers, "an integer >= 1")
     with tqdm(total=len(values), desc=f"study {args.kind}", unit="value") as bar:
         rows, warnings = run_study(case, args.kind, values, args.point, args.modes,
-                                   fmu_path=args.fmu, progress=bar)
+                                   fmu_path=args.fmu, progress=bar, workers=args.workers)
     if not rows:
         raise CaseError("--values", args.values, "no value gave a hole that fits in the beam")
     write_study(args.out, args.kind, rows, case)
@@ -253,6 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--values", help="comma-separated values of the studied parameter")
     p.add_argument("--point", type=int, default=6, help="measurement point 1..6 (6)")
     p.add_argument("--modes", type=int, default=3, help="number of first modes (3)")
+    p.add_argument("--workers", type=int, help="processes for the values (default: one per "
+                   "core); results equal the serial run's")
     p.set_defaults(func=cmd_study)
     p = sub.add_parser("run", help="the paper's cases into --out with report.md")
     _common(p)

@@ -81,7 +81,7 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
     The fixed point starts from the previous frequency's hole velocity
     amplitudes (at the first frequency from ``initial``, else from the
     undamped beam's) and is relaxed (the relaxation halves whenever the
-    change grows); a frequency that does not converge to ``tol`` (relative
+    change grows or the update reverses direction); a frequency that does not converge to ``tol`` (relative
     change of c) within ``max_iterations`` is listed in ``unconverged``.
 
     The damper makes the problem nonlinear and, where the series are
@@ -119,16 +119,20 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
                 amp = w * np.abs(Pty)
             c = curve(amp, f)
             relax, last_change, count, done = 1.0, np.inf, 0, False
+            last_step = None
             while count < max_iterations:
                 count += 1
                 px, _ = hole_amplitudes(c)
                 amp = w * np.abs(px)
                 c_new = curve(amp, f)
-                change = np.max(np.abs(c_new - c)) / max(np.max(np.abs(c_new)), 1e-300)
-                if change > last_change:
+                step = c_new - c
+                change = np.max(np.abs(step)) / max(np.max(np.abs(c_new)), 1e-300)
+                # a growing or an oscillating update (the fixed-point map's slope
+                # near -1 at a heavily damped resonance) halves the relaxation
+                if change > last_change or (last_step is not None and step @ last_step < 0):
                     relax = max(relax / 2.0, 1.0 / 64.0)
-                last_change = change
-                c = c + relax * (c_new - c)
+                last_change, last_step = change, step
+                c = c + relax * step
                 if change < tol:
                     done = True
                     break

@@ -133,20 +133,49 @@ def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) 
     return rows
 
 
+def _study_value(case: Case, kind: str, value: float, point: int, modes: int, backend: str,
+                 fmu_path) -> tuple:
+    """(rows, warning) of one value: an independent job."""
+    variant, warning = study_case(case, kind, float(value))
+    if warning is not None:
+        return [], warning
+    return [dict(value=float(value), **r)
+            for r in mode_peaks(variant, point, modes, backend, fmu_path)], None
+
+
 def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
-              backend: str | None = None, fmu_path=None, progress=None, warn=None) -> tuple:
-    """(rows, warnings): one row per value and mode, in study.csv's columns."""
+              backend: str | None = None, fmu_path=None, progress=None, warn=None,
+              workers: int = 1) -> tuple:
+    """(rows, warnings): one row per value and mode, in study.csv's columns.
+
+    Each value is an independent job; with ``workers > 1`` they run in a
+    local process pool and are gathered in the order of ``values``, so the
+    result is the serial one.
+    """
+    backend = backend or case.backend
+    jobs = [(case, kind, float(v), point, modes, backend, fmu_path) for v in values]
+    if workers > 1 and len(jobs) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+            futures = [pool.submit(_study_value, *job) for job in jobs]
+            results = []
+            for future in futures:
+                results.append(future.result())
+                if progress is not None:
+                    progress.update(1)
+    else:
+        results = []
+        for job in jobs:
+            results.append(_study_value(*job))
+            if progress is not None:
+                progress.update(1)
     rows, warnings = [], []
-    for value in values:
-        variant, warning = study_case(case, kind, float(value))
+    for value_rows, warning in results:
+        rows += value_rows
         if warning is not None:
             warnings.append(warning)
             (warn or (lambda m: print(f"warning: {m}", file=sys.stderr)))(warning)
-        else:
-            for r in mode_peaks(variant, point, modes, backend or case.backend, fmu_path):
-                rows.append(dict(value=float(value), **r))
-        if progress is not None:
-            progress.update(1)
     return rows, warnings
 
 

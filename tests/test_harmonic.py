@@ -64,3 +64,15 @@ def test_hb_and_cosim_peaks_agree_on_the_loaded_beam(packing):
                                       peaks(freqs, np.abs(td.H[:, point]), windows)):
             assert abs(fh - ft) <= df, f"P{point + 1}: peak at {fh} (hb) vs {ft} Hz (cosim)"
             assert ah == pytest.approx(at, rel=2e-2), f"P{point + 1}: {ah} vs {at} at {fh} Hz"
+
+
+@pytest.mark.parametrize("packing", [0.35, 0.40, 0.90])
+def test_hb_converges_through_heavily_damped_peaks(packing):
+    """At 12 Hz (packing 0.4) plain Picard oscillates with slope ~ -0.97 and stalls."""
+    case = default_case().with_options(packing_ratio=packing)
+    params = [case.damper_parameters(i) for i in range(4)]
+    with DampingCurve("inprocess", params) as curve:
+        s = assemble(case, "loaded", curve.particle_masses)
+        for freqs in (np.arange(9.0, 15.01, 0.5), np.arange(1.0, 451.0, 1.0)):
+            r = harmonic_balance(s, freqs, 6, curve=curve)
+            assert r.unconverged == [], f"packing {packing}: no fixed point at {r.unconverged}"

@@ -86,3 +86,14 @@ def test_interrupted_run_leaves_no_report_and_no_truncated_file(tmp_path, fmu_pa
         with open(path) as fh:
             rows = list(csv.reader(fh))
         assert len(rows) > 1 and len({len(r) for r in rows}) == 1, f"{path} is truncated"
+
+
+def test_study_over_a_process_pool_equals_the_serial_run(tmp_path):
+    outs = {}
+    for workers in (1, 2):
+        out = tmp_path / f"w{workers}"
+        done = beam_host("study", "packing", "--values", "0.35,0.57,0.8", "--modes", "1",
+                         "--backend", "inprocess", "--workers", workers, "--out", out)
+        assert done.returncode == 0, done.stderr
+        outs[workers] = (out / "study.csv").read_text()
+    assert outs[1] == outs[2], "parallel study differs from the serial one"
