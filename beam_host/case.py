@@ -15,10 +15,12 @@ from pathlib import Path
 from damper_fmu.model import DamperParameters, ParameterError
 
 __all__ = ["CaseError", "Beam", "Hole", "PointMass", "Case", "load_case", "default_case",
-           "case_to_toml", "DEFAULT_CASE_TOML", "MEASUREMENT_POINTS"]
+           "case_to_toml", "DEFAULT_CASE_TOML", "MEASUREMENT_POINTS", "POINT_NAMES"]
 
 #: P1..P6 at x = L i / 6 (P6 is the tip).
 MEASUREMENT_POINTS = 6
+#: Their names, as the result files' columns use them.
+POINT_NAMES = tuple(f"P{i}" for i in range(1, MEASUREMENT_POINTS + 1))
 
 DEFAULT_CASE_TOML = """\
 # The paper's rig (Lei & Wu, section 3). Lengths m, masses kg, SI throughout.

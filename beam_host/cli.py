@@ -18,9 +18,9 @@ import numpy as np
 
 from damper_fmu.results import write_csv, write_json
 
-from .case import MEASUREMENT_POINTS, CaseError, case_to_toml, load_case
+from .case import MEASUREMENT_POINTS, POINT_NAMES as POINTS, CaseError, case_to_toml, \
+    load_case
 
-POINTS = [f"P{i}" for i in range(1, MEASUREMENT_POINTS + 1)]
 
 
 class UsageError(Exception):
@@ -113,7 +113,7 @@ def run_free(case, out: Path, duration: float, fmu_path=None) -> dict:
     f_loaded = loaded_first_frequency(case, loaded.particle_masses)
     f1e, ze = decay_fit(empty.time, empty.acceleration[:, 5], f_empty)
     f1l, zl = decay_fit(loaded.time, loaded.acceleration[:, 5], f_loaded)
-    header = ["time"] + POINTS
+    header = ["time", *POINTS]
     write_csv(out / "free_empty.csv", header, np.column_stack([empty.time, empty.acceleration]))
     write_csv(out / "free.csv", header, np.column_stack([loaded.time, loaded.acceleration]))
     free_vibration_figure(out / "free.png", empty, loaded,

@@ -18,7 +18,7 @@ import numpy as np
 from damper_fmu.results import write_csv, write_json
 
 from .beam import build_beam, natural_frequencies
-from .case import MEASUREMENT_POINTS, Case, CaseError
+from .case import POINT_NAMES as POINTS, Case, CaseError
 from .cosim import assemble
 from .experiments import particle_masses, resonance_peaks, stepped_sine
 from .harmonic import DampingCurve, harmonic_balance
@@ -26,7 +26,6 @@ from .harmonic import DampingCurve, harmonic_balance
 __all__ = ["FrfResult", "compute_frf", "write_frf", "sweep_frequencies", "METHODS"]
 
 METHODS = ("cosim", "hb")
-POINTS = [f"P{i}" for i in range(1, MEASUREMENT_POINTS + 1)]
 
 
 def sweep_frequencies(fmin: float, fmax: float, df: float) -> np.ndarray:
