@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
 from pathlib import Path
 
@@ -37,6 +36,14 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmu", type=Path, help="the damper FMU (default: dist/ParticleDamper.fmu, "
                    "built on first use)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory")
+
+
+def _parallel(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--workers", type=int, help="local processes for the independent jobs "
+                   "(default: one per core); results equal the serial run's")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the jobs on a dask.distributed cluster (tcp://host:port); the "
+                   "FMU travels to the workers as bytes")
 
 
 def effective_case(args):
@@ -101,11 +108,10 @@ def _describe(case) -> str:
             f"{case.backend}/{case.coupling}, h={case.step:g} s")
 
 
-def run_free(case, out: Path, duration: float, fmu_path=None) -> dict:
-    """Free vibration, empty and loaded: the files of ``free``; returns the summary."""
+def compute_free(case, duration: float, fmu_path=None) -> tuple:
+    """Free vibration, empty and loaded: (empty, loaded, summary); writes nothing."""
     from .beam import build_beam, natural_frequencies
-    from .experiments import TIP_DEFLECTION, decay_fit, free_vibration, loaded_first_frequency
-    from .plots import free_vibration_figure
+    from .experiments import decay_fit, free_vibration, loaded_first_frequency
 
     empty = free_vibration(case, False, duration)
     loaded = free_vibration(case, True, duration, fmu_path=fmu_path)
@@ -113,12 +119,6 @@ def run_free(case, out: Path, duration: float, fmu_path=None) -> dict:
     f_loaded = loaded_first_frequency(case, loaded.particle_masses)
     f1e, ze = decay_fit(empty.time, empty.acceleration[:, 5], f_empty)
     f1l, zl = decay_fit(loaded.time, loaded.acceleration[:, 5], f_loaded)
-    header = ["time", *POINTS]
-    write_csv(out / "free_empty.csv", header, np.column_stack([empty.time, empty.acceleration]))
-    write_csv(out / "free.csv", header, np.column_stack([loaded.time, loaded.acceleration]))
-    free_vibration_figure(out / "free.png", empty, loaded,
-                          f"Free vibration from {1000 * TIP_DEFLECTION:g} mm tip deflection "
-                          f"({_describe(case)})")
     summary = {
         "f1_empty": f1e, "f1_loaded": f1l, "zeta_empty": ze, "zeta_loaded": zl,
         "f1_modes_empty": f_empty, "f1_modes_loaded": f_loaded,
@@ -128,15 +128,29 @@ def run_free(case, out: Path, duration: float, fmu_path=None) -> dict:
                    "damper_dissipation": float(np.sum(loaded.damper_energy))},
         "case": _describe(case),
     }
+    return empty, loaded, summary
+
+
+def write_free(out: Path, case, empty, loaded, summary: dict) -> None:
+    """The files of ``free``: free.csv, free_empty.csv, free.png, summary.json."""
+    from .experiments import TIP_DEFLECTION
+    from .plots import free_vibration_figure
+
+    header = ["time", *POINTS]
+    write_csv(out / "free_empty.csv", header, np.column_stack([empty.time, empty.acceleration]))
+    write_csv(out / "free.csv", header, np.column_stack([loaded.time, loaded.acceleration]))
+    free_vibration_figure(out / "free.png", empty, loaded,
+                          f"Free vibration from {1000 * TIP_DEFLECTION:g} mm tip deflection "
+                          f"({_describe(case)})")
     write_json(out / "summary.json", summary)
-    return summary
 
 
 def cmd_free(args) -> int:
     case = effective_case(args)
     if not (math.isfinite(args.duration) and 0 < args.duration <= 100):
         raise CaseError("--duration", args.duration, "0 < duration <= 100 [s]")
-    s = run_free(case, args.out, args.duration, args.fmu)
+    empty, loaded, s = compute_free(case, args.duration, args.fmu)
+    write_free(args.out, case, empty, loaded, s)
     print(f"f1 empty {s['f1_empty']:.4f} Hz, zeta {s['zeta_empty']:.5f}; loaded "
           f"{s['f1_loaded']:.4f} Hz, zeta {s['zeta_loaded']:.5f}")
     print(f"wrote {args.out / 'free.csv'}, {args.out / 'free_empty.csv'}, "
@@ -188,13 +202,10 @@ def cmd_study(args) -> int:
         raise CaseError("--point", args.point, f"a point 1..{MEASUREMENT_POINTS}")
     if not 1 <= args.modes <= 6:
         raise CaseError("--modes", args.modes, "1..6")
-    if args.workers is None:
-        args.workers = min(os.cpu_count() or 1, len(values))
-    if args.workers < 1:
-        raise CaseError("--workers", args.workers, "an integer >= 1")
-    with tqdm(total=len(values), desc=f"study {args.kind}", unit="value") as bar:
+    with _jobs(args, len(values)) as jobs, \
+            tqdm(total=len(values), desc=f"study {args.kind}", unit="value") as bar:
         rows, warnings = run_study(case, args.kind, values, args.point, args.modes,
-                                   fmu_path=args.fmu, progress=bar, workers=args.workers)
+                                   fmu_path=args.fmu, progress=bar, jobs=jobs)
     if not rows:
         raise CaseError("--values", args.values, "no value gave a hole that fits in the beam")
     write_study(args.out, args.kind, rows, case)
@@ -217,11 +228,22 @@ def write_study(out, kind, rows, case):
                  f"({case.particle_set}, harmonic balance)")
 
 
+def _jobs(args, count: int):
+    """Where the command's independent jobs run (--workers, --scheduler)."""
+    from .parallel import Jobs, default_workers
+
+    workers = default_workers(count) if args.workers is None else args.workers
+    if workers < 1:
+        raise CaseError("--workers", args.workers, "an integer >= 1")
+    return Jobs(workers, args.scheduler)
+
+
 def cmd_run(args) -> int:
     from .paper import run_paper
 
     case = effective_case(args)
-    report = run_paper(case, args.out, args.fmu, quick=args.quick)
+    with _jobs(args, 15) as jobs:
+        report = run_paper(case, args.out, args.fmu, quick=args.quick, jobs=jobs)
     print(f"results in {args.out}/ ; report: {report}")
     return 0
 
@@ -258,13 +280,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--values", help="comma-separated values of the studied parameter")
     p.add_argument("--point", type=int, default=6, help="measurement point 1..6 (6)")
     p.add_argument("--modes", type=int, default=3, help="number of first modes (3)")
-    p.add_argument("--workers", type=int, help="processes for the values (default: one per "
-                   "core); results equal the serial run's")
+    _parallel(p)
     p.set_defaults(func=cmd_study)
     p = sub.add_parser("run", help="the paper's cases into --out with report.md")
     _common(p)
     p.add_argument("--quick", action="store_true",
                    help="shorter runs and coarser sweeps (a smoke test of the job)")
+    _parallel(p)
     p.set_defaults(func=cmd_run)
     return parser
 

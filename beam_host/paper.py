@@ -39,28 +39,72 @@ def _progress(message: str) -> None:
     print(message, flush=True)
 
 
-def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False) -> Path:
-    """Run the paper's set into ``out``; return the report's path."""
-    from .cli import run_free, write_study
+def _job(kind: str, case: Case, arg, fmu):
+    """One independent piece of the main job; returns data, writes nothing."""
+    from .cli import compute_free
+
+    if kind == "free":
+        return compute_free(case, arg, fmu)
+    if kind == "frf":
+        return compute_frf(case, arg, "hb", fmu)
+    if kind == "check":
+        return compute_frf(case, arg, "cosim", fmu), compute_frf(case, arg, "hb", fmu)
+    if kind == "study":
+        name, values, modes = arg
+        return run_study(case, name, values, point=6, modes=modes, fmu_path=fmu,
+                         warn=lambda m: None)
+    raise ValueError(kind)
+
+
+def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False, jobs=None) -> Path:
+    """Run the paper's set into ``out``; return the report's path.
+
+    The pieces are independent jobs, run where ``jobs`` says
+    (:class:`beam_host.parallel.Jobs`, default serial); the files and the
+    report are written here, in a fixed order.
+    """
+    from .cli import write_free, write_study
+    from .parallel import Jobs
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     report_path = out / "report.md"
     report_path.unlink(missing_ok=True)
     start = time.perf_counter()
-    sections = []
+    runner = jobs or Jobs()
+    fmu = runner.fmu(fmu_path) if case.backend == "fmu" else fmu_path
     duration = 0.5 if quick else 2.0
     freqs = sweep_frequencies(1.0, 450.0, 10.0 if quick else 1.0)
     tungsten = case.with_options(particle_set="tungsten") \
         if "tungsten" in case.particle_sets else case
+    frf_sets = [("P6", tungsten.with_options(packing_ratio=a, excite_point=6), a, "tungsten")
+                for a in FRF_PACKINGS]
+    frf_sets += [("P5", tungsten.with_options(packing_ratio=a, excite_point=5), a, "tungsten")
+                 for a in P5_PACKINGS]
+    if "steel" in case.particle_sets:
+        frf_sets += [("P6", case.with_options(particle_set="steel", packing_ratio=a,
+                                              excite_point=6), a, "steel")
+                     for a in STEEL_PACKINGS]
+    check_case = tungsten.with_options(packing_ratio=0.4)
+    check_freqs = np.arange(10.0, 14.01, 1.0) if quick else np.arange(9.0, 15.01, 0.5)
+    kinds = ("packing", "density", "aspect")
+    job_list = [("free", tungsten.with_options(packing_ratio=a), duration, fmu)
+                for a in FREE_PACKINGS]
+    job_list += [("frf", c, freqs, fmu) for _, c, _, _ in frf_sets]
+    job_list += [("check", check_case, check_freqs, fmu)]
+    job_list += [("study", tungsten, (k, DEFAULT_VALUES[k][1::2] if quick else
+                                      DEFAULT_VALUES[k], 2 if quick else 3), fmu)
+                 for k in kinds]
+    _progress(f"{len(job_list)} jobs ({'dask ' + runner.scheduler if runner.scheduler else f'{runner.workers} process(es)'})")
+    results = iter(runner.map(_job, job_list))
+    sections = []
 
     # -- free vibration (Fig. 3)
     rows = []
     for a in FREE_PACKINGS:
-        _progress(f"free vibration, packing {a:g}")
-        c = tungsten.with_options(packing_ratio=a)
+        empty, loaded, s = next(results)
         folder = out / f"free_{_tag(a)}"
-        s = run_free(c, folder, duration, fmu_path)
+        write_free(folder, tungsten.with_options(packing_ratio=a), empty, loaded, s)
         rows.append((a, s, folder))
     text = ["## Free vibration (paper Fig. 3)", "",
             f"Release from a 5 mm static tip deflection, {duration:g} s, accelerations at "
@@ -83,28 +127,19 @@ def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False) -> Path
     sections.append("\n".join(text))
 
     # -- FRFs by harmonic balance (Figs. 6-10)
-    frf_sets = [("P6", tungsten.with_options(packing_ratio=a, excite_point=6), a, "tungsten")
-                for a in FRF_PACKINGS]
-    frf_sets += [("P5", tungsten.with_options(packing_ratio=a, excite_point=5), a, "tungsten")
-                 for a in P5_PACKINGS]
-    if "steel" in case.particle_sets:
-        frf_sets += [("P6", case.with_options(particle_set="steel", packing_ratio=a,
-                                              excite_point=6), a, "steel")
-                     for a in STEEL_PACKINGS]
     text = ["## Frequency response (paper Figs. 6–10)", "",
             "Inertance |H| = |A|/F0 at P1…P6 by harmonic balance (c_eq(V, f) from the damper "
             f"FMU in instantaneous mode, V iterated to a fixed point), {freqs[0]:g}–"
             f"{freqs[-1]:g} Hz in steps of {freqs[1] - freqs[0]:g} Hz. Figs. 6–8 of the paper "
             "are the panels P6, P4 and P5 of the P6-excited sets; Fig. 9 the P5-excited "
             "ones; Fig. 10 the steel set. Peak drops Δa (eq 23) and Δa/m_p (eq 24) of the "
-            "first three modes at P4, P5, P6:", "",
+            "first three modes at P4, P5, P6, on the sweep's grid:", "",
             "| set | excited | packing | m_p [g] | mode | Δa at P4 | Δa at P5 | Δa at P6 | "
             "Δa/m_p at P6 [1/(N·s²)] |", "|---|---|---|---|---|---|---|---|---|"]
     figures = []
     for where, c, a, name in frf_sets:
-        _progress(f"FRF {name}, excited at {where}, packing {a:g}")
+        res = next(results)
         folder = out / f"frf_{name}_{where.lower()}_{_tag(a)}"
-        res = compute_frf(c, freqs, "hb", fmu_path)
         write_frf(folder, res)
         for mode in (1, 2, 3):
             pk = {p["point"]: p for p in res.peaks if p["mode"] == mode}
@@ -119,9 +154,8 @@ def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False) -> Path
     sections.append("\n".join(text + [""] + figures))
 
     # -- time domain against frequency domain
-    _progress("stepped-sine co-simulation check around mode 1")
-    sections.append(_cosim_check(tungsten.with_options(packing_ratio=0.4), out, fmu_path,
-                                 quick))
+    cos, hb = next(results)
+    sections.append(_cosim_check(check_case, out, cos, hb))
 
     # -- studies (Figs. 11-13)
     text = ["## Parameter studies (paper Figs. 11–13)", "",
@@ -129,14 +163,10 @@ def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False) -> Path
             "(a_p), each refined to its maximum; harmonic balance followed upward from "
             "below the resonance, as a stepped sine does.", ""]
     study_rows = {}
-    for kind in ("packing", "density", "aspect"):
-        _progress(f"study {kind}")
-        values = DEFAULT_VALUES[kind]
-        if quick:
-            values = values[1::2]
-        rows_k, warnings = run_study(tungsten, kind, values, point=6,
-                                     modes=2 if quick else 3, fmu_path=fmu_path,
-                                     warn=lambda m: _progress(f"warning: {m}"))
+    for kind in kinds:
+        rows_k, warnings = next(results)
+        for w in warnings:
+            _progress(f"warning: {w}")
         study_rows[kind] = rows_k
         folder = out / f"study_{kind}"
         write_study(folder, kind, rows_k, tungsten)
@@ -167,13 +197,11 @@ def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False) -> Path
     return report_path
 
 
-def _cosim_check(case: Case, out: Path, fmu_path, quick: bool) -> str:
-    """Stepped sine through the FMU vs harmonic balance around the first mode."""
+def _cosim_check(case: Case, out: Path, cos, hb) -> str:
+    """Files and report text of the stepped sine (FMU) vs harmonic balance check."""
     from .plots import _pyplot
 
-    freqs = np.arange(10.0, 14.01, 1.0) if quick else np.arange(9.0, 15.01, 0.5)
-    cos = compute_frf(case, freqs, "cosim", fmu_path)
-    hb = compute_frf(case, freqs, "hb", fmu_path)
+    freqs = cos.frequency
     folder = out / "cosim_check"
     header = ["frequency", "cosim_P6", "hb_P6"]
     write_csv(folder / "cosim_check.csv", header,

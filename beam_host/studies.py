@@ -145,31 +145,20 @@ def _study_value(case: Case, kind: str, value: float, point: int, modes: int, ba
 
 def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
               backend: str | None = None, fmu_path=None, progress=None, warn=None,
-              workers: int = 1) -> tuple:
+              jobs=None) -> tuple:
     """(rows, warnings): one row per value and mode, in study.csv's columns.
 
-    Each value is an independent job; with ``workers > 1`` they run in a
-    local process pool and are gathered in the order of ``values``, so the
-    result is the serial one.
+    Each value is an independent job, run where ``jobs``
+    (:class:`beam_host.parallel.Jobs`, default serial) says; the results are
+    gathered in the order of ``values``, so they equal the serial ones.
     """
-    backend = backend or case.backend
-    jobs = [(case, kind, float(v), point, modes, backend, fmu_path) for v in values]
-    if workers > 1 and len(jobs) > 1:
-        from concurrent.futures import ProcessPoolExecutor
+    from .parallel import Jobs
 
-        with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
-            futures = [pool.submit(_study_value, *job) for job in jobs]
-            results = []
-            for future in futures:
-                results.append(future.result())
-                if progress is not None:
-                    progress.update(1)
-    else:
-        results = []
-        for job in jobs:
-            results.append(_study_value(*job))
-            if progress is not None:
-                progress.update(1)
+    backend = backend or case.backend
+    runner = jobs or Jobs()
+    fmu = runner.fmu(fmu_path) if backend == "fmu" else None
+    results = runner.map(_study_value, [(case, kind, float(v), point, modes, backend, fmu)
+                                        for v in values], progress)
     rows, warnings = [], []
     for value_rows, warning in results:
         rows += value_rows

@@ -2,15 +2,42 @@
 
 from __future__ import annotations
 
+import hashlib
 import sys
+import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_FMU = ROOT / "dist" / "ParticleDamper.fmu"
 
 
-def ensure_fmu(path: Path | None = None) -> Path:
-    """The FMU at ``path``; the default one (``dist/``) is built if missing.
+@dataclass(frozen=True)
+class FmuBlob:
+    """The FMU as bytes, for jobs on other machines; :meth:`path` writes it once."""
+
+    data: bytes
+    name: str = "ParticleDamper.fmu"
+
+    @classmethod
+    def from_path(cls, path) -> "FmuBlob":
+        path = Path(path)
+        return cls(path.read_bytes(), path.name)
+
+    def path(self) -> Path:
+        digest = hashlib.sha256(self.data).hexdigest()[:16]
+        target = Path(tempfile.gettempdir()) / f"nopd-fmu-{digest}" / self.name
+        if not target.is_file():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            partial = target.with_suffix(".partial")
+            partial.write_bytes(self.data)
+            partial.replace(target)
+        return target
+
+
+def ensure_fmu(path=None) -> Path:
+    """The FMU at ``path`` (or of an :class:`FmuBlob`); the default one
+    (``dist/``) is built if missing.
 
     Raises
     ------
@@ -19,6 +46,8 @@ def ensure_fmu(path: Path | None = None) -> Path:
     RuntimeError
         If the default FMU cannot be built.
     """
+    if isinstance(path, FmuBlob):
+        return path.path()
     if path is not None:
         path = Path(path)
         if not path.is_file():
