@@ -297,10 +297,15 @@ def main(argv=None) -> int:
     from .cosim import CouplingUnstable
     from .dampers import DamperError
 
+    from threadpoolctl import threadpool_limits
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return args.func(args)
+        # the matrices are small (a few hundred unknowns): one BLAS thread is
+        # faster, and gives the same digits as the jobs of beam_host.parallel
+        with threadpool_limits(limits=1):
+            return args.func(args)
     except (CaseError, DamperError, ParameterError, FileNotFoundError) as err:
         print(f"python -m beam_host {args.command}: error: {err}", file=sys.stderr)
         return 2

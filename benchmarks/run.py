@@ -8,7 +8,8 @@
     elements, with the fitted exponent of each (log-log slope).
 
 Prints a Markdown table (``--write FILE`` also writes it). These are
-measurements, not tests: nothing here asserts a time.
+measurements, not tests: nothing here asserts a time. Like the CLI, it runs
+with one BLAS thread.
 """
 
 from __future__ import annotations
@@ -67,6 +68,10 @@ def main(argv=None) -> int:
     case = default_case()
     dur = 0.1 if args.quick else 0.5
     rows = []
+
+    # warm-up, not timed: lazy imports, first factorisations, FMU extraction
+    forced_run(case, "inprocess", 0.01)
+    forced_run(case, "fmu", 0.01, fmu=fmu)
 
     # (a) the FMU layer
     t_in = forced_run(case, "inprocess", dur)
@@ -129,4 +134,7 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):      # as the CLI runs
+        sys.exit(main())
