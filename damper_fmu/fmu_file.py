@@ -28,10 +28,10 @@ class FmuBlob:
         digest = hashlib.sha256(self.data).hexdigest()[:16]
         target = Path(tempfile.gettempdir()) / f"nopd-fmu-{digest}" / self.name
         if not target.is_file():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            partial = target.with_suffix(".partial")
-            partial.write_bytes(self.data)
-            partial.replace(target)
+            from .results import atomic_path
+
+            with atomic_path(target) as tmp:      # workers on one machine may race here
+                tmp.write_bytes(self.data)
         return target
 
 
