@@ -138,13 +138,15 @@ def decay_fit(time, signal, f_guess: float) -> tuple:
 class SteppedSine:
     """Inertance FRF at P1..P6: ``frequency`` (k,), ``H`` (k, 6) complex [(m/s2)/N].
 
-    ``hole_velocity`` (k, holes): complex velocity amplitude of each hole [m/s].
+    ``hole_velocity`` (k, holes): complex velocity amplitude of each hole [m/s];
+    ``particle_masses`` (holes,): m_p as the dampers report it (zeros when empty).
     """
 
     frequency: np.ndarray
     H: np.ndarray
     hole_velocity: np.ndarray
     periods: np.ndarray
+    particle_masses: np.ndarray
     unsettled: list = field(default_factory=list)
 
 
@@ -188,11 +190,13 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
     periods = np.zeros(len(freqs), dtype=int)
     unsettled = []
     bank = None
+    masses = np.zeros(len(case.holes))
     try:
         if loaded:
             params = [case.damper_parameters(i) for i in range(len(case.holes))]
             bank = open_bank(backend, params, float(freqs[0]), fmu_path)
-            structure = assemble(case, "loaded", bank.particle_masses.copy())
+            masses = bank.particle_masses.copy()
+            structure = assemble(case, "loaded", masses)
         else:
             structure = assemble(case, "empty")
         master = Master(structure, bank, coupling)
@@ -233,7 +237,7 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
     finally:
         if bank is not None:
             bank.close()
-    return SteppedSine(freqs, H, V, periods, unsettled)
+    return SteppedSine(freqs, H, V, periods, masses, unsettled)
 
 
 def direct_frf(structure, frequencies, excite: int, extra_damping=None) -> np.ndarray:

@@ -20,7 +20,7 @@ from damper_fmu.results import write_csv, write_json
 from .beam import build_beam, natural_frequencies
 from .case import POINT_NAMES as POINTS, Case, CaseError
 from .cosim import assemble
-from .experiments import particle_masses, resonance_peaks, stepped_sine
+from .experiments import resonance_peaks, stepped_sine
 from .harmonic import DampingCurve, harmonic_balance
 
 __all__ = ["FrfResult", "compute_frf", "write_frf", "sweep_frequencies", "METHODS"]
@@ -60,7 +60,7 @@ def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None) ->
     if method == "cosim":
         empty = stepped_sine(case, False, freqs, progress=progress)
         loaded = stepped_sine(case, True, freqs, fmu_path=fmu_path, progress=progress)
-        masses = particle_masses(case, case.backend, fmu_path)
+        masses = loaded.particle_masses
         H_e, H_l = empty.H, loaded.H
         notes["unsettled_loaded"] = loaded.unsettled
         if loaded.unsettled:
