@@ -129,7 +129,7 @@ class Master:
         self.t = 0.0
         self.structural_dissipation = 0.0
         self.external_work = 0.0
-        self._integrators = {}
+        self._nm = None                        # integrator of the current step size
         H = structure.holes
         self._P = np.hstack([H, H]) if split else H
 
@@ -143,12 +143,10 @@ class Master:
         self.t = t
 
     def _integrator(self, h: float) -> Newmark:
-        nm = self._integrators.get(h)
-        if nm is None:
+        if self._nm is None or self._nm.h != h:
             P = self._P if self.bank is not None and self.coupling != "explicit" else None
-            nm = Newmark(self.s.beam.M, self.s.C0, self.s.beam.K, h, P, self.rho_inf)
-            self._integrators = {h: nm}        # one step size at a time
-        return nm
+            self._nm = Newmark(self.s.beam.M, self.s.C0, self.s.beam.K, h, P, self.rho_inf)
+        return self._nm
 
     def _coefficients(self, out) -> np.ndarray:
         return np.concatenate([out[:, 2], out[:, 3]]) if self.split else out[:, 2] + out[:, 3]

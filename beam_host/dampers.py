@@ -33,25 +33,25 @@ class InProcessBank:
         except ParameterError as err:
             raise DamperError(str(err)) from None
         self.particle_masses = np.array([c.particle_mass for c in self.cores])
-        self._out = np.zeros((len(self.cores), len(STEP_OUTPUTS)))
+
+    @staticmethod
+    def _row(o) -> tuple:
+        return o.force_bottom, o.force_lateral, o.damping_bottom, o.damping_lateral
 
     def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
-        out = self._out
+        rows = []
         for j, core in enumerate(self.cores):
             try:
-                o = core.step(t, h, float(velocities[j]), frequency)
+                rows.append(self._row(core.step(t, h, float(velocities[j]), frequency)))
             except StepRejected as err:
                 raise DamperError(f"hole {j + 1}: {err}") from None
-            out[j] = (o.force_bottom, o.force_lateral, o.damping_bottom, o.damping_lateral)
-        return out.copy()
+        return np.array(rows).reshape(len(self.cores), len(STEP_OUTPUTS))
 
     def trial(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
         """Like :meth:`step` without changing any state (monolithic iterations)."""
-        rows = []
-        for j, core in enumerate(self.cores):
-            o = core.trial(t, h, float(velocities[j]), frequency)
-            rows.append((o.force_bottom, o.force_lateral, o.damping_bottom, o.damping_lateral))
-        return np.array(rows)
+        return np.array([self._row(core.trial(t, h, float(velocities[j]), frequency))
+                         for j, core in enumerate(self.cores)]
+                        ).reshape(len(self.cores), len(STEP_OUTPUTS))
 
     def energies(self) -> np.ndarray:
         return np.array([c.outputs.energy for c in self.cores])

@@ -182,7 +182,7 @@ def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False, jobs=No
                  f"*Study of {kind}, {describe(tungsten)}. Data: "
                  f"[{folder.name}/study.csv]({folder.name}/study.csv).*", ""]
     sections.append("\n".join(text))
-    sections.append(_findings(study_rows, tungsten, fmu_path))
+    sections.append(_findings(study_rows, tungsten))
 
     elapsed = time.perf_counter() - start
     head = ["# NOPD particle damping: the paper's cases", "",
@@ -238,7 +238,7 @@ def _trend(rows, mode=1):
         [r["delta_a_per_mass"] for r in sel], sel
 
 
-def validity_at_peak(case: Case, row: dict, fmu_path=None) -> dict:
+def validity_at_peak(case: Case, row: dict) -> dict:
     """Series parameters, clamping and eta_bed of hole 4 (the tip's) at a mode-1 peak."""
     params = [case.damper_parameters(i) for i in range(len(case.holes))]
     with DampingCurve("inprocess", params) as curve:
@@ -255,7 +255,7 @@ def validity_at_peak(case: Case, row: dict, fmu_path=None) -> dict:
                 eta_bed=ev.total / (mp * 2 * math.pi * f), valid=ev.in_validity)
 
 
-def _findings(study_rows: dict, case: Case, fmu_path) -> str:
+def _findings(study_rows: dict, case: Case) -> str:
     text = ["## The paper's findings against the model", "",
             "| finding (paper section 4) | model, mode 1 at P6 | reproduced? |",
             "|---|---|---|"]
@@ -283,7 +283,7 @@ def _findings(study_rows: dict, case: Case, fmu_path) -> str:
              "|---|---|---|---|---|---|---|"]
     for row in sorted((r for r in study_rows["packing"] if r["mode"] == 1),
                       key=lambda r: r["value"]):
-        v = validity_at_peak(case.with_options(packing_ratio=row["value"]), row, fmu_path)
+        v = validity_at_peak(case.with_options(packing_ratio=row["value"]), row)
         text.append(f"| {row['value']:g} | {v['V']:.4f} | {v['x_c']:.3f} | {v['x_f']:.3f} | "
                     f"{'yes' if v['clamped'] else 'no'} | {v['eta_bed']:.2f} | "
                     f"{'yes' if row['value'] > RANDOM_CLOSE_PACKING else 'no'} |")
