@@ -169,13 +169,17 @@ def cmd_frf(args) -> int:
             raise CaseError("--excite", args.excite, f"a point 1..{MEASUREMENT_POINTS}")
         case = case.with_options(excite_point=args.excite)
     freqs = sweep_frequencies(args.fmin, args.fmax, args.df)
-    from .frf import METHODS
+    from .frf import DWELLS, METHODS
 
     if args.method not in METHODS:
         raise CaseError("--method", args.method, f"one of {', '.join(METHODS)}")
+    if args.dwell not in DWELLS:
+        raise CaseError("--dwell", args.dwell, f"one of {', '.join(DWELLS)}")
     desc = "stepped sine" if args.method == "cosim" else "harmonic balance"
-    with tqdm(total=2 * len(freqs), desc=desc, unit="freq") as bar:
-        result = compute_frf(case, freqs, args.method, args.fmu, progress=bar)
+    # the seeded stepped sine's pieces are jobs; about three per worker
+    with _jobs(args, 6) as jobs, tqdm(total=2 * len(freqs), desc=desc, unit="freq") as bar:
+        result = compute_frf(case, freqs, args.method, args.fmu, progress=bar, jobs=jobs,
+                             dwell=args.dwell)
     paths = write_frf(args.out, result)
     print("wrote " + ", ".join(map(str, paths)))
     return 0
@@ -273,6 +277,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--df", type=float, default=1.0, help="frequency step [Hz] (1)")
     p.add_argument("--method", default="cosim",
                    help="cosim (stepped sine, time domain) | hb (harmonic balance)")
+    p.add_argument("--dwell", default="seeded",
+                   help="the stepped sine's start at each frequency: seeded (on its predicted "
+                   "steady state, frequencies independent and run in parallel) | continue "
+                   "(from the previous frequency's state, as the rig; serial)")
+    _parallel(p)
     p.set_defaults(func=cmd_frf)
     p = sub.add_parser("study", help="parameter study (paper Figs. 11-13), harmonic balance")
     p.add_argument("kind", help="packing | density | aspect")

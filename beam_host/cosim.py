@@ -29,7 +29,7 @@ import scipy.linalg
 
 from .beam import BeamModel, build_beam, structural_damping
 from .case import Case
-from .newmark import Newmark
+from .newmark import Newmark, steady_state_symbols
 
 __all__ = ["Structure", "assemble", "CouplingUnstable", "Master", "Segment"]
 
@@ -129,6 +129,9 @@ class Master:
         self.t = 0.0
         self.structural_dissipation = 0.0
         self.external_work = 0.0
+        #: keep the structural dissipation and the external work (two matrix-
+        #: vector products per step); when False they become NaN
+        self.track_energy = True
         self._nm = None                        # integrator of the current step size
         H = structure.holes
         self._P = np.hstack([H, H]) if split else H
@@ -191,6 +194,10 @@ class Master:
         # passive dampers: the beam never holds more than it had plus the work put in
         budget = s.energy(u, v)
         damper_work = 0.0           # work of the dampers on the beam over the check window
+        check = self.coupling == "explicit" and bank is not None
+        track = self.track_energy
+        if not track:
+            self.structural_dissipation = self.external_work = math.nan
         for k in range(n):
             t = t0 + k * h
             t_next = t0 + (k + 1) * h
@@ -208,16 +215,18 @@ class Master:
                     u1, v1, a1 = nm.step(u, v, a, F, self._coefficients(out), F_prev)
                 else:
                     u1, v1, a1 = self._monolithic_step(nm, u, v, a, F, F_prev, t, h, f_in)
-            vm = 0.5 * (v + v1)
-            self.structural_dissipation += h * float(vm @ C0 @ vm)
-            work = float((u1 - u) @ (0.5 * (F + F_prev)))
-            self.external_work += work
-            budget += abs(work)
+            if track:
+                vm = 0.5 * (v + v1)
+                self.structural_dissipation += h * float(vm @ C0 @ vm)
+            if track or check:
+                work = float((u1 - u) @ (0.5 * (F + F_prev)))
+                self.external_work += work
+                budget += abs(work)
             F_prev = F
             u, v, a = u1, v1, a1
             if record:
                 acc[k + 1], disp[k + 1], hv[k + 1] = s.points.T @ a, s.points.T @ u, H.T @ v
-            if self.coupling == "explicit" and bank is not None and (k % 20 == 19 or k == n - 1):
+            if check and (k % 20 == 19 or k == n - 1):
                 # passive dampers can only take energy out: growth beyond the budget,
                 # or net positive damper work over a window, is the ZOH's instability
                 energy = s.energy(u, v)
@@ -234,33 +243,33 @@ class Master:
             return Segment(times, acc, disp, hv)
         return None
 
+    def set_harmonic(self, X, s_v: complex, s_a: complex, t: float = 0.0) -> None:
+        """Set the state of the harmonic motion u_n = Re(X z^n) at its phase origin t.
+
+        ``s_v`` and ``s_a`` are the velocity and acceleration symbols of the
+        motion (:func:`beam_host.newmark.steady_state_symbols`).
+        """
+        X = np.asarray(X, dtype=complex)
+        self.u, self.v, self.a = X.real.copy(), (s_v * X).real, (s_a * X).real
+        self.t = t
+
     def periodic_state(self, n: int, h: float, load, amplitude: float, frequency: float) -> None:
         """Jump to the periodic steady state under the drive, dampers absent.
 
-        For the linear beam (no bank) one period of n steps is an affine map
-        x -> Phi x + g of the state x = (u, v, a); its fixed point
-        x* = (I - Phi)^-1 g is the state that an endless dwell converges to,
-        for this very discretisation. The drive's phase origin is the
-        current time.
+        The drive ``amplitude sin(2 pi frequency (t - t0)) load`` has its phase
+        origin at the current time t0. For the linear beam the steady state
+        of the time stepping with n steps of h per period is harmonic and
+        solves one complex linear system
+        (:func:`beam_host.newmark.steady_state_symbols`): the state that an
+        endless dwell converges to, for this very discretisation.
         """
         if self.bank is not None:
             raise ValueError("periodic_state is for the beam without dampers")
-        nm = self._integrator(h)
-        ndof = self.s.beam.ndof
-        eye = np.eye(3 * ndof)
-        u1, v1, a1 = nm.step(eye[:ndof], eye[ndof:2 * ndof], eye[2 * ndof:],
-                             np.zeros((ndof, 3 * ndof)), F_prev=np.zeros((ndof, 3 * ndof)))
-        A = np.vstack([u1, v1, a1])
-        phi = np.linalg.matrix_power(A, n)
-        saved = self.u, self.v, self.a, self.t, self.structural_dissipation, self.external_work
-        self.u = self.v = self.a = np.zeros(ndof)
-        t0 = self.t
-        self.advance(n, h, load, amplitude, frequency, record=False, phase_origin=t0)
-        g = np.concatenate([self.u, self.v, self.a])
-        x = np.linalg.solve(eye - phi, g)
-        _, _, _, _, dissipation, work = saved
-        self.u, self.v, self.a = x[:ndof], x[ndof:2 * ndof], x[2 * ndof:]
-        self.t, self.structural_dissipation, self.external_work = t0, dissipation, work
+        beam = self.s.beam
+        k_m, s_v, s_a = steady_state_symbols(2.0 * math.pi * frequency, h, self.rho_inf)
+        X = scipy.linalg.solve(beam.K + k_m * beam.M + s_v * self.s.C0,
+                               -1j * amplitude * np.asarray(load, dtype=float))
+        self.set_harmonic(X, s_v, s_a, self.t)
 
     def _monolithic_step(self, nm, u, v, a, F, F_prev, t, h, f_in):
         H = self.s.holes

@@ -1,7 +1,7 @@
 """The dampers of all holes behind one interface, whatever the backend.
 
 A bank steps every hole's damper over [t, t+h] with the hole velocities at t
-and returns, per hole, (force_bottom, force_lateral, damping_bottom,
+(``reset`` puts every damper back to its initial state) and returns, per hole, (force_bottom, force_lateral, damping_bottom,
 damping_lateral). ``inprocess`` calls :class:`damper_fmu.DamperCore`
 directly; ``fmu`` drives the built FMU through fmpy (``fmu_backend``).
 For the same inputs both give the same numbers.
@@ -29,10 +29,15 @@ class InProcessBank:
 
     def __init__(self, parameter_sets: list, frequency: float):
         try:
-            self.cores = [DamperCore(DamperParameters(**p), frequency) for p in parameter_sets]
+            self._params = [DamperParameters(**p) for p in parameter_sets]
         except ParameterError as err:
             raise DamperError(str(err)) from None
+        self.reset(frequency)
         self.particle_masses = np.array([c.particle_mass for c in self.cores])
+
+    def reset(self, frequency: float, start: float = 0.0) -> None:
+        """Every damper back to its initial state (``start`` [s] is not needed)."""
+        self.cores = [DamperCore(p, frequency) for p in self._params]
 
     @staticmethod
     def _row(o) -> tuple:

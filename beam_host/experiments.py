@@ -16,8 +16,10 @@ from .beam import build_beam, natural_frequencies
 from .case import Case
 from .cosim import Master, assemble
 from .dampers import open_bank
+from .newmark import period_steps
 
 __all__ = ["FreeVibration", "free_vibration", "decay_fit", "SteppedSine", "stepped_sine",
+           "Seeds", "steady_state_seeds", "DWELLS",
            "direct_frf", "resonance_peaks", "particle_masses", "TIP_DEFLECTION"]
 
 #: Free vibration starts from the static deflection giving this at the tip [m].
@@ -139,7 +141,11 @@ class SteppedSine:
     """Inertance FRF at P1..P6: ``frequency`` (k,), ``H`` (k, 6) complex [(m/s2)/N].
 
     ``hole_velocity`` (k, holes): complex velocity amplitude of each hole [m/s];
-    ``particle_masses`` (holes,): m_p as the dampers report it (zeros when empty).
+    ``particle_masses`` (holes,): m_p as the dampers report it (zeros when empty);
+    ``periods`` (k,): periods co-simulated at each frequency (priming and
+    measurement included); ``unsettled``: frequencies that did not settle within
+    the dwell limit; ``seed_rejected``: frequencies whose predicted steady state
+    the co-simulation did not reproduce (``dwell="seeded"``; they dwelt on).
     """
 
     frequency: np.ndarray
@@ -148,6 +154,75 @@ class SteppedSine:
     periods: np.ndarray
     particle_masses: np.ndarray
     unsettled: list = field(default_factory=list)
+    seed_rejected: list = field(default_factory=list)
+
+
+@dataclass
+class Seeds:
+    """Predicted periodic steady states of a stepped sine, one per frequency.
+
+    The motion at frequency k is u_n = Re(X[k] z^n) (phase origin at the
+    drive's start, sine drive), v_n = Re(s_v[k] X[k] z^n),
+    a_n = Re(s_a[k] X[k] z^n); ``damping`` (k, holes) the dampers' c_eq there
+    [N.s/m]; ``unconverged`` the frequencies where the fixed point did not
+    converge (their seeds are still tried).
+    """
+
+    frequency: np.ndarray
+    X: np.ndarray
+    s_v: np.ndarray
+    s_a: np.ndarray
+    damping: np.ndarray
+    unconverged: list = field(default_factory=list)
+
+    def take(self, index) -> "Seeds":
+        """The seeds of the frequencies ``index`` (a slice or indices)."""
+        f = self.frequency[index]
+        return Seeds(f, self.X[index], self.s_v[index], self.s_a[index], self.damping[index],
+                     [u for u in self.unconverged if u in set(np.atleast_1d(f).tolist())])
+
+
+DWELLS = ("seeded", "continue")
+
+
+def _min_steps(loaded: bool, min_steps_per_period):
+    if min_steps_per_period is not None:
+        return int(min_steps_per_period)
+    return 128 if loaded else 512
+
+
+def steady_state_seeds(case: Case, loaded: bool, frequencies, backend: str | None = None,
+                       fmu_path=None, excite: int | None = None,
+                       min_steps_per_period: int | None = None) -> Seeds:
+    """The stepped sine's periodic steady states, by harmonic balance on its time stepping.
+
+    The beam is solved with the symbols of the generalized-alpha scheme at
+    each frequency's step (:class:`beam_host.harmonic.Discretized`), so the
+    prediction is the state that the co-simulation, dwelling forever, would
+    reach: in envelope mode the damper's V over one whole period of the
+    periodic motion is exactly |s_v p_j . X|, hence its c is constant. With
+    powder, c_j = c_eq(V_j, f) is iterated to a fixed point from a damper
+    bank in instantaneous mode, following the damped branch from one
+    frequency to the next as the sweep goes up.
+    """
+    from .harmonic import DampingCurve, Discretized, harmonic_balance
+
+    backend = backend or case.backend
+    excite = excite or case.excite_point
+    freqs = np.asarray(frequencies, dtype=float)
+    disc = Discretized(case.step, _min_steps(loaded, min_steps_per_period), case.rho_inf)
+    if loaded:
+        params = [case.damper_parameters(i) for i in range(len(case.holes))]
+        with DampingCurve(backend, params, fmu_path) as curve:
+            structure = assemble(case, "loaded", curve.particle_masses)
+            res = harmonic_balance(structure, freqs, excite, case.force_amplitude, curve,
+                                   discretization=disc, keep_state=True)
+    else:
+        res = harmonic_balance(assemble(case, "empty"), freqs, excite, case.force_amplitude,
+                               discretization=disc, keep_state=True)
+    sym = np.array([disc(f) for f in freqs]).reshape(len(freqs), 3)
+    # harmonic_balance drives with F0 cos; the stepped sine with F0 sin = Re(-i F0 z^n)
+    return Seeds(freqs, -1j * res.X, sym[:, 1], sym[:, 2], res.damping, res.unconverged)
 
 
 def _period_amplitudes(seg, f: float, origin: float, values=None) -> np.ndarray:
@@ -158,37 +233,67 @@ def _period_amplitudes(seg, f: float, origin: float, values=None) -> np.ndarray:
     return 2.0 / len(t) * (phasor @ a)
 
 
+def _prime(bank, hole_amplitudes, f: float, n: int, h: float) -> None:
+    """Step the dampers over one period of the predicted hole velocities,
+    from t = 0: their envelope then holds exactly that period."""
+    w = 2.0 * math.pi * f
+    phase = np.exp(1j * w * h * np.arange(n))
+    velocities = (phase[:, None] * hole_amplitudes[None, :]).real
+    for k in range(n):
+        bank.step(k * h, h, velocities[k], f)
+
+
 def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = None,
                  coupling: str | None = None, fmu_path=None, excite: int | None = None,
                  tol: float = 1e-3, min_periods: int = 3, max_periods: int = 2000,
                  measure_periods: int = 2, min_steps_per_period: int | None = None,
-                 progress=None) -> SteppedSine:
-    """Stepped-sine forced response, each frequency continuing from the last.
+                 progress=None, dwell: str = "continue",
+                 seeds: Seeds | None = None) -> SteppedSine:
+    """Stepped-sine forced response at P1..P6.
 
     At each frequency the drive F0 sin(2 pi f (t - t_f)) acts at P<excite>,
     t_f the time the frequency starts (the force stays continuous); the step
     is h = T/N with N = max(ceil(T / case.step), min_steps_per_period), so
     that periods are whole numbers of steps; the default minimum is 512 for
     the lightly damped empty beam (Newmark's phase error near its
-    antiresonances) and 128 for the loaded one. The loaded beam dwells, period
-    by period, until the complex amplitude at every point changes by less
-    than ``tol`` (relative to the largest) between consecutive periods;
-    frequencies that do not settle within ``max_periods`` are listed in
-    ``unsettled``. The empty beam is linear: its dwell is replaced by the
-    periodic steady state it converges to (:meth:`Master.periodic_state`).
-    Either way the amplitudes are then measured by a single-frequency DFT
-    over ``measure_periods`` whole periods.
+    antiresonances) and 128 for the loaded one. The amplitudes are measured
+    by a single-frequency DFT over ``measure_periods`` whole periods once the
+    response has settled; how it gets there is ``dwell``:
+
+    ``"continue"`` (the rig's protocol): each frequency continues from the
+    state the previous one left. The loaded beam dwells, period by period,
+    until the complex amplitude at every point changes by less than ``tol``
+    (relative to the largest) between consecutive periods; frequencies that
+    do not settle within ``max_periods`` are listed in ``unsettled``. The
+    empty beam is linear: its dwell is replaced by the periodic steady state
+    it converges to (:meth:`Master.periodic_state`).
+
+    ``"seeded"``: each frequency is a run of its own from t = 0, started on
+    its predicted steady state (``seeds``, computed by
+    :func:`steady_state_seeds` when not given). With powder the dampers are
+    reset and stepped over one period of the predicted hole velocities, so
+    that their envelope holds that period; the beam is then set on the
+    predicted state and co-simulated one period. If that period's
+    amplitudes equal the prediction within ``tol`` the state is periodic
+    and is measured; otherwise the frequency is listed in ``seed_rejected``
+    and dwells on as above. No frequency depends on another, so a sweep can
+    be split into pieces that give the same digits.
     """
+    if dwell not in DWELLS:
+        raise ValueError(f"dwell {dwell!r}: one of {', '.join(DWELLS)}")
     backend = backend or case.backend
     coupling = coupling or case.coupling
     excite = excite or case.excite_point
     freqs = np.asarray(frequencies, dtype=float)
-    if min_steps_per_period is None:
-        min_steps_per_period = 128 if loaded else 512
+    min_steps = _min_steps(loaded, min_steps_per_period)
+    if dwell == "seeded" and seeds is None:
+        seeds = steady_state_seeds(case, loaded, freqs, backend, fmu_path, excite, min_steps)
+    if seeds is not None and not np.array_equal(seeds.frequency, freqs):
+        raise ValueError("the seeds are for other frequencies than the sweep's")
     H = np.zeros((len(freqs), 6), dtype=complex)
     V = np.zeros((len(freqs), len(case.holes)), dtype=complex)
     periods = np.zeros(len(freqs), dtype=int)
-    unsettled = []
+    unsettled, rejected = [], []
     bank = None
     masses = np.zeros(len(case.holes))
     try:
@@ -200,28 +305,43 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
         else:
             structure = assemble(case, "empty")
         master = Master(structure, bank, coupling)
+        master.track_energy = False          # no energy balance is reported here
         load = structure.force_vector(excite)
         F0 = case.force_amplitude
         for i, f in enumerate(freqs):
-            T = 1.0 / f
-            N = max(int(math.ceil(T / case.step - 1e-9)), min_steps_per_period)
-            h = T / N
-            origin = master.t
+            N, h = period_steps(f, case.step, min_steps)
             count = 0
-            if bank is None:
-                master.periodic_state(N, h, load, F0, f)
+            predicted = None
+            if dwell == "seeded":
+                origin = 0.0
+                X, s_v, s_a = seeds.X[i], seeds.s_v[i], seeds.s_a[i]
+                if bank is None:
+                    master.set_harmonic(X, s_v, s_a, 0.0)
+                else:
+                    bank.reset(float(f), 0.0)
+                    _prime(bank, s_v * (structure.holes.T @ X), f, N, h)
+                    count = 1
+                    master.set_harmonic(X, s_v, s_a, N * h)
+                    predicted = s_a * (structure.points.T @ X)
             else:
-                previous, settled = None, False
+                origin = master.t
+                if bank is None:
+                    master.periodic_state(N, h, load, F0, f)
+            if bank is not None:
+                previous, settled = predicted, False
                 while count < max_periods:
                     seg = master.advance(N, h, load, F0, f, phase_origin=origin)
                     count += 1
                     amp = _period_amplitudes(seg, f, origin)
-                    if previous is not None and count >= min_periods:
+                    if previous is not None and (count >= min_periods or
+                                                 previous is predicted):
                         change = np.max(np.abs(amp - previous)) \
                             / max(np.max(np.abs(amp)), 1e-300)
                         if change < tol:
                             settled = True
                             break
+                        if previous is predicted:
+                            rejected.append(float(f))
                     previous = amp
                 if not settled:
                     unsettled.append(float(f))
@@ -237,7 +357,7 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
     finally:
         if bank is not None:
             bank.close()
-    return SteppedSine(freqs, H, V, periods, masses, unsettled)
+    return SteppedSine(freqs, H, V, periods, masses, unsettled, rejected)
 
 
 def direct_frf(structure, frequencies, excite: int, extra_damping=None) -> np.ndarray:

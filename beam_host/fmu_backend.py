@@ -54,7 +54,7 @@ class FmuBank:
     """
 
     def __init__(self, fmu_path, parameter_sets: list, frequency: float):
-        self._slaves, self._live, self._log = [], [], []
+        self._slaves, self._live, self._log, self._params = [], [], [], []
         self._unzipdir = None
         md = read_model_description(str(fmu_path))
         self._vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -94,9 +94,15 @@ class FmuBank:
         finally:
             sys.path[:] = saved_path   # pythonfmu prepends resources/ on every instance
         self._slaves.append(slave)
-        slave.setupExperiment(startTime=0.0)
+        self._params.append(params)
+        self._initialize(j, frequency, 0.0)
+
+    def _initialize(self, j: int, frequency: float, start: float) -> None:
+        """setupExperiment, the parameters, and initialisation of instance j."""
+        name, slave = f"hole{j + 1}", self._slaves[j]
+        slave.setupExperiment(startTime=start)
         slave.enterInitializationMode()
-        for pname, value in params.items():
+        for pname, value in self._params[j].items():
             if pname not in self._type:
                 raise DamperError(f"{name}: the FMU has no parameter {pname!r}")
             if self._type[pname] == "Integer":
@@ -108,7 +114,15 @@ class FmuBank:
             slave.exitInitializationMode()
         except FMICallException:
             raise DamperError(f"{name}: {self._errors(name)}") from None
-        self._live.append(slave)
+        if slave not in self._live:
+            self._live.append(slave)
+
+    def reset(self, frequency: float, start: float = 0.0) -> None:
+        """fmi2Reset every instance and initialise it again, with the same
+        parameters, for a run that starts at ``start`` [s]."""
+        for j, slave in enumerate(self._slaves):
+            slave.reset()
+            self._initialize(j, frequency, start)
 
     def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
         """One doStep of every instance: set velocity and frequency, step, read."""

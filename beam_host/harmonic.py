@@ -12,6 +12,11 @@ damper evaluation per hole.
 
 c_eq(V, f) comes from the dampers in ``amplitude_mode = 1`` (instantaneous,
 memoryless): the damper FMU through fmpy, or the in-process model.
+
+With ``discretization`` the same fixed point is solved for the time-stepped
+beam instead: K - w^2 M + i w C becomes K + k_m M + s_v C with the symbols
+of the generalized-alpha scheme (:func:`beam_host.newmark.steady_state_symbols`),
+which is the periodic steady state that the stepped sine dwells towards.
 """
 
 from __future__ import annotations
@@ -23,8 +28,36 @@ import numpy as np
 import scipy.linalg
 
 from .dampers import open_bank
+from .newmark import period_steps, steady_state_symbols
 
-__all__ = ["HarmonicResult", "harmonic_balance", "DampingCurve"]
+__all__ = ["HarmonicResult", "harmonic_balance", "DampingCurve", "continuous", "Discretized"]
+
+
+def continuous(frequency: float) -> tuple:
+    """(k_m, s_v, s_a) of the continuous harmonic response: (-w^2, i w, -w^2)."""
+    w = 2.0 * math.pi * frequency
+    return -w * w, 1j * w, -w * w
+
+
+class Discretized:
+    """(k_m, s_v, s_a) of the stepped sine's time stepping at each frequency.
+
+    Parameters
+    ----------
+    step : float
+        Largest time step [s].
+    min_steps : int
+        Fewest steps per period (the step is T / N, N whole).
+    rho_inf : float
+        The integrator's high-frequency spectral radius.
+    """
+
+    def __init__(self, step: float, min_steps: int, rho_inf: float):
+        self.step, self.min_steps, self.rho_inf = step, min_steps, rho_inf
+
+    def __call__(self, frequency: float) -> tuple:
+        _, h = period_steps(frequency, self.step, self.min_steps)
+        return steady_state_symbols(2.0 * math.pi * frequency, h, self.rho_inf)
 
 
 class DampingCurve:
@@ -62,7 +95,8 @@ class DampingCurve:
 @dataclass
 class HarmonicResult:
     """``frequency`` (k,), ``H`` (k, 6) inertance [(m/s2)/N], ``hole_velocity`` (k, m)
-    complex [m/s], ``damping`` (k, m) [N.s/m], ``iterations`` (k,)."""
+    complex [m/s], ``damping`` (k, m) [N.s/m], ``iterations`` (k,); ``X`` (k, ndof)
+    the complex displacement amplitudes [m] (kept when asked for, else None)."""
 
     frequency: np.ndarray
     H: np.ndarray
@@ -70,12 +104,14 @@ class HarmonicResult:
     damping: np.ndarray
     iterations: np.ndarray
     unconverged: list = field(default_factory=list)
+    X: np.ndarray | None = None
 
 
 def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
                      curve: DampingCurve | None = None, tol: float = 1e-10,
                      max_iterations: int = 300, progress=None,
-                     initial=None) -> HarmonicResult:
+                     initial=None, discretization=None,
+                     keep_state: bool = False) -> HarmonicResult:
     """Harmonic-balance FRF at P1..P6; ``curve`` None gives the linear beam.
 
     The fixed point starts from the previous frequency's hole velocity
@@ -88,7 +124,12 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
     clamped (erratum E4), a second, undamped fixed point can exist near a
     resonance. Sweeping upward in small steps follows the branch that a
     stepped-sine experiment (and the time-domain co-simulation) follows.
+
+    ``discretization`` (a callable f -> (k_m, s_v, s_a), e.g.
+    :class:`Discretized`) replaces the continuous symbols (:func:`continuous`);
+    ``keep_state`` keeps every frequency's X in the result.
     """
+    symbols = discretization or continuous
     K, M, C0 = structure.beam.K, structure.beam.M, structure.C0
     P = structure.holes
     m = P.shape[1]
@@ -98,11 +139,12 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
     V = np.zeros((len(freqs), m), dtype=complex)
     C = np.zeros((len(freqs), m))
     iters = np.zeros(len(freqs), dtype=int)
+    states = np.zeros((len(freqs), K.shape[0]), dtype=complex) if keep_state else None
     unconverged = []
     amp = None if initial is None else np.abs(np.asarray(initial, dtype=float))
     for i, f in enumerate(freqs):
-        w = 2.0 * math.pi * f
-        lu = scipy.linalg.lu_factor(K - w * w * M + 1j * w * C0)
+        k_m, s_v, s_a = symbols(f)
+        lu = scipy.linalg.lu_factor(K + k_m * M + s_v * C0)
         y = scipy.linalg.lu_solve(lu, load)
         if curve is None or m == 0:
             X, c, count = y, np.zeros(m), 0
@@ -111,19 +153,19 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
             PtZ, Pty = P.T @ Z, P.T @ y
 
             def hole_amplitudes(c):
-                d = 1j * w * c
+                d = s_v * c
                 q = np.linalg.solve(np.eye(m) + d[:, None] * PtZ, d * Pty)
                 return Pty - PtZ @ q, q               # p_j . X and the Woodbury weights
 
             if amp is None:
-                amp = w * np.abs(Pty)
+                amp = np.abs(s_v * Pty)
             c = curve(amp, f)
             relax, last_change, count, done = 1.0, np.inf, 0, False
             last_step = None
             while count < max_iterations:
                 count += 1
                 px, _ = hole_amplitudes(c)
-                amp = w * np.abs(px)
+                amp = np.abs(s_v * px)
                 c_new = curve(amp, f)
                 step = c_new - c
                 change = np.max(np.abs(step)) / max(np.max(np.abs(c_new)), 1e-300)
@@ -140,11 +182,13 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
                 unconverged.append(float(f))
             px, q = hole_amplitudes(c)
             X = y - Z @ q
-            amp = w * np.abs(px)
-        H[i] = -w * w * (structure.points.T @ X)
-        V[i] = 1j * w * (P.T @ X)
+            amp = np.abs(s_v * px)
+        H[i] = s_a * (structure.points.T @ X)
+        V[i] = s_v * (P.T @ X)
+        if keep_state:
+            states[i] = X
         C[i] = c
         iters[i] = count
         if progress is not None:
             progress.update(1)
-    return HarmonicResult(freqs, H, V, C, iters, unconverged)
+    return HarmonicResult(freqs, H, V, C, iters, unconverged, states)

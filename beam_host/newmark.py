@@ -25,7 +25,8 @@ import math
 import numpy as np
 import scipy.linalg
 
-__all__ = ["Newmark", "discrete_phase", "alpha_parameters"]
+__all__ = ["Newmark", "discrete_phase", "alpha_parameters", "steady_state_symbols",
+           "period_steps"]
 
 
 def discrete_phase(omega: float, h: float) -> float:
@@ -42,6 +43,42 @@ def alpha_parameters(rho_inf: float) -> tuple:
     gamma = 0.5 - am + af
     beta = 0.25 * (1.0 - am + af) ** 2
     return am, af, beta, gamma
+
+
+def period_steps(frequency: float, step: float, min_steps: int) -> tuple:
+    """(N, h): N = max(ceil(T / step), min_steps) steps of h = T / N per period T = 1/f."""
+    T = 1.0 / frequency
+    n = max(int(math.ceil(T / step - 1e-9)), int(min_steps))
+    return n, T / n
+
+
+def steady_state_symbols(omega: float, h: float, rho_inf: float) -> tuple:
+    """(k_m, s_v, s_a): the periodic steady state of the scheme under a sinusoid.
+
+    Driven by F_n = Re(F z^n), z = exp(i omega h), generalized-alpha has the
+    particular solution u_n = Re(U z^n), v_n = Re(s_v U z^n),
+    a_n = Re(s_a U z^n), where U solves
+
+        (K + k_m M + s_v C) U = F.
+
+    From Newmark's updates, (z - 1) v = h ((1 - gamma) + gamma z) a and
+    (z - 1) u = h v + h^2 ((1/2 - beta) + beta z) a; the balance at
+    t_n+1-alpha weighs M by (1 - alpha_m) z + alpha_m and C, K, F by
+    (1 - alpha_f) z + alpha_f. As omega h -> 0, s_v -> i omega and
+    k_m -> -omega^2 (the continuous harmonic response) with relative errors
+    O((omega h)^2); s_a -> -omega^2 exp(-i (gamma - 1/2) omega h): the
+    scheme's acceleration is the second-order one at t_n - (gamma - 1/2) h,
+    so |s_a| errs at second order and its phase at first (none for
+    rho_inf = 1). An endless dwell converges to this state, so it is the
+    stepped sine's steady state for this very discretisation.
+    """
+    am, af, beta, gamma = alpha_parameters(rho_inf)
+    z = complex(math.cos(omega * h), math.sin(omega * h))
+    r = (z - 1.0) / (h * ((1.0 - gamma) + gamma * z))                # a = r v
+    s_v = (z - 1.0) / (h + h * h * ((0.5 - beta) + beta * z) * r)    # v = s_v u
+    s_a = r * s_v
+    k_m = s_a * ((1.0 - am) * z + am) / ((1.0 - af) * z + af)
+    return k_m, s_v, s_a
 
 
 class Newmark:

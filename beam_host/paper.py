@@ -48,7 +48,9 @@ def _job(kind: str, case: Case, arg, fmu):
     if kind == "frf":
         return compute_frf(case, arg, "hb", fmu)
     if kind == "check":
-        return compute_frf(case, arg, "cosim", fmu), compute_frf(case, arg, "hb", fmu)
+        # the rig's protocol, not seeded by a harmonic balance: an independent check
+        return compute_frf(case, arg, "cosim", fmu, dwell="continue"), \
+            compute_frf(case, arg, "hb", fmu)
     if kind == "study":
         name, values, modes = arg
         return run_study(case, name, values, point=6, modes=modes, fmu_path=fmu,
@@ -225,7 +227,8 @@ def _cosim_check(case: Case, out: Path, cos, hb) -> str:
     return "\n".join([
         "## Co-simulation against harmonic balance", "",
         "The loaded tip FRF around mode 1 by the stepped-sine co-simulation (one FMU "
-        "instance per hole, implicit coupling, envelope amplitude) and by harmonic balance: "
+        "instance per hole, implicit coupling, envelope amplitude, each frequency continuing "
+        "from the previous one's state as on the rig) and by harmonic balance: "
         f"largest relative difference {100 * diff:.3f} %.", "",
         "![cosim check](cosim_check/cosim_check.png)", "",
         f"*Loaded beam, {describe(case)}. Data: "

@@ -58,30 +58,34 @@ class Jobs:
         resolved = ensure_fmu(path)
         return resolved if self.scheduler is None else FmuBlob.from_path(resolved)
 
-    def map(self, fn, jobs: list, progress=None) -> list:
-        """[fn(*job) for job in jobs], wherever they run, in order."""
+    def map(self, fn, jobs: list, progress=None, sizes=None) -> list:
+        """[fn(*job) for job in jobs], wherever they run, in order.
+
+        ``progress.update(sizes[i])`` (default 1) is called as job i finishes.
+        """
         jobs = list(jobs)
+        sizes = [1] * len(jobs) if sizes is None else list(sizes)
         if self.scheduler is not None:
-            return self._dask_map(fn, jobs, progress)
+            return self._dask_map(fn, jobs, progress, sizes)
         if self.workers == 1 or len(jobs) <= 1:
             results = []
-            for job in jobs:
+            for job, size in zip(jobs, sizes):
                 results.append(_run(fn, job))
                 if progress is not None:
-                    progress.update(1)
+                    progress.update(size)
             return results
         from concurrent.futures import ProcessPoolExecutor
 
         with ProcessPoolExecutor(max_workers=min(self.workers, len(jobs))) as pool:
             futures = [pool.submit(_run, fn, job) for job in jobs]
             results = []
-            for future in futures:
+            for future, size in zip(futures, sizes):
                 results.append(future.result())
                 if progress is not None:
-                    progress.update(1)
+                    progress.update(size)
             return results
 
-    def _dask_map(self, fn, jobs, progress):
+    def _dask_map(self, fn, jobs, progress, sizes):
         try:
             from dask.distributed import Client, as_completed
         except ImportError:
@@ -91,8 +95,9 @@ class Jobs:
             self._client = Client(self.scheduler)
         futures = [self._client.submit(_run, fn, job, pure=False) for job in jobs]
         if progress is not None:
-            for _ in as_completed(futures):
-                progress.update(1)
+            size = {future.key: n for future, n in zip(futures, sizes)}
+            for future in as_completed(futures):
+                progress.update(size[future.key])
         return self._client.gather(futures)
 
     def close(self) -> None:

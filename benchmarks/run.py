@@ -2,10 +2,12 @@
 
 (a) the same forced run with the ``fmu`` and the ``inprocess`` backend (the
     cost of the FMU layer);
-(b) stepped-sine co-simulation vs harmonic balance on the same sweep: time
-    and largest peak difference;
+(b) stepped-sine co-simulation (the rig's dwell and the seeded one) vs
+    harmonic balance on the same sweep: time and tip-peak difference;
 (c) how wall time grows with the number of holes, of steps and of
-    elements, with the fitted exponent of each (log-log slope).
+    elements, with the fitted exponent of each (log-log slope);
+(d) the full stepped-sine FRF, 1-450 Hz at 1 Hz, P1..P6, empty and loaded,
+    through the FMU, serially and with its pieces on a process pool.
 
 Prints a Markdown table (``--write FILE`` also writes it). These are
 measurements, not tests: nothing here asserts a time. Like the CLI, it runs
@@ -31,7 +33,8 @@ from beam_host.case import Hole, default_case                # noqa: E402
 from beam_host.cosim import Master, assemble                 # noqa: E402
 from beam_host.dampers import open_bank                      # noqa: E402
 from beam_host.experiments import stepped_sine               # noqa: E402
-from beam_host.frf import compute_frf                        # noqa: E402
+from beam_host.frf import compute_frf, sweep_frequencies     # noqa: E402
+from beam_host.parallel import Jobs                          # noqa: E402
 from beam_host.harmonic import DampingCurve, harmonic_balance  # noqa: E402
 from damper_fmu.fmu_file import ensure_fmu                   # noqa: E402
 
@@ -85,18 +88,27 @@ def main(argv=None) -> int:
     # (b) time domain vs frequency domain, same sweep
     freqs = np.arange(9.0, 15.01, 1.0 if args.quick else 0.5)
     start = time.perf_counter()
-    td = stepped_sine(case, True, freqs, fmu_path=fmu)
+    td = stepped_sine(case, True, freqs, fmu_path=fmu, dwell="continue")
     t_td = time.perf_counter() - start
+    start = time.perf_counter()
+    seeded = stepped_sine(case, True, freqs, fmu_path=fmu, dwell="seeded")
+    t_seeded = time.perf_counter() - start
     params = [case.damper_parameters(i) for i in range(4)]
     start = time.perf_counter()
     with DampingCurve("fmu", params, fmu) as curve:
         hb = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
                               curve=curve)
     t_hb = time.perf_counter() - start
-    peak_diff = abs(np.max(np.abs(td.H[:, 5])) / np.max(np.abs(hb.H[:, 5])) - 1)
-    rows.append((f"(b) loaded FRF {freqs[0]:g}–{freqs[-1]:g} Hz, {len(freqs)} frequencies, "
-                 "FMU: cosim / hb", f"{t_td:.1f} s / {t_hb:.3f} s", f"{t_td / t_hb:.0f}×"))
-    rows.append(("(b) tip peak, cosim vs hb", f"{100 * peak_diff:.3f} %", ""))
+    tip_hb = np.max(np.abs(hb.H[:, 5]))
+    what = f"(b) loaded FRF {freqs[0]:g}–{freqs[-1]:g} Hz, {len(freqs)} frequencies, FMU"
+    rows.append((f"{what}: cosim continue / cosim seeded / hb",
+                 f"{t_td:.1f} s / {t_seeded:.1f} s / {t_hb:.3f} s",
+                 f"{t_td / t_seeded:.1f}× / {t_seeded / t_hb:.0f}×"))
+    rows.append(("(b) tip peak vs hb: cosim continue, cosim seeded",
+                 f"{100 * abs(np.max(np.abs(td.H[:, 5])) / tip_hb - 1):.3f} %, "
+                 f"{100 * abs(np.max(np.abs(seeded.H[:, 5])) / tip_hb - 1):.3f} %", ""))
+    rows.append(("(b) periods co-simulated: continue / seeded",
+                 f"{td.periods.sum()} / {seeded.periods.sum()}", ""))
     full = np.arange(1.0, 451.0, 1.0)
     start = time.perf_counter()
     compute_frf(case, full, "hb", fmu)
@@ -120,6 +132,19 @@ def main(argv=None) -> int:
     t = [forced_run(with_elements(case, n), "inprocess", dur / 2) for n in elements]
     rows.append(("(c) elements 20, 40, 80, 160 (inprocess)",
                  ", ".join(f"{x:.2f}" for x in t) + " s", f"exponent {slope(elements, t):.2f}"))
+
+    # (d) the full stepped-sine FRF (seeded), serially and over the local pool
+    sweep = sweep_frequencies(1.0, 450.0, 10.0 if args.quick else 1.0)
+    times = {}
+    for workers in (1, os.cpu_count() or 1):
+        with Jobs(workers) as jobs:
+            start = time.perf_counter()
+            compute_frf(case, sweep, "cosim", fmu, jobs=jobs)
+            times[workers] = time.perf_counter() - start
+    label = f"(d) stepped sine 1–450 Hz at {sweep[1] - sweep[0]:g} Hz, P1…P6, empty + loaded, FMU"
+    rows.append((f"{label}: 1 / {max(times)} processes",
+                 " / ".join(f"{t:.1f} s" for t in times.values()),
+                 f"{times[1] / times[max(times)]:.2f}× speed-up"))
 
     machine = (f"{platform.machine()}, {os.cpu_count()} cores, Python "
                f"{platform.python_version()}, numpy {np.__version__}")

@@ -102,6 +102,15 @@ def test_bad_options_exit_2(tmp_path, args, needle):
     assert done.returncode == 2 and needle in done.stderr, done.stderr
 
 
+@pytest.mark.parametrize("args,needle", [(["--dwell", "forever"], "--dwell = 'forever'"),
+                                         (["--workers", "0"], "--workers = 0")])
+def test_bad_frf_options_exit_2_and_write_nothing(tmp_path, args, needle):
+    done = run("frf", "--backend", "inprocess", "--fmin", "10", "--fmax", "11", *args,
+               "--out", tmp_path / "out")
+    assert done.returncode == 2 and needle in done.stderr, done.stderr
+    assert not (tmp_path / "out").exists(), "partial results written"
+
+
 def test_fmu_rejection_names_the_hole_variable_and_range(fmu_path):
     params = default_case().damper_parameters(0)
     params["restitution"] = 1.7
