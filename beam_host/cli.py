@@ -173,13 +173,20 @@ def cmd_frf(args) -> int:
 
     if args.method not in METHODS:
         raise CaseError("--method", args.method, f"one of {', '.join(METHODS)}")
-    if args.dwell not in DWELLS:
-        raise CaseError("--dwell", args.dwell, f"one of {', '.join(DWELLS)}")
+    if args.method == "hb":
+        # harmonic balance runs in one process and has no dwell: refuse, not ignore
+        for name, value in (("--dwell", args.dwell), ("--workers", args.workers),
+                            ("--scheduler", args.scheduler)):
+            if value is not None:
+                raise CaseError(name, value, "only with --method cosim")
+    dwell = "seeded" if args.dwell is None else args.dwell
+    if dwell not in DWELLS:
+        raise CaseError("--dwell", dwell, f"one of {', '.join(DWELLS)}")
     desc = "stepped sine" if args.method == "cosim" else "harmonic balance"
     # the seeded stepped sine's pieces are jobs; about three per worker
     with _jobs(args, 6) as jobs, tqdm(total=2 * len(freqs), desc=desc, unit="freq") as bar:
         result = compute_frf(case, freqs, args.method, args.fmu, progress=bar, jobs=jobs,
-                             dwell=args.dwell)
+                             dwell=dwell)
     paths = write_frf(args.out, result)
     print("wrote " + ", ".join(map(str, paths)))
     return 0
@@ -277,10 +284,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--df", type=float, default=1.0, help="frequency step [Hz] (1)")
     p.add_argument("--method", default="cosim",
                    help="cosim (stepped sine, time domain) | hb (harmonic balance)")
-    p.add_argument("--dwell", default="seeded",
+    p.add_argument("--dwell",
                    help="the stepped sine's start at each frequency: seeded (on its predicted "
                    "steady state, frequencies independent and run in parallel) | continue "
-                   "(from the previous frequency's state, as the rig; serial)")
+                   "(from the previous frequency's state, as the rig; serial). Default: seeded")
     _parallel(p)
     p.set_defaults(func=cmd_frf)
     p = sub.add_parser("study", help="parameter study (paper Figs. 11-13), harmonic balance")

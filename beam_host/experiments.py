@@ -178,8 +178,9 @@ class Seeds:
     def take(self, index) -> "Seeds":
         """The seeds of the frequencies ``index`` (a slice or indices)."""
         f = self.frequency[index]
+        kept = set(np.atleast_1d(f).tolist())
         return Seeds(f, self.X[index], self.s_v[index], self.s_a[index], self.damping[index],
-                     [u for u in self.unconverged if u in set(np.atleast_1d(f).tolist())])
+                     [u for u in self.unconverged if u in kept])
 
 
 DWELLS = ("seeded", "continue")
@@ -328,19 +329,21 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
                 if bank is None:
                     master.periodic_state(N, h, load, F0, f)
             if bank is not None:
+                # seeded: the first period is compared with the prediction;
+                # after that (and always for "continue") period with period
                 previous, settled = predicted, False
                 while count < max_periods:
                     seg = master.advance(N, h, load, F0, f, phase_origin=origin)
                     count += 1
                     amp = _period_amplitudes(seg, f, origin)
-                    if previous is not None and (count >= min_periods or
-                                                 previous is predicted):
+                    seed_check = predicted is not None and previous is predicted
+                    if previous is not None and (count >= min_periods or seed_check):
                         change = np.max(np.abs(amp - previous)) \
                             / max(np.max(np.abs(amp)), 1e-300)
                         if change < tol:
                             settled = True
                             break
-                        if previous is predicted:
+                        if seed_check:
                             rejected.append(float(f))
                     previous = amp
                 if not settled:

@@ -69,6 +69,7 @@ class FmuBank:
         self._in_val = (fmi2Real * 2)()
         self._out_vr = (fmi2ValueReference * n_out)(*[self._vr[n] for n in STEP_OUTPUTS])
         self._out_val = (fmi2Real * n_out)()
+        self._out_view = np.ctypeslib.as_array(self._out_val)
         self._callbacks = logging_callbacks(self._log)
         try:
             self._unzipdir = extract(str(fmu_path))
@@ -129,6 +130,7 @@ class FmuBank:
         out = np.empty((len(self._slaves), len(STEP_OUTPUTS)))
         in_vr, in_val, out_vr, out_val = self._in_vr, self._in_val, self._out_vr, self._out_val
         n_out = len(out_vr)
+        read = self._out_view           # numpy view of out_val: a row copy, no conversion
         in_val[1] = frequency
         for j, slave in enumerate(self._slaves):
             in_val[0] = velocities[j]
@@ -139,7 +141,7 @@ class FmuBank:
                 name = f"hole{j + 1}"
                 raise DamperError(f"{name}: {self._errors(name)}") from None
             slave.fmi2GetReal(slave.component, out_vr, n_out, out_val)
-            out[j] = out_val
+            out[j] = read
         return out
 
     def energies(self) -> np.ndarray:

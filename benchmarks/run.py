@@ -76,12 +76,16 @@ def main(argv=None) -> int:
     forced_run(case, "inprocess", 0.01)
     forced_run(case, "fmu", 0.01, fmu=fmu)
 
-    # (a) the FMU layer
-    t_in = forced_run(case, "inprocess", dur)
-    t_fmu = forced_run(case, "fmu", dur, fmu=fmu)
+    # (a) the FMU layer: three interleaved pairs (this shared machine is
+    # noisy); the ratio of the fastest of each, and the spread of the pairs'
+    pairs = [(forced_run(case, "inprocess", dur), forced_run(case, "fmu", dur, fmu=fmu))
+             for _ in range(3)]
+    t_in, t_fmu = min(p[0] for p in pairs), min(p[1] for p in pairs)
+    ratios = sorted(b / a for a, b in pairs)
     steps = int(round(dur / 1e-4))
-    rows.append(("(a) forced run, 4 holes, %d steps: fmu / inprocess" % steps,
-                 f"{t_fmu:.2f} s / {t_in:.2f} s", f"{t_fmu / t_in:.2f}×"))
+    rows.append(("(a) forced run, 4 holes, %d steps: fmu / inprocess (fastest of 3)" % steps,
+                 f"{t_fmu:.2f} s / {t_in:.2f} s",
+                 f"{t_fmu / t_in:.2f}× (pairs {ratios[0]:.2f}–{ratios[-1]:.2f}×)"))
     rows.append(("(a) per step: fmu / inprocess",
                  f"{1e6 * t_fmu / steps:.0f} µs / {1e6 * t_in / steps:.0f} µs", ""))
 
@@ -110,10 +114,13 @@ def main(argv=None) -> int:
     rows.append(("(b) periods co-simulated: continue / seeded",
                  f"{td.periods.sum()} / {seeded.periods.sum()}", ""))
     full = np.arange(1.0, 451.0, 1.0)
-    start = time.perf_counter()
-    compute_frf(case, full, "hb", fmu)
-    rows.append(("(b) hb, 1–450 Hz at 1 Hz, P1…P6, empty + loaded, FMU",
-                 f"{time.perf_counter() - start:.2f} s", ""))
+    t_full = []
+    for _ in range(3):
+        start = time.perf_counter()
+        compute_frf(case, full, "hb", fmu)
+        t_full.append(time.perf_counter() - start)
+    rows.append(("(b) hb, 1–450 Hz at 1 Hz, P1…P6, empty + loaded, FMU (fastest of 3)",
+                 f"{min(t_full):.2f} s", f"slowest {max(t_full):.2f} s"))
 
     # (c) scaling
     holes = [1, 2, 4, 8]

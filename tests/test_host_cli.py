@@ -102,8 +102,11 @@ def test_bad_options_exit_2(tmp_path, args, needle):
     assert done.returncode == 2 and needle in done.stderr, done.stderr
 
 
-@pytest.mark.parametrize("args,needle", [(["--dwell", "forever"], "--dwell = 'forever'"),
-                                         (["--workers", "0"], "--workers = 0")])
+@pytest.mark.parametrize("args,needle", [
+    (["--dwell", "forever"], "--dwell = 'forever'"),
+    (["--workers", "0"], "--workers = 0"),
+    (["--method", "hb", "--dwell", "continue"], "only with --method cosim"),
+    (["--method", "hb", "--workers", "2"], "only with --method cosim")])
 def test_bad_frf_options_exit_2_and_write_nothing(tmp_path, args, needle):
     done = run("frf", "--backend", "inprocess", "--fmin", "10", "--fmax", "11", *args,
                "--out", tmp_path / "out")
