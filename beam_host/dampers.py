@@ -1,9 +1,10 @@
 """The dampers of all holes behind one interface, whatever the backend.
 
 A bank steps every hole's damper over [t, t+h] with the hole velocities at t
-(``reset`` puts every damper back to its initial state) and returns, per hole, (force_bottom, force_lateral, damping_bottom,
-damping_lateral). ``inprocess`` calls :class:`damper_fmu.DamperCore`
-directly; ``fmu`` drives the built FMU through fmpy (``fmu_backend``).
+and returns, per hole, (force_bottom, force_lateral, damping_bottom,
+damping_lateral); ``reset`` puts every damper back to its initial state.
+``inprocess`` calls :class:`damper_fmu.DamperCore` directly; ``fmu`` drives
+the built FMU through fmpy (``fmu_backend``).
 For the same inputs both give the same numbers.
 """
 

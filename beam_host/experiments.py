@@ -19,7 +19,7 @@ from .dampers import open_bank
 from .newmark import period_steps
 
 __all__ = ["FreeVibration", "free_vibration", "decay_fit", "SteppedSine", "stepped_sine",
-           "Seeds", "steady_state_seeds", "DWELLS",
+           "Seeds", "steady_state_seeds", "DWELLS", "min_steps",
            "direct_frf", "resonance_peaks", "particle_masses", "TIP_DEFLECTION"]
 
 #: Free vibration starts from the static deflection giving this at the tip [m].
@@ -186,9 +186,11 @@ class Seeds:
 DWELLS = ("seeded", "continue")
 
 
-def _min_steps(loaded: bool, min_steps_per_period):
-    if min_steps_per_period is not None:
-        return int(min_steps_per_period)
+def min_steps(loaded: bool, given: int | None = None) -> int:
+    """Fewest steps per period of a stepped sine: ``given``, else 512 on the
+    lightly damped empty beam and 128 on the loaded one."""
+    if given is not None:
+        return int(given)
     return 128 if loaded else 512
 
 
@@ -211,7 +213,7 @@ def steady_state_seeds(case: Case, loaded: bool, frequencies, backend: str | Non
     backend = backend or case.backend
     excite = excite or case.excite_point
     freqs = np.asarray(frequencies, dtype=float)
-    disc = Discretized(case.step, _min_steps(loaded, min_steps_per_period), case.rho_inf)
+    disc = Discretized(case.step, min_steps(loaded, min_steps_per_period), case.rho_inf)
     if loaded:
         params = [case.damper_parameters(i) for i in range(len(case.holes))]
         with DampingCurve(backend, params, fmu_path) as curve:
@@ -286,9 +288,9 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
     coupling = coupling or case.coupling
     excite = excite or case.excite_point
     freqs = np.asarray(frequencies, dtype=float)
-    min_steps = _min_steps(loaded, min_steps_per_period)
+    fewest = min_steps(loaded, min_steps_per_period)
     if dwell == "seeded" and seeds is None:
-        seeds = steady_state_seeds(case, loaded, freqs, backend, fmu_path, excite, min_steps)
+        seeds = steady_state_seeds(case, loaded, freqs, backend, fmu_path, excite, fewest)
     if seeds is not None and not np.array_equal(seeds.frequency, freqs):
         raise ValueError("the seeds are for other frequencies than the sweep's")
     H = np.zeros((len(freqs), 6), dtype=complex)
@@ -310,7 +312,7 @@ def stepped_sine(case: Case, loaded: bool, frequencies, backend: str | None = No
         load = structure.force_vector(excite)
         F0 = case.force_amplitude
         for i, f in enumerate(freqs):
-            N, h = period_steps(f, case.step, min_steps)
+            N, h = period_steps(f, case.step, fewest)
             count = 0
             predicted = None
             if dwell == "seeded":

@@ -28,8 +28,8 @@ from damper_fmu.results import write_csv, write_json
 from .beam import build_beam, natural_frequencies
 from .case import POINT_NAMES as POINTS, Case, CaseError
 from .cosim import assemble
-from .experiments import DWELLS, resonance_peaks, stepped_sine, steady_state_seeds, \
-    SteppedSine
+from .experiments import DWELLS, SteppedSine, min_steps, resonance_peaks, stepped_sine, \
+    steady_state_seeds
 from .harmonic import DampingCurve, harmonic_balance
 from .newmark import period_steps
 
@@ -67,8 +67,9 @@ class FrfResult:
 
 def _cost(case: Case, freqs, loaded: bool) -> np.ndarray:
     """Rough wall time [s] of each frequency of a seeded stepped sine."""
-    min_steps, periods = (128, 4) if loaded else (512, 2)   # priming + check + 2 measured
-    return np.array([periods * period_steps(f, case.step, min_steps)[0] for f in freqs],
+    periods = 4 if loaded else 2            # priming, the check, two measured / two measured
+    fewest = min_steps(loaded)
+    return np.array([periods * period_steps(f, case.step, fewest)[0] for f in freqs],
                     dtype=float) * _STEP_COST[loaded]
 
 

@@ -148,7 +148,8 @@ def main(argv=None) -> int:
             start = time.perf_counter()
             compute_frf(case, sweep, "cosim", fmu, jobs=jobs)
             times[workers] = time.perf_counter() - start
-    label = f"(d) stepped sine 1–450 Hz at {sweep[1] - sweep[0]:g} Hz, P1…P6, empty + loaded, FMU"
+    label = (f"(d) stepped sine 1–450 Hz at {sweep[1] - sweep[0]:g} Hz, P1…P6, "
+             "empty + loaded, FMU")
     rows.append((f"{label}: 1 / {max(times)} processes",
                  " / ".join(f"{t:.1f} s" for t in times.values()),
                  f"{times[1] / times[max(times)]:.2f}× speed-up"))
