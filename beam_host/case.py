@@ -1,8 +1,10 @@
 """The case: the beam, its holes and powder, damping, excitation, as a TOML file.
 
-:func:`load_case` reads and validates a TOML file once; every field that is
-wrong or unknown raises :class:`CaseError` naming the field, its value and
-what is allowed. The paper's rig is the default (:data:`DEFAULT_CASE_TOML`).
+:func:`load_case` reads a TOML file, merges it over the embedded default
+(the paper's rig, :data:`DEFAULT_CASE_TOML`; a file holds only what it
+changes) and validates the result once: every field that is wrong or
+unknown raises :class:`CaseError` naming the field, its value and what is
+allowed.
 """
 
 from __future__ import annotations
@@ -14,8 +16,9 @@ from pathlib import Path
 
 from damper_fmu.model import DamperParameters, ParameterError
 
-__all__ = ["CaseError", "Beam", "Hole", "PointMass", "Case", "load_case", "default_case",
-           "case_to_toml", "DEFAULT_CASE_TOML", "MEASUREMENT_POINTS", "POINT_NAMES"]
+__all__ = ["InputError", "CaseError", "Beam", "Hole", "PointMass", "Case", "load_case",
+           "default_case", "parse_case", "merge", "case_to_toml", "DEFAULT_CASE_TOML",
+           "MEASUREMENT_POINTS", "POINT_NAMES"]
 
 #: P1..P6 at x = L i / 6 (P6 is the tip).
 MEASUREMENT_POINTS = 6
@@ -104,12 +107,16 @@ rho_inf = 0.9           # generalized-alpha high-frequency radius; 1 = Newmark a
 """
 
 
-class CaseError(ValueError):
-    """A case field that is wrong: names the field, its value and what is allowed."""
+class InputError(ValueError):
+    """A value the user gave that is not allowed: names it, its value and what is allowed."""
 
     def __init__(self, name: str, value: object, allowed: str):
         self.name, self.value, self.allowed = name, value, allowed
         super().__init__(f"{name} = {value!r}: {allowed}")
+
+
+class CaseError(InputError):
+    """A case field that is wrong (``name`` is the field's dotted path in the file)."""
 
 
 @dataclass(frozen=True)
@@ -184,6 +191,16 @@ class Case:
         """A copy with fields changed, validated again."""
         return validate(replace(self, **changes))
 
+    def describe(self) -> str:
+        """One line naming the powder, the holes, the excitation and the numerics."""
+        return (f"{self.particle_set}, packing {self.packing_ratio:g}, {len(self.holes)} "
+                f"holes, excited at P{self.excite_point}, {self.backend}/{self.coupling}, "
+                f"h={self.step:g} s")
+
+
+# ---------------------------------------------------------------------------
+# Reading the TOML tables
+# ---------------------------------------------------------------------------
 
 def _real(table: dict, key: str, where: str, ok, allowed: str) -> float:
     name = f"{where}.{key}"
@@ -206,14 +223,6 @@ def _int(table: dict, key: str, where: str, ok, allowed: str) -> int:
     return value
 
 
-def _choice(table: dict, key: str, where: str, choices) -> str:
-    name = f"{where}.{key}"
-    value = table.get(key)
-    if value not in choices:
-        raise CaseError(name, value, f"one of {', '.join(choices)}")
-    return value
-
-
 def _no_extra(table: dict, where: str, known) -> None:
     if not isinstance(table, dict):
         raise CaseError(where, table, "must be a table")
@@ -229,31 +238,26 @@ DAMPER_SHARED = ("strain_rate_invariant", "gas_density", "gravity", "coefficient
                  "amplitude_mode", "frequency_source")
 SET_FIELDS = ("particle_density", "particle_diameter", "restitution", "particle_friction",
               "wall_friction")
+COUPLINGS = ("implicit", "explicit")
+BACKENDS = ("fmu", "inprocess")
+POSITIVE = "> 0"
 
 
-def parse_case(data: dict) -> Case:
-    """Build and validate a :class:`Case` from a parsed TOML table."""
-    _no_extra(data, "", SECTIONS)
-    for section in SECTIONS[:-1]:
-        if section not in data:
-            raise CaseError(section, None, "missing section")
-    b = data["beam"]
+def _parse_beam(b: dict) -> Beam:
     _no_extra(b, "beam", ("length", "width", "thickness", "youngs_modulus", "density",
                           "elements"))
-    pos = "> 0"
-    beam = Beam(
-        length=_real(b, "length", "beam", lambda x: x > 0, pos),
-        width=_real(b, "width", "beam", lambda x: x > 0, pos),
-        thickness=_real(b, "thickness", "beam", lambda x: x > 0, pos),
-        youngs_modulus=_real(b, "youngs_modulus", "beam", lambda x: x > 0, pos),
-        density=_real(b, "density", "beam", lambda x: x > 0, pos),
-        elements=_int(b, "elements", "beam", lambda n: 1 <= n <= 2000,
-                      "an integer from 1 to 2000"),
-    )
-    if not isinstance(data["holes"], list):
-        raise CaseError("holes", data["holes"], "an array of tables [[holes]]")
+    positive = {key: _real(b, key, "beam", lambda x: x > 0, POSITIVE)
+                for key in ("length", "width", "thickness", "youngs_modulus", "density")}
+    elements = _int(b, "elements", "beam", lambda n: 1 <= n <= 2000,
+                    "an integer from 1 to 2000")
+    return Beam(elements=elements, **positive)
+
+
+def _parse_holes(items, beam: Beam) -> tuple:
+    if not isinstance(items, list):
+        raise CaseError("holes", items, "an array of tables [[holes]]")
     holes = []
-    for i, h in enumerate(data["holes"]):
+    for i, h in enumerate(items):
         where = f"holes[{i}]"
         _no_extra(h, where, ("position", "diameter", "depth"))
         holes.append(Hole(
@@ -262,18 +266,26 @@ def parse_case(data: dict) -> Case:
             diameter=_real(h, "diameter", where, lambda x: 0 < x < beam.width,
                            f"0 < diameter < beam.width = {beam.width}"),
             depth=_real(h, "depth", where, lambda x: 0 < x < beam.thickness,
-                        f"0 < depth < beam.thickness = {beam.thickness}"),
-        ))
+                        f"0 < depth < beam.thickness = {beam.thickness}")))
+    return tuple(holes)
+
+
+def _parse_point_masses(items, beam: Beam) -> tuple:
+    if not isinstance(items, list):
+        raise CaseError("point_masses", items, "an array of tables [[point_masses]]")
     masses = []
-    for i, m in enumerate(data.get("point_masses", [])):
+    for i, m in enumerate(items):
         where = f"point_masses[{i}]"
         _no_extra(m, where, ("position", "mass"))
         masses.append(PointMass(
             position=_real(m, "position", where, lambda x: 0 <= x <= beam.length,
                            f"0 <= position <= beam.length = {beam.length}"),
             mass=_real(m, "mass", where, lambda x: x >= 0, ">= 0")))
-    sets = data["particle_sets"]
-    _no_extra(sets, "particle_sets", sets.keys())
+    return tuple(masses)
+
+
+def _parse_particle_sets(sets: dict) -> dict:
+    _no_extra(sets, "particle_sets", sets.keys() if isinstance(sets, dict) else ())
     particle_sets = {}
     for name, table in sets.items():
         _no_extra(table, f"particle_sets.{name}", SET_FIELDS)
@@ -281,15 +293,10 @@ def parse_case(data: dict) -> Case:
         if missing:
             raise CaseError(f"particle_sets.{name}.{missing[0]}", None, "missing")
         particle_sets[name] = {k: table[k] for k in SET_FIELDS}
-    p = data["particles"]
-    _no_extra(p, "particles", ("set", "packing_ratio"))
-    particle_set = _choice(p, "set", "particles", tuple(particle_sets))
-    packing = _real(p, "packing_ratio", "particles", lambda x: 0 < x < 1,
-                    "0 < packing_ratio < 1")
-    d = data["damper"]
-    _no_extra(d, "damper", DAMPER_SHARED)
-    damper = dict(d)
-    dm = data["damping"]
+    return particle_sets
+
+
+def _parse_damping(dm: dict) -> tuple:
     _no_extra(dm, "damping", ("zeta", "modes"))
     zeta = _real(dm, "zeta", "damping", lambda x: 0 <= x < 1, "0 <= zeta < 1")
     modes = dm.get("modes")
@@ -297,69 +304,123 @@ def parse_case(data: dict) -> Case:
             and all(isinstance(k, int) and not isinstance(k, bool) and k >= 1 for k in modes)
             and modes[0] != modes[1]):
         raise CaseError("damping.modes", modes, "two different mode numbers >= 1, e.g. [1, 4]")
+    return zeta, tuple(modes)
+
+
+def _parse_simulation(s: dict) -> dict:
+    _no_extra(s, "simulation", ("step", "coupling", "backend", "rho_inf"))
+    out = {"coupling": s.get("coupling"), "backend": s.get("backend"),
+           "step": _real(s, "step", "simulation", lambda x: x > 0, "0 < step <= 0.01 [s]")}
+    if "rho_inf" in s:
+        out["rho_inf"] = _real(s, "rho_inf", "simulation", lambda x: 0 <= x <= 1,
+                               "0 <= rho_inf <= 1")
+    return out
+
+
+def parse_case(data: dict) -> Case:
+    """Build and validate a :class:`Case` from a complete parsed TOML table
+    (:func:`load_case` merges a partial file over the default first)."""
+    _no_extra(data, "", SECTIONS)
+    for section in SECTIONS[:-1]:
+        if section not in data:
+            raise CaseError(section, None, "missing section")
+    beam = _parse_beam(data["beam"])
+    p = data["particles"]
+    _no_extra(p, "particles", ("set", "packing_ratio"))
+    _no_extra(data["damper"], "damper", DAMPER_SHARED)
     ex = data["excitation"]
     _no_extra(ex, "excitation", ("amplitude", "point"))
-    amplitude = _real(ex, "amplitude", "excitation", lambda x: x > 0, "> 0 [N]")
-    point = _int(ex, "point", "excitation", lambda n: 1 <= n <= MEASUREMENT_POINTS,
-                 f"a measurement point 1..{MEASUREMENT_POINTS}")
-    s = data["simulation"]
-    _no_extra(s, "simulation", ("step", "coupling", "backend", "rho_inf"))
-    step = _real(s, "step", "simulation", lambda x: 0 < x <= 0.01, "0 < step <= 0.01 [s]")
-    coupling = _choice(s, "coupling", "simulation", ("implicit", "explicit"))
-    backend = _choice(s, "backend", "simulation", ("fmu", "inprocess"))
-    rho_inf = _real(s, "rho_inf", "simulation", lambda x: 0 <= x <= 1, "0 <= rho_inf <= 1") \
-        if "rho_inf" in s else 0.9
-    case = Case(beam=beam, holes=tuple(holes), particle_set=particle_set,
-                packing_ratio=packing, damper=damper, particle_sets=particle_sets, zeta=zeta,
-                damping_modes=tuple(modes), force_amplitude=amplitude, excite_point=point,
-                step=step, coupling=coupling, backend=backend, rho_inf=rho_inf,
-                point_masses=tuple(masses))
+    zeta, modes = _parse_damping(data["damping"])
+    case = Case(beam=beam, holes=_parse_holes(data["holes"], beam),
+                particle_set=p.get("set"),
+                packing_ratio=_real(p, "packing_ratio", "particles", lambda x: 0 < x < 1,
+                                    "0 < packing_ratio < 1"),
+                damper=dict(data["damper"]),
+                particle_sets=_parse_particle_sets(data["particle_sets"]), zeta=zeta,
+                damping_modes=modes,
+                force_amplitude=_real(ex, "amplitude", "excitation", lambda x: x > 0,
+                                      "> 0 [N]"),
+                excite_point=_int(ex, "point", "excitation", lambda n: True,
+                                  f"a measurement point 1..{MEASUREMENT_POINTS}"),
+                point_masses=_parse_point_masses(data.get("point_masses", []), beam),
+                **_parse_simulation(data["simulation"]))
     return validate(case)
 
 
+def _damper_field(case: Case, i: int, name: str) -> str:
+    """The case field that a hole's damper parameter ``name`` comes from."""
+    fixed = {"packing_ratio": "particles.packing_ratio", "hole_diameter": f"holes[{i}].diameter",
+             "hole_depth": f"holes[{i}].depth"}
+    if name in fixed:
+        return fixed[name]
+    if name in DAMPER_SHARED:
+        return f"damper.{name}"
+    return f"particle_sets.{case.particle_set}.{name}"
+
+
 def validate(case: Case) -> Case:
-    """Check what spans fields: damper parameters per hole, hole overlap."""
-    for i in range(len(case.holes)):
-        try:
-            DamperParameters(**case.damper_parameters(i))
-        except ParameterError as err:
-            source = {"packing_ratio": "particles.packing_ratio",
-                      "hole_diameter": f"holes[{i}].diameter",
-                      "hole_depth": f"holes[{i}].depth"}.get(err.name)
-            if source is None and err.name in DAMPER_SHARED:
-                source = f"damper.{err.name}"
-            if source is None:
-                source = f"particle_sets.{case.particle_set}.{err.name}"
-            raise CaseError(source, err.value, err.allowed) from None
-        except TypeError as err:
-            raise CaseError("damper", case.damper, str(err)) from None
+    """The checks of every field that :meth:`Case.with_options` can change, and
+    of what spans fields (damper parameters per hole)."""
+    if case.particle_set not in case.particle_sets:
+        raise CaseError("particles.set", case.particle_set,
+                        f"one of {', '.join(case.particle_sets)}")
     if not 0 < case.packing_ratio < 1:
         raise CaseError("particles.packing_ratio", case.packing_ratio, "0 < packing_ratio < 1")
     if case.excite_point not in range(1, MEASUREMENT_POINTS + 1):
         raise CaseError("excitation.point", case.excite_point,
                         f"a measurement point 1..{MEASUREMENT_POINTS}")
-    if case.coupling not in ("implicit", "explicit"):
-        raise CaseError("simulation.coupling", case.coupling, "one of implicit, explicit")
-    if case.backend not in ("fmu", "inprocess"):
-        raise CaseError("simulation.backend", case.backend, "one of fmu, inprocess")
+    if case.coupling not in COUPLINGS:
+        raise CaseError("simulation.coupling", case.coupling, f"one of {', '.join(COUPLINGS)}")
+    if case.backend not in BACKENDS:
+        raise CaseError("simulation.backend", case.backend, f"one of {', '.join(BACKENDS)}")
     if not (math.isfinite(case.step) and 0 < case.step <= 0.01):
         raise CaseError("simulation.step", case.step, "0 < step <= 0.01 [s]")
+    for i in range(len(case.holes)):
+        try:
+            DamperParameters(**case.damper_parameters(i))
+        except ParameterError as err:
+            raise CaseError(_damper_field(case, i, err.name), err.value, err.allowed) from None
+        except TypeError as err:
+            raise CaseError("damper", case.damper, str(err)) from None
     return case
 
 
-def load_case(path: Path | None = None) -> Case:
-    """Read and validate a case file; ``None`` gives the embedded default."""
-    if path is None:
-        return parse_case(tomllib.loads(DEFAULT_CASE_TOML))
+# ---------------------------------------------------------------------------
+# Files
+# ---------------------------------------------------------------------------
+
+def merge(base: dict, override: dict) -> dict:
+    """``override`` over ``base``: tables merge key by key, everything else
+    (numbers, strings, arrays such as [[holes]]) replaces."""
+    out = dict(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def read_toml(path: Path) -> dict:
+    """A TOML file as a table; a file that cannot be read or parsed is a CaseError."""
     path = Path(path)
     try:
         text = path.read_text()
     except OSError as err:
         raise CaseError("--case", str(path), f"cannot be read ({err.strerror})") from None
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise CaseError("--case", str(path), f"not valid TOML: {err}") from None
+
+
+def load_case(path: Path | None = None) -> Case:
+    """Read and validate a case file merged over the embedded default
+    (:data:`DEFAULT_CASE_TOML`): a file needs to hold only what it changes.
+    ``None`` gives the default itself."""
+    data = tomllib.loads(DEFAULT_CASE_TOML)
+    if path is not None:
+        data = merge(data, read_toml(path))
     return parse_case(data)
 
 
@@ -388,6 +449,6 @@ def case_to_toml(case: Case) -> str:
     if case.point_masses:
         data["point_masses"] = [dict(position=m.position, mass=m.mass)
                                 for m in case.point_masses]
-    header = ("# Effective case (python -m beam_host case). Edit and pass with --case FILE.\n"
-              "# SI units: m, kg, s, N, Pa.\n")
+    header = ("# Effective case (python -m beam_host case). Edit and pass with --case FILE;\n"
+              "# a file needs to hold only what it changes. SI units: m, kg, s, N, Pa.\n")
     return header + tomli_w.dumps(data)

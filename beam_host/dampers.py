@@ -1,84 +1,47 @@
-"""The dampers of all holes behind one interface, whatever the backend.
+"""Open the dampers of a case's holes with the chosen backend.
 
-A bank steps every hole's damper over [t, t+h] with the hole velocities at t
-and returns, per hole, (force_bottom, force_lateral, damping_bottom,
-damping_lateral); ``reset`` puts every damper back to its initial state.
-``inprocess`` calls :class:`damper_fmu.DamperCore` directly; ``fmu`` drives
-the built FMU through fmpy (``fmu_backend``).
-For the same inputs both give the same numbers.
+``inprocess`` (:class:`beam_host.inprocess.InProcessBank`) or ``fmu``
+(:class:`beam_host.fmu_backend.FmuBank`); both implement
+:class:`beam_host.bank.DamperBank` and give the same numbers.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from damper_fmu.dynamics import DamperCore, StepRejected
-from damper_fmu.model import DamperParameters, ParameterError
+from .bank import DamperBank, DamperError
+from .case import Case
 
-__all__ = ["DamperError", "STEP_OUTPUTS", "InProcessBank", "open_bank"]
+__all__ = ["BACKENDS", "open_bank", "hole_parameters", "particle_masses", "DamperError"]
 
-#: Outputs read every communication step, in this order.
-STEP_OUTPUTS = ("force_bottom", "force_lateral", "damping_bottom", "damping_lateral")
-
-
-class DamperError(RuntimeError):
-    """A damper rejected its parameters or a step; the message says which and why."""
+BACKENDS = ("fmu", "inprocess")
 
 
-class InProcessBank:
-    """One :class:`DamperCore` per hole."""
-
-    def __init__(self, parameter_sets: list, frequency: float):
-        try:
-            self._params = [DamperParameters(**p) for p in parameter_sets]
-        except ParameterError as err:
-            raise DamperError(str(err)) from None
-        self.reset(frequency)
-        self.particle_masses = np.array([c.particle_mass for c in self.cores])
-
-    def reset(self, frequency: float, start: float = 0.0) -> None:
-        """Every damper back to its initial state (``start`` [s] is not needed)."""
-        self.cores = [DamperCore(p, frequency) for p in self._params]
-
-    @staticmethod
-    def _row(o) -> tuple:
-        return o.force_bottom, o.force_lateral, o.damping_bottom, o.damping_lateral
-
-    def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
-        rows = []
-        for j, core in enumerate(self.cores):
-            try:
-                rows.append(self._row(core.step(t, h, float(velocities[j]), frequency)))
-            except StepRejected as err:
-                raise DamperError(f"hole {j + 1}: {err}") from None
-        return np.array(rows).reshape(len(self.cores), len(STEP_OUTPUTS))
-
-    def trial(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
-        """Like :meth:`step` without changing any state (monolithic iterations)."""
-        return np.array([self._row(core.trial(t, h, float(velocities[j]), frequency))
-                         for j, core in enumerate(self.cores)]
-                        ).reshape(len(self.cores), len(STEP_OUTPUTS))
-
-    def energies(self) -> np.ndarray:
-        return np.array([c.outputs.energy for c in self.cores])
-
-    def close(self) -> None:
-        pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
+def hole_parameters(case: Case, **overrides) -> list:
+    """The FMU parameters of every hole of ``case`` (with ``overrides`` applied)."""
+    return [dict(case.damper_parameters(i), **overrides) for i in range(len(case.holes))]
 
 
-def open_bank(backend: str, parameter_sets: list, frequency: float, fmu_path=None):
-    """A damper bank for ``backend`` ("fmu" or "inprocess"); close it after use."""
+def open_bank(backend: str, parameter_sets: list, frequency: float,
+              fmu_path=None) -> DamperBank:
+    """A damper bank for ``backend`` ("fmu" or "inprocess"); close it after use.
+
+    With ``fmu`` the FMU is ``fmu_path``, or the default one (built if missing).
+    """
     if backend == "inprocess":
+        from .inprocess import InProcessBank
+
         return InProcessBank(parameter_sets, frequency)
     if backend == "fmu":
-        from .fmu_backend import FmuBank
         from damper_fmu.fmu_file import ensure_fmu
 
+        from .fmu_backend import FmuBank
+
         return FmuBank(ensure_fmu(fmu_path), parameter_sets, frequency)
-    raise ValueError(f"backend {backend!r}: one of fmu, inprocess")
+    raise ValueError(f"backend {backend!r}: one of {', '.join(BACKENDS)}")
+
+
+def particle_masses(case: Case, backend: str | None = None, fmu_path=None) -> np.ndarray:
+    """m_p of every hole [kg] as the damper reports it (``particle_mass``)."""
+    with open_bank(backend or case.backend, hole_parameters(case), 10.0, fmu_path) as bank:
+        return bank.particle_masses.copy()

@@ -17,7 +17,7 @@ the last one's state); its sweeps run in one piece each.
 from __future__ import annotations
 
 import math
-import sys
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -25,52 +25,75 @@ import numpy as np
 
 from damper_fmu.results import write_csv, write_json
 
-from .beam import build_beam, natural_frequencies
-from .case import POINT_NAMES as POINTS, Case, CaseError
-from .cosim import assemble
-from .experiments import DWELLS, SteppedSine, min_steps, resonance_peaks, stepped_sine, \
+from .case import Case
+from .dampers import hole_parameters
+from .harmonic import DampingCurve, Discretized, harmonic_balance
+from .integrator import period_steps
+from .peaks import refined_peaks, resonance_peaks
+from .stepped import DWELLS, Seeds, SteppedSine, min_steps, stepped_sine, \
     steady_state_seeds
-from .harmonic import DampingCurve, harmonic_balance
-from .newmark import period_steps
+from .structure import assemble
 
-__all__ = ["FrfResult", "compute_frf", "write_frf", "sweep_frequencies", "METHODS", "DWELLS"]
+__all__ = ["FrfResult", "compute_frf", "write_frf", "sweep_frequencies", "frf_columns",
+           "METHODS", "DWELLS"]
 
 METHODS = ("cosim", "hb")
 
 #: Rough cost of one step [s]: with four dampers, and of the beam alone
 #: (only the cut of a sweep into pieces of equal cost depends on them).
-_STEP_COST = {True: 130e-6, False: 40e-6}
+_STEP_COST = {"loaded": 130e-6, "empty": 40e-6}
 
 
 def sweep_frequencies(fmin: float, fmax: float, df: float) -> np.ndarray:
-    """fmin, fmin + df, ... <= fmax [Hz]."""
-    for name, value in (("--fmin", fmin), ("--fmax", fmax), ("--df", df)):
+    """fmin, fmin + df, ... <= fmax [Hz].
+
+    Raises
+    ------
+    ValueError
+        Naming ``fmin``, ``fmax`` or ``df`` if one is not > 0 or fmax < fmin.
+    """
+    for name, value in (("fmin", fmin), ("fmax", fmax), ("df", df)):
         if not (math.isfinite(value) and value > 0):
-            raise CaseError(name, value, "> 0 [Hz]")
+            raise ValueError(f"{name} = {value!r}: must be > 0 [Hz]")
     if fmax < fmin:
-        raise CaseError("--fmax", fmax, f">= --fmin = {fmin}")
+        raise ValueError(f"fmax = {fmax!r}: must be >= fmin = {fmin!r}")
     n = int(math.floor((fmax - fmin) / df + 1e-9)) + 1
     return fmin + df * np.arange(n)
 
 
+def frf_columns(point_names) -> list:
+    """frf.csv's header: frequency, empty_<point>..., loaded_<point>..."""
+    return ["frequency"] + [f"empty_{p}" for p in point_names] \
+        + [f"loaded_{p}" for p in point_names]
+
+
 @dataclass
 class FrfResult:
+    """Empty and loaded inertance at the measurement points over ``frequency`` (k,).
+
+    ``H_empty``, ``H_loaded`` (k, points) complex [(m/s2)/N];
+    ``total_particle_mass`` the powder of all holes [kg] (summary.json's
+    ``particle_mass``); ``peaks`` the eq 23/24 rows; ``notes`` what the
+    method reports besides (unconverged or rejected frequencies, ...).
+    """
+
     method: str
     case: Case
     frequency: np.ndarray
-    empty: np.ndarray            # |H| (k, 6)
-    loaded: np.ndarray
-    particle_mass: float
+    H_empty: np.ndarray
+    H_loaded: np.ndarray
+    total_particle_mass: float
     peaks: list
+    point_names: tuple
     notes: dict = field(default_factory=dict)
 
 
-def _cost(case: Case, freqs, loaded: bool) -> np.ndarray:
+def _cost(case: Case, freqs, configuration: str) -> np.ndarray:
     """Rough wall time [s] of each frequency of a seeded stepped sine."""
-    periods = 4 if loaded else 2            # priming, the check, two measured / two measured
-    fewest = min_steps(loaded)
+    periods = 4 if configuration == "loaded" else 2   # priming, the check, two measured
+    fewest = min_steps(configuration)
     return np.array([periods * period_steps(f, case.step, fewest)[0] for f in freqs],
-                    dtype=float) * _STEP_COST[loaded]
+                    dtype=float) * _STEP_COST[configuration]
 
 
 def _pieces(cost: np.ndarray, count: int) -> list:
@@ -80,9 +103,10 @@ def _pieces(cost: np.ndarray, count: int) -> list:
     return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def _sweep_piece(case: Case, loaded: bool, freqs, seeds, dwell: str, fmu_path):
+def _sweep_piece(case: Case, configuration: str, freqs, seeds, dwell: str, fmu_path):
     """One independent piece of a stepped sine (a job)."""
-    return stepped_sine(case, loaded, freqs, fmu_path=fmu_path, dwell=dwell, seeds=seeds)
+    return stepped_sine(case, configuration, freqs, fmu_path=fmu_path, dwell=dwell,
+                        seeds=seeds)
 
 
 def _join(parts: list) -> SteppedSine:
@@ -106,95 +130,178 @@ def stepped_sine_frf(case: Case, freqs, fmu_path=None, dwell: str = "seeded", jo
     from .parallel import Jobs
 
     if dwell not in DWELLS:
-        raise CaseError("--dwell", dwell, f"one of {', '.join(DWELLS)}")
+        raise ValueError(f"dwell = {dwell!r}: one of {', '.join(DWELLS)}")
     runner = jobs or Jobs()
     fmu = runner.fmu(fmu_path) if case.backend == "fmu" else fmu_path
+    configurations = ("empty", "loaded")
     work, sizes, layout = [], [], []
     if dwell == "seeded":
-        cost = {loaded: _cost(case, freqs, loaded) for loaded in (False, True)}
-        total = cost[False].sum() + cost[True].sum()
+        cost = {c: _cost(case, freqs, c) for c in configurations}
+        total = sum(x.sum() for x in cost.values())
         parallel = runner.scheduler is not None or runner.workers > 1
         count = 24 if runner.scheduler is not None else 3 * runner.workers
-        for loaded in (False, True):
-            seeds = steady_state_seeds(case, loaded, freqs, fmu_path=fmu)
-            n = max(1, round(count * cost[loaded].sum() / total)) if parallel else 1
-            for piece in _pieces(cost[loaded], n):
-                work.append((case, loaded, freqs[piece], seeds.take(piece), dwell, fmu))
+        for c in configurations:
+            seeds = steady_state_seeds(case, c, freqs, fmu_path=fmu)
+            n = max(1, round(count * cost[c].sum() / total)) if parallel else 1
+            for piece in _pieces(cost[c], n):
+                work.append((case, c, freqs[piece], seeds.take(piece), dwell, fmu))
                 sizes.append(piece.stop - piece.start)
-                layout.append(loaded)
+                layout.append(c)
     else:
-        for loaded in (False, True):
-            work.append((case, loaded, freqs, None, dwell, fmu))
+        for c in configurations:
+            work.append((case, c, freqs, None, dwell, fmu))
             sizes.append(len(freqs))
-            layout.append(loaded)
+            layout.append(c)
     results = runner.map(_sweep_piece, work, progress, sizes=sizes)
-    empty = _join([r for r, l in zip(results, layout) if not l])
-    loaded = _join([r for r, l in zip(results, layout) if l])
-    return empty, loaded
+    return tuple(_join([r for r, c in zip(results, layout) if c == want])
+                 for want in configurations)
+
+
+def _harmonic_frf(case: Case, freqs, fmu_path, progress) -> tuple:
+    """(H_empty, H_loaded, loaded hole velocities, masses, notes) by harmonic balance."""
+    with DampingCurve(case.backend, hole_parameters(case), fmu_path) as curve:
+        masses = curve.particle_masses.copy()
+        H_e = harmonic_balance(assemble(case, "empty"), freqs, case.excite_point,
+                               case.force_amplitude, progress=progress).H
+        res = harmonic_balance(assemble(case, "loaded", masses), freqs, case.excite_point,
+                               case.force_amplitude, curve, progress=progress)
+    notes = {"unconverged": res.unconverged,
+             "max_iterations": int(res.iterations.max()) if len(res.iterations) else 0}
+    if res.unconverged:
+        warnings.warn(f"harmonic balance did not converge at {len(res.unconverged)} "
+                      f"frequencies (first: {res.unconverged[0]:g} Hz; listed in summary.json)")
+    return H_e, res.H, res.hole_velocity, masses, notes
+
+
+def _response_at(structure, case: Case, curve=None, grid_velocity=None, discretization=None):
+    """f, i -> |H| at every point at f by harmonic balance, the fixed point started
+    from the grid's solution at its point i."""
+    def at(f, i):
+        initial = None if grid_velocity is None else np.abs(grid_velocity[i])
+        return np.abs(harmonic_balance(structure, [f], case.excite_point, case.force_amplitude,
+                                       curve, initial=initial,
+                                       discretization=discretization).H[0])
+    return at
+
+
+def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, fmu_path) -> dict:
+    """The loaded stepped sine at ``freqs`` (each seeded from the grid's nearest
+    solution, or continued as on the rig): f -> |H| at every point."""
+    if not freqs:
+        return {}
+    if dwell == "seeded":
+        disc = Discretized(case.step, min_steps("loaded"), case.rho_inf)
+        parts = []
+        with DampingCurve(case.backend, hole_parameters(case), fmu_path) as curve:
+            loaded = assemble(case, "loaded", curve.particle_masses)
+            for f, i in zip(freqs, nearest):
+                r = harmonic_balance(loaded, [f], case.excite_point, case.force_amplitude,
+                                     curve, initial=np.abs(grid_velocity[i]),
+                                     discretization=disc, keep_state=True)
+                k_m, s_v, s_a = disc(f)
+                parts.append((-1j * r.X[0], s_v, s_a, r.damping[0], r.unconverged))
+        seeds = Seeds(np.array(freqs), np.array([p[0] for p in parts]),
+                      np.array([p[1] for p in parts]), np.array([p[2] for p in parts]),
+                      np.array([p[3] for p in parts]), [u for p in parts for u in p[4]])
+        run = stepped_sine(case, "loaded", freqs, fmu_path=fmu_path, dwell="seeded",
+                           seeds=seeds)
+    else:
+        run = stepped_sine(case, "loaded", freqs, fmu_path=fmu_path, dwell="continue")
+    return dict(zip(freqs, np.abs(run.H)))
+
+
+def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, fmu_path) -> list:
+    """Eq 23/24 rows with each peak refined between grid points (docstring of
+    :func:`compute_frf`)."""
+    empty, loaded = assemble(case, "empty"), assemble(case, "loaded", masses)
+    f_e, f_l = empty.natural_frequencies(12)[0], loaded.natural_frequencies(12)[0]
+    mag_e, mag_l, total = np.abs(H_e), np.abs(H_l), float(masses.sum())
+    disc = {c: Discretized(case.step, min_steps(c), case.rho_inf) for c in ("empty", "loaded")} \
+        if method == "cosim" else {"empty": None, "loaded": None}
+    with DampingCurve(case.backend, hole_parameters(case), fmu_path) as curve:
+        rows = refined_peaks(freqs, mag_e, mag_l, f_e, f_l, total,
+                             _response_at(empty, case, discretization=disc["empty"]),
+                             _response_at(loaded, case, curve, V_l, disc["loaded"]))
+    if method == "hb":
+        return rows
+    # the stepped sine's loaded peaks: searched on its own prediction, measured by
+    # co-simulating the refined frequencies
+    extra = sorted({r["frequency_loaded"] for r in rows} - set(freqs.tolist()))
+    nearest = [int(np.argmin(np.abs(freqs - f))) for f in extra]
+    measured = _measured_at(case, extra, V_l, nearest, dwell, fmu_path)
+    for r in rows:
+        f = r["frequency_loaded"]
+        if f in measured:
+            grid_i = int(np.argmin(np.abs(freqs - f)))
+            a_p = float(measured[f][r["point"] - 1])
+            if a_p < mag_l[grid_i, r["point"] - 1]:    # the grid point is the maximum
+                f, a_p = float(freqs[grid_i]), float(mag_l[grid_i, r["point"] - 1])
+            r.update(frequency_loaded=f, a_p=a_p, delta_a=r["a_f"] - a_p,
+                     delta_a_per_mass=(r["a_f"] - a_p) / total if total > 0 else None)
+    return rows
 
 
 def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jobs=None,
-                dwell: str = "seeded") -> FrfResult:
-    """Empty and loaded inertance at P1..P6 over ``freqs`` by ``method``.
+                dwell: str = "seeded", refine: bool = True) -> FrfResult:
+    """Empty and loaded inertance at the measurement points over ``freqs`` by ``method``.
 
     ``jobs`` (:class:`beam_host.parallel.Jobs`) runs the stepped sine's
-    pieces; ``dwell`` is the stepped sine's (:func:`stepped_sine`).
+    pieces; ``dwell`` is the stepped sine's (:func:`beam_host.stepped.stepped_sine`).
+
+    With ``refine`` (the default) every peak of eqs 23-24 is the FRF's true
+    maximum between grid points, as in :mod:`beam_host.studies` (a
+    zeta = 0.003 mode is 0.07 Hz wide; a 1 Hz grid misses its top): a
+    bounded search between the grid neighbours of each mode's grid maximum,
+    on the continuous response for ``hb``; for ``cosim`` on the stepped
+    sine's discrete steady state (exact for the empty beam), the loaded
+    heights then measured by co-simulating the refined frequencies with the
+    same dwell. Without ``refine`` the peaks are the grid's.
     """
     if method not in METHODS:
-        raise CaseError("--method", method, f"one of {', '.join(METHODS)}")
+        raise ValueError(f"method = {method!r}: one of {', '.join(METHODS)}")
     freqs = np.asarray(freqs, dtype=float)
-    notes = {}
+    fmu = fmu_path
     if method == "cosim":
-        empty, loaded = stepped_sine_frf(case, freqs, fmu_path, dwell, jobs, progress)
-        masses = loaded.particle_masses
-        H_e, H_l = empty.H, loaded.H
-        notes["dwell"] = dwell
-        notes["unsettled_loaded"] = loaded.unsettled
-        notes["seed_rejected_loaded"] = loaded.seed_rejected
-        notes["periods_loaded"] = int(loaded.periods.sum())
+        from .parallel import Jobs
+
+        fmu = (jobs or Jobs()).fmu(fmu_path) if case.backend == "fmu" else fmu_path
+        empty, loaded = stepped_sine_frf(case, freqs, fmu, dwell, jobs, progress)
+        masses, H_e, H_l, V_l = loaded.particle_masses, empty.H, loaded.H, loaded.hole_velocity
+        notes = {"dwell": dwell, "unsettled_loaded": loaded.unsettled,
+                 "seed_rejected_loaded": loaded.seed_rejected,
+                 "periods_loaded": int(loaded.periods.sum())}
         if loaded.unsettled:
-            print(f"warning: {len(loaded.unsettled)} frequencies did not settle within the "
-                  "dwell limit (listed in summary.json)", file=sys.stderr)
+            warnings.warn(f"{len(loaded.unsettled)} frequencies did not settle within the "
+                          "dwell limit (listed in summary.json)")
     else:
-        params = [case.damper_parameters(i) for i in range(len(case.holes))]
-        with DampingCurve(case.backend, params, fmu_path) as curve:
-            masses = curve.particle_masses.copy()
-            H_e = harmonic_balance(assemble(case, "empty"), freqs, case.excite_point,
-                                   case.force_amplitude, progress=progress).H
-            res = harmonic_balance(assemble(case, "loaded", masses), freqs, case.excite_point,
-                                   case.force_amplitude, curve, progress=progress)
-        H_l = res.H
-        notes["unconverged"] = res.unconverged
-        notes["max_iterations"] = int(res.iterations.max()) if len(res.iterations) else 0
-        if res.unconverged:
-            print(f"warning: harmonic balance did not converge at {len(res.unconverged)} "
-                  f"frequencies (first: {res.unconverged[0]:g} Hz; listed in summary.json)",
-                  file=sys.stderr)
-    f_empty = natural_frequencies(build_beam(case, "empty"), 12)[0]
-    f_loaded = natural_frequencies(build_beam(case, "loaded", masses), 12)[0]
-    mag_e, mag_l = np.abs(H_e), np.abs(H_l)
-    peaks = resonance_peaks(freqs, mag_e, mag_l, f_empty, f_loaded, float(masses.sum()))
-    return FrfResult(method, case, freqs, mag_e, mag_l, float(masses.sum()), peaks, notes)
-
-
-def describe(case: Case) -> str:
-    return (f"{case.particle_set}, packing {case.packing_ratio:g}, {len(case.holes)} holes, "
-            f"excited at P{case.excite_point}, {case.backend}")
+        H_e, H_l, V_l, masses, notes = _harmonic_frf(case, freqs, fmu_path, progress)
+    empty = assemble(case, "empty")
+    if refine and len(freqs) > 1:
+        peaks = _refine(case, method, freqs, H_e, H_l, V_l, masses, dwell, fmu)
+    else:
+        peaks = resonance_peaks(freqs, np.abs(H_e), np.abs(H_l),
+                                empty.natural_frequencies(12)[0],
+                                assemble(case, "loaded", masses).natural_frequencies(12)[0],
+                                float(masses.sum()))
+    notes["peaks_refined"] = bool(refine and len(freqs) > 1)
+    return FrfResult(method, case, freqs, H_e, H_l, float(masses.sum()), peaks,
+                     empty.point_names, notes)
 
 
 def write_frf(out: Path, result: FrfResult) -> list:
     """frf.csv, frf.png, summary.json in ``out``; returns their paths."""
     from .plots import frf_figure
 
-    header = ["frequency"] + [f"empty_{p}" for p in POINTS] + [f"loaded_{p}" for p in POINTS]
-    paths = [write_csv(out / "frf.csv", header,
-                       np.column_stack([result.frequency, result.empty, result.loaded]))]
+    out, point_names = Path(out), result.point_names
+    mag_e, mag_l = np.abs(result.H_empty), np.abs(result.H_loaded)
+    paths = [write_csv(out / "frf.csv", frf_columns(point_names),
+                       np.column_stack([result.frequency, mag_e, mag_l]))]
     how = "harmonic balance" if result.method == "hb" else "stepped sine (co-simulation)"
-    paths.append(frf_figure(out / "frf.png", result.frequency, result.empty, result.loaded,
-                            f"Inertance by {how}: {describe(result.case)}"))
-    summary = {"method": result.method, "particle_mass": result.particle_mass,
+    paths.append(frf_figure(out / "frf.png", result.frequency, mag_e, mag_l, point_names,
+                            f"Inertance by {how}: {result.case.describe()}"))
+    summary = {"method": result.method, "particle_mass": result.total_particle_mass,
                "excite": result.case.excite_point, "peaks": result.peaks,
-               "case": describe(result.case)}
+               "case": result.case.describe()}
     summary.update(result.notes)
     paths.append(write_json(out / "summary.json", summary))
     return paths

@@ -15,7 +15,7 @@ memoryless): the damper FMU through fmpy, or the in-process model.
 
 With ``discretization`` the same fixed point is solved for the time-stepped
 beam instead: K - w^2 M + i w C becomes K + k_m M + s_v C with the symbols
-of the generalized-alpha scheme (:func:`beam_host.newmark.steady_state_symbols`),
+of the generalized-alpha scheme (:func:`beam_host.integrator.steady_state_symbols`),
 which is the periodic steady state that the stepped sine dwells towards.
 """
 
@@ -27,8 +27,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
+from damper_fmu.closing import Closing
+
 from .dampers import open_bank
-from .newmark import period_steps, steady_state_symbols
+from .integrator import period_steps, steady_state_symbols
 
 __all__ = ["HarmonicResult", "harmonic_balance", "DampingCurve", "continuous", "Discretized"]
 
@@ -60,7 +62,7 @@ class Discretized:
         return steady_state_symbols(2.0 * math.pi * frequency, h, self.rho_inf)
 
 
-class DampingCurve:
+class DampingCurve(Closing):
     """c_eq(V, f) of every hole from a damper bank in instantaneous mode.
 
     Each call is one ``doStep`` of every instance with ``velocity = V_j`` and
@@ -73,23 +75,15 @@ class DampingCurve:
         self.bank = open_bank(backend, sets, 10.0, fmu_path)
         self.particle_masses = self.bank.particle_masses.copy()
         self._t = 0.0
-        self.calls = 0
 
     def __call__(self, amplitudes, frequency: float) -> np.ndarray:
         h = 1e-3
         out = self.bank.step(self._t, h, amplitudes, frequency)
         self._t += h
-        self.calls += 1
         return out[:, 2] + out[:, 3]
 
     def close(self) -> None:
         self.bank.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 @dataclass
@@ -107,18 +101,55 @@ class HarmonicResult:
     X: np.ndarray | None = None
 
 
+def _fixed_point(curve, f, s_v, PtZ, Pty, amp, tol, max_iterations) -> tuple:
+    """c_j = c_eq(V_j, f), V_j = |s_v p_j . X(c)| at one frequency, relaxed.
+
+    Returns (c, Woodbury weights q, converged, iterations, V).
+    """
+    m = len(Pty)
+
+    def hole_amplitudes(c):
+        d = s_v * c
+        q = np.linalg.solve(np.eye(m) + d[:, None] * PtZ, d * Pty)
+        return Pty - PtZ @ q, q               # p_j . X and the Woodbury weights
+
+    c = curve(amp, f)
+    relax, last_change, count, done = 1.0, np.inf, 0, False
+    last_step = None
+    while count < max_iterations:
+        count += 1
+        px, _ = hole_amplitudes(c)
+        amp = np.abs(s_v * px)
+        c_new = curve(amp, f)
+        step = c_new - c
+        change = np.max(np.abs(step)) / max(np.max(np.abs(c_new)), 1e-300)
+        # a growing or an oscillating update (the fixed-point map's slope
+        # near -1 at a heavily damped resonance) halves the relaxation
+        if change > last_change or (last_step is not None and step @ last_step < 0):
+            relax = max(relax / 2.0, 1.0 / 64.0)
+        last_change, last_step = change, step
+        c = c + relax * step
+        if change < tol:
+            done = True
+            break
+    px, q = hole_amplitudes(c)
+    return c, q, done, count, np.abs(s_v * px)
+
+
 def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
                      curve: DampingCurve | None = None, tol: float = 1e-10,
                      max_iterations: int = 300, progress=None,
                      initial=None, discretization=None,
                      keep_state: bool = False) -> HarmonicResult:
-    """Harmonic-balance FRF at P1..P6; ``curve`` None gives the linear beam.
+    """Harmonic-balance FRF at the measurement points; ``curve`` None gives the
+    linear structure.
 
     The fixed point starts from the previous frequency's hole velocity
     amplitudes (at the first frequency from ``initial``, else from the
-    undamped beam's) and is relaxed (the relaxation halves whenever the
-    change grows or the update reverses direction); a frequency that does not converge to ``tol`` (relative
-    change of c) within ``max_iterations`` is listed in ``unconverged``.
+    undamped structure's) and is relaxed (the relaxation halves whenever the
+    change grows or the update reverses direction); a frequency that does
+    not converge to ``tol`` (relative change of c) within ``max_iterations``
+    is listed in ``unconverged``.
 
     The damper makes the problem nonlinear and, where the series are
     clamped (erratum E4), a second, undamped fixed point can exist near a
@@ -130,8 +161,7 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
     ``keep_state`` keeps every frequency's X in the result.
     """
     symbols = discretization or continuous
-    K, M, C0 = structure.beam.K, structure.beam.M, structure.C0
-    P = structure.holes
+    K, M, C0, P = structure.K, structure.M, structure.C0, structure.holes
     m = P.shape[1]
     load = force * structure.force_vector(excite)
     freqs = np.asarray(frequencies, dtype=float)
@@ -150,39 +180,14 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
             X, c, count = y, np.zeros(m), 0
         else:
             Z = scipy.linalg.lu_solve(lu, P)
-            PtZ, Pty = P.T @ Z, P.T @ y
-
-            def hole_amplitudes(c):
-                d = s_v * c
-                q = np.linalg.solve(np.eye(m) + d[:, None] * PtZ, d * Pty)
-                return Pty - PtZ @ q, q               # p_j . X and the Woodbury weights
-
+            Pty = P.T @ y
             if amp is None:
                 amp = np.abs(s_v * Pty)
-            c = curve(amp, f)
-            relax, last_change, count, done = 1.0, np.inf, 0, False
-            last_step = None
-            while count < max_iterations:
-                count += 1
-                px, _ = hole_amplitudes(c)
-                amp = np.abs(s_v * px)
-                c_new = curve(amp, f)
-                step = c_new - c
-                change = np.max(np.abs(step)) / max(np.max(np.abs(c_new)), 1e-300)
-                # a growing or an oscillating update (the fixed-point map's slope
-                # near -1 at a heavily damped resonance) halves the relaxation
-                if change > last_change or (last_step is not None and step @ last_step < 0):
-                    relax = max(relax / 2.0, 1.0 / 64.0)
-                last_change, last_step = change, step
-                c = c + relax * step
-                if change < tol:
-                    done = True
-                    break
+            c, q, done, count, amp = _fixed_point(curve, f, s_v, P.T @ Z, Pty, amp, tol,
+                                                  max_iterations)
             if not done:
                 unconverged.append(float(f))
-            px, q = hole_amplitudes(c)
             X = y - Z @ q
-            amp = np.abs(s_v * px)
         H[i] = s_a * (structure.points.T @ X)
         V[i] = s_v * (P.T @ X)
         if keep_state:

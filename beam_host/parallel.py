@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from damper_fmu.closing import Closing
 from damper_fmu.fmu_file import FmuBlob, ensure_fmu
 
 __all__ = ["Jobs", "default_workers"]
@@ -28,7 +29,7 @@ def _run(fn, job):
         return fn(*job)
 
 
-class Jobs:
+class Jobs(Closing):
     """Where independent jobs run.
 
     Parameters
@@ -104,12 +105,6 @@ class Jobs:
         if self._client is not None:
             self._client.close()
             self._client = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
 
 def default_workers(jobs: int) -> int:

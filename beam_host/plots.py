@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +10,7 @@ import numpy as np
 from damper_fmu.results import save_figure
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -18,16 +19,27 @@ def _pyplot():
     return plt
 
 
+def _panels(plt, count: int):
+    """A figure with one panel per measurement point (two columns, filled by column)."""
+    rows = max(1, math.ceil(count / 2))
+    fig, axes = plt.subplots(rows, 2, figsize=(11, 8 * rows / 3), sharex=True, squeeze=False)
+    panels = list(axes.T.flat)
+    for ax in panels[count:]:
+        ax.set_visible(False)
+    return fig, axes, panels[:count]
+
+
 def free_vibration_figure(path: Path, empty, loaded, title: str) -> Path:
-    """Acceleration at P1..P6 over time, empty and loaded."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
-    for i, ax in enumerate(axes.T.flat):
+    """Acceleration at the measurement points over time, empty and loaded."""
+    plt = pyplot()
+    names = loaded.point_names
+    fig, axes, panels = _panels(plt, len(names))
+    for i, ax in enumerate(panels):
         ax.plot(empty.time, empty.acceleration[:, i], color="0.6", lw=0.8,
                 label="empty (holes, no powder)")
         ax.plot(loaded.time, loaded.acceleration[:, i], color="C0", lw=0.8,
                 label="loaded (powder)")
-        ax.set_title(f"P{i + 1}", fontsize=10)
+        ax.set_title(names[i], fontsize=10)
         ax.set_ylabel("acceleration [m/s²]")
         ax.grid(alpha=0.3)
         # scale to the response, not to the release transient of the stiff modes
@@ -47,16 +59,16 @@ def free_vibration_figure(path: Path, empty, loaded, title: str) -> Path:
     return path
 
 
-def frf_figure(path: Path, frequency, mag_empty, mag_loaded, title: str) -> Path:
-    """Inertance magnitude at P1..P6, log scale, empty and loaded."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(3, 2, figsize=(11, 8), sharex=True)
-    for i, ax in enumerate(axes.T.flat):
+def frf_figure(path: Path, frequency, mag_empty, mag_loaded, point_names, title: str) -> Path:
+    """Inertance magnitude at the measurement points, log scale, empty and loaded."""
+    plt = pyplot()
+    fig, axes, panels = _panels(plt, len(point_names))
+    for i, ax in enumerate(panels):
         ax.semilogy(frequency, np.maximum(mag_empty[:, i], 1e-12), color="0.5", lw=1,
                     label="empty (holes, no powder)")
         ax.semilogy(frequency, np.maximum(mag_loaded[:, i], 1e-12), color="C3", lw=1,
                     label="loaded (powder)")
-        ax.set_title(f"P{i + 1}", fontsize=10)
+        ax.set_title(point_names[i], fontsize=10)
         ax.set_ylabel("|H| [(m/s²)/N]")
         ax.grid(which="both", alpha=0.3)
     for ax in axes[-1]:

@@ -10,18 +10,25 @@ are Δa = a_f - a_p (eq 23) and Δa / m_p (eq 24, m_p the total powder mass).
 from __future__ import annotations
 
 import math
-import sys
-from dataclasses import replace
+import warnings
+from pathlib import Path
 
 import numpy as np
-import scipy.optimize
 
-from .beam import build_beam, natural_frequencies
+from damper_fmu.results import write_csv
+
 from .case import Case, Hole
-from .cosim import assemble
+from .dampers import hole_parameters
 from .harmonic import DampingCurve, harmonic_balance
+from .peaks import peak_row, refine_peak
+from .structure import assemble
 
-__all__ = ["STUDIES", "DEFAULT_VALUES", "study_case", "refine_peak", "mode_peaks", "run_study"]
+__all__ = ["STUDIES", "DEFAULT_VALUES", "STUDY_COLUMNS", "study_case", "mode_peaks",
+           "run_study", "write_study"]
+
+#: study.csv's columns (interfaces contract).
+STUDY_COLUMNS = ["value", "mode", "point", "particle_mass", "a_f", "a_p", "delta_a",
+                 "delta_a_per_mass"]
 
 STUDIES = ("packing", "density", "aspect")
 
@@ -75,22 +82,6 @@ def study_case(case: Case, kind: str, value: float) -> tuple:
     raise ValueError(f"study {kind!r}: one of {', '.join(STUDIES)}")
 
 
-def refine_peak(func, grid) -> tuple:
-    """(frequency, value) of the largest func(f) near the best point of ``grid``.
-
-    ``func(f, i)`` gets the index of the grid point the search started from.
-    """
-    vals = np.array([func(f, i) for i, f in enumerate(grid)])
-    i = int(np.argmax(vals))
-    step = grid[1] - grid[0]
-    lo, hi = max(grid[0], grid[i] - step), min(grid[-1], grid[i] + step)
-    res = scipy.optimize.minimize_scalar(lambda f: -func(f, i), bounds=(lo, hi),
-                                         method="bounded", options={"xatol": 1e-7 * grid[i]})
-    if -res.fun >= vals[i]:
-        return float(res.x), float(-res.fun)
-    return float(grid[i]), float(vals[i])
-
-
 def _band(freqs, k: int) -> tuple:
     lo = 0.5 * (freqs[k - 1] + freqs[k]) if k > 0 else 0.5 * freqs[0]
     hi = 0.5 * (freqs[k] + freqs[k + 1])
@@ -98,14 +89,17 @@ def _band(freqs, k: int) -> tuple:
 
 
 def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) -> list:
-    """Peak metrics of the first ``modes`` modes at P<point> for one case."""
-    params = [case.damper_parameters(i) for i in range(len(case.holes))]
-    with DampingCurve(backend, params, fmu_path) as curve:
+    """Peak metrics of the first ``modes`` modes at P<point> for one case.
+
+    Each row has study.csv's columns, the refined peak frequencies and
+    ``hole_speeds``: every hole's velocity amplitude [m/s] at the loaded peak.
+    """
+    with DampingCurve(backend, hole_parameters(case), fmu_path) as curve:
         masses = curve.particle_masses.copy()
         empty = assemble(case, "empty")
         loaded = assemble(case, "loaded", masses)
-        fe = natural_frequencies(empty.beam, modes + 1)[0]
-        fl = natural_frequencies(loaded.beam, modes + 1)[0]
+        fe = empty.natural_frequencies(modes + 1)[0]
+        fl = loaded.natural_frequencies(modes + 1)[0]
         excite = case.excite_point
 
         def empty_mag(f, i):
@@ -127,9 +121,12 @@ def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) 
                 return abs(r.H[0, point - 1])
 
             f_p, a_p = refine_peak(loaded_mag, grid)
-            rows.append(dict(mode=k + 1, point=point, particle_mass=float(masses.sum()),
-                             frequency_empty=f_f, frequency_loaded=f_p, a_f=a_f, a_p=a_p,
-                             delta_a=a_f - a_p, delta_a_per_mass=(a_f - a_p) / masses.sum()))
+            nearest = int(np.argmin(np.abs(grid - f_p)))
+            at_peak = harmonic_balance(loaded, [f_p], excite, case.force_amplitude, curve,
+                                       initial=np.abs(sweep.hole_velocity[nearest]))
+            rows.append(dict(particle_mass=float(masses.sum()),
+                             **peak_row(k + 1, point, f_f, f_p, a_f, a_p, float(masses.sum())),
+                             hole_speeds=[float(x) for x in np.abs(at_peak.hole_velocity[0])]))
     return rows
 
 
@@ -144,13 +141,15 @@ def _study_value(case: Case, kind: str, value: float, point: int, modes: int, ba
 
 
 def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
-              backend: str | None = None, fmu_path=None, progress=None, warn=None,
+              backend: str | None = None, fmu_path=None, progress=None,
               jobs=None) -> tuple:
     """(rows, warnings): one row per value and mode, in study.csv's columns.
 
     Each value is an independent job, run where ``jobs``
     (:class:`beam_host.parallel.Jobs`, default serial) says; the results are
-    gathered in the order of ``values``, so they equal the serial ones.
+    gathered in the order of ``values``, so they equal the serial ones. A
+    value whose holes do not fit is skipped, its reason in ``warnings``
+    (and issued as a Python warning).
     """
     from .parallel import Jobs
 
@@ -159,20 +158,33 @@ def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
     fmu = runner.fmu(fmu_path) if backend == "fmu" else None
     results = runner.map(_study_value, [(case, kind, float(v), point, modes, backend, fmu)
                                         for v in values], progress)
-    rows, warnings = [], []
+    rows, skipped = [], []
     for value_rows, warning in results:
         rows += value_rows
         if warning is not None:
-            warnings.append(warning)
-            (warn or (lambda m: print(f"warning: {m}", file=sys.stderr)))(warning)
-    return rows, warnings
+            skipped.append(warning)
+            warnings.warn(warning)
+    return rows, skipped
+
+
+def write_study(out: Path, kind: str, rows: list, case: Case) -> list:
+    """study.csv and study.png in ``out``; returns their paths."""
+    out = Path(out)
+    paths = [write_csv(out / "study.csv", STUDY_COLUMNS,
+                       [[r[c] for c in STUDY_COLUMNS] for r in rows])]
+    what = {"packing": "packing ratio", "density": "particle density at packing 0.9",
+            "aspect": "hole D/h at constant volume, packing and particle mass"}[kind]
+    paths.append(study_figure(out / "study.png", kind, rows,
+                              f"Study of the {what}: peak drop at P{rows[0]['point']} "
+                              f"({case.particle_set}, harmonic balance)"))
+    return paths
 
 
 def study_figure(path, kind: str, rows: list, title: str):
     from damper_fmu.results import save_figure
-    from .plots import _pyplot
+    from .plots import pyplot
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     for mode in sorted({r["mode"] for r in rows}):
         sel = [r for r in rows if r["mode"] == mode]

@@ -9,9 +9,9 @@
 (d) the full stepped-sine FRF, 1-450 Hz at 1 Hz, P1..P6, empty and loaded,
     through the FMU, serially and with its pieces on a process pool.
 
-Prints a Markdown table (``--write FILE`` also writes it). These are
-measurements, not tests: nothing here asserts a time. Like the CLI, it runs
-with one BLAS thread.
+``--only a,c`` runs a subset. Prints a Markdown table (``--write FILE`` also
+writes it). These are measurements, not tests: nothing here asserts a time.
+Like the CLI, it runs with one BLAS thread.
 """
 
 from __future__ import annotations
@@ -26,24 +26,24 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # measure this checkout
 
-from beam_host.case import Hole, default_case                # noqa: E402
-from beam_host.cosim import Master, assemble                 # noqa: E402
-from beam_host.dampers import open_bank                      # noqa: E402
-from beam_host.experiments import stepped_sine               # noqa: E402
-from beam_host.frf import compute_frf, sweep_frequencies     # noqa: E402
-from beam_host.parallel import Jobs                          # noqa: E402
+from beam_host.case import Hole, default_case                  # noqa: E402
+from beam_host.cosim import Master                             # noqa: E402
+from beam_host.dampers import hole_parameters, open_bank       # noqa: E402
+from beam_host.frf import compute_frf, sweep_frequencies       # noqa: E402
 from beam_host.harmonic import DampingCurve, harmonic_balance  # noqa: E402
-from damper_fmu.fmu_file import ensure_fmu                   # noqa: E402
+from beam_host.parallel import Jobs                            # noqa: E402
+from beam_host.stepped import stepped_sine                     # noqa: E402
+from beam_host.structure import assemble                       # noqa: E402
+from damper_fmu.fmu_file import ensure_fmu                     # noqa: E402
 
 
 def forced_run(case, backend, duration, h=1e-4, f=30.0, fmu=None) -> float:
-    params = [case.damper_parameters(i) for i in range(len(case.holes))]
-    with open_bank(backend, params, f, fmu) as bank:
+    """Wall time [s] of a forced run of ``duration`` [s] with the dampers of ``case``."""
+    with open_bank(backend, hole_parameters(case), f, fmu) as bank:
         s = assemble(case, "loaded", bank.particle_masses)
-        master = Master(s, bank, "implicit")
+        master = Master(s, bank, "implicit", rho_inf=case.rho_inf)
         start = time.perf_counter()
         master.advance(int(round(duration / h)), h, s.force_vector(6), 1.0, f)
         return time.perf_counter() - start
@@ -62,74 +62,62 @@ def slope(xs, ts) -> float:
     return float(np.polyfit(np.log(xs), np.log(ts), 1)[0])
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--write", type=Path, help="also write the table to this file")
-    parser.add_argument("--quick", action="store_true", help="shorter runs")
-    args = parser.parse_args(argv)
-    fmu = ensure_fmu(None)
-    case = default_case()
-    dur = 0.1 if args.quick else 0.5
-    rows = []
-
-    # warm-up, not timed: lazy imports, first factorisations, FMU extraction
-    forced_run(case, "inprocess", 0.01)
-    forced_run(case, "fmu", 0.01, fmu=fmu)
-
-    # (a) the FMU layer: three interleaved pairs (this shared machine is
-    # noisy); the ratio of the fastest of each, and the spread of the pairs'
+def fmu_layer(case, fmu, dur) -> list:
+    """(a) three interleaved pairs (this shared machine is noisy); the ratio of the
+    fastest of each, and the spread of the pairs'."""
     pairs = [(forced_run(case, "inprocess", dur), forced_run(case, "fmu", dur, fmu=fmu))
              for _ in range(3)]
     t_in, t_fmu = min(p[0] for p in pairs), min(p[1] for p in pairs)
     ratios = sorted(b / a for a, b in pairs)
     steps = int(round(dur / 1e-4))
-    rows.append(("(a) forced run, 4 holes, %d steps: fmu / inprocess (fastest of 3)" % steps,
-                 f"{t_fmu:.2f} s / {t_in:.2f} s",
-                 f"{t_fmu / t_in:.2f}× (pairs {ratios[0]:.2f}–{ratios[-1]:.2f}×)"))
-    rows.append(("(a) per step: fmu / inprocess",
-                 f"{1e6 * t_fmu / steps:.0f} µs / {1e6 * t_in / steps:.0f} µs", ""))
+    return [(f"(a) forced run, 4 holes, {steps} steps: fmu / inprocess (fastest of 3)",
+             f"{t_fmu:.2f} s / {t_in:.2f} s",
+             f"{t_fmu / t_in:.2f}× (pairs {ratios[0]:.2f}–{ratios[-1]:.2f}×)"),
+            ("(a) per step: fmu / inprocess",
+             f"{1e6 * t_fmu / steps:.0f} µs / {1e6 * t_in / steps:.0f} µs", "")]
 
-    # (b) time domain vs frequency domain, same sweep
-    freqs = np.arange(9.0, 15.01, 1.0 if args.quick else 0.5)
+
+def _timed(fn, *args, **kwargs):
     start = time.perf_counter()
-    td = stepped_sine(case, True, freqs, fmu_path=fmu, dwell="continue")
-    t_td = time.perf_counter() - start
+    result = fn(*args, **kwargs)
+    return result, time.perf_counter() - start
+
+
+def time_vs_frequency_domain(case, fmu, quick) -> list:
+    """(b) the same sweep three ways, and the full harmonic-balance FRF."""
+    freqs = np.arange(9.0, 15.01, 1.0 if quick else 0.5)
+    td, t_td = _timed(stepped_sine, case, "loaded", freqs, fmu_path=fmu, dwell="continue")
+    seeded, t_seeded = _timed(stepped_sine, case, "loaded", freqs, fmu_path=fmu,
+                              dwell="seeded")
     start = time.perf_counter()
-    seeded = stepped_sine(case, True, freqs, fmu_path=fmu, dwell="seeded")
-    t_seeded = time.perf_counter() - start
-    params = [case.damper_parameters(i) for i in range(4)]
-    start = time.perf_counter()
-    with DampingCurve("fmu", params, fmu) as curve:
+    with DampingCurve("fmu", hole_parameters(case), fmu) as curve:
         hb = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
                               curve=curve)
     t_hb = time.perf_counter() - start
     tip_hb = np.max(np.abs(hb.H[:, 5]))
     what = f"(b) loaded FRF {freqs[0]:g}–{freqs[-1]:g} Hz, {len(freqs)} frequencies, FMU"
-    rows.append((f"{what}: cosim continue / cosim seeded / hb",
-                 f"{t_td:.1f} s / {t_seeded:.1f} s / {t_hb:.3f} s",
-                 f"{t_td / t_seeded:.1f}× / {t_seeded / t_hb:.0f}×"))
-    rows.append(("(b) tip peak vs hb: cosim continue, cosim seeded",
-                 f"{100 * abs(np.max(np.abs(td.H[:, 5])) / tip_hb - 1):.3f} %, "
-                 f"{100 * abs(np.max(np.abs(seeded.H[:, 5])) / tip_hb - 1):.3f} %", ""))
-    rows.append(("(b) periods co-simulated: continue / seeded",
-                 f"{td.periods.sum()} / {seeded.periods.sum()}", ""))
     full = np.arange(1.0, 451.0, 1.0)
-    t_full = []
-    for _ in range(3):
-        start = time.perf_counter()
-        compute_frf(case, full, "hb", fmu)
-        t_full.append(time.perf_counter() - start)
-    rows.append(("(b) hb, 1–450 Hz at 1 Hz, P1…P6, empty + loaded, FMU (fastest of 3)",
-                 f"{min(t_full):.2f} s", f"slowest {max(t_full):.2f} s"))
+    t_full = [_timed(compute_frf, case, full, "hb", fmu)[1] for _ in range(3)]
+    return [(f"{what}: cosim continue / cosim seeded / hb",
+             f"{t_td:.1f} s / {t_seeded:.1f} s / {t_hb:.3f} s",
+             f"{t_td / t_seeded:.1f}× / {t_seeded / t_hb:.0f}×"),
+            ("(b) tip peak vs hb: cosim continue, cosim seeded",
+             f"{100 * abs(np.max(np.abs(td.H[:, 5])) / tip_hb - 1):.3f} %, "
+             f"{100 * abs(np.max(np.abs(seeded.H[:, 5])) / tip_hb - 1):.3f} %", ""),
+            ("(b) periods co-simulated: continue / seeded",
+             f"{td.periods.sum()} / {seeded.periods.sum()}", ""),
+            ("(b) hb, 1–450 Hz at 1 Hz, P1…P6, empty + loaded, FMU (fastest of 3)",
+             f"{min(t_full):.2f} s", f"slowest {max(t_full):.2f} s")]
 
-    # (c) scaling
+
+def scaling(case, fmu, dur) -> list:
+    """(c) wall time against holes, steps and elements, with fitted exponents."""
+    rows = []
     holes = [1, 2, 4, 8]
-    t = [forced_run(with_holes(case, n), "inprocess", dur / 2) for n in holes]
-    rows.append(("(c) holes 1, 2, 4, 8 (inprocess)", ", ".join(f"{x:.2f}" for x in t) + " s",
-                 f"exponent {slope(holes, t):.2f}"))
-    t = [forced_run(with_holes(case, n), "fmu", dur / 2, fmu=fmu) for n in holes]
-    rows.append(("(c) holes 1, 2, 4, 8 (fmu)", ", ".join(f"{x:.2f}" for x in t) + " s",
-                 f"exponent {slope(holes, t):.2f}"))
+    for backend in ("inprocess", "fmu"):
+        t = [forced_run(with_holes(case, n), backend, dur / 2, fmu=fmu) for n in holes]
+        rows.append((f"(c) holes 1, 2, 4, 8 ({backend})", ", ".join(f"{x:.2f}" for x in t)
+                     + " s", f"exponent {slope(holes, t):.2f}"))
     durations = [dur / 4, dur / 2, dur]
     t = [forced_run(case, "fmu", d, fmu=fmu) for d in durations]
     n_steps = [int(round(d / 1e-4)) for d in durations]
@@ -139,26 +127,51 @@ def main(argv=None) -> int:
     t = [forced_run(with_elements(case, n), "inprocess", dur / 2) for n in elements]
     rows.append(("(c) elements 20, 40, 80, 160 (inprocess)",
                  ", ".join(f"{x:.2f}" for x in t) + " s", f"exponent {slope(elements, t):.2f}"))
+    return rows
 
-    # (d) the full stepped-sine FRF (seeded), serially and over the local pool
-    sweep = sweep_frequencies(1.0, 450.0, 10.0 if args.quick else 1.0)
+
+def full_stepped_sine(case, fmu, quick) -> list:
+    """(d) the full stepped-sine FRF (seeded), serially and over the local pool."""
+    sweep = sweep_frequencies(1.0, 450.0, 10.0 if quick else 1.0)
     times = {}
     for workers in (1, os.cpu_count() or 1):
         with Jobs(workers) as jobs:
-            start = time.perf_counter()
-            compute_frf(case, sweep, "cosim", fmu, jobs=jobs)
-            times[workers] = time.perf_counter() - start
+            times[workers] = _timed(compute_frf, case, sweep, "cosim", fmu, jobs=jobs)[1]
     label = (f"(d) stepped sine 1–450 Hz at {sweep[1] - sweep[0]:g} Hz, P1…P6, "
              "empty + loaded, FMU")
-    rows.append((f"{label}: 1 / {max(times)} processes",
-                 " / ".join(f"{t:.1f} s" for t in times.values()),
-                 f"{times[1] / times[max(times)]:.2f}× speed-up"))
+    return [(f"{label}: 1 / {max(times)} processes",
+             " / ".join(f"{t:.1f} s" for t in times.values()),
+             f"{times[1] / times[max(times)]:.2f}× speed-up")]
 
+
+SECTIONS = {"a": lambda c, f, q, d: fmu_layer(c, f, d),
+            "b": lambda c, f, q, d: time_vs_frequency_domain(c, f, q),
+            "c": lambda c, f, q, d: scaling(c, f, d),
+            "d": lambda c, f, q, d: full_stepped_sine(c, f, q)}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--write", type=Path, help="also write the table to this file")
+    parser.add_argument("--quick", action="store_true", help="shorter runs")
+    parser.add_argument("--only", default=",".join(SECTIONS),
+                        help=f"comma-separated sections out of {', '.join(SECTIONS)}")
+    args = parser.parse_args(argv)
+    chosen = [s.strip() for s in args.only.split(",") if s.strip()]
+    unknown = [s for s in chosen if s not in SECTIONS]
+    if unknown:
+        parser.error(f"--only: unknown section(s) {', '.join(unknown)}")
+    fmu = ensure_fmu(None)
+    case = default_case()
+    dur = 0.1 if args.quick else 0.5
+    # warm-up, not timed: lazy imports, first factorisations, FMU extraction
+    forced_run(case, "inprocess", 0.01)
+    forced_run(case, "fmu", 0.01, fmu=fmu)
+    rows = [row for s in chosen for row in SECTIONS[s](case, fmu, args.quick, dur)]
     machine = (f"{platform.machine()}, {os.cpu_count()} cores, Python "
                f"{platform.python_version()}, numpy {np.__version__}")
     lines = [f"Machine: {machine}.", "", "| measurement | wall time | ratio / exponent |",
-             "|---|---|---|"]
-    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+             "|---|---|---|"] + [f"| {a} | {b} | {c} |" for a, b, c in rows]
     table = "\n".join(lines)
     print(table)
     if args.write:

@@ -1,4 +1,8 @@
-"""Damper tools: ``python -m damper_fmu characterize [--fmu PATH] --out DIR``."""
+"""Damper tools: ``python -m damper_fmu build [--out DIR]`` and
+``python -m damper_fmu characterize [--fmu PATH] --out DIR``.
+
+Errors end with status 2 and one line naming what is wrong.
+"""
 
 from __future__ import annotations
 
@@ -37,27 +41,23 @@ def _count(text: str) -> int:
     return value
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m damper_fmu")
-    sub = parser.add_subparsers(dest="command", required=True)
-    ch = sub.add_parser("characterize", help="drive the FMU over a V x f grid")
-    ch.add_argument("--fmu", type=Path, help="the FMU (default: dist/ParticleDamper.fmu, "
-                    "built on first use)")
-    ch.add_argument("--out", type=Path, required=True, help="output directory")
-    ch.add_argument("--fmin", type=_positive, default=5.0, help="lowest frequency [Hz] (5)")
-    ch.add_argument("--fmax", type=_positive, default=500.0, help="highest frequency [Hz] (500)")
-    ch.add_argument("--nf", type=_count, default=7, help="number of frequencies (7)")
-    ch.add_argument("--vmin", type=_positive, default=1e-4,
-                    help="lowest velocity amplitude [m/s] (1e-4)")
-    ch.add_argument("--vmax", type=_positive, default=1.0,
-                    help="highest velocity amplitude [m/s] (1)")
-    ch.add_argument("--nv", type=_count, default=25, help="number of amplitudes (25)")
-    ch.add_argument("--set", dest="parameters", type=_parameter, action="append", default=[],
-                    metavar="NAME=VALUE", help="an FMU parameter, e.g. packing_ratio=0.8")
-    args = parser.parse_args(argv)
+def cmd_build(args) -> int:
+    from .build import BuildError, build
+    from .fmu_file import default_fmu_path
 
+    out = args.out if args.out is not None else default_fmu_path().parent
+    try:
+        path = build(out)
+    except (BuildError, OSError) as err:
+        print(f"python -m damper_fmu build: error: {err}", file=sys.stderr)
+        return 2
+    print(path)
+    return 0
+
+
+def cmd_characterize(args, parser) -> int:
     from .characterize import geomspace, run
-    from .fmu_file import ensure_fmu
+    from .fmu_file import FmuError, ensure_fmu
 
     for lo, hi, what in ((args.fmin, args.fmax, "frequency"), (args.vmin, args.vmax, "velocity")):
         if lo > hi:
@@ -72,12 +72,45 @@ def main(argv=None) -> int:
         fmu = ensure_fmu(args.fmu)
         csv_path, png = run(fmu, args.out, geomspace(args.fmin, args.fmax, args.nf),
                             geomspace(args.vmin, args.vmax, args.nv), params)
-    except (ParameterError, FileNotFoundError, RuntimeError) as err:
+    except (ParameterError, FmuError) as err:
         print(f"python -m damper_fmu characterize: error: {err}", file=sys.stderr)
         return 2
     print(csv_path)
     print(png)
     return 0
+
+
+class _Parser(argparse.ArgumentParser):
+    """Usage errors as one line, status 2."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def main(argv=None) -> int:
+    parser = _Parser(prog="python -m damper_fmu")
+    sub = parser.add_subparsers(dest="command", required=True)
+    bd = sub.add_parser("build", help="build the FMU and print its path")
+    bd.add_argument("--out", type=Path, help="directory for ParticleDamper.fmu (default: "
+                    "dist/ in a checkout, else the per-user cache)")
+    ch = sub.add_parser("characterize", help="drive the FMU over a V x f grid")
+    ch.add_argument("--fmu", type=Path, help="the FMU (default: the built one, built on "
+                    "first use)")
+    ch.add_argument("--out", type=Path, required=True, help="output directory")
+    ch.add_argument("--fmin", type=_positive, default=5.0, help="lowest frequency [Hz] (5)")
+    ch.add_argument("--fmax", type=_positive, default=500.0, help="highest frequency [Hz] (500)")
+    ch.add_argument("--nf", type=_count, default=7, help="number of frequencies (7)")
+    ch.add_argument("--vmin", type=_positive, default=1e-4,
+                    help="lowest velocity amplitude [m/s] (1e-4)")
+    ch.add_argument("--vmax", type=_positive, default=1.0,
+                    help="highest velocity amplitude [m/s] (1)")
+    ch.add_argument("--nv", type=_count, default=25, help="number of amplitudes (25)")
+    ch.add_argument("--set", dest="parameters", type=_parameter, action="append", default=[],
+                    metavar="NAME=VALUE", help="an FMU parameter, e.g. packing_ratio=0.8")
+    args = parser.parse_args(argv)
+    if args.command == "build":
+        return cmd_build(args)
+    return cmd_characterize(args, parser)
 
 
 if __name__ == "__main__":

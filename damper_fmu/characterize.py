@@ -41,46 +41,25 @@ def characterize(fmu_path: Path, frequencies: list, amplitudes: list,
     parameters : dict, optional
         FMU parameters other than the defaults (validated before the run).
     """
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+    from .fmi import ExtractedFmu, FmuInstance
 
     params = dict(parameters or {})
     params.update(amplitude_mode=0, frequency_source=0)
     DamperParameters(**params)       # fail early, with the field named
-    md = read_model_description(str(fmu_path))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    kinds = {v.name: v.type for v in md.modelVariables}
-    unzipdir = extract(str(fmu_path))
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
-                      modelIdentifier=md.coSimulation.modelIdentifier,
-                      instanceName="characterize")
-    outputs = [vr[n] for n in COLUMNS[2:]]
     rows = []
-    slave.instantiate()
-    try:
+    with ExtractedFmu(fmu_path) as fmu, FmuInstance(fmu, "characterize") as inst:
         for f in frequencies:
             for amp in amplitudes:
-                slave.reset()
-                slave.setupExperiment(startTime=0.0)
-                slave.enterInitializationMode()
-                for name, value in params.items():
-                    if kinds[name] == "Integer":
-                        slave.setInteger([vr[name]], [int(value)])
-                    else:
-                        slave.setReal([vr[name]], [float(value)])
-                slave.setReal([vr["frequency"]], [f])
-                slave.exitInitializationMode()
+                inst.reset()
+                inst.initialize(0.0, frequency=f, **params)
                 h = 1.0 / (f * STEPS_PER_PERIOD)
                 for n in range(STEPS_PER_PERIOD):
                     t = n * h
-                    slave.setReal([vr["velocity"]], [amp * math.sin(2.0 * math.pi * f * t)])
-                    slave.doStep(t, h)
-                rows.append([f, amp] + slave.getReal(outputs))
+                    inst.set(velocity=amp * math.sin(2.0 * math.pi * f * t))
+                    inst.step(t, h)
+                rows.append([f, amp] + inst.get(*COLUMNS[2:]))
                 if progress is not None:
                     progress.update(1)
-        slave.terminate()
-    finally:
-        slave.freeInstance()
     return rows
 
 

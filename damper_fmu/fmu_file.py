@@ -1,15 +1,96 @@
-"""Where the built FMU lives, and building it on first use."""
+"""Where the built FMU lives, checking a given one, and building it on first use.
+
+In a checkout (an editable install) the default FMU is ``dist/ParticleDamper.fmu``
+of the checkout; installed without ``-e`` it is in a per-user cache,
+``$XDG_CACHE_HOME/nopd-damping/<version>/`` (default ``~/.cache/...``),
+never in site-packages. Standard library only.
+"""
 
 from __future__ import annotations
 
 import hashlib
-import sys
+import os
 import tempfile
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_FMU = ROOT / "dist" / "ParticleDamper.fmu"
+from . import __version__
+
+__all__ = ["FmuError", "FMU_NAME", "checkout_root", "default_fmu_path", "check_fmu",
+           "ensure_fmu", "FmuBlob"]
+
+FMU_NAME = "ParticleDamper.fmu"
+
+
+class FmuError(RuntimeError):
+    """An FMU that cannot be built or read, or an FMI call that failed; says which and why."""
+
+
+def checkout_root() -> Path | None:
+    """The source checkout this package runs from (editable install), or None."""
+    root = Path(__file__).resolve().parents[1]
+    if (root / "pyproject.toml").is_file() and (root / "damper_fmu").is_dir():
+        return root
+    return None
+
+
+def default_fmu_path() -> Path:
+    """``dist/ParticleDamper.fmu`` of the checkout, else the per-user cache's."""
+    root = checkout_root()
+    if root is not None:
+        return root / "dist" / FMU_NAME
+    cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return cache / "nopd-damping" / __version__ / FMU_NAME
+
+
+def check_fmu(path) -> Path:
+    """``path`` if it is a readable FMU (a zip archive with a modelDescription.xml
+    of FMI 2.0 co-simulation); else :class:`FmuError` naming the file and why."""
+    path = Path(path)
+    if not path.is_file():
+        raise FmuError(f"--fmu {path}: no such file")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            root = ElementTree.fromstring(zf.read("modelDescription.xml"))
+    except zipfile.BadZipFile:
+        raise FmuError(f"--fmu {path}: not an FMU (not a zip archive)") from None
+    except KeyError:
+        raise FmuError(f"--fmu {path}: not an FMU (no modelDescription.xml)") from None
+    except (ElementTree.ParseError, OSError) as err:
+        raise FmuError(f"--fmu {path}: not a valid FMU ({err})") from None
+    if root.get("fmiVersion") != "2.0" or root.find("CoSimulation") is None:
+        raise FmuError(f"--fmu {path}: not an FMI 2.0 co-simulation FMU "
+                       f"(fmiVersion {root.get('fmiVersion')!r})")
+    return path
+
+
+def ensure_fmu(path=None) -> Path:
+    """The FMU at ``path`` (checked), of an :class:`FmuBlob`, or the default one,
+    built if missing.
+
+    Raises
+    ------
+    FmuError
+        If a given file is not an FMU, or the default FMU cannot be built.
+    """
+    if isinstance(path, FmuBlob):
+        return path.path()
+    if path is not None:
+        return check_fmu(path)
+    target = default_fmu_path()
+    if not target.is_file():
+        import sys
+
+        from .build import BuildError, build
+
+        print(f"building {target} (first use)", file=sys.stderr)
+        try:
+            build(target.parent)
+        except BuildError as err:
+            raise FmuError(f"cannot build the FMU: {err}") from None
+    return target
 
 
 @dataclass(frozen=True)
@@ -17,7 +98,7 @@ class FmuBlob:
     """The FMU as bytes, for jobs on other machines; :meth:`path` writes it once."""
 
     data: bytes
-    name: str = "ParticleDamper.fmu"
+    name: str = FMU_NAME
 
     @classmethod
     def from_path(cls, path) -> "FmuBlob":
@@ -33,35 +114,3 @@ class FmuBlob:
             with atomic_path(target) as tmp:      # workers on one machine may race here
                 tmp.write_bytes(self.data)
         return target
-
-
-def ensure_fmu(path=None) -> Path:
-    """The FMU at ``path`` (or of an :class:`FmuBlob`); the default one
-    (``dist/``) is built if missing.
-
-    Raises
-    ------
-    FileNotFoundError
-        If a path given by the user does not exist.
-    RuntimeError
-        If the default FMU cannot be built.
-    """
-    if isinstance(path, FmuBlob):
-        return path.path()
-    if path is not None:
-        path = Path(path)
-        if not path.is_file():
-            raise FileNotFoundError(f"--fmu {path}: no such file")
-        return path
-    if not DEFAULT_FMU.is_file():
-        sys.path.insert(0, str(ROOT))
-        try:
-            import build_fmu
-        finally:
-            sys.path.remove(str(ROOT))
-        print(f"building {DEFAULT_FMU} (first use)", file=sys.stderr)
-        try:
-            build_fmu.build(DEFAULT_FMU.parent)
-        except build_fmu.BuildError as err:
-            raise RuntimeError(f"cannot build the FMU: {err}") from err
-    return DEFAULT_FMU

@@ -1,4 +1,4 @@
-"""Shared fixtures: one FMU built per test session, FMI helpers."""
+"""Shared fixtures: one FMU built per test session, extracted once."""
 
 from __future__ import annotations
 
@@ -25,7 +25,8 @@ def fmu_path(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def fmu(fmu_path):
-    """(model description, unzip directory) of the built FMU, extracted once."""
-    from fmpy import extract, read_model_description
+    """The built FMU extracted once (:class:`damper_fmu.fmi.ExtractedFmu`)."""
+    from damper_fmu.fmi import ExtractedFmu
 
-    return read_model_description(str(fmu_path)), extract(str(fmu_path))
+    with ExtractedFmu(fmu_path) as extracted:
+        yield extracted

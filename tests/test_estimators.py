@@ -1,4 +1,4 @@
-"""Envelope amplitude and zero-crossing frequency (criterion 4 of issue 2)."""
+"""Envelope amplitude and zero-crossing frequency."""
 
 import math
 
@@ -16,17 +16,16 @@ SAMPLES_PER_PERIOD = 40.5   # not an integer: windows cut samples
 @pytest.mark.parametrize("f", FREQUENCIES)
 @pytest.mark.parametrize("source", [0, 1])
 def test_fmu_envelope_and_frequency_estimate(fmu, f, source):
-    md, unzipdir = fmu
     amp, h = 0.02, 1.0 / (f * SAMPLES_PER_PERIOD)
     n = int(math.ceil(2.0 / (f * h))) + 1          # a little over two periods
     v_amp, f_used = [], []
-    with instance(md, unzipdir, frequency_source=source, frequency=f * 1.37) as fm:
+    with instance(fmu, frequency_source=source, frequency=f * 1.37) as fm:
         for k in range(n):
             t = k * h
             # with source 1 the frequency input is deliberately wrong
             fm.set(velocity=amp * math.sin(2 * math.pi * f * t + 0.4), frequency=f * 1.37
                    if source else f)
-            fm.slave.doStep(t, h)
+            fm.step(t, h)
             a, fu = fm.get("velocity_amplitude", "frequency_used")
             v_amp.append(a)
             f_used.append(fu)

@@ -54,7 +54,7 @@ def _variables(md):
 
 
 def test_every_spec_variable_has_causality_variability_unit_description(fmu):
-    md, _ = fmu
+    md = fmu.model_description
     v = _variables(md)
     expected = {}
     expected.update({n: ("parameter", "fixed", u, "Real") for n, u in PARAMETER_UNITS.items()})
@@ -78,7 +78,7 @@ def test_every_spec_variable_has_causality_variability_unit_description(fmu):
 
 
 def test_start_values_are_the_spec_defaults(fmu):
-    md, _ = fmu
+    md = fmu.model_description
     v = _variables(md)
     defaults = DamperParameters()
     for name in DamperParameters.names():
@@ -117,7 +117,7 @@ def test_resources_have_unique_top_level_names_and_loader(fmu_path):
 
 
 def test_binary_needs_loader_with_origin_runpath(fmu):
-    _, unzipdir = fmu
+    unzipdir = fmu.unzipdir
     readelf = shutil.which("readelf")
     if readelf is None:
         pytest.skip("readelf not installed")

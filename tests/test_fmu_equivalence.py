@@ -1,7 +1,8 @@
-"""The FMU driven through fmpy equals the pure model (criterion 3 of issue 2).
+"""The FMU driven through fmpy equals the pure model, bit for bit.
 
-The slave delegates to the same DamperCore, so for the same inputs the
-outputs must agree to round-off: 1e-12 relative, the FMU layer adding no error.
+The slave delegates to the same DamperCore, running in the same interpreter
+on the same doubles (FMI passes them unchanged), so for the same inputs the
+outputs are identical: the FMU layer adds no error.
 """
 
 import math
@@ -15,7 +16,6 @@ from damper_fmu.interface import CALCULATED
 from damper_fmu.model import DamperParameters
 from fmi_helpers import instance
 
-RTOL = 1e-12
 
 
 def random_parameters(rng: random.Random, coefficient_set: int, amplitude_mode: int) -> dict:
@@ -55,24 +55,23 @@ CASES = [(cs, am, seed) for cs in (0, 1) for am in (0, 1) for seed in range(3)]
 
 @pytest.mark.parametrize("cset,mode,seed", CASES)
 def test_fmu2slave_equals_pure_model(fmu, cset, mode, seed):
-    md, unzipdir = fmu
     rng = random.Random(1000 * cset + 100 * mode + seed)
     params = random_parameters(rng, cset, mode)
     h, n = 2e-4, 400
     t, v, f = drive_signal(rng, n, h)
     expected, core = reference(params, t, h, v, f)
     got = np.empty_like(expected)
-    with instance(md, unzipdir, frequency=f[0], **params) as fm:
+    with instance(fmu, frequency=f[0], **params) as fm:
         for name in CALCULATED:
             (value,) = fm.get(name)
-            assert value == pytest.approx(getattr(core, name), rel=RTOL), name
+            assert value == getattr(core, name), f"{name}: {value!r} vs {getattr(core, name)!r}"
         for k in range(n):
             fm.set(velocity=v[k], frequency=f[k])
-            fm.slave.doStep(t[k], h)
+            fm.step(t[k], h)
             got[k] = fm.get(*OUTPUT_NAMES)
     for j, name in enumerate(OUTPUT_NAMES):
-        np.testing.assert_allclose(got[:, j], expected[:, j], rtol=RTOL, atol=0,
-                                   err_msg=f"{name}, params {params}")
+        np.testing.assert_array_equal(got[:, j], expected[:, j],
+                                      err_msg=f"{name}, params {params}")
     assert expected[:, OUTPUT_NAMES.index("energy")][-1] > 0, "nothing was dissipated"
 
 
@@ -93,8 +92,11 @@ def test_simulate_fmu_with_input_signal_equals_pure_model(fmu_path, cset, mode):
     expected, _ = reference(params, t[:n], h, v[:n], f[:n])
     assert len(res) == n + 1, f"{len(res)} rows"
     np.testing.assert_allclose(res["time"][1:], t[1:], rtol=1e-15, err_msg="time grid")
+    # fmpy interpolates the input signal at its own time points, so the inputs the
+    # FMU sees differ from v[k] by round-off (measured 3e-15 relative in the
+    # outputs); the FMU layer itself is bit for bit (test above)
     for j, name in enumerate(OUTPUT_NAMES):
-        np.testing.assert_allclose(res[name][1:], expected[:, j], rtol=RTOL, atol=0,
+        np.testing.assert_allclose(res[name][1:], expected[:, j], rtol=1e-12, atol=0,
                                    err_msg=f"{name} (row k after step k-1)")
 
 
@@ -109,11 +111,10 @@ def test_hand_computed_values_through_the_fmu(fmu):
       force = -0.180273*0.01 = -1.80273e-3 N; power = 0.180273e-4 = 1.80273e-5 W
       after 10 steps of 1 ms: energy = 10 * 1.80273e-5 * 1e-3 = 1.80273e-7 J
     """
-    md, unzipdir = fmu
-    with instance(md, unzipdir, amplitude_mode=1, frequency=12.0) as fm:
+    with instance(fmu, amplitude_mode=1, frequency=12.0) as fm:
         for k in range(10):
             fm.set(velocity=0.01, frequency=12.0)
-            fm.slave.doStep(k * 1e-3, 1e-3)
+            fm.step(k * 1e-3, 1e-3)
         got = dict(zip(OUTPUT_NAMES, fm.get(*OUTPUT_NAMES)))
     hand = {"damping_collision": 0.0788749, "damping_friction": 0.101398,
             "damping": 0.180273, "damping_bottom": 0.180273 / 1.380777,
@@ -123,9 +124,9 @@ def test_hand_computed_values_through_the_fmu(fmu):
     for name, value in hand.items():
         assert got[name] == pytest.approx(value, rel=2e-5), f"{name}: {got[name]} vs {value}"
     # set 1 at V = 0.1: c_eq = 2.07 (spec table)
-    with instance(md, unzipdir, amplitude_mode=1, coefficient_set=1, frequency=12.0) as fm:
+    with instance(fmu, amplitude_mode=1, coefficient_set=1, frequency=12.0) as fm:
         fm.set(velocity=-0.1)
-        fm.slave.doStep(0.0, 1e-3)
+        fm.step(0.0, 1e-3)
         damping, force = fm.get("damping", "force")
     assert damping == pytest.approx(2.07000, rel=5e-6), damping
     assert force == pytest.approx(+0.207000, rel=5e-6), "force opposes v = -0.1 m/s"

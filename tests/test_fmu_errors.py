@@ -1,4 +1,4 @@
-"""Bad input through the FMU: clear FMI log messages, no state change (criterion 6)."""
+"""Bad input through the FMU: clear FMI log messages, no state change."""
 
 import math
 
@@ -7,9 +7,9 @@ from fmpy.fmi1 import FMICallException
 
 from damper_fmu.dynamics import OUTPUT_NAMES, DamperCore
 from damper_fmu.model import DamperParameters, PARAMETER_INFO
-from fmi_helpers import Instance, instance
+from damper_fmu.fmi import ERROR, FATAL, WARNING, FmuInstance
+from fmi_helpers import instance
 
-FATAL, ERROR, WARNING = 4, 3, 1
 
 # One value outside the range of every parameter (spec section 1).
 OUT_OF_RANGE = {
@@ -27,8 +27,7 @@ def test_every_parameter_is_covered():
 
 @pytest.mark.parametrize("name,value", sorted(OUT_OF_RANGE.items()))
 def test_parameter_out_of_range_fails_exit_initialization(fmu, name, value):
-    md, unzipdir = fmu
-    inst = Instance(md, unzipdir)
+    inst = FmuInstance(fmu)
     try:
         inst.slave.setupExperiment(startTime=0.0)
         inst.slave.enterInitializationMode()
@@ -37,7 +36,7 @@ def test_parameter_out_of_range_fails_exit_initialization(fmu, name, value):
             inst.slave.exitInitializationMode()
         assert "status 4" in str(info.value) or "fatal" in str(info.value).lower()
     finally:
-        inst.slave.freeInstance()
+        inst.close()
     text = "\n".join(inst.messages(ERROR) + inst.messages(FATAL))
     assert name in text, f"log does not name {name}: {inst.log}"
     shown = repr(float(value)) if name not in ("coefficient_set", "amplitude_mode",
@@ -49,8 +48,7 @@ def test_parameter_out_of_range_fails_exit_initialization(fmu, name, value):
 
 
 def test_particle_not_smaller_than_hole_names_both(fmu):
-    md, unzipdir = fmu
-    inst = Instance(md, unzipdir)
+    inst = FmuInstance(fmu)
     try:
         inst.slave.setupExperiment(startTime=0.0)
         inst.slave.enterInitializationMode()
@@ -58,7 +56,7 @@ def test_particle_not_smaller_than_hole_names_both(fmu):
         with pytest.raises(FMICallException):
             inst.slave.exitInitializationMode()
     finally:
-        inst.slave.freeInstance()
+        inst.close()
     text = "\n".join(inst.messages(ERROR) + inst.messages(FATAL))
     assert "particle_diameter = 0.02" in text and "hole_diameter = 0.01" in text, text
 
@@ -72,13 +70,12 @@ BAD_STEPS = [
 
 @pytest.mark.parametrize("name,value,source", BAD_STEPS)
 def test_bad_input_fails_do_step_and_leaves_state(fmu, name, value, source):
-    md, unzipdir = fmu
     h = 1e-3
     core = DamperCore(DamperParameters(frequency_source=source), 20.0)
-    with instance(md, unzipdir, frequency_source=source, frequency=20.0) as fm:
+    with instance(fmu, frequency_source=source, frequency=20.0) as fm:
         for k in range(5):
             fm.set(velocity=0.05 * (-1) ** k, frequency=20.0)
-            fm.slave.doStep(k * h, h)
+            fm.step(k * h, h)
             core.step(k * h, h, 0.05 * (-1) ** k, 20.0)
         before = fm.get(*OUTPUT_NAMES)
         fm.set(**{name: value})
@@ -90,7 +87,7 @@ def test_bad_input_fails_do_step_and_leaves_state(fmu, name, value, source):
         assert len(errors) == 1 and name in errors[0] and "must be" in errors[0], fm.log
         # the next good step continues as if the bad one never happened
         fm.set(velocity=0.05, frequency=20.0)
-        fm.slave.doStep(5 * h, h)
+        fm.step(5 * h, h)
         after = fm.get(*OUTPUT_NAMES)
     expected = core.step(5 * h, h, 0.05, 20.0)
     assert after == pytest.approx(list(expected), rel=1e-15), "state was changed"
@@ -100,24 +97,22 @@ def test_bad_input_fails_do_step_and_leaves_state(fmu, name, value, source):
 
 def test_non_positive_frequency_is_fine_while_estimated(fmu):
     """frequency <= 0 fails only while it is the frequency in use."""
-    md, unzipdir = fmu
     f, h = 25.0, 1e-3
-    with instance(md, unzipdir, frequency_source=1, frequency=f) as fm:
+    with instance(fmu, frequency_source=1, frequency=f) as fm:
         for k in range(200):
             fm.set(velocity=0.01 * math.sin(2 * math.pi * f * k * h + 0.1), frequency=f)
-            fm.slave.doStep(k * h, h)
+            fm.step(k * h, h)
         fm.set(frequency=0.0)
-        fm.slave.doStep(200 * h, h)       # uses the estimate: no failure
+        fm.step(200 * h, h)       # uses the estimate: no failure
         (f_used,) = fm.get("frequency_used")
     assert f_used == pytest.approx(f, rel=1e-2)
 
 
 def test_doubtful_values_warn_once_per_condition(fmu):
-    md, unzipdir = fmu
-    with instance(md, unzipdir, packing_ratio=0.8, amplitude_mode=1) as fm:
+    with instance(fmu, packing_ratio=0.8, amplitude_mode=1) as fm:
         for k in range(20):
             fm.set(velocity=30.0 * (-1) ** k, frequency=12.0)   # far outside the series
-            fm.slave.doStep(k * 1e-3, 1e-3)
+            fm.step(k * 1e-3, 1e-3)
         (valid,) = fm.get("in_validity")
         warnings = fm.messages(WARNING)
     assert valid == 0.0
@@ -126,7 +121,7 @@ def test_doubtful_values_warn_once_per_condition(fmu):
     assert sum("x_f" in w for w in warnings) == 1, warnings
     assert sum("friction damping clamped" in w for w in warnings) == 1, warnings
     assert len(warnings) == len(set(warnings)), f"repeated warnings: {warnings}"
-    with instance(md, unzipdir) as fm:
+    with instance(fmu) as fm:
         fm.set(velocity=1e-3, frequency=12.0)
-        fm.slave.doStep(0.0, 1e-3)
+        fm.step(0.0, 1e-3)
         assert fm.messages(WARNING) == [], "defaults at small V are not doubtful"

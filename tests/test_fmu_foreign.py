@@ -1,4 +1,4 @@
-"""The FMU outside fmpy: Ecos's C++ master, and a bare interpreter (criterion 8)."""
+"""The FMU outside fmpy: Ecos's C++ master, and a bare interpreter."""
 
 import csv
 import shutil
@@ -74,13 +74,12 @@ def test_ecos_runs_the_fmu_in_a_clean_environment_like_fmpy(fmu, fmu_path, tmp_p
     col = {h.split("::")[-1].split("[")[0]: i for i, h in enumerate(header)}
 
     # fmpy, the same inputs: the action in force at t_n drives step [t_n, t_n+1]
-    md, unzipdir = fmu
     expected = []
-    with instance(md, unzipdir, frequency=ACTIONS[0][2]) as fm:
+    with instance(fmu, frequency=ACTIONS[0][2]) as fm:
         for n in range(STEPS):
             v, f = inputs_at(n * STEP)
             fm.set(velocity=v, frequency=f)
-            fm.slave.doStep(n * STEP, STEP)
+            fm.step(n * STEP, STEP)
             expected.append(dict(zip(OUTPUT_NAMES, fm.get(*OUTPUT_NAMES))))
     # Ecos prints with std::to_string (6 decimals): compare fmpy printed alike.
     for n, row in enumerate(data[1:]):
@@ -96,7 +95,7 @@ def test_ecos_runs_the_fmu_in_a_clean_environment_like_fmpy(fmu, fmu_path, tmp_p
 
 def test_slave_runs_on_the_standard_library_alone(fmu):
     """The FMU's own resources under `python -I -S`: no site-packages, no project."""
-    _, unzipdir = fmu
+    unzipdir = fmu.unzipdir
     resources = Path(unzipdir, "resources")
     code = textwrap.dedent(f"""
         import sys

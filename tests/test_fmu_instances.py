@@ -1,6 +1,7 @@
-"""Instances: independence, memory over many cycles, reset (criterion 7)."""
+"""Instances: independence, memory over many cycles, reset."""
 
 import math
+import os
 import subprocess
 import sys
 import textwrap
@@ -10,18 +11,19 @@ import pytest
 
 from damper_fmu.dynamics import OUTPUT_NAMES, DamperCore
 from damper_fmu.model import DamperParameters
-from fmi_helpers import Instance, instance
+from damper_fmu.fmi import FmuInstance
+from fmi_helpers import instance
 
-HERE = Path(__file__).resolve().parent
+ROOT = Path(__file__).resolve().parents[1]
+
 
 
 def test_instances_with_different_parameters_do_not_interfere(fmu):
-    md, unzipdir = fmu
     configs = [dict(packing_ratio=0.35, particle_density=17000.0),
                dict(packing_ratio=0.8, particle_density=7858.0, coefficient_set=1),
                dict(packing_ratio=0.57, amplitude_mode=1, frequency_source=1)]
     cores = [DamperCore(DamperParameters(**c), 30.0) for c in configs]
-    insts = [Instance(md, unzipdir, name=f"hole{i}") for i in range(len(configs))]
+    insts = [FmuInstance(fmu, name=f"hole{i}") for i in range(len(configs))]
     try:
         for inst, c in zip(insts, configs):
             inst.initialize(frequency=30.0, **c)
@@ -30,32 +32,30 @@ def test_instances_with_different_parameters_do_not_interfere(fmu):
             for j, (inst, core) in enumerate(zip(insts, cores)):
                 v = (0.01 + 0.02 * j) * math.sin(2 * math.pi * 30.0 * k * h + j)
                 inst.set(velocity=v, frequency=30.0)
-                inst.slave.doStep(k * h, h)
+                inst.step(k * h, h)
                 expected = core.step(k * h, h, v, 30.0)
                 assert inst.get(*OUTPUT_NAMES) == list(expected), f"instance {j}, step {k}"
         masses = [inst.get("particle_mass")[0] for inst in insts]
         assert len(set(masses)) == 3, masses
     finally:
         for inst in insts:
-            inst.free()
+            inst.close()
 
 
 def _rss_mb() -> float:
     with open("/proc/self/statm") as fh:
         pages = int(fh.read().split()[1])
-    import os
 
     return pages * os.sysconf("SC_PAGE_SIZE") / 2 ** 20
 
 
 def test_500_instantiate_free_cycles_grow_memory_less_than_20mb(fmu):
-    md, unzipdir = fmu
 
     def cycle(k):
-        with instance(md, unzipdir, name=f"c{k}", packing_ratio=0.3 + 0.0005 * k) as fm:
+        with instance(fmu, name=f"c{k}", packing_ratio=0.3 + 0.0005 * k) as fm:
             for j in range(5):
                 fm.set(velocity=0.01 * j)
-                fm.slave.doStep(j * 1e-3, 1e-3)
+                fm.step(j * 1e-3, 1e-3)
 
     for k in range(20):          # warm-up: imports, allocator pools
         cycle(k)
@@ -67,34 +67,31 @@ def test_500_instantiate_free_cycles_grow_memory_less_than_20mb(fmu):
 
 
 def test_reset_returns_every_variable_to_its_start_value(fmu):
-    md, unzipdir = fmu
+    md = fmu.model_description
     names = [v.name for v in md.modelVariables]
-    fresh = Instance(md, unzipdir, name="fresh")
+    fresh = FmuInstance(fmu, name="fresh")
     try:
         initial = fresh.get(*names)
     finally:
-        fresh.slave.freeInstance()
+        fresh.close()
     starts = {v.name: float(v.start) for v in md.modelVariables if v.start is not None}
     for name, value in zip(names, initial):
         if name in starts:
             assert value == starts[name], f"{name}: {value} vs start {starts[name]}"
-    with instance(md, unzipdir, packing_ratio=0.7, hole_depth=0.03, coefficient_set=1,
+    with instance(fmu, packing_ratio=0.7, hole_depth=0.03, coefficient_set=1,
                   frequency=50.0) as fm:
         for k in range(50):
             fm.set(velocity=0.05 * math.sin(k), frequency=50.0)
-            fm.slave.doStep(k * 1e-3, 1e-3)
+            fm.step(k * 1e-3, 1e-3)
         changed = fm.get(*names)
         assert changed != initial, "nothing changed before reset"
-        fm.slave.reset()
+        fm.reset()
         after = fm.get(*names)
         for name, a, b in zip(names, after, initial):
             assert a == b, f"{name} after reset: {a}, start {b}"
-        # usable again after reset
-        fm.slave.setupExperiment(startTime=0.0)
-        fm.slave.enterInitializationMode()
-        fm.slave.exitInitializationMode()
+        fm.initialize(0.0)              # usable again after reset
         fm.set(velocity=0.01)
-        fm.slave.doStep(0.0, 1e-3)
+        fm.step(0.0, 1e-3)
         assert fm.get("energy")[0] > 0.0
 
 
@@ -102,14 +99,11 @@ def test_free_after_fatal_does_not_crash_the_importer(fmu_path, tmp_path):
     """pythonfmu 0.7.0 releases its objects twice after a fatal; the slave copes."""
     script = tmp_path / "fatal.py"
     script.write_text(textwrap.dedent(f"""
-        import gc, sys
-        sys.path.insert(0, {str(HERE)!r})
-        from fmpy import extract, read_model_description
-        from fmi_helpers import Instance
-        md = read_model_description({str(fmu_path)!r})
-        unzipdir = extract({str(fmu_path)!r})
+        import gc
+        from damper_fmu.fmi import ExtractedFmu, FmuInstance
+        fmu = ExtractedFmu({str(fmu_path)!r})
         for k in range(30):
-            inst = Instance(md, unzipdir)
+            inst = FmuInstance(fmu)
             inst.slave.setupExperiment(startTime=0.0)
             inst.slave.enterInitializationMode()
             inst.set(packing_ratio=2.0)
@@ -118,11 +112,12 @@ def test_free_after_fatal_does_not_crash_the_importer(fmu_path, tmp_path):
                 raise SystemExit("exitInitializationMode accepted packing_ratio = 2")
             except Exception as err:
                 assert "fatal" in str(err), err
-            inst.slave.freeInstance()
+            inst.close()
             gc.collect()
+        fmu.close()
         print("survived")
     """))
     done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                          timeout=120)
+                          timeout=120, env=dict(os.environ, PYTHONPATH=str(ROOT)))
     assert done.returncode == 0 and "survived" in done.stdout, \
         f"exit {done.returncode}\n{done.stdout}\n{done.stderr[-2000:]}"

@@ -1,13 +1,17 @@
-"""Harmonic balance against the direct solve and the time domain (issue 4, criterion 1)."""
+"""Harmonic balance against the direct solve and the time domain."""
 
 import numpy as np
 import pytest
 
 from beam_host.case import default_case
-from beam_host.cosim import assemble
-from beam_host.experiments import direct_frf, stepped_sine
-from beam_host.harmonic import DampingCurve, harmonic_balance
+from beam_host.dampers import hole_parameters
+from beam_host.harmonic import DampingCurve, continuous, harmonic_balance
+from beam_host.stepped import stepped_sine
+from beam_host.structure import assemble
 from damper_fmu.model import DamperParameters, evaluate
+from reference import condition, direct_inertance
+
+EPS = np.finfo(float).eps
 
 
 def test_hb_on_the_empty_beam_is_the_direct_solve():
@@ -15,25 +19,26 @@ def test_hb_on_the_empty_beam_is_the_direct_solve():
     s = assemble(case, "empty")
     freqs = np.arange(1.0, 451.0, 7.0)
     r = harmonic_balance(s, freqs, 6)
-    # two LU solves of K - w^2 M + i w C0 (condition up to ~1e7 near resonances)
-    cond = max(np.linalg.cond(s.beam.K - (2 * np.pi * f) ** 2 * s.beam.M
-                              + 2j * np.pi * f * s.C0) for f in freqs)
-    np.testing.assert_allclose(r.H, direct_frf(s, freqs, 6), rtol=100 * cond * 2.2e-16,
+    # two solves of K - w^2 M + i w C0 (condition up to ~1e7 near resonances)
+    cond = condition(s, freqs, continuous)
+    np.testing.assert_allclose(r.H, direct_inertance(s, freqs, 6), rtol=100 * cond * EPS,
                                atol=0, err_msg=f"condition {cond:.3g}")
 
 
 def test_hb_fixed_point_is_consistent(fmu_path):
     """At convergence c_j = c_eq(V_j, f) with V_j the hole's velocity amplitude."""
     case = default_case()
-    params = [case.damper_parameters(i) for i in range(4)]
+    params = hole_parameters(case)
     freqs = np.array([5.0, 11.9, 40.0, 74.0, 209.0])
     with DampingCurve("fmu", params, fmu_path) as curve:
         r = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
                              curve=curve)
-    assert not r.unconverged
+    assert not r.unconverged, f"unconverged at {r.unconverged}"
     for i, f in enumerate(freqs):
         for j, p in enumerate(params):
             c = evaluate(DamperParameters(**p), abs(r.hole_velocity[i, j]), f).total
+            # the fixed point stops at a relative change of c below tol = 1e-10; with
+            # its contraction (slope > -1) the remaining error is within 1e-8
             assert r.damping[i, j] == pytest.approx(c, rel=1e-8), f"{f} Hz, hole {j + 1}"
 
 
@@ -52,12 +57,11 @@ def test_hb_and_cosim_peaks_agree_on_the_loaded_beam(packing):
     case = default_case().with_options(packing_ratio=packing, backend="inprocess")
     df = 4.0
     freqs = np.arange(6.0, 85.0, df)             # holds modes 1 (~12 Hz) and 2 (~74 Hz)
-    params = [case.damper_parameters(i) for i in range(4)]
-    with DampingCurve("inprocess", params) as curve:
+    with DampingCurve("inprocess", hole_parameters(case)) as curve:
         hb = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
                               curve=curve)
-    td = stepped_sine(case, True, freqs)
-    assert not hb.unconverged and not td.unsettled
+    td = stepped_sine(case, "loaded", freqs)
+    assert not hb.unconverged and not td.unsettled, (hb.unconverged, td.unsettled)
     windows = [(6.0, 40.0), (40.0, 85.0)]
     for point in range(6):
         for (fh, ah), (ft, at) in zip(peaks(freqs, np.abs(hb.H[:, point]), windows),
@@ -70,8 +74,7 @@ def test_hb_and_cosim_peaks_agree_on_the_loaded_beam(packing):
 def test_hb_converges_through_heavily_damped_peaks(packing):
     """At 12 Hz (packing 0.4) plain Picard oscillates with slope ~ -0.97 and stalls."""
     case = default_case().with_options(packing_ratio=packing)
-    params = [case.damper_parameters(i) for i in range(4)]
-    with DampingCurve("inprocess", params) as curve:
+    with DampingCurve("inprocess", hole_parameters(case)) as curve:
         s = assemble(case, "loaded", curve.particle_masses)
         for freqs in (np.arange(9.0, 15.01, 0.5), np.arange(1.0, 451.0, 1.0)):
             r = harmonic_balance(s, freqs, 6, curve=curve)

@@ -8,9 +8,13 @@ import tomllib
 
 import pytest
 
+from beam_host.bank import DamperError
 from beam_host.case import DEFAULT_CASE_TOML, default_case, parse_case
-from beam_host.dampers import DamperError
 from beam_host.fmu_backend import FmuBank
+from beam_host.structure import assemble
+from damper_fmu.model import DamperParameters, particle_mass
+from figures import assert_figure
+from reference import direct_inertance
 
 POINTS = [f"P{i}" for i in range(1, 7)]
 
@@ -41,9 +45,9 @@ def test_free_writes_its_files(fmu_path, tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     for key in ("f1_empty", "f1_loaded", "zeta_empty", "zeta_loaded"):
         assert isinstance(summary[key], float), key
-    assert summary["f1_loaded"] < summary["f1_empty"]
+    assert summary["f1_loaded"] < summary["f1_empty"], summary
     assert summary["zeta_loaded"] > 2 * summary["zeta_empty"], summary
-    assert (tmp_path / "free.png").stat().st_size > 20_000
+    assert_figure(tmp_path / "free.png", min_size=(1000, 700))
     with open(tmp_path / "free.csv") as fh:
         rows = sum(1 for _ in fh) - 1
     assert rows == 10_001, "1 s at 1e-4 s: t0 .. t0 + 10000 h"
@@ -56,15 +60,21 @@ def test_frf_cosim_writes_its_files(tmp_path):
     assert header(tmp_path / "frf.csv") == ["frequency"] + [f"empty_{p}" for p in POINTS] \
         + [f"loaded_{p}" for p in POINTS]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert summary["method"] == "cosim"
-    assert summary["particle_mass"] == pytest.approx(4 * 0.00640885, rel=1e-5)
+    assert summary["method"] == "cosim", summary["method"]
+    case = default_case()
+    masses = [particle_mass(DamperParameters(**case.damper_parameters(j))) for j in range(4)]
+    assert summary["particle_mass"] == pytest.approx(sum(masses), rel=1e-15), \
+        "summary's particle_mass is the powder of all four holes"
     keys = {"mode", "point", "frequency_empty", "frequency_loaded", "a_f", "a_p", "delta_a",
             "delta_a_per_mass"}
-    assert summary["peaks"] and all(set(p) == keys for p in summary["peaks"])
+    assert summary["peaks"] and all(set(p) == keys for p in summary["peaks"]), summary["peaks"]
     tip = [p for p in summary["peaks"] if p["point"] == 6 and p["mode"] == 1][0]
     assert tip["delta_a"] > 0, "the powder lowers the first peak at the tip"
-    assert tip["delta_a_per_mass"] == pytest.approx(tip["delta_a"] / summary["particle_mass"])
-    assert (tmp_path / "frf.png").stat().st_size > 20_000
+    # the empty peak at the tip: the linear beam's own FRF there (independent solve),
+    # to the stepped sine's discretisation error O((w h)^2) ~ 1e-3 at 12 Hz
+    direct = abs(direct_inertance(assemble(case, "empty"), [tip["frequency_empty"]], 6)[0, 5])
+    assert tip["a_f"] == pytest.approx(direct, rel=1e-2), (tip["a_f"], direct)
+    assert_figure(tmp_path / "frf.png", min_size=(1000, 700))
 
 
 BAD_CASES = [
@@ -134,3 +144,38 @@ def test_explicit_instability_ends_the_command_without_files(tmp_path):
                "--backend", "inprocess", "--out", out)
     assert done.returncode not in (0, 2) and "implicit" in done.stderr, done.stderr
     assert not out.exists() or not any(out.iterdir()), "results written after divergence"
+
+
+def test_a_case_file_holds_only_what_it_changes(tmp_path):
+    """A partial file merges over the embedded default; `case` prints the merged case."""
+    path = tmp_path / "partial.toml"
+    path.write_text("[damper]\nstrain_rate_invariant = 1e4\n\n[particles]\npacking_ratio = 0.7\n")
+    done = run("case", "--case", path)
+    assert done.returncode == 0, done.stderr
+    merged = parse_case(tomllib.loads(done.stdout))
+    assert merged.damper["strain_rate_invariant"] == 1e4, merged.damper
+    assert merged.packing_ratio == 0.7 and merged.particle_set == "tungsten", merged
+    default = default_case()
+    assert merged.with_options(packing_ratio=default.packing_ratio,
+                               damper=default.damper) == default, \
+        "every field the file does not name is the default's"
+    # arrays replace: one hole instead of four
+    path.write_text("[[holes]]\nposition = 0.98\ndiameter = 0.01\ndepth = 0.012\n")
+    done = run("case", "--case", path)
+    assert done.returncode == 0, done.stderr
+    assert len(parse_case(tomllib.loads(done.stdout)).holes) == 1, done.stdout
+    # and a wrong merged value is still named
+    path.write_text("[particles]\npacking_ratio = 1.4\n")
+    done = run("case", "--case", path)
+    assert done.returncode == 2 and "particles.packing_ratio = 1.4" in done.stderr, done.stderr
+
+
+def test_a_corrupt_fmu_file_exits_2_with_one_line(tmp_path):
+    bad = tmp_path / "broken.fmu"
+    bad.write_bytes(b"PK\x03\x04 this is not a zip archive")
+    for args in (["free", "--duration", "0.1"], ["frf", "--method", "hb", "--fmax", "5"]):
+        done = run(*args, "--fmu", bad, "--out", tmp_path / "out")
+        lines = done.stderr.strip().splitlines()
+        assert done.returncode == 2 and len(lines) == 1, done.stderr
+        assert str(bad) in lines[0] and "not an FMU" in lines[0], lines[0]
+        assert not (tmp_path / "out").exists(), "results written"

@@ -1,4 +1,4 @@
-"""Co-simulation master: backends, couplings, split (issue 3, criteria 3-5)."""
+"""Co-simulation master: backends, couplings, split, the passivity monitor."""
 
 import dataclasses
 
@@ -6,33 +6,33 @@ import numpy as np
 import pytest
 
 from beam_host.case import Hole, default_case
-from beam_host.cosim import CouplingUnstable, Master, assemble
-from beam_host.dampers import open_bank
-from beam_host.experiments import stepped_sine
+from beam_host.coupling import CouplingError, CouplingUnstable, Monolithic
+from beam_host.cosim import Master
+from beam_host.dampers import hole_parameters, open_bank
+from beam_host.stepped import stepped_sine
+from beam_host.structure import assemble
 
 
 def forced_run(case, backend, coupling, h, duration, f=11.8, fmu_path=None, split=True):
-    params = [case.damper_parameters(i) for i in range(len(case.holes))]
-    with open_bank(backend, params, f, fmu_path) as bank:
+    with open_bank(backend, hole_parameters(case), f, fmu_path) as bank:
         s = assemble(case, "loaded", bank.particle_masses)
-        master = Master(s, bank, coupling, split=split)
+        master = Master(s, bank, coupling, split=split, rho_inf=case.rho_inf)
         seg = master.advance(int(round(duration / h)), h, s.force_vector(6), 1.0, f)
         return seg, bank.energies(), master
 
 
-def test_fmu_and_inprocess_backends_agree_to_1e10(fmu_path):
-    """0.5 s forced run with four holes: the FMU layer adds no error."""
+def test_fmu_and_inprocess_backends_agree_bit_for_bit(fmu_path):
+    """0.5 s forced run with four holes: the FMU runs the same code on the same
+    doubles, so the histories are identical; the FMU layer adds no error."""
     case = default_case()
     a, ea, _ = forced_run(case, "inprocess", "implicit", 1e-4, 0.5)
     b, eb, _ = forced_run(case, "fmu", "implicit", 1e-4, 0.5, fmu_path=fmu_path)
-    np.testing.assert_array_equal(a.time, b.time)
-    scale = np.max(np.abs(a.acceleration))
-    np.testing.assert_allclose(b.acceleration, a.acceleration, rtol=1e-10, atol=1e-10 * scale,
-                               err_msg="accelerations at P1..P6")
-    np.testing.assert_allclose(b.displacement, a.displacement, rtol=1e-10,
-                               atol=1e-10 * np.max(np.abs(a.displacement)))
-    np.testing.assert_allclose(eb, ea, rtol=1e-10, err_msg="dissipated energies")
-    assert np.all(ea > 0)
+    np.testing.assert_array_equal(a.time, b.time, err_msg="time grid")
+    np.testing.assert_array_equal(b.acceleration, a.acceleration,
+                                  err_msg="accelerations at P1..P6")
+    np.testing.assert_array_equal(b.displacement, a.displacement, err_msg="displacements")
+    np.testing.assert_array_equal(eb, ea, err_msg="dissipated energies")
+    assert np.all(ea > 0), f"nothing dissipated: {ea}"
 
 
 def test_time_is_t0_plus_n_h():
@@ -58,14 +58,26 @@ def test_couplings_converge_to_the_monolithic_reference(coupling, order):
     assert errors[-1] < errors[0] / 6, errors
 
 
+def test_monolithic_reference_raises_when_it_does_not_converge():
+    """The reference can fail: two iterations are not enough at a 1 ms step."""
+    case = default_case()
+    old = Monolithic.MAX_ITERATIONS
+    Monolithic.MAX_ITERATIONS = 2
+    try:
+        with pytest.raises(CouplingError, match="did not converge in 2 iterations"):
+            forced_run(case, "inprocess", "monolithic", 1e-3, 0.05)
+    finally:
+        Monolithic.MAX_ITERATIONS = old
+
+
 def test_default_step_loaded_tip_frf_peak_within_half_percent_of_reference():
     case = default_case()
     freqs = [11.8, 12.0, 12.2]          # around the loaded peak (12.0 Hz on a 0.2 Hz grid)
     peaks = {}
     for coupling in ("implicit", "monolithic"):
-        r = stepped_sine(case, True, freqs, backend="inprocess", coupling=coupling)
+        r = stepped_sine(case, "loaded", freqs, backend="inprocess", coupling=coupling)
         peaks[coupling] = np.max(np.abs(r.H[:, 5]))
-        assert not r.unsettled
+        assert not r.unsettled, f"{coupling}: unsettled at {r.unsettled}"
     assert peaks["implicit"] == pytest.approx(peaks["monolithic"], rel=5e-3), peaks
 
 
@@ -80,7 +92,8 @@ def test_split_equals_unsplit_to_round_off():
         scale = np.max(np.abs(a.displacement))
         np.testing.assert_allclose(a.displacement, b.displacement, rtol=0, atol=1e-10 * scale,
                                    err_msg=f"{coupling}: F_b, F_w apart vs together")
-        np.testing.assert_allclose(ea, eb, rtol=1e-10)
+        np.testing.assert_allclose(ea, eb, rtol=1e-10,
+                                   err_msg=f"{coupling}: dissipated energies, split vs not")
 
 
 def big_hole_case():
@@ -92,17 +105,17 @@ def big_hole_case():
 
 def test_explicit_instability_is_detected_and_implicit_is_stable():
     case = big_hole_case()
-    params = [case.damper_parameters(i) for i in range(4)]
     for coupling in ("explicit", "implicit"):
-        with open_bank("inprocess", params, 11.0) as bank:
+        with open_bank("inprocess", hole_parameters(case), 11.0) as bank:
             s = assemble(case, "loaded", bank.particle_masses)
-            master = Master(s, bank, coupling)
-            u0 = np.linalg.solve(s.beam.K, s.force_vector(6))
+            master = Master(s, bank, coupling, rho_inf=case.rho_inf)
+            u0 = np.linalg.solve(s.K, s.force_vector(6))
             master.set_state(u0 * 0.005 / (s.points[:, 5] @ u0))
             if coupling == "explicit":
                 with pytest.raises(CouplingUnstable, match="implicit.*smaller --step"):
                     master.advance(100, 5e-3, damper_frequency=11.0)
             else:
                 seg = master.advance(100, 5e-3, damper_frequency=11.0)
-                assert np.all(np.isfinite(seg.displacement))
-                assert np.max(np.abs(seg.displacement[-1])) < 0.005
+                assert np.all(np.isfinite(seg.displacement)), "implicit: not finite"
+                assert np.max(np.abs(seg.displacement[-1])) < 0.005, \
+                    "implicit: the release did not decay"

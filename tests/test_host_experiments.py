@@ -1,20 +1,24 @@
-"""Free vibration and stepped-sine FRFs against closed forms (issue 3, criteria 6-7)."""
+"""Free vibration and stepped-sine FRFs against closed forms."""
 
 import numpy as np
 import pytest
 from scipy.signal import argrelextrema
 
-from beam_host.beam import build_beam, natural_frequencies
 from beam_host.case import default_case
-from beam_host.cosim import assemble
-from beam_host.experiments import decay_fit, direct_frf, free_vibration, stepped_sine
-from damper_fmu.model import DamperParameters, evaluate
+from beam_host.free import decay_fit, free_vibration
+from beam_host.harmonic import Discretized
+from beam_host.stepped import min_steps, stepped_sine
+from beam_host.structure import assemble
+from damper_fmu.model import DamperParameters, evaluate, particle_mass
+from reference import condition, direct_inertance
+
+EPS = np.finfo(float).eps
 
 
 def test_empty_free_vibration_gives_f1_and_zeta0():
     case = default_case()
-    fv = free_vibration(case, False, duration=2.0)
-    f_modes = natural_frequencies(build_beam(case, "empty"), 1)[0][0]
+    fv = free_vibration(case, "empty", duration=2.0)
+    f_modes = assemble(case, "empty").natural_frequencies(1)[0][0]
     f1, zeta = decay_fit(fv.time, fv.acceleration[:, 5], f_modes)
     assert f1 == pytest.approx(f_modes, rel=5e-3), f"f1 {f1} vs modes {f_modes}"
     assert zeta == pytest.approx(case.zeta, rel=0.05), f"zeta {zeta} vs zeta0 {case.zeta}"
@@ -25,7 +29,8 @@ def test_decay_fit_recovers_a_synthetic_decay():
     w = 2 * np.pi * 20.0
     x = np.exp(-0.01 * w * t) * np.cos(w * np.sqrt(1 - 1e-4) * t)
     f1, zeta = decay_fit(t, x + 0.3 * np.exp(-0.01 * 6 * w * t) * np.sin(6.3 * w * t), 20.0)
-    assert f1 == pytest.approx(20.0, rel=1e-3) and zeta == pytest.approx(0.01, rel=0.02)
+    assert f1 == pytest.approx(20.0, rel=1e-3), f"f1 {f1} vs 20 Hz"
+    assert zeta == pytest.approx(0.01, rel=0.02), f"zeta {zeta} vs 0.01"
 
 
 def _bands(f_fine, mag_fine):
@@ -49,16 +54,29 @@ def _bands(f_fine, mag_fine):
 
 
 def test_empty_stepped_sine_matches_the_direct_solve():
+    """The stepped sine is the discrete steady state of the time stepping, to
+    round-off (eps cond); that differs from the continuous direct solve by the
+    scheme's O((w h)^2), within 1 % off the half-power bands and 2 % at peaks."""
     case = default_case()
     structure = assemble(case, "empty")
-    fn = natural_frequencies(structure.beam, 2)[0]
+    fn = structure.natural_frequencies(2)[0]
     grid = np.arange(2.0, 121.0, 3.0)
     # the exact resonances too, where the peak heights are compared
     freqs = np.sort(np.concatenate([grid, fn]))
-    r = stepped_sine(case, False, freqs, excite=6)
-    direct = direct_frf(structure, freqs, 6)
+    r = stepped_sine(case, "empty", freqs, excite=6)
+    direct = direct_inertance(structure, freqs, 6)
+    disc = Discretized(case.step, min_steps("empty"), case.rho_inf)
+    p = structure.force_vector(6)
+    for i, f in enumerate(freqs):
+        k_m, s_v, s_a = disc(f)
+        X = np.linalg.solve(structure.K + k_m * structure.M + s_v * structure.C0, p)
+        predicted = s_a * (structure.points.T @ X)
+        bound = 100 * EPS * condition(structure, [f], disc)
+        np.testing.assert_allclose(r.H[i], predicted, rtol=0,
+                                   atol=bound * np.max(np.abs(predicted)),
+                                   err_msg=f"{f} Hz: stepped sine vs its discrete steady state")
     f_fine = np.arange(1.0, 125.0, 0.002)
-    mag_fine = np.abs(direct_frf(structure, f_fine, 6))
+    mag_fine = np.abs(direct_inertance(structure, f_fine, 6))
     checked = 0
     for point in range(6):
         bands = _bands(f_fine, mag_fine[:, point])
@@ -83,21 +101,26 @@ def test_loaded_peak_drops_and_shifts_as_mass_and_damping_say():
     """
     case = default_case()
     freqs = np.round(np.arange(11.2, 12.81, 0.2), 10)
-    r = stepped_sine(case, True, freqs, backend="inprocess")
-    assert not r.unsettled
+    r = stepped_sine(case, "loaded", freqs, backend="inprocess")
+    assert not r.unsettled, f"unsettled at {r.unsettled}"
     params = [DamperParameters(**case.damper_parameters(j)) for j in range(len(case.holes))]
-    masses = np.array([0.00640884901] * 4)
+    masses = np.array([particle_mass(p) for p in params])
+    np.testing.assert_array_equal(r.particle_masses, masses, err_msg="the dampers' m_p")
     loaded = assemble(case, "loaded", masses)
     empty = assemble(case, "empty")
     for i, f in enumerate(freqs):
         c = [evaluate(p, abs(v), f).total for p, v in zip(params, r.hole_velocity[i])]
         extra = loaded.holes @ np.diag(c) @ loaded.holes.T
-        linear = direct_frf(loaded, [f], 6, extra)[0]
+        linear = direct_inertance(loaded, [f], 6, extra)[0]
+        # the dwell stops when a period changes by < 1e-3; with the loaded mode's
+        # tau ~ 0.9 s (1 - exp(-T/tau) ~ 0.09 per period) the state is within
+        # ~1e-2 of steady; the continuous solve adds the scheme's O((w h)^2)
         np.testing.assert_allclose(np.abs(r.H[i]), np.abs(linear), rtol=2e-2,
                                    err_msg=f"{f} Hz: stepped sine vs c_eq(V) linear beam")
-    f_empty = natural_frequencies(empty.beam, 1)[0][0]
-    f_loaded = natural_frequencies(loaded.beam, 1)[0][0]
-    empty_peak = np.abs(direct_frf(empty, [f_empty], 6)[0, 5])
+    f_empty = empty.natural_frequencies(1)[0][0]
+    f_loaded = loaded.natural_frequencies(1)[0][0]
+    empty_peak = np.abs(direct_inertance(empty, [f_empty], 6)[0, 5])
     loaded_mag = np.abs(r.H[:, 5])
-    assert loaded_mag.max() < 0.2 * empty_peak, (loaded_mag.max(), empty_peak)
+    assert loaded_mag.max() < 0.2 * empty_peak, \
+        f"loaded peak {loaded_mag.max()} not below 0.2 x the empty {empty_peak}"
     assert f_loaded < f_empty, "the powder's mass lowers the mode"

@@ -1,4 +1,5 @@
-"""Newmark's exact discrete phase; the work balance of a damped run (criterion 2)."""
+"""Generalized-alpha against its closed forms (Newmark's exact discrete phase, the
+spectral radius), and the work balance of a damped run."""
 
 import math
 
@@ -6,8 +7,8 @@ import numpy as np
 import pytest
 
 from beam_host.case import default_case
-from beam_host.experiments import free_vibration
-from beam_host.newmark import Newmark, discrete_phase
+from beam_host.free import free_vibration
+from beam_host.integrator import GeneralizedAlpha, discrete_phase
 
 
 @pytest.mark.parametrize("wh", [0.01, 0.3, 1.0, 3.0])
@@ -16,7 +17,7 @@ def test_single_undamped_mode_has_the_exact_discrete_phase(wh):
     w = 2 * math.pi * 7.0
     h = wh / w
     one = np.eye(1)
-    nm = Newmark(one, 0 * one, w * w * one, h, rho_inf=1.0)
+    nm = GeneralizedAlpha(one, 0 * one, w * w * one, h, rho_inf=1.0)
     u, v = np.array([1.0]), np.array([0.0])
     a = nm.initial_acceleration(u, v, np.zeros(1))
     n = 400
@@ -32,28 +33,47 @@ def test_single_undamped_mode_has_the_exact_discrete_phase(wh):
     assert 0.5 * v[0] ** 2 + 0.5 * w * w * u[0] ** 2 == pytest.approx(0.5 * w * w, rel=1e-11)
 
 
+def _roots(wh: float, rho_inf: float) -> np.ndarray:
+    """Eigenvalues of the one-step amplification matrix of an undamped mode."""
+    one, h = np.eye(1), 1e-3
+    nm = GeneralizedAlpha(one, 0 * one, (wh / h) ** 2 * one, h, rho_inf=rho_inf)
+    A = np.empty((3, 3))
+    for j, state in enumerate(np.eye(3)):
+        u, v, a = nm.step(*(np.array([x]) for x in state), np.zeros(1), F_prev=np.zeros(1))
+        A[:, j] = u[0], v[0], a[0]
+    return np.linalg.eigvals(A)
+
+
 def test_generalized_alpha_damps_only_high_modes():
+    """rho_inf = 0.9: the principal roots lose O((w h)^4) per step at low w h (the
+    scheme is second order, its amplitude error fourth), and the spectral
+    radius tends to rho_inf as w h -> infinity."""
+    low = np.array([0.005, 0.01, 0.02, 0.04])
+    loss = [1 - np.max(np.abs(r[np.abs(r.imag) > 0])) for r in (_roots(x, 0.9) for x in low)]
+    slope = np.polyfit(np.log(low), np.log(loss), 1)[0]
+    assert slope == pytest.approx(4.0, abs=0.1), f"order of the loss {slope:.3f}: {loss}"
+    assert loss[1] < 1e-12, f"w h = 0.01 loses {loss[1]:.3g} per step"
+    radius = [np.max(np.abs(_roots(x, 0.9))) for x in (1e2, 1e3, 1e4, 1e6)]
+    assert all(b < a for a, b in zip(radius, radius[1:])), f"not decreasing: {radius}"
+    assert radius[-1] == pytest.approx(0.9, abs=1e-3), f"limit {radius[-1]} vs rho_inf 0.9"
+    # a stiff mode decays, as its spectral radius says
     one = np.eye(1)
-    for wh, bound in ((0.01, 1e-9), (100.0, None)):
-        nm = Newmark(one, 0 * one, (wh / 1e-3) ** 2 * one, 1e-3, rho_inf=0.9)
-        u, v = np.array([1.0]), np.array([0.0])
-        a = nm.initial_acceleration(u, v, np.zeros(1))
-        e0 = 0.5 * v[0] ** 2 + 0.5 * (wh / 1e-3) ** 2 * u[0] ** 2
-        for _ in range(100):
-            u, v, a = nm.step(u, v, a, np.zeros(1), F_prev=np.zeros(1))
-        e = 0.5 * v[0] ** 2 + 0.5 * (wh / 1e-3) ** 2 * u[0] ** 2
-        if bound is not None:
-            assert abs(e / e0 - 1) < 1e-6, f"w h = {wh}: low mode lost {1 - e / e0}"
-        else:
-            # spectral radius -> rho_inf = 0.9 as w h -> inf; at w h = 100 it is below 0.95
-            assert e / e0 < 0.95 ** 200, f"w h = {wh}: stiff mode not damped ({e / e0})"
+    w = 100.0 / 1e-3
+    nm = GeneralizedAlpha(one, 0 * one, w * w * one, 1e-3, rho_inf=0.9)
+    u, v = np.array([1.0]), np.array([0.0])
+    a = nm.initial_acceleration(u, v, np.zeros(1))
+    for _ in range(100):
+        u, v, a = nm.step(u, v, a, np.zeros(1), F_prev=np.zeros(1))
+    e = (0.5 * v[0] ** 2 + 0.5 * w * w * u[0] ** 2) / (0.5 * w * w)
+    assert e < 0.95 ** 200, f"w h = 100: stiff mode not damped ({e})"
 
 
 @pytest.mark.parametrize("backend", ["inprocess", "fmu"])
 def test_work_balance_of_free_vibration_with_dampers(fmu_path, backend):
     case = default_case()
     duration = 1.0 if backend == "inprocess" else 0.3
-    fv = free_vibration(case, True, duration=duration, backend=backend, fmu_path=fmu_path)
+    fv = free_vibration(case, "loaded", duration=duration, backend=backend,
+                         fmu_path=fmu_path)
     dampers = float(np.sum(fv.damper_energy))
     total = fv.final_energy + fv.structural_dissipation + dampers
     assert dampers > 0.5 * fv.initial_energy, "the powder should take most of the energy"
@@ -66,7 +86,7 @@ def test_work_balance_is_exact_for_average_acceleration_without_dampers():
     import dataclasses
 
     case = dataclasses.replace(default_case(), rho_inf=1.0)
-    fv = free_vibration(case, False, duration=0.5)
+    fv = free_vibration(case, "empty", duration=0.5)
     total = fv.final_energy + fv.structural_dissipation
     assert total == pytest.approx(fv.initial_energy, rel=1e-9), \
         "trapezoidal energy identity: initial = final + h sum vm.C0.vm"

@@ -1,4 +1,4 @@
-"""Physics invariants over thousands of random states (criterion 5 of issue 2)."""
+"""Physics invariants over thousands of random states."""
 
 import math
 

@@ -181,3 +181,30 @@ def test_parameters_are_frozen_and_warn():
         p.packing_ratio = 0.5
     assert any("random close packing" in w for w in p.warnings()), p.warnings()
     assert DamperParameters().warnings() == [], "defaults are not doubtful"
+
+
+@pytest.mark.parametrize("side,valid", [(-1, True), (+1, False)])
+def test_validity_boundary_of_the_friction_series(side, valid):
+    """in_validity switches exactly at x_f = 1 (spec section 6). At x = 1 the series
+    are c11 V (1 + x - x^2) > 0 (set 0), so nothing is clamped there."""
+    p = DamperParameters()
+    f = 12.0
+    c = coefficients(p, f)
+    V = (1.0 + side * 1e-9) / math.sqrt(c.alpha1 / f)          # x_f = 1 -/+ 1e-9
+    r = evaluate(p, V, f)
+    assert r.series_x_friction == pytest.approx(1.0 + side * 1e-9, rel=1e-12), r
+    assert r.series_x_collision < 1.0 and not r.collision_clamped and not r.friction_clamped, r
+    assert r.in_validity is valid, f"x_f = {r.series_x_friction!r}: in_validity {r.in_validity}"
+
+
+@pytest.mark.parametrize("side,valid", [(-1, True), (+1, False)])
+def test_validity_boundary_of_the_collision_series(side, valid):
+    """in_validity switches exactly at x_c = 1; a huge I_2D makes x_f negligible."""
+    p = DamperParameters(strain_rate_invariant=1e14)
+    f = 12.0
+    c = coefficients(p, f)
+    V = (1.0 + side * 1e-9) ** 2 * f / c.alpha                  # x_c = sqrt(alpha V / f)
+    r = evaluate(p, V, f)
+    assert r.series_x_collision == pytest.approx(1.0 + side * 1e-9, rel=1e-12), r
+    assert r.series_x_friction < 1.0 and not r.collision_clamped and not r.friction_clamped, r
+    assert r.in_validity is valid, f"x_c = {r.series_x_collision!r}: in_validity {r.in_validity}"

@@ -14,11 +14,12 @@ import pytest
 import scipy.linalg
 
 from beam_host.case import default_case
-from beam_host.cosim import Master, assemble
-from beam_host.experiments import stepped_sine, steady_state_seeds
+from beam_host.cosim import Master
 from beam_host.frf import stepped_sine_frf
-from beam_host.newmark import alpha_parameters, period_steps, steady_state_symbols
+from beam_host.integrator import alpha_parameters, period_steps, steady_state_symbols
 from beam_host.parallel import Jobs
+from beam_host.stepped import periodic_state, stepped_sine, steady_state_seeds
+from beam_host.structure import assemble
 
 
 @pytest.mark.parametrize("rho_inf", [1.0, 0.9])
@@ -41,7 +42,7 @@ def test_symbols_tend_to_the_continuous_ones_at_second_order(rho_inf):
 
 @pytest.mark.parametrize("f", [3.0, 12.093, 74.0, 431.0])
 def test_periodic_state_is_a_period_of_the_time_stepping(f):
-    """One period of Newmark steps from Master.periodic_state returns to it.
+    """One period of generalized-alpha steps from periodic_state returns to it.
 
     Round-off only: the solve loses eps cond(A) in u and v; every step adds
     eps-sized stiff-mode accelerations, eps (w_max / w)^2 relative to a.
@@ -51,11 +52,11 @@ def test_periodic_state_is_a_period_of_the_time_stepping(f):
     n, h = period_steps(f, case.step, 512)
     k_m, s_v, _ = steady_state_symbols(2 * math.pi * f, h, case.rho_inf)
     eps = np.finfo(float).eps
-    cond = np.linalg.cond(s.beam.K + k_m * s.beam.M + s_v * s.C0)
-    w_max2 = scipy.linalg.eigh(s.beam.K, s.beam.M, eigvals_only=True)[-1]
-    master = Master(s)
+    cond = np.linalg.cond(s.K + k_m * s.M + s_v * s.C0)
+    w_max2 = scipy.linalg.eigh(s.K, s.M, eigvals_only=True)[-1]
+    master = Master(s, rho_inf=case.rho_inf)
     load = s.force_vector(6)
-    master.periodic_state(n, h, load, 1.0, f)
+    master.set_harmonic(*periodic_state(s, h, load, 1.0, f, case.rho_inf), 0.0)
     start = master.u.copy(), master.v.copy(), master.a.copy()
     master.advance(n, h, load, 1.0, f, record=False, phase_origin=0.0)
     bounds = (100 * eps * cond, 100 * eps * cond, 100 * eps * w_max2 / (2 * math.pi * f) ** 2)
@@ -72,25 +73,26 @@ def case():
 def test_co_simulation_reproduces_the_predicted_steady_state(case):
     """With four dampers in envelope mode the seed is a period of the co-simulation."""
     freqs = np.array([3.0, 12.0, 74.0, 449.0])
-    seeds = steady_state_seeds(case, True, freqs)
-    r = stepped_sine(case, True, freqs, dwell="seeded", seeds=seeds)
-    assert r.seed_rejected == [] and r.unsettled == []
+    seeds = steady_state_seeds(case, "loaded", freqs)
+    r = stepped_sine(case, "loaded", freqs, dwell="seeded", seeds=seeds)
+    assert r.seed_rejected == [] and r.unsettled == [], (r.seed_rejected, r.unsettled)
     np.testing.assert_array_equal(r.periods, 4, err_msg="priming, check, two measured")
     s = assemble(case, "loaded", r.particle_masses)
-    pred = seeds.s_a[:, None] * (seeds.X @ s.points) / case.force_amplitude
+    # the seeds are for the sine drive Re(-i F0 z^n); H is relative to the force's phasor
+    pred = seeds.s_a[:, None] * (seeds.X @ s.points) / (-1j * case.force_amplitude)
     # round-off through the Woodbury solves and the envelope's prefix sums
     np.testing.assert_allclose(r.H, pred, rtol=0, atol=1e-7 * np.abs(pred).max(),
                                err_msg="measured vs predicted inertance")
-    vpred = seeds.s_v[:, None] * (seeds.X @ s.holes)
+    vpred = seeds.s_v[:, None] * (seeds.X @ s.holes) / -1j
     np.testing.assert_allclose(r.hole_velocity, vpred, rtol=0, atol=1e-7 * np.abs(vpred).max(),
                                err_msg="measured vs predicted hole velocities")
 
 
 def test_seeded_equals_the_rigs_protocol_within_the_dwell_tolerance(case):
     freqs = np.arange(10.0, 14.01, 1.0)          # the heavily damped first mode
-    seeded = stepped_sine(case, True, freqs, dwell="seeded")
-    rig = stepped_sine(case, True, freqs, dwell="continue")
-    assert not rig.unsettled and not seeded.seed_rejected
+    seeded = stepped_sine(case, "loaded", freqs, dwell="seeded")
+    rig = stepped_sine(case, "loaded", freqs, dwell="continue")
+    assert not rig.unsettled and not seeded.seed_rejected, (rig.unsettled, seeded.seed_rejected)
     # the rig's dwell stops when a period changes by < tol = 1e-3
     np.testing.assert_allclose(np.abs(seeded.H), np.abs(rig.H), rtol=2e-3,
                                err_msg="seeded vs continued stepped sine")
@@ -99,20 +101,20 @@ def test_seeded_equals_the_rigs_protocol_within_the_dwell_tolerance(case):
 
 def test_a_wrong_seed_is_caught_and_the_dwell_goes_on(case):
     freqs = np.array([12.0, 13.0])
-    seeds = steady_state_seeds(case, True, freqs)
-    good = stepped_sine(case, True, freqs, dwell="seeded", seeds=seeds)
+    seeds = steady_state_seeds(case, "loaded", freqs)
+    good = stepped_sine(case, "loaded", freqs, dwell="seeded", seeds=seeds)
     seeds.X = 1.05 * seeds.X                   # 5 % too large an amplitude
-    bad = stepped_sine(case, True, freqs, dwell="seeded", seeds=seeds)
+    bad = stepped_sine(case, "loaded", freqs, dwell="seeded", seeds=seeds)
     assert bad.seed_rejected == [12.0, 13.0], bad.seed_rejected
-    assert np.all(bad.periods > 4) and not bad.unsettled, bad.periods
+    assert np.all(bad.periods > 4) and not bad.unsettled, (bad.periods, bad.unsettled)
     np.testing.assert_allclose(np.abs(bad.H), np.abs(good.H), rtol=1e-2,
                                err_msg="the dwell from a wrong seed settles near the steady state")
 
 
 def test_seeds_for_other_frequencies_are_refused(case):
-    seeds = steady_state_seeds(case, False, [10.0, 11.0])
+    seeds = steady_state_seeds(case, "empty", [10.0, 11.0])
     with pytest.raises(ValueError, match="other frequencies"):
-        stepped_sine(case, False, [10.0, 12.0], dwell="seeded", seeds=seeds)
+        stepped_sine(case, "empty", [10.0, 12.0], dwell="seeded", seeds=seeds)
 
 
 class CountingJobs(Jobs):
@@ -135,4 +137,5 @@ def test_sweep_in_pieces_over_a_pool_equals_the_serial_sweep(fmu_path):
         np.testing.assert_array_equal(a.frequency, b.frequency, err_msg=what)
         np.testing.assert_array_equal(a.H, b.H, err_msg=f"{what}: H")
         np.testing.assert_array_equal(a.hole_velocity, b.hole_velocity, err_msg=what)
-    assert serial[1].seed_rejected == [] and serial[1].unsettled == []
+    assert serial[1].seed_rejected == [] and serial[1].unsettled == [], \
+        (serial[1].seed_rejected, serial[1].unsettled)

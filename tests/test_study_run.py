@@ -1,16 +1,36 @@
-"""`study` and `run`: files, report, interruption (issue 4, criteria 3-4)."""
+"""`study` and `run`: files, report, interruption."""
 
 import csv
+import math
 import re
 import signal
 import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
+import scipy.optimize
+
+from beam_host.case import default_case
+from beam_host.structure import assemble
+from damper_fmu.model import DamperParameters, particle_mass
+from figures import assert_figure
+from reference import direct_inertance
 
 STUDY_COLUMNS = ["value", "mode", "point", "particle_mass", "a_f", "a_p", "delta_a",
                  "delta_a_per_mass"]
+
+
+def empty_peak(case, point: int, f_guess: float) -> float:
+    """The empty beam's resonance peak at P<point> near f_guess by an independent
+    search on the direct solve."""
+    s = assemble(case, "empty")
+    res = scipy.optimize.minimize_scalar(
+        lambda f: -abs(direct_inertance(s, [f], 6)[0, point - 1]),
+        bounds=(0.99 * f_guess, 1.01 * f_guess), method="bounded",
+        options={"xatol": 1e-9 * f_guess})
+    return -res.fun
 
 
 def beam_host(*args, **kw):
@@ -27,15 +47,28 @@ def test_study_writes_csv_and_figure(tmp_path, kind, values, rows):
     assert done.returncode == 0, done.stderr
     with open(tmp_path / "study.csv") as fh:
         table = list(csv.DictReader(fh))
-    assert list(table[0]) == STUDY_COLUMNS
+    assert list(table[0]) == STUDY_COLUMNS, list(table[0])
     assert len(table) == rows, table
+    base = default_case()
+    f1 = assemble(base, "empty").natural_frequencies(1)[0][0]
     for r in table:
-        assert float(r["delta_a"]) == pytest.approx(float(r["a_f"]) - float(r["a_p"]))
-        assert float(r["delta_a_per_mass"]) == pytest.approx(
-            float(r["delta_a"]) / float(r["particle_mass"]))
+        if kind == "packing":
+            variant = base.with_options(packing_ratio=float(r["value"]))
+        elif kind == "density":
+            sets = dict(base.particle_sets)
+            sets["tungsten"] = dict(sets["tungsten"], particle_density=float(r["value"]))
+            variant = base.with_options(particle_sets=sets, packing_ratio=0.9)
+        else:
+            variant = None                       # the hole's shape changes the beam
+        if variant is not None:
+            mp = sum(particle_mass(DamperParameters(**variant.damper_parameters(j)))
+                     for j in range(4))
+            assert float(r["particle_mass"]) == pytest.approx(mp, rel=1e-15), r
+            # the refined empty peak: the same maximum an independent search finds
+            assert float(r["a_f"]) == pytest.approx(empty_peak(variant, 6, f1), rel=1e-7), r
     if kind == "aspect":
         assert "no longer fits" in done.stderr, "D/h = 0.5 makes a 16.9 mm deep hole"
-    assert (tmp_path / "study.png").stat().st_size > 20_000
+    assert_figure(tmp_path / "study.png", min_size=(1000, 400))
 
 
 def test_study_trends(tmp_path):
@@ -64,7 +97,7 @@ def test_run_quick_writes_a_complete_report(tmp_path, fmu_path):
     for link in links:
         assert (tmp_path / link).is_file(), f"report links a missing file {link}"
     for image in images:
-        assert (tmp_path / image).read_bytes()[:4] == b"\x89PNG", image
+        assert_figure(tmp_path / image)
     for heading in ("Free vibration", "Frequency response", "Co-simulation against",
                     "Parameter studies", "findings against the model"):
         assert heading in report, heading
@@ -73,16 +106,24 @@ def test_run_quick_writes_a_complete_report(tmp_path, fmu_path):
 
 
 def test_interrupted_run_leaves_no_report_and_no_truncated_file(tmp_path, fmu_path):
+    """Interrupted while it writes its files: the files written are whole, none is
+    half-written, and there is no report."""
     proc = subprocess.Popen([sys.executable, "-m", "beam_host", "run", "--quick", "--fmu",
                              str(fmu_path), "--out", str(tmp_path)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(12)
+    deadline = time.monotonic() + 600
+    while not list(tmp_path.rglob("*.csv")) and proc.poll() is None \
+            and time.monotonic() < deadline:
+        time.sleep(0.02)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode != 0, "the run finished before it was interrupted"
+    assert "interrupted" in err, err[-2000:]
     assert not (tmp_path / "report.md").exists(), "a report after an interrupted run"
     assert not list(tmp_path.rglob("*.partial")), "temporary files left"
-    for path in tmp_path.rglob("*.csv"):
+    written = list(tmp_path.rglob("*.csv"))
+    assert written, "the run was interrupted before it wrote anything: nothing was checked"
+    for path in written:
         with open(path) as fh:
             rows = list(csv.reader(fh))
         assert len(rows) > 1 and len({len(r) for r in rows}) == 1, f"{path} is truncated"

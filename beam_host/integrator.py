@@ -25,7 +25,7 @@ import math
 import numpy as np
 import scipy.linalg
 
-__all__ = ["Newmark", "discrete_phase", "alpha_parameters", "steady_state_symbols",
+__all__ = ["GeneralizedAlpha", "discrete_phase", "alpha_parameters", "steady_state_symbols",
            "period_steps"]
 
 
@@ -81,8 +81,9 @@ def steady_state_symbols(omega: float, h: float, rho_inf: float) -> tuple:
     return k_m, s_v, s_a
 
 
-class Newmark:
-    """One-step integrator for fixed M, C, K and step h.
+class GeneralizedAlpha:
+    """One generalized-alpha step for fixed M, C, K and step h (rho_inf = 1: Newmark's
+    average acceleration).
 
     Parameters
     ----------

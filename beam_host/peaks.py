@@ -1,0 +1,131 @@
+"""Resonance peaks and the paper's metrics: Δa = a_f − a_p (eq 23), Δa / m_p (eq 24).
+
+:func:`resonance_peaks` takes the largest magnitude of each mode's band on
+a frequency grid; :func:`refine_peak` finds the true maximum of a function
+between grid points (a ζ = 0.003 mode is 0.07 Hz wide: a 1 Hz grid misses
+its top by a factor of ~3).
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import scipy.optimize
+
+__all__ = ["peak_row", "resonance_peaks", "refined_peaks", "refine_peak", "refine_maximum",
+           "mode_band", "GridPeak"]
+
+
+def peak_row(mode: int, point: int, f_empty: float, f_loaded: float, a_f: float,
+             a_p: float, total_mass: float) -> dict:
+    """One peak's metrics: eq 23 and eq 24 (``total_mass`` the powder of all holes)."""
+    return dict(mode=mode, point=point, frequency_empty=f_empty, frequency_loaded=f_loaded,
+                a_f=a_f, a_p=a_p, delta_a=a_f - a_p,
+                delta_a_per_mass=(a_f - a_p) / total_mass if total_mass > 0 else None)
+
+
+def mode_band(frequency, fn, k: int) -> np.ndarray:
+    """Grid points nearer to mode k's natural frequency than to its neighbours'."""
+    lo = 0.5 * (fn[k - 1] + fn[k]) if k > 0 else 0.0
+    hi = 0.5 * (fn[k] + fn[k + 1]) if k + 1 < len(fn) else np.inf
+    return (frequency >= lo) & (frequency < hi)
+
+
+class GridPeak(NamedTuple):
+    """The grid maxima of one mode at one point: indices into the sweep."""
+
+    mode: int          # 1-based
+    point: int         # 1-based
+    empty: int
+    loaded: int
+
+
+def grid_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded) -> list:
+    """:class:`GridPeak` of every resonance inside the sweep and every point.
+
+    The peak of mode k is the largest magnitude within the band around its
+    natural frequency (half-way to the neighbours'), for the empty beam
+    (f_empty) and the loaded one (f_loaded) separately.
+    """
+    frequency = np.asarray(frequency)
+    peaks = []
+    for k in range(len(f_empty)):
+        if not (frequency[0] <= f_empty[k] <= frequency[-1]):
+            continue
+        be, bl = mode_band(frequency, f_empty, k), mode_band(frequency, f_loaded, k)
+        if not be.any() or not bl.any():
+            continue
+        for point in range(mag_empty.shape[1]):
+            peaks.append(GridPeak(k + 1, point + 1,
+                                  int(np.flatnonzero(be)[np.argmax(mag_empty[be, point])]),
+                                  int(np.flatnonzero(bl)[np.argmax(mag_loaded[bl, point])])))
+    return peaks
+
+
+def resonance_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded,
+                    total_mass: float) -> list:
+    """Eqs 23, 24 on the grid (no refinement), for every resonance and point."""
+    frequency = np.asarray(frequency)
+    return [peak_row(g.mode, g.point, float(frequency[g.empty]), float(frequency[g.loaded]),
+                     float(mag_empty[g.empty, g.point - 1]),
+                     float(mag_loaded[g.loaded, g.point - 1]), total_mass)
+            for g in grid_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded)]
+
+
+class _Cached:
+    """|H| at every point at f, computed once per frequency (``func(f, i)``, i the
+    grid point the search started from)."""
+
+    def __init__(self, func):
+        self.func, self.values = func, {}
+
+    def __call__(self, f: float, i: int) -> np.ndarray:
+        if f not in self.values:
+            self.values[f] = np.asarray(self.func(f, i))
+        return self.values[f]
+
+
+def refined_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded, total_mass: float,
+                  empty_at, loaded_at) -> list:
+    """Eqs 23, 24 with every peak refined to its maximum between grid points.
+
+    ``empty_at(f, i)`` and ``loaded_at(f, i)`` give |H| at every point at
+    frequency f (i: the nearest grid point, for a warm start); each is called
+    once per frequency. Every peak of :func:`grid_peaks` is searched between
+    its grid neighbours (:func:`refine_maximum`).
+    """
+    frequency = np.asarray(frequency)
+    at_e, at_l = _Cached(empty_at), _Cached(loaded_at)
+    rows = []
+    for g in grid_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded):
+        j = g.point - 1
+        f_e, a_f = refine_maximum(lambda f, i: at_e(f, i)[j], frequency, mag_empty[:, j],
+                                  g.empty)
+        f_l, a_p = refine_maximum(lambda f, i: at_l(f, i)[j], frequency, mag_loaded[:, j],
+                                  g.loaded)
+        rows.append(peak_row(g.mode, g.point, f_e, f_l, a_f, a_p, total_mass))
+    return rows
+
+
+def refine_maximum(func, grid, values, i: int) -> tuple:
+    """(frequency, value) of the largest ``func(f, i)`` between grid[i-1] and grid[i+1],
+    ``values`` the function on the grid and i its grid maximum (the grid point
+    itself if the search finds nothing higher)."""
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    if hi <= lo:
+        return float(grid[i]), float(values[i])
+    res = scipy.optimize.minimize_scalar(lambda f: -func(f, i), bounds=(lo, hi),
+                                         method="bounded", options={"xatol": 1e-7 * grid[i]})
+    if -res.fun >= values[i]:
+        return float(res.x), float(-res.fun)
+    return float(grid[i]), float(values[i])
+
+
+def refine_peak(func, grid) -> tuple:
+    """(frequency, value) of the largest func(f) near the best point of ``grid``.
+
+    ``func(f, i)`` gets the index of the grid point the search started from.
+    """
+    vals = np.array([func(f, i) for i, f in enumerate(grid)])
+    return refine_maximum(func, grid, vals, int(np.argmax(vals)))

@@ -1,0 +1,307 @@
+"""Stepped sine in the time domain, as on the paper's rig, and its seeds.
+
+At each frequency f the drive F0 sin(2 pi f (t - t_f)) acts at the
+excitation point, t_f the time the frequency starts (the force stays
+continuous); the step is h = T/N with N = max(ceil(T / step), fewest), so
+that periods are whole numbers of steps. Once the response has settled, the
+complex amplitudes at the measurement points are measured by a
+single-frequency DFT over whole periods: the inertance H = A / F0.
+
+Closed form behind the seeds: driven by F0 sin(w t_n), generalized-alpha
+has the harmonic solution u_n = Re(X z^n), z = exp(i w h), with
+(K + k_m M + s_v C) X = -i F0 p (:func:`beam_host.integrator.steady_state_symbols`).
+With dampers in envelope mode the damper's V over a whole period of that
+motion is exactly |s_v p_j . X|, so c_j is constant and the same holds with
+C + sum c_j p_j p_j^T: harmonic balance on the time stepping predicts the
+stepped sine's steady state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from .case import Case
+from .cosim import Master
+from .dampers import hole_parameters, open_bank
+from .integrator import period_steps, steady_state_symbols
+from .structure import assemble
+
+__all__ = ["SteppedSine", "Seeds", "steady_state_seeds", "stepped_sine", "periodic_state",
+           "DWELLS", "min_steps"]
+
+DWELLS = ("seeded", "continue")
+
+
+@dataclass
+class SteppedSine:
+    """Inertance FRF: ``frequency`` (k,), ``H`` (k, points) complex [(m/s2)/N].
+
+    ``H`` and ``hole_velocity`` (k, holes, [m/s]) are phasors relative to the
+    force's, the convention of harmonic balance (u = Re(X e^{i w t}) under
+    F0 cos w t);
+    ``particle_masses`` (holes,): m_p as the dampers report it (zeros when empty);
+    ``periods`` (k,): periods co-simulated at each frequency (priming and
+    measurement included); ``unsettled``: frequencies that did not settle within
+    the dwell limit; ``seed_rejected``: frequencies whose predicted steady state
+    the co-simulation did not reproduce (``dwell="seeded"``; they dwelt on).
+    """
+
+    frequency: np.ndarray
+    H: np.ndarray
+    hole_velocity: np.ndarray
+    periods: np.ndarray
+    particle_masses: np.ndarray
+    unsettled: list = field(default_factory=list)
+    seed_rejected: list = field(default_factory=list)
+
+
+@dataclass
+class Seeds:
+    """Predicted periodic steady states of a stepped sine, one per frequency.
+
+    The motion at frequency k is u_n = Re(X[k] z^n) (phase origin at the
+    drive's start, sine drive), v_n = Re(s_v[k] X[k] z^n),
+    a_n = Re(s_a[k] X[k] z^n); ``damping`` (k, holes) the dampers' c_eq there
+    [N.s/m]; ``unconverged`` the frequencies where the fixed point did not
+    converge (their seeds are still tried).
+    """
+
+    frequency: np.ndarray
+    X: np.ndarray
+    s_v: np.ndarray
+    s_a: np.ndarray
+    damping: np.ndarray
+    unconverged: list = field(default_factory=list)
+
+    def take(self, index) -> "Seeds":
+        """The seeds of the frequencies ``index`` (a slice or indices)."""
+        f = self.frequency[index]
+        kept = set(np.atleast_1d(f).tolist())
+        return Seeds(f, self.X[index], self.s_v[index], self.s_a[index], self.damping[index],
+                     [u for u in self.unconverged if u in kept])
+
+
+def min_steps(configuration: str, given: int | None = None) -> int:
+    """Fewest steps per period of a stepped sine: ``given``, else 512 on the
+    lightly damped empty beam and 128 on the loaded one."""
+    if given is not None:
+        return int(given)
+    return 128 if configuration == "loaded" else 512
+
+
+def periodic_state(structure, h: float, load, amplitude: float, frequency: float,
+                   rho_inf: float) -> tuple:
+    """(X, s_v, s_a): the periodic steady state of the time stepping of the
+    structure without dampers under ``amplitude sin(2 pi frequency t) load``.
+
+    The state an endless dwell converges to, for this very discretisation:
+    (K + k_m M + s_v C0) X = -i amplitude load.
+    """
+    k_m, s_v, s_a = steady_state_symbols(2.0 * math.pi * frequency, h, rho_inf)
+    X = scipy.linalg.solve(structure.K + k_m * structure.M + s_v * structure.C0,
+                           -1j * amplitude * np.asarray(load, dtype=float))
+    return X, s_v, s_a
+
+
+def steady_state_seeds(case: Case, configuration: str, frequencies,
+                       backend: str | None = None, fmu_path=None, excite: int | None = None,
+                       min_steps_per_period: int | None = None) -> Seeds:
+    """The stepped sine's periodic steady states, by harmonic balance on its time stepping.
+
+    The structure is solved with the symbols of the generalized-alpha scheme
+    at each frequency's step (:class:`beam_host.harmonic.Discretized`), so
+    the prediction is the state that the co-simulation, dwelling forever,
+    would reach. With powder, c_j = c_eq(V_j, f) is iterated to a fixed
+    point from a damper bank in instantaneous mode, following the damped
+    branch from one frequency to the next as the sweep goes up.
+    """
+    from .harmonic import DampingCurve, Discretized, harmonic_balance
+
+    excite = excite or case.excite_point
+    freqs = np.asarray(frequencies, dtype=float)
+    disc = Discretized(case.step, min_steps(configuration, min_steps_per_period), case.rho_inf)
+    if configuration == "loaded":
+        with DampingCurve(backend or case.backend, hole_parameters(case), fmu_path) as curve:
+            structure = assemble(case, "loaded", curve.particle_masses)
+            res = harmonic_balance(structure, freqs, excite, case.force_amplitude, curve,
+                                   discretization=disc, keep_state=True)
+    else:
+        res = harmonic_balance(assemble(case, "empty"), freqs, excite, case.force_amplitude,
+                               discretization=disc, keep_state=True)
+    sym = np.array([disc(f) for f in freqs]).reshape(len(freqs), 3)
+    # harmonic_balance drives with F0 cos; the stepped sine with F0 sin = Re(-i F0 z^n)
+    return Seeds(freqs, -1j * res.X, sym[:, 1], sym[:, 2], res.damping, res.unconverged)
+
+
+def _period_amplitudes(seg, f: float, origin: float, values=None) -> np.ndarray:
+    """Single-frequency DFT of one period of samples (the first sample excluded)."""
+    t = seg.time[1:]
+    a = (seg.acceleration if values is None else values)[1:]
+    phasor = np.exp(-2j * math.pi * f * (t - origin))
+    return 2.0 / len(t) * (phasor @ a)
+
+
+def _prime(bank, hole_amplitudes, f: float, n: int, h: float) -> None:
+    """Step the dampers over one period of the predicted hole velocities,
+    from t = 0: their envelope then holds exactly that period."""
+    w = 2.0 * math.pi * f
+    phase = np.exp(1j * w * h * np.arange(n))
+    velocities = (phase[:, None] * hole_amplitudes[None, :]).real
+    for k in range(n):
+        bank.step(k * h, h, velocities[k], f)
+
+
+@dataclass
+class _Sweep:
+    """What one stepped sine drives: the master, its load and protocol settings."""
+
+    master: Master
+    structure: object
+    bank: object
+    load: np.ndarray
+    F0: float
+    tol: float
+    min_periods: int
+    max_periods: int
+    rho_inf: float
+
+
+def _start(sw: _Sweep, dwell: str, seeds, i: int, f: float, N: int, h: float) -> tuple:
+    """Put the sweep on its start at frequency i: (phase origin, periods so far,
+    predicted amplitudes or None)."""
+    master, bank = sw.master, sw.bank
+    if dwell == "seeded":
+        X, s_v, s_a = seeds.X[i], seeds.s_v[i], seeds.s_a[i]
+        if bank is None:
+            master.set_harmonic(X, s_v, s_a, 0.0)
+            return 0.0, 0, None
+        bank.reset(float(f))
+        _prime(bank, s_v * (sw.structure.holes.T @ X), f, N, h)
+        master.set_harmonic(X, s_v, s_a, N * h)
+        return 0.0, 1, s_a * (sw.structure.points.T @ X)
+    origin = master.t
+    if bank is None:
+        master.set_harmonic(*periodic_state(sw.structure, h, sw.load, sw.F0, f, sw.rho_inf),
+                            origin)
+    return origin, 0, None
+
+
+def _dwell(sw: _Sweep, f: float, N: int, h: float, origin: float, count: int,
+           predicted) -> tuple:
+    """Period by period until the amplitudes change by less than ``tol``:
+    (periods, settled, seed rejected). A prediction is compared with the
+    first period; after that (and always without one) period with period."""
+    previous, seed_rejected = predicted, False
+    while count < sw.max_periods:
+        seg = sw.master.advance(N, h, sw.load, sw.F0, f, phase_origin=origin)
+        count += 1
+        amp = _period_amplitudes(seg, f, origin)
+        seed_check = predicted is not None and previous is predicted
+        if previous is not None and (count >= sw.min_periods or seed_check):
+            change = np.max(np.abs(amp - previous)) / max(np.max(np.abs(amp)), 1e-300)
+            if change < sw.tol:
+                return count, True, seed_rejected
+            if seed_check:
+                seed_rejected = True
+        previous = amp
+    return count, False, seed_rejected
+
+
+def _measure(sw: _Sweep, f: float, N: int, h: float, origin: float, periods: int) -> tuple:
+    """(H, hole velocity amplitudes) averaged over ``periods`` whole periods, both
+    relative to the force's phasor -i F0 (the drive is F0 sin = Re(-i F0 e^{i w t})):
+    H is the inertance in harmonic balance's convention."""
+    total = np.zeros(sw.structure.points.shape[1], dtype=complex)
+    V = np.zeros(sw.structure.holes.shape[1], dtype=complex)
+    for _ in range(periods):
+        seg = sw.master.advance(N, h, sw.load, sw.F0, f, phase_origin=origin)
+        total += _period_amplitudes(seg, f, origin)
+        V += _period_amplitudes(seg, f, origin, seg.hole_velocity) / periods
+    return total / periods / (-1j * sw.F0), V / -1j
+
+
+def stepped_sine(case: Case, configuration: str, frequencies, backend: str | None = None,
+                 coupling: str | None = None, fmu_path=None, excite: int | None = None,
+                 tol: float = 1e-3, min_periods: int = 3, max_periods: int = 2000,
+                 measure_periods: int = 2, min_steps_per_period: int | None = None,
+                 progress=None, dwell: str = "continue",
+                 seeds: Seeds | None = None) -> SteppedSine:
+    """Stepped-sine forced response of the "empty" or "loaded" beam.
+
+    The fewest steps per period default to 512 for the lightly damped empty
+    beam (Newmark's phase error near its antiresonances) and 128 for the
+    loaded one. The amplitudes are measured over ``measure_periods`` whole
+    periods once the response has settled; how it gets there is ``dwell``:
+
+    ``"continue"`` (the rig's protocol): each frequency continues from the
+    state the previous one left. The loaded beam dwells, period by period,
+    until the complex amplitude at every point changes by less than ``tol``
+    (relative to the largest) between consecutive periods; frequencies that
+    do not settle within ``max_periods`` are listed in ``unsettled``. The
+    empty beam is linear: its dwell is replaced by the periodic steady state
+    it converges to (:func:`periodic_state`).
+
+    ``"seeded"``: each frequency is a run of its own from t = 0, started on
+    its predicted steady state (``seeds``, computed by
+    :func:`steady_state_seeds` when not given). With powder the dampers are
+    reset and stepped over one period of the predicted hole velocities, so
+    that their envelope holds that period; the beam is then set on the
+    predicted state and co-simulated one period. If that period's
+    amplitudes equal the prediction within ``tol`` the state is periodic
+    and is measured; otherwise the frequency is listed in ``seed_rejected``
+    and dwells on as above. No frequency depends on another, so a sweep can
+    be split into pieces that give the same digits.
+    """
+    if dwell not in DWELLS:
+        raise ValueError(f"dwell {dwell!r}: one of {', '.join(DWELLS)}")
+    excite = excite or case.excite_point
+    freqs = np.asarray(frequencies, dtype=float)
+    fewest = min_steps(configuration, min_steps_per_period)
+    if dwell == "seeded" and seeds is None:
+        seeds = steady_state_seeds(case, configuration, freqs, backend, fmu_path, excite,
+                                   fewest)
+    if seeds is not None and not np.array_equal(seeds.frequency, freqs):
+        raise ValueError("the seeds are for other frequencies than the sweep's")
+    bank = None
+    masses = np.zeros(len(case.holes))
+    try:
+        if configuration == "loaded":
+            bank = open_bank(backend or case.backend, hole_parameters(case), float(freqs[0]),
+                             fmu_path)
+            masses = bank.particle_masses.copy()
+        structure = assemble(case, configuration, masses)
+        master = Master(structure, bank, coupling or case.coupling, rho_inf=case.rho_inf)
+        master.track_energy = False          # no energy balance is reported here
+        sw = _Sweep(master, structure, bank, structure.force_vector(excite),
+                    case.force_amplitude, tol, min_periods, max_periods, case.rho_inf)
+        return _sweep(sw, freqs, case.step, fewest, dwell, seeds, measure_periods, masses,
+                      progress)
+    finally:
+        if bank is not None:
+            bank.close()
+
+
+def _sweep(sw: _Sweep, freqs, step: float, fewest: int, dwell: str, seeds,
+           measure_periods: int, masses, progress) -> SteppedSine:
+    H = np.zeros((len(freqs), sw.structure.points.shape[1]), dtype=complex)
+    V = np.zeros((len(freqs), sw.structure.holes.shape[1]), dtype=complex)
+    periods = np.zeros(len(freqs), dtype=int)
+    unsettled, rejected = [], []
+    for i, f in enumerate(freqs):
+        N, h = period_steps(f, step, fewest)
+        origin, count, predicted = _start(sw, dwell, seeds, i, f, N, h)
+        if sw.bank is not None:
+            count, settled, seed_rejected = _dwell(sw, f, N, h, origin, count, predicted)
+            if seed_rejected:
+                rejected.append(float(f))
+            if not settled:
+                unsettled.append(float(f))
+        H[i], V[i] = _measure(sw, f, N, h, origin, measure_periods)
+        periods[i] = count + measure_periods
+        if progress is not None:
+            progress.update(1)
+    return SteppedSine(freqs, H, V, periods, masses, unsettled, rejected)
