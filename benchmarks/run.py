@@ -7,7 +7,10 @@
 (c) how wall time grows with the number of holes, of steps and of
     elements, with the fitted exponent of each (log-log slope);
 (d) the full stepped-sine FRF, 1-450 Hz at 1 Hz, P1..P6, empty and loaded,
-    through the FMU, serially and with its pieces on a process pool.
+    through the FMU, serially and with its pieces on a process pool;
+(e) the portable FMU (the trampoline that finds Python and forwards every
+    fmi2 call) against pythonfmu's plain binary, the FMU as it was before:
+    the same forced run, per step.
 
 ``--only a,c`` runs a subset. Prints a Markdown table (``--write FILE`` also
 writes it). These are measurements, not tests: nothing here asserts a time.
@@ -144,10 +147,32 @@ def full_stepped_sine(case, fmu, quick) -> list:
              f"{times[1] / times[max(times)]:.2f}× speed-up")]
 
 
+def portable_vs_plain(case, dur) -> list:
+    """(e) three interleaved pairs, trampoline FMU vs plain pythonfmu FMU."""
+    import tempfile
+
+    from damper_fmu.build import build
+
+    with tempfile.TemporaryDirectory() as tmp:
+        portable = build(Path(tmp) / "portable")
+        plain = build(Path(tmp) / "plain", portable=False)
+        forced_run(case, "fmu", 0.01, fmu=portable)
+        forced_run(case, "fmu", 0.01, fmu=plain)
+        pairs = [(forced_run(case, "fmu", dur, fmu=plain),
+                  forced_run(case, "fmu", dur, fmu=portable)) for _ in range(3)]
+    t_plain, t_port = min(p[0] for p in pairs), min(p[1] for p in pairs)
+    ratios = sorted(b / a for a, b in pairs)
+    steps = int(round(dur / 1e-4))
+    return [(f"(e) forced run, 4 holes, {steps} steps: portable FMU / plain pythonfmu FMU "
+             "(fastest of 3)", f"{1e6 * t_port / steps:.0f} µs / {1e6 * t_plain / steps:.0f} "
+             "µs per step", f"{t_port / t_plain:.3f}× (pairs {ratios[0]:.3f}–{ratios[-1]:.3f}×)")]
+
+
 SECTIONS = {"a": lambda c, f, q, d: fmu_layer(c, f, d),
             "b": lambda c, f, q, d: time_vs_frequency_domain(c, f, q),
             "c": lambda c, f, q, d: scaling(c, f, d),
-            "d": lambda c, f, q, d: full_stepped_sine(c, f, q)}
+            "d": lambda c, f, q, d: full_stepped_sine(c, f, q),
+            "e": lambda c, f, q, d: portable_vs_plain(c, d)}
 
 
 def main(argv=None) -> int:

@@ -1,16 +1,27 @@
 """Build the particle-damper FMU: ``python -m damper_fmu build [--out DIR]``.
 
-Writes ``DIR/ParticleDamper.fmu`` (default: :func:`damper_fmu.fmu_file.default_fmu_path`'s
-folder) and prints its path.
-On top of what pythonfmu writes, it adds units and unit definitions,
-``InitialUnknowns`` and empty output dependencies, and, where a C compiler
-and a shared libpython exist, a loader shim that lets C/C++ importers load
-the FMU without ``LD_PRELOAD`` (see ``damper_fmu/native/python_loader.c``).
+Writes ``DIR/ParticleDamper.fmu`` (default: the folder of
+:func:`damper_fmu.fmu_file.default_fmu_path`) and prints its path. On top of
+what pythonfmu writes, it adds units and unit definitions,
+``InitialUnknowns`` and empty output dependencies, a generated
+documentation page, and the portable binary:
+
+- ``binaries/linux64/ParticleDamper.so``: the trampoline
+  (``damper_fmu/native/trampoline.c``, compiled here), which finds a
+  CPython >= 3.9 at run time and forwards the fmi2 calls to
+- ``binaries/linux64/libnopd_pythonfmu.so``: pythonfmu's export library,
+  with a soname of its own;
+- ``binaries/win64/ParticleDamper.dll``: pythonfmu's Windows library as
+  pythonfmu ships it (untested here).
+
+Without a C compiler the plain pythonfmu FMU is built, with a warning: it
+runs in Python importers (fmpy) only.
 """
 
 from __future__ import annotations
 
-import argparse
+import hashlib
+import html
 import os
 import shutil
 import subprocess
@@ -22,6 +33,8 @@ from pathlib import Path
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
 
+from . import __version__
+
 PACKAGE = Path(__file__).resolve().parent
 MODEL_NAME = "ParticleDamper"
 #: Unique top-level names inside the FMU's resources/ (spec: interfaces).
@@ -29,31 +42,66 @@ RUNTIME_PACKAGE = "nopd_particle_damper"
 SLAVE_MODULE = "nopd_particle_damper_slave"
 #: The standard-library-only modules shipped in the FMU.
 RUNTIME_MODULES = ("__init__.py", "model.py", "dynamics.py", "interface.py")
-LOADER = "libnopd_python_loader.so"
+TRAMPOLINE = PACKAGE / "native" / "trampoline.c"
+EXPORT_LIB = "libnopd_pythonfmu.so"
+#: The file inside the FMU naming what it was built from (see :func:`build_id`).
+BUILD_ID_FILE = f"resources/{RUNTIME_PACKAGE}/BUILD_ID"
 
 
 class BuildError(RuntimeError):
     """The FMU cannot be built; the message says why."""
 
 
+class _Installed:
+    """pythonfmu as installed: its version and package folder.
+
+    Found through the distribution's metadata, not ``import pythonfmu``: in a
+    process that has run a pythonfmu FMU, ``sys.modules["pythonfmu"]`` can be
+    that FMU's bundled runtime, which has no binaries.
+    """
+
+    def __init__(self):
+        from importlib import metadata
+
+        try:
+            dist = metadata.distribution("pythonfmu")
+        except metadata.PackageNotFoundError:
+            raise BuildError("pythonfmu is not installed (pip install pythonfmu==0.7.0)") \
+                from None
+        self.__version__ = dist.version
+        self.root = Path(dist.locate_file("pythonfmu"))
+        if not (self.root / "__init__.py").is_file():
+            raise BuildError(f"pythonfmu {dist.version}: no package folder at {self.root}")
+
+
+def _pythonfmu() -> _Installed:
+    return _Installed()
+
+
+def build_id() -> str:
+    """A digest of everything the FMU is made of: the runtime modules, the slave,
+    the trampoline, this builder, pythonfmu's version and the package's."""
+    digest = hashlib.sha256(f"{__version__} pythonfmu {_pythonfmu().__version__}".encode())
+    for path in [PACKAGE / n for n in RUNTIME_MODULES] + [PACKAGE / "slave.py", TRAMPOLINE,
+                                                          Path(__file__)]:
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:20]
+
+
 def stage_resources(resources: Path) -> None:
     """Copy the slave, the physics package and pythonfmu's runtime to resources/."""
-    import pythonfmu
-
+    pythonfmu = _pythonfmu()
     pkg = resources / RUNTIME_PACKAGE
     pkg.mkdir(parents=True)
     for name in RUNTIME_MODULES:
         shutil.copy2(PACKAGE / name, pkg / name)
+    (pkg / "BUILD_ID").write_text(build_id() + "\n")
     shutil.copy2(PACKAGE / "slave.py", resources / f"{SLAVE_MODULE}.py")
     runtime = resources / "pythonfmu"
     runtime.mkdir()
-    for src in Path(pythonfmu.__file__).parent.glob("*.py"):
+    for src in pythonfmu.root.glob("*.py"):
         shutil.copy2(src, runtime / src.name)
     (resources / "slavemodule.txt").write_text(SLAVE_MODULE)
-    docs = PACKAGE.parent / "docs" / "damper-model.md"
-    if docs.exists():
-        (resources.parent / "documentation").mkdir()
-        shutil.copy2(docs, resources.parent / "documentation" / "damper-model.md")
 
 
 def model_description(resources: Path) -> Element:
@@ -102,10 +150,53 @@ def model_description(resources: Path) -> Element:
     return root
 
 
+def documentation() -> str:
+    """documentation/index.html: the variables, and a reference result computed by
+    the model itself (default parameters, f = 12 Hz)."""
+    from .interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS
+    from .model import DamperParameters, evaluate, particle_mass
+
+    def rows(table):
+        return "\n".join(f"<tr><td><code>{html.escape(n)}</code></td><td>{html.escape(v[0])}"
+                         f"</td><td>{html.escape(v[-1])}</td></tr>" for n, v in table.items())
+
+    p = DamperParameters()
+    reference = "\n".join(
+        f"<tr><td>{V:g}</td>" + "".join(f"<td>{x:.6g}</td>" for x in
+                                        (r.collision, r.friction, r.total))
+        + "</tr>" for V, r in ((V, evaluate(p, V, 12.0)) for V in (0.001, 0.01, 0.1)))
+    sections = [("Inputs", INPUTS), ("Parameters", PARAMETERS), ("Outputs", OUTPUTS),
+                ("Calculated parameters", CALCULATED)]
+    tables = "\n".join(f"<h2>{title}</h2><table><tr><th>name</th><th>unit</th>"
+                       f"<th>description</th></tr>\n{rows(t)}</table>" for title, t in sections)
+    return f"""<!DOCTYPE html>
+<html><head><meta charset="utf-8"><title>{MODEL_NAME} {__version__}</title></head><body>
+<h1>{MODEL_NAME} {__version__}: a powder-filled hole (non-obstructive particle damping)</h1>
+<p>One instance is one hole. Lei &amp; Wu's gas-solid flow model: the collision and friction
+viscosities of the powder give an equivalent viscous damping c_eq(V, f) (eqs 5-14),
+split between the hole's bottom and wall by Janssen's theory (eqs 15-22), with the
+errata E1-E4 of the project's specification. The force on the structure is -c_eq v.
+FMI 2.0 co-simulation, built with pythonfmu; the binary finds a CPython &ge; 3.9 with a
+shared libpython at run time (or uses the importer's own).</p>
+{tables}
+<h2>Reference result</h2>
+<p>Default parameters, f = 12 Hz, instantaneous amplitude (amplitude_mode = 1):
+particle_mass = {particle_mass(p):.6g} kg.</p>
+<table><tr><th>V [m/s]</th><th>damping_collision</th><th>damping_friction</th>
+<th>damping [N.s/m]</th></tr>
+{reference}</table>
+</body></html>
+"""
+
+
 def _run(cmd: list) -> None:
-    done = subprocess.run(cmd, capture_output=True, text=True)
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True)
+    except OSError as err:
+        raise BuildError(f"cannot run {cmd[0]}: {err}") from None
     if done.returncode != 0:
-        raise BuildError(f"{' '.join(map(str, cmd))} failed:\n{done.stderr.strip()}")
+        said = " / ".join(line.strip() for line in done.stderr.splitlines() if line.strip())
+        raise BuildError(f"{Path(str(cmd[0])).name} failed (status {done.returncode}): {said}")
 
 
 def _patchelf() -> str | None:
@@ -114,48 +205,77 @@ def _patchelf() -> str | None:
     return found or (str(local) if local.exists() else None)
 
 
-def build_loader(binary: Path, workdir: Path) -> str | None:
-    """Compile the loader shim next to ``binary`` and make the binary need it.
+def _build_interpreter() -> tuple:
+    """(libpython, home) of the interpreter running the build, ("", "") without a
+    shared library: the trampoline's second choice at run time."""
+    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
+        return "", ""
+    lib = Path(sysconfig.get_config_var("LIBDIR") or "") / \
+        (sysconfig.get_config_var("INSTSONAME") or "")
+    if not lib.is_file():
+        return "", ""
+    home = sys.base_prefix if sys.base_prefix == sys.base_exec_prefix \
+        else f"{sys.base_prefix}:{sys.base_exec_prefix}"
+    return str(lib), home
 
-    Returns None on success, else the reason it was skipped.
+
+def build_binaries(linux64: Path, export_library: Path) -> str | None:
+    """The trampoline as ParticleDamper.so and the export library beside it.
+
+    Returns None on success, else the reason the trampoline could not be
+    compiled (the caller then ships the plain export library).
     """
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
         return "no C compiler (cc/gcc) found"
-    if not sysconfig.get_config_var("Py_ENABLE_SHARED"):
-        return "this Python has no shared libpython to link against"
+    exported = linux64 / EXPORT_LIB
+    shutil.copy2(export_library, exported)
     patchelf = _patchelf()
-    if not patchelf:
-        return "patchelf not found (pip install patchelf)"
-    libdir = sysconfig.get_config_var("LIBDIR")
-    soname = sysconfig.get_config_var("INSTSONAME")
-    libpython = Path(libdir) / soname
-    if not libpython.exists():
-        return f"shared libpython {libpython} does not exist"
-    ldlib = sysconfig.get_config_var("LDLIBRARY")           # libpython3.11.so
-    link_name = ldlib[3:].split(".so")[0]                   # python3.11
-    loader = binary.parent / LOADER
-    _run([cc, "-shared", "-fPIC", "-O2", "-o", str(loader),
-          str(PACKAGE / "native" / "python_loader.c"),
-          f"-I{sysconfig.get_paths()['include']}", f"-L{libdir}", f"-l{link_name}",
-          f"-Wl,-rpath,{libdir}", "-ldl",
-          f'-DNOPD_LIBPYTHON="{libpython}"', f'-DNOPD_PYTHON_HOME="{sys.base_prefix}"'])
-    _run([patchelf, "--add-needed", LOADER, str(binary)])
-    _run([patchelf, "--set-rpath", "$ORIGIN", str(binary)])
+    if patchelf:        # a soname of its own: never mistaken for another FMU's copy
+        _run([patchelf, "--set-soname", EXPORT_LIB, str(exported)])
+    lib, home = _build_interpreter()
+    _run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o",
+          str(linux64 / f"{MODEL_NAME}.so"), str(TRAMPOLINE), "-ldl", "-lpthread",
+          "-Wl,--as-needed", f'-DNOPD_BUILD_LIBPYTHON="{lib}"', f'-DNOPD_BUILD_HOME="{home}"',
+          f'-DNOPD_EXPORT_LIB="{EXPORT_LIB}"'])
     return None
 
 
-def build(out_dir: Path) -> Path:
-    """Build the FMU into ``out_dir``; return its path."""
-    import pythonfmu
+def _stage_binaries(stage: Path, pythonfmu, portable: bool) -> None:
+    shipped = pythonfmu.root / "resources" / "binaries"
+    linux = shipped / "linux64" / "libpythonfmu-export.so"
+    if not linux.exists():
+        raise BuildError(f"pythonfmu {pythonfmu.__version__} ships no linux64 binary "
+                         f"({linux} is missing)")
+    linux64 = stage / "binaries" / "linux64"
+    linux64.mkdir(parents=True)
+    skipped = build_binaries(linux64, linux) if portable else "asked for (portable=False)"
+    if skipped:
+        shutil.copy2(linux, linux64 / f"{MODEL_NAME}.so")
+        print(f"warning: built the plain pythonfmu FMU: {skipped}. It runs in Python "
+              "FMI importers (fmpy) only; C/C++ importers need the build interpreter's "
+              "libpython in LD_PRELOAD.", file=sys.stderr)
+    windows = shipped / "win64" / "pythonfmu-export.dll"
+    if windows.exists():
+        (stage / "binaries" / "win64").mkdir()
+        shutil.copy2(windows, stage / "binaries" / "win64" / f"{MODEL_NAME}.dll")
 
+
+def build(out_dir: Path, portable: bool = True) -> Path:
+    """Build the FMU into ``out_dir``; return its path.
+
+    ``portable=False`` ships pythonfmu's export library itself as the binary
+    (what a build without a C compiler gives; the benchmarks compare it).
+
+    Raises
+    ------
+    BuildError
+        If it cannot be built (no pythonfmu, a failing compiler, not Linux).
+    """
+    pythonfmu = _pythonfmu()
     if not sys.platform.startswith("linux"):
         raise BuildError(f"building on {sys.platform} is not supported; Linux only")
-    src_binary = Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" \
-        / "libpythonfmu-export.so"
-    if not src_binary.exists():
-        raise BuildError(f"pythonfmu {pythonfmu.__version__} ships no linux64 binary "
-                         f"({src_binary} is missing)")
+    out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{MODEL_NAME}.fmu"
     with tempfile.TemporaryDirectory(prefix="nopd_fmu_") as tmp:
@@ -163,20 +283,16 @@ def build(out_dir: Path) -> Path:
         resources = stage / "resources"
         stage_resources(resources)
         xml = model_description(resources)
-        binary = stage / "binaries" / "linux64" / f"{MODEL_NAME}.so"
-        binary.parent.mkdir(parents=True)
-        shutil.copy2(src_binary, binary)
-        skipped = build_loader(binary, Path(tmp))
-        if skipped:
-            print(f"warning: built the plain pythonfmu FMU: {skipped}. It runs in Python "
-                  "FMI importers (fmpy); C/C++ importers need libpython in LD_PRELOAD.",
-                  file=sys.stderr)
+        _stage_binaries(stage, pythonfmu, portable)
+        (stage / "documentation").mkdir()
+        (stage / "documentation" / "index.html").write_text(documentation())
         (stage / "modelDescription.xml").write_bytes(
             parseString(tostring(xml, "UTF-8")).toprettyxml(encoding="UTF-8"))
-        partial = out_dir / f".{MODEL_NAME}.fmu.partial"
-        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+        from .results import atomic_path
+
+        with atomic_path(target) as partial, \
+                zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
             for f in sorted(stage.rglob("*")):
                 if f.is_file() and "__pycache__" not in f.parts:
                     zf.write(f, f.relative_to(stage).as_posix())
-        os.replace(partial, target)
     return target

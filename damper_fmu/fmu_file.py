@@ -66,9 +66,20 @@ def check_fmu(path) -> Path:
     return path
 
 
+def built_from(path) -> str | None:
+    """The build id recorded in an FMU (None if it has none or is unreadable)."""
+    from .build import BUILD_ID_FILE
+
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return zf.read(BUILD_ID_FILE).decode().strip()
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
+
+
 def ensure_fmu(path=None) -> Path:
     """The FMU at ``path`` (checked), of an :class:`FmuBlob`, or the default one,
-    built if missing.
+    built when it is missing or was built from other sources than these.
 
     Raises
     ------
@@ -79,13 +90,14 @@ def ensure_fmu(path=None) -> Path:
         return path.path()
     if path is not None:
         return check_fmu(path)
+    import sys
+
+    from .build import BuildError, build, build_id
+
     target = default_fmu_path()
-    if not target.is_file():
-        import sys
-
-        from .build import BuildError, build
-
-        print(f"building {target} (first use)", file=sys.stderr)
+    if not target.is_file() or built_from(target) != build_id():
+        why = "first use" if not target.is_file() else "its sources changed"
+        print(f"building {target} ({why})", file=sys.stderr)
         try:
             build(target.parent)
         except BuildError as err:

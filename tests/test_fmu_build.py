@@ -1,5 +1,6 @@
 """The built FMU: validation by two tools, the interface of spec section 7."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -105,27 +106,23 @@ def test_model_structure_and_metadata(fmu_path):
     assert {names[u.get("index")] for u in initial} == set(OUTPUT_UNITS) | set(CALCULATED_UNITS)
 
 
-def test_resources_have_unique_top_level_names_and_loader(fmu_path):
+def test_resources_have_unique_top_level_names_and_the_portable_binary(fmu_path):
     with zipfile.ZipFile(fmu_path) as zf:
         files = zf.namelist()
     top = {f.split("/")[1] for f in files if f.startswith("resources/")}
     assert top == {"nopd_particle_damper", "nopd_particle_damper_slave.py", "pythonfmu",
                    "slavemodule.txt"}, top
-    assert "binaries/linux64/ParticleDamper.so" in files
-    assert "binaries/linux64/libnopd_python_loader.so" in files, \
-        "no loader shim: was the FMU built without a C compiler?"
+    for binary in ("binaries/linux64/ParticleDamper.so", "binaries/linux64/libnopd_pythonfmu.so",
+                   "binaries/win64/ParticleDamper.dll", "documentation/index.html"):
+        assert binary in files, f"{binary} missing: was the FMU built without a C compiler?"
 
 
-def test_binary_needs_loader_with_origin_runpath(fmu):
-    unzipdir = fmu.unzipdir
-    readelf = shutil.which("readelf")
-    if readelf is None:
-        pytest.skip("readelf not installed")
-    out = subprocess.run([readelf, "-d", str(Path(unzipdir, "binaries", "linux64",
-                                                     "ParticleDamper.so"))],
-                         capture_output=True, text=True).stdout
-    assert "[libnopd_python_loader.so]" in out, out
-    assert "[$ORIGIN]" in out, out
+def test_documentation_lists_every_variable_and_a_reference_result(fmu):
+    page = Path(fmu.unzipdir, "documentation", "index.html").read_text()
+    for name in fmu.variables:
+        assert f"<code>{name}</code>" in page, f"{name} is not documented"
+    # spec section 8: c_eq at V = 0.01 m/s, f = 12 Hz
+    assert "<td>0.180273</td>" in page, "the reference result is missing"
 
 
 def test_without_a_c_compiler_the_plain_fmu_is_built_and_said(tmp_path):
@@ -144,5 +141,57 @@ def test_without_a_c_compiler_the_plain_fmu_is_built_and_said(tmp_path):
     assert "LD_PRELOAD" in done.stderr, "the warning must say what the plain FMU costs"
     fmu = tmp_path / "out" / "ParticleDamper.fmu"
     with zipfile.ZipFile(fmu) as zf:
-        assert "binaries/linux64/libnopd_python_loader.so" not in zf.namelist()
-    assert validate_fmu(str(fmu)) == []
+        assert "binaries/linux64/libnopd_pythonfmu.so" not in zf.namelist(), \
+            "no compiler: no trampoline, the export library is the binary"
+    assert validate_fmu(str(fmu)) == [], "the plain FMU validates too"
+
+
+def test_a_failed_build_exits_2_with_one_line(tmp_path):
+    """A compiler that fails: status 2, one line, no traceback, no FMU written."""
+    fake = tmp_path / "bin"
+    fake.mkdir()
+    (fake / "cc").write_text("#!/bin/sh\necho 'cc: fatal error: no space left' >&2\nexit 1\n")
+    (fake / "cc").chmod(0o755)
+    env = {"PATH": f"{fake}:/usr/bin:/bin", "HOME": str(tmp_path), "CC": str(fake / "cc")}
+    done = subprocess.run([sys.executable, "-m", "damper_fmu", "build", "--out",
+                           str(tmp_path / "out")], capture_output=True, text=True, env=env,
+                          timeout=120, cwd=Path(__file__).resolve().parents[1])
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert "no space left" in lines[0] and "Traceback" not in done.stderr, lines
+    assert not list((tmp_path / "out").glob("*.fmu")), "a half-built FMU was left"
+
+
+def test_a_non_editable_install_builds_into_the_user_cache(tmp_path):
+    """pip install . (not -e): the FMU is built on first use into the per-user cache,
+    never into site-packages; host commands work from any directory."""
+    root = Path(__file__).resolve().parents[1]
+    target, cache, elsewhere = tmp_path / "site", tmp_path / "cache", tmp_path / "work"
+    elsewhere.mkdir()
+    done = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps",
+                           "--no-build-isolation", "--target", str(target), str(root)],
+                          capture_output=True, text=True, timeout=300)
+    if done.returncode != 0 and "bdist_wheel" in done.stderr:
+        pytest.skip("this setuptools cannot build wheels offline (pip install 'setuptools>=70.1')")
+    assert done.returncode == 0, done.stderr[-3000:]
+    env = dict(os.environ, PYTHONPATH=str(target), XDG_CACHE_HOME=str(cache))
+    probe = subprocess.run([sys.executable, "-c", "import damper_fmu; print(damper_fmu.__file__)"],
+                           capture_output=True, text=True, env=env, cwd=elsewhere)
+    assert probe.stdout.strip() == str(target / "damper_fmu" / "__init__.py"), probe.stdout
+    done = subprocess.run([sys.executable, "-m", "beam_host", "modes", "--json"],
+                          capture_output=True, text=True, env=env, cwd=elsewhere, timeout=300)
+    assert done.returncode == 0, done.stderr
+    built = cache / "nopd-damping" / damper_fmu_version() / "ParticleDamper.fmu"
+    assert built.is_file(), f"not built into the cache: {list(cache.rglob('*'))}"
+    assert "first use" in done.stderr, done.stderr
+    assert not list(target.rglob("*.fmu")), "an FMU was written into site-packages"
+    assert not list(elsewhere.iterdir()), "the command wrote into the working directory"
+    again = subprocess.run([sys.executable, "-m", "damper_fmu", "build"], capture_output=True,
+                           text=True, env=env, cwd=elsewhere, timeout=300)
+    assert again.returncode == 0 and again.stdout.strip() == str(built), again
+
+
+def damper_fmu_version() -> str:
+    from damper_fmu import __version__
+
+    return __version__

@@ -1,6 +1,7 @@
-"""The FMU outside fmpy: Ecos's C++ master, and a bare interpreter."""
+"""The FMU outside fmpy: Ecos's C++ master, libcosim, and a bare interpreter."""
 
 import csv
+import json
 import shutil
 import stat
 import subprocess
@@ -10,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+import other_pythons
 from damper_fmu.dynamics import OUTPUT_NAMES
 from fmi_helpers import instance
 
@@ -52,7 +54,8 @@ def inputs_at(t: float):
     return current[1], current[2]
 
 
-def test_ecos_runs_the_fmu_in_a_clean_environment_like_fmpy(fmu, fmu_path, tmp_path):
+def _ecos_rows(fmu_path, tmp_path, wrap) -> tuple:
+    """Ecos's CSV of the scenario: (column index by name, data rows)."""
     ecos = ecos_binary(tmp_path)
     work = tmp_path / "run"
     work.mkdir()
@@ -61,8 +64,7 @@ def test_ecos_runs_the_fmu_in_a_clean_environment_like_fmpy(fmu, fmu_path, tmp_p
            # Ecos accumulates time: a half step of margin gives exactly STEPS steps
            "--stopTime", repr(STEP * (STEPS + 0.5)), "--scenarioConfig", "scenario.xml",
            "--noParallel"]
-    done = subprocess.run(["env", "-i"] + cmd, cwd=work, capture_output=True, text=True,
-                          timeout=300)
+    done = subprocess.run(wrap(cmd), cwd=work, capture_output=True, text=True, timeout=300)
     log = done.stdout + done.stderr
     assert done.returncode == 0, log
     out = work / "ParticleDamper.csv"
@@ -71,9 +73,11 @@ def test_ecos_runs_the_fmu_in_a_clean_environment_like_fmpy(fmu, fmu_path, tmp_p
         rows = list(csv.reader(fh, skipinitialspace=True))
     header, data = rows[0], rows[1:]
     assert len(data) == STEPS + 1, f"{len(data)} rows"
-    col = {h.split("::")[-1].split("[")[0]: i for i, h in enumerate(header)}
+    return {h.split("::")[-1].split("[")[0]: i for i, h in enumerate(header)}, data
 
-    # fmpy, the same inputs: the action in force at t_n drives step [t_n, t_n+1]
+
+def _fmpy_expected(fmu) -> list:
+    """fmpy, the same inputs: the action in force at t_n drives step [t_n, t_n+1]."""
     expected = []
     with instance(fmu, frequency=ACTIONS[0][2]) as fm:
         for n in range(STEPS):
@@ -81,14 +85,43 @@ def test_ecos_runs_the_fmu_in_a_clean_environment_like_fmpy(fmu, fmu_path, tmp_p
             fm.set(velocity=v, frequency=f)
             fm.step(n * STEP, STEP)
             expected.append(dict(zip(OUTPUT_NAMES, fm.get(*OUTPUT_NAMES))))
+    return expected
+
+
+def _wraps():
+    """How Ecos is started: from env -i; and from env -i with the build installation
+    hidden and another CPython on PATH (the trampoline must find it)."""
+    yield "env -i", lambda cmd: ["env", "-i"] + cmd
+    reason = other_pythons.can_hide()
+    others = other_pythons.others()
+    if reason is None and others:
+        # Ecos unzips the FMU with the shell's unzip: the system folders follow
+        path = f"{Path(others[0]['exe']).parent}:/usr/bin:/bin"
+        yield f"build hidden, {others[0]['name']} first on PATH", \
+            lambda cmd: other_pythons.hidden(["env", "-i", f"PATH={path}"] + cmd)
+    else:
+        yield "build hidden", reason or "no other CPython >= 3.9 with a shared libpython"
+
+
+WRAPS = list(_wraps())
+
+
+@pytest.mark.parametrize("how,wrap", WRAPS, ids=[w[0] for w in WRAPS])
+def test_ecos_runs_the_fmu_in_a_clean_environment_like_fmpy(fmu, fmu_path, tmp_path, how,
+                                                            wrap):
+    if isinstance(wrap, str):
+        pytest.skip(wrap)
+    col, data = _ecos_rows(fmu_path, tmp_path, wrap)
+    expected = _fmpy_expected(fmu)
     # Ecos prints with std::to_string (6 decimals): compare fmpy printed alike.
     for n, row in enumerate(data[1:]):
-        assert float(row[col["time"]]) == pytest.approx((n + 1) * STEP, abs=1e-12)
+        assert float(row[col["time"]]) == pytest.approx((n + 1) * STEP, abs=1e-12), \
+            f"{how}: time of row {n + 1}"
         for name in OUTPUT_NAMES:
             got = float(row[col[name]])
             want = float(f"{expected[n][name]:f}")
             assert abs(got - want) <= 1e-9, \
-                f"step {n} {name}: ecos {row[col[name]]}, fmpy {expected[n][name]!r}"
+                f"{how}, step {n} {name}: ecos {row[col[name]]}, fmpy {expected[n][name]!r}"
     energy = float(data[-1][col["energy"]])
     assert energy > 1e-3, f"ecos run dissipated only {energy} J: inputs not applied?"
 
@@ -125,3 +158,52 @@ def test_slave_runs_on_the_standard_library_alone(fmu):
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith("ok "), done.stdout
     assert str(resources) in done.stdout, "slave not imported from the FMU's resources"
+
+
+LIBCOSIM_RUN = textwrap.dedent("""
+    import json, sys
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+    ex = CosimExecution.from_step_size(step_size=int(STEP_NS))
+    idx = ex.add_local_slave(local_slave=CosimLocalSlave(fmu_path=sys.argv[1],
+                                                          instance_name="hole"))
+    refs = {v.name.decode(): v.reference for v in ex.slave_variables(idx)}
+    manipulator = CosimManipulator.create_override()
+    ex.add_manipulator(manipulator=manipulator)
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer=observer)
+    manipulator.slave_real_values(idx, [refs["velocity"], refs["frequency"]], [V, F])
+    ex.simulate_until(target_time=int(STEPS * STEP_NS))
+    names = ["damping", "velocity_amplitude", "power", "energy"]
+    print("RESULT", json.dumps(dict(zip(names, observer.last_real_values(
+        idx, [refs[n] for n in names])))))
+""")
+
+
+def test_libcosim_runs_the_fmu_like_the_model(fmu_path):
+    """libcosim (its C++ FMI layer, through libcosimpy): a constant input for 20
+    steps of 1 ms gives the pure model's outputs. libcosim keeps time in
+    integer nanoseconds and hands the FMU h = 1e6 ns as a double, which differs
+    from 1e-3 by round-off: the energy agrees to 1e-12."""
+    pytest.importorskip("libcosimpy", reason="libcosimpy is not installed (test extras)")
+    from damper_fmu.dynamics import DamperCore
+    from damper_fmu.model import DamperParameters
+
+    v, f, steps = 0.05, 30.0, 20
+    script = LIBCOSIM_RUN.replace("STEP_NS", "1e6").replace("STEPS", str(steps)) \
+        .replace("V, F", f"{v!r}, {f!r}")
+    done = subprocess.run([sys.executable, "-c", script, str(fmu_path)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-3000:]
+    lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
+    assert len(lines) == 1, done.stdout[-3000:]
+    got = json.loads(lines[0][len("RESULT "):])
+    core = DamperCore(DamperParameters(), f)
+    for n in range(steps):
+        out = core.step(n * 1e-3, 1e-3, v, f)
+    assert got["damping"] == pytest.approx(out.damping, rel=1e-12), (got, out)
+    assert got["velocity_amplitude"] == pytest.approx(out.velocity_amplitude, rel=1e-12), got
+    assert got["energy"] == pytest.approx(out.energy, rel=1e-12), (got, out.energy)
+    assert got["energy"] > 0, "nothing dissipated: inputs not applied?"

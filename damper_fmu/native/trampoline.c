@@ -1,0 +1,412 @@
+/*
+ * The ParticleDamper FMU's binary (Linux): find a CPython at run time, then
+ * forward every fmi2 call to pythonfmu's export library.
+ *
+ * pythonfmu's export library (shipped beside this file as NOPD_EXPORT_LIB)
+ * uses only CPython's stable functions but leaves them unresolved: it works
+ * inside a Python process, while a C or C++ importer would need LD_PRELOAD.
+ * This trampoline has no dependency on any libpython. At the first
+ * fmi2Instantiate it
+ *   1. uses the interpreter already loaded in the process, if there is one
+ *      (a Python importer such as fmpy: nothing else is loaded);
+ *   2. otherwise loads, with RTLD_GLOBAL, the first CPython >= 3.9 it finds,
+ *      in this order: the NOPD_PYTHON environment variable (a libpython or a
+ *      python executable), the build interpreter if it still exists,
+ *      `python3` on PATH (asked for its library and home), the standard
+ *      sonames libpython3.13.so.1.0 ... libpython3.9.so.1.0; and sets the
+ *      interpreter's home to that installation, so that the embedded
+ *      interpreter never mixes one Python's library with another's standard
+ *      library;
+ *   3. loads the export library and looks up its fmi2 functions.
+ * If no Python is found, fmi2Instantiate logs through the importer's logger
+ * everything it tried and returns NULL; every other call returns fmi2Error.
+ * It never aborts the importer.
+ *
+ * Compiled by damper_fmu/build.py with
+ *   NOPD_BUILD_LIBPYTHON, NOPD_BUILD_HOME  the build interpreter ("" if none)
+ *   NOPD_EXPORT_LIB                        the export library's file name
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <link.h>
+#include <pthread.h>
+#include <spawn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+#include <wchar.h>
+
+#ifndef NOPD_BUILD_LIBPYTHON
+#define NOPD_BUILD_LIBPYTHON ""
+#endif
+#ifndef NOPD_BUILD_HOME
+#define NOPD_BUILD_HOME ""
+#endif
+#ifndef NOPD_EXPORT_LIB
+#define NOPD_EXPORT_LIB "libnopd_pythonfmu.so"
+#endif
+
+#define EXPORT __attribute__((visibility("default")))
+#define NOPD_PATH 4096
+
+/* ---- FMI 2.0 types (as fmi2TypesPlatform.h and fmi2FunctionTypes.h define them) ---- */
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef void *fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char *fmi2String;
+typedef char fmi2Byte;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum {
+    fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated
+} fmi2StatusKind;
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status,
+                                   fmi2String, fmi2String, ...);
+typedef struct {
+    fmi2CallbackLogger logger;
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+/* ---- what was tried, for the log ---- */
+static char g_tried[16384];
+
+static void tried(const char *fmt, ...)
+{
+    size_t used = strlen(g_tried);
+    if (used + 2 >= sizeof g_tried) return;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(g_tried + used, sizeof g_tried - used - 1, fmt, ap);
+    va_end(ap);
+    strncat(g_tried, "; ", sizeof g_tried - strlen(g_tried) - 1);
+}
+
+/* ---- loading Python ---- */
+typedef const char *(*version_fn)(void);
+typedef void (*set_home_fn)(const wchar_t *);
+
+static char g_python[NOPD_PATH];             /* the library in use, for the log */
+
+static int is_file(const char *path) { struct stat st; return stat(path, &st) == 0 && S_ISREG(st.st_mode); }
+static int is_dir(const char *path) { struct stat st; return stat(path, &st) == 0 && S_ISDIR(st.st_mode); }
+
+/* "3.12.1 (main, ...)" -> 312; 0 if it cannot be read */
+static int version_of(void *lib)
+{
+    version_fn get = (version_fn)dlsym(lib, "Py_GetVersion");
+    int major = 0, minor = 0;
+    if (get == NULL || sscanf(get(), "%d.%d", &major, &minor) != 2) return 0;
+    return 100 * major + minor;
+}
+
+/* The installation prefix above a libpython: the nearest of its parent
+ * folders that holds lib/pythonX.Y/os.py (the standard library). */
+static int home_of(const char *libpath, int version, char *home, size_t size)
+{
+    char dir[NOPD_PATH], probe[NOPD_PATH + 64];
+    snprintf(dir, sizeof dir, "%s", libpath);
+    for (int up = 0; up < 4; ++up) {
+        char *slash = strrchr(dir, '/');
+        if (slash == NULL || slash == dir) return 0;
+        *slash = '\0';
+        snprintf(probe, sizeof probe, "%s/lib/python%d.%d/os.py", dir, version / 100,
+                 version % 100);
+        if (is_file(probe)) { snprintf(home, size, "%s", dir); return 1; }
+    }
+    return 0;
+}
+
+static void set_home(void *lib, const char *home)
+{
+    set_home_fn set = (set_home_fn)dlsym(lib, "Py_SetPythonHome");
+    /* CPython may keep the pointer, beyond an unload of this library: heap, never freed */
+    size_t n = strlen(home) + 1;
+    wchar_t *wide = malloc(n * sizeof(wchar_t));
+    if (set != NULL && wide != NULL && mbstowcs(wide, home, n) != (size_t)-1) {
+        set(wide);
+    } else {
+        free(wide);
+        setenv("PYTHONHOME", home, 1);    /* a Python without the legacy call */
+    }
+}
+
+/* Load the libpython at `path` (global symbols), >= 3.9, and set its home
+ * (`home`, or found from the library's location). 1 on success. */
+static int try_library(const char *what, const char *path, const char *home)
+{
+    void *lib = dlopen(path, RTLD_NOW | RTLD_GLOBAL);
+    if (lib == NULL) { tried("%s %s: %s", what, path, dlerror()); return 0; }
+    int version = version_of(lib);
+    if (version < 309) {
+        tried("%s %s: CPython %d.%d, needs >= 3.9", what, path, version / 100, version % 100);
+        dlclose(lib);
+        return 0;
+    }
+    char found[NOPD_PATH] = "";
+    struct link_map *map = NULL;
+    if (dlinfo(lib, RTLD_DI_LINKMAP, &map) == 0 && map != NULL && map->l_name != NULL)
+        snprintf(g_python, sizeof g_python, "%s", map->l_name);
+    else
+        snprintf(g_python, sizeof g_python, "%s", path);
+    if (home == NULL || home[0] == '\0') {
+        if (!home_of(g_python, version, found, sizeof found)) {
+            tried("%s %s: no standard library found above it", what, g_python);
+            dlclose(lib);   /* never initialised: unload it, so only one stays global */
+            return 0;
+        }
+        home = found;
+    }
+    set_home(lib, home);
+    return 1;
+}
+
+/* Ask a python executable for its shared library and home, then load it. */
+static int try_executable(const char *what, const char *exe)
+{
+    static const char probe[] =
+        "import sys\n"
+        "try:\n"
+        "    import sysconfig\n"
+        "    v = sysconfig.get_config_var\n"
+        "    lib = (v('LIBDIR') or '') + '/' + (v('INSTSONAME') or v('LDLIBRARY') or '')\n"
+        "    shared = int(v('Py_ENABLE_SHARED') or 0)\n"
+        "except Exception:\n"
+        "    lib, shared = '', 0\n"
+        "p = getattr(sys, 'base_prefix', sys.prefix)\n"
+        "e = getattr(sys, 'base_exec_prefix', sys.exec_prefix)\n"
+        "sys.stdout.write('%d\\n%d\\n%s\\n%s\\n' % (sys.version_info[0] * 100 +"
+        " sys.version_info[1], shared, lib, p if p == e else p + ':' + e))\n";
+    char *argv[] = {(char *)exe, "-I", "-S", "-c", (char *)probe, NULL};
+    int out[2];
+    if (pipe(out) != 0) { tried("%s %s: no pipe", what, exe); return 0; }
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_adddup2(&actions, out[1], 1);
+    posix_spawn_file_actions_addclose(&actions, out[0]);
+    posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", 0, 0);
+    extern char **environ;
+    pid_t pid;
+    int rc = posix_spawnp(&pid, exe, &actions, NULL, argv, environ);
+    posix_spawn_file_actions_destroy(&actions);
+    close(out[1]);
+    if (rc != 0) { close(out[0]); tried("%s %s: cannot run it (%s)", what, exe, strerror(rc)); return 0; }
+    char text[4 * NOPD_PATH] = "";
+    size_t used = 0;
+    ssize_t got;
+    while (used + 1 < sizeof text && (got = read(out[0], text + used, sizeof text - used - 1)) > 0)
+        used += (size_t)got;
+    text[used] = '\0';
+    close(out[0]);
+    int status = 0;
+    waitpid(pid, &status, 0);
+    int version = 0, shared = 0;
+    char lib[NOPD_PATH] = "", home[2 * NOPD_PATH + 2] = "";
+    char *line2 = strchr(text, '\n'), *line3 = NULL, *line4 = NULL;
+    if (line2) { line3 = strchr(line2 + 1, '\n'); }
+    if (line3) { line4 = strchr(line3 + 1, '\n'); }
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || sscanf(text, "%d", &version) != 1
+            || !line2 || !line3 || !line4) {
+        tried("%s %s: did not answer as a Python", what, exe);
+        return 0;
+    }
+    sscanf(line2 + 1, "%d", &shared);
+    snprintf(lib, sizeof lib, "%.*s", (int)(line4 - line3 - 1), line3 + 1);
+    snprintf(home, sizeof home, "%s", line4 + 1);
+    home[strcspn(home, "\n")] = '\0';
+    if (version < 309) {
+        tried("%s %s: Python %d.%d, needs >= 3.9", what, exe, version / 100, version % 100);
+        return 0;
+    }
+    if (!shared || !is_file(lib)) {
+        tried("%s %s: Python %d.%d has no shared libpython (%s)", what, exe, version / 100,
+              version % 100, lib);
+        return 0;
+    }
+    return try_library(what, lib, home);
+}
+
+static int find_python(void)
+{
+    const char *chosen = getenv("NOPD_PYTHON");
+    if (chosen != NULL && chosen[0] != '\0') {
+        const char *base = strrchr(chosen, '/');
+        base = base ? base + 1 : chosen;
+        if (strncmp(base, "libpython", 9) == 0 ? try_library("NOPD_PYTHON", chosen, NULL)
+                                               : try_executable("NOPD_PYTHON", chosen))
+            return 1;
+    } else {
+        tried("NOPD_PYTHON: not set");
+    }
+    if (NOPD_BUILD_LIBPYTHON[0] != '\0' && is_file(NOPD_BUILD_LIBPYTHON)
+            && is_dir(NOPD_BUILD_HOME)) {
+        if (try_library("the build interpreter", NOPD_BUILD_LIBPYTHON, NOPD_BUILD_HOME))
+            return 1;
+    } else {
+        tried("the build interpreter %s: gone", NOPD_BUILD_LIBPYTHON[0] ? NOPD_BUILD_LIBPYTHON
+                                                                       : "(none)");
+    }
+    if (try_executable("python3 on PATH:", "python3")) return 1;
+    char soname[64];
+    for (int minor = 13; minor >= 9; --minor) {
+        snprintf(soname, sizeof soname, "libpython3.%d.so.1.0", minor);
+        if (try_library("soname", soname, NULL)) return 1;
+    }
+    return 0;
+}
+
+/* ---- forwarding ---- */
+#define NOPD_FORWARDED(X) \
+    X(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean a, size_t n, const fmi2String b[]), (c, a, n, b)) \
+    X(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean a, fmi2Real b, fmi2Real d, fmi2Boolean e, fmi2Real f), (c, a, b, d, e, f)) \
+    X(fmi2EnterInitializationMode, (fmi2Component c), (c)) \
+    X(fmi2ExitInitializationMode, (fmi2Component c), (c)) \
+    X(fmi2Terminate, (fmi2Component c), (c)) \
+    X(fmi2Reset, (fmi2Component c), (c)) \
+    X(fmi2GetReal, (fmi2Component c, const fmi2ValueReference v[], size_t n, fmi2Real x[]), (c, v, n, x)) \
+    X(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference v[], size_t n, fmi2Integer x[]), (c, v, n, x)) \
+    X(fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference v[], size_t n, fmi2Boolean x[]), (c, v, n, x)) \
+    X(fmi2GetString, (fmi2Component c, const fmi2ValueReference v[], size_t n, fmi2String x[]), (c, v, n, x)) \
+    X(fmi2SetReal, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Real x[]), (c, v, n, x)) \
+    X(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Integer x[]), (c, v, n, x)) \
+    X(fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Boolean x[]), (c, v, n, x)) \
+    X(fmi2SetString, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2String x[]), (c, v, n, x)) \
+    X(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s)) \
+    X(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s)) \
+    X(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s)) \
+    X(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *n), (c, s, n)) \
+    X(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n), (c, s, b, n)) \
+    X(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s), (c, b, n, s)) \
+    X(fmi2GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz, const fmi2Real dz[], fmi2Real du[]), (c, u, nu, z, nz, dz, du)) \
+    X(fmi2SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Integer o[], const fmi2Real x[]), (c, v, n, o, x)) \
+    X(fmi2GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Integer o[], fmi2Real x[]), (c, v, n, o, x)) \
+    X(fmi2DoStep, (fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean b), (c, t, h, b)) \
+    X(fmi2CancelStep, (fmi2Component c), (c)) \
+    X(fmi2GetStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Status *x), (c, k, x)) \
+    X(fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Real *x), (c, k, x)) \
+    X(fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Integer *x), (c, k, x)) \
+    X(fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind k, fmi2Boolean *x), (c, k, x)) \
+    X(fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind k, fmi2String *x), (c, k, x))
+
+#define NOPD_POINTER(name, params, args) static fmi2Status (*p_##name) params;
+NOPD_FORWARDED(NOPD_POINTER)
+static fmi2Component (*p_fmi2Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String,
+                                          const fmi2CallbackFunctions *, fmi2Boolean,
+                                          fmi2Boolean);
+static void (*p_fmi2FreeInstance)(fmi2Component);
+
+static pthread_mutex_t g_lock = PTHREAD_MUTEX_INITIALIZER;
+static int g_state;           /* 0 not tried, 1 ready, -1 failed */
+static void *g_export;        /* the export library */
+static char g_error[sizeof g_tried + 2 * NOPD_PATH];
+
+static int load(void)
+{
+    if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL) {
+        Dl_info info;
+        void *sym = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+        snprintf(g_python, sizeof g_python, "%s (already in this process)",
+                 dladdr(sym, &info) && info.dli_fname ? info.dli_fname : "CPython");
+    } else if (!find_python()) {
+        snprintf(g_error, sizeof g_error,
+                 "ParticleDamper FMU: no CPython >= 3.9 with a shared libpython found. Tried: "
+                 "%sinstall one, or set NOPD_PYTHON to a libpython or a python executable",
+                 g_tried);
+        return -1;
+    }
+    Dl_info self;
+    char path[NOPD_PATH];
+    if (!dladdr((void *)&load, &self) || self.dli_fname == NULL) {
+        snprintf(g_error, sizeof g_error, "ParticleDamper FMU: cannot locate its own binary");
+        return -1;
+    }
+    snprintf(path, sizeof path, "%s", self.dli_fname);
+    char *slash = strrchr(path, '/');
+    snprintf(slash ? slash + 1 : path, sizeof path - (slash ? (size_t)(slash + 1 - path) : 0),
+             "%s", NOPD_EXPORT_LIB);
+    g_export = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (g_export == NULL) {
+        snprintf(g_error, sizeof g_error, "ParticleDamper FMU: cannot load %s with %s: %s",
+                 path, g_python, dlerror());
+        return -1;
+    }
+#define NOPD_LOOKUP(name, params, args) *(void **)&p_##name = dlsym(g_export, #name);
+    NOPD_FORWARDED(NOPD_LOOKUP)
+    *(void **)&p_fmi2Instantiate = dlsym(g_export, "fmi2Instantiate");
+    *(void **)&p_fmi2FreeInstance = dlsym(g_export, "fmi2FreeInstance");
+    if (p_fmi2Instantiate == NULL || p_fmi2FreeInstance == NULL) {
+        snprintf(g_error, sizeof g_error, "ParticleDamper FMU: %s has no fmi2Instantiate", path);
+        return -1;
+    }
+    return 1;
+}
+
+/* The importer's logger takes a printf format: a message with '%' is escaped. */
+static void log_to(const fmi2CallbackFunctions *f, fmi2String name, fmi2Status status,
+                   const char *message)
+{
+    if (f == NULL || f->logger == NULL) {
+        if (status >= fmi2Error) fprintf(stderr, "%s\n", message);
+        return;
+    }
+    static char escaped[2 * sizeof g_error];
+    size_t j = 0;
+    for (size_t i = 0; message[i] != '\0' && j + 2 < sizeof escaped; ++i) {
+        if (message[i] == '%') escaped[j++] = '%';
+        escaped[j++] = message[i];
+    }
+    escaped[j] = '\0';
+    f->logger(f->componentEnvironment, name ? name : "", status,
+              status >= fmi2Error ? "logStatusError" : "logAll", escaped);
+}
+
+/* ---- the exported fmi2 functions ---- */
+EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+
+EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
+                                     fmi2String resources, const fmi2CallbackFunctions *f,
+                                     fmi2Boolean visible, fmi2Boolean logging)
+{
+    pthread_mutex_lock(&g_lock);
+    if (g_state == 0) g_state = load();
+    int state = g_state;
+    pthread_mutex_unlock(&g_lock);
+    if (state != 1) {
+        log_to(f, name, fmi2Error, g_error);
+        return NULL;
+    }
+    if (logging) {
+        char message[NOPD_PATH + 64];
+        snprintf(message, sizeof message, "ParticleDamper FMU: using Python %s", g_python);
+        log_to(f, name, fmi2OK, message);
+    }
+    return p_fmi2Instantiate(name, type, guid, resources, f, visible, logging);
+}
+
+EXPORT void fmi2FreeInstance(fmi2Component c)
+{
+    if (c != NULL && p_fmi2FreeInstance != NULL) p_fmi2FreeInstance(c);
+}
+
+#define NOPD_DEFINE(name, params, args) \
+    EXPORT fmi2Status name params { return p_##name ? p_##name args : fmi2Error; }
+NOPD_FORWARDED(NOPD_DEFINE)
+
+/* Unloading the FMU unloads the export library with it (which finalises the
+ * interpreter it started, as pythonfmu does); a libpython stays loaded. */
+__attribute__((destructor)) static void nopd_unload(void)
+{
+    if (g_export != NULL) dlclose(g_export);
+}
