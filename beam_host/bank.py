@@ -32,9 +32,17 @@ class DamperBank(Protocol):
     ----------
     particle_masses : ndarray (holes,)
         Each hole's powder mass [kg], as the damper reports it (``particle_mass``).
+    rigid_masses : ndarray (holes,)
+        The mass the structure carries rigidly at each hole (``rigid_mass``):
+        the powder with the paper's model, 0 with the bouncing bed.
+    force_coupled : ndarray (holes,) of bool
+        Holes whose damper is coupled by its force only (the bouncing bed: its
+        damping outputs are diagnostics).
     """
 
     particle_masses: np.ndarray
+    rigid_masses: np.ndarray
+    force_coupled: np.ndarray
 
     def reset(self, frequency: float) -> None:
         """Every damper back to its initial state, the ``frequency`` input at ``frequency``."""
@@ -54,5 +62,8 @@ class TrialBank(DamperBank, Protocol):
     """A bank that can also evaluate a step without committing it (the monolithic
     reference iterates on it)."""
 
-    def trial(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
-        """The outputs :meth:`step` would give, no state changed."""
+    def trial(self, t: float, h: float, velocities, frequency: float,
+              start_velocities=None) -> np.ndarray:
+        """The outputs :meth:`step` would give, no state changed; with
+        ``start_velocities`` a bed's wall moves linearly from them to
+        ``velocities`` over the step (the monolithic reference)."""

@@ -64,11 +64,17 @@ packing_ratio = 0.4
 # Damper parameters shared by every hole (FMU parameter names).
 [damper]
 strain_rate_invariant = 100.0
+damping_scale = 1.0     # kappa: multiplies the collision and friction damping (calibration)
 gas_density = 1.204
 gravity = 9.81
 coefficient_set = 0     # 0 as printed, 1 consistent
 amplitude_mode = 0      # 0 envelope, 1 instantaneous
 frequency_source = 0    # 0 the host's frequency, 1 estimated by the FMU
+packing_definition = 0  # 0 packing_ratio is the solid fraction, 1 the bed's fill ratio
+bulk_packing = 0.6      # solid fraction inside the bed
+bed_model = 0           # 0 the paper's dashpot, 1 the bouncing bed
+bed_restitution = 0.0   # the bed's restitution against bottom and lid (bed_model 1)
+lid = 1                 # 1 the hole is closed at its depth, 0 open top
 
 [particle_sets.tungsten]
 particle_density = 17000.0
@@ -77,9 +83,9 @@ restitution = 0.6
 particle_friction = 0.3
 wall_friction = 0.2
 
-[particle_sets.steel]
+[particle_sets.steel]            # the paper: the diameter "increased from 0.3 mm to 1 mm"
 particle_density = 7858.0
-particle_diameter = 5e-4
+particle_diameter = 1e-3
 restitution = 0.55
 particle_friction = 0.4
 wall_friction = 0.35
@@ -193,9 +199,15 @@ class Case:
 
     def describe(self) -> str:
         """One line naming the powder, the holes, the excitation and the numerics."""
-        return (f"{self.particle_set}, packing {self.packing_ratio:g}, {len(self.holes)} "
-                f"holes, excited at P{self.excite_point}, {self.backend}/{self.coupling}, "
-                f"h={self.step:g} s")
+        bed = ", bouncing bed" if self.damper.get("bed_model", 0) == 1 else ""
+        fill = " (fill ratio)" if self.damper.get("packing_definition", 0) == 1 else ""
+        return (f"{self.particle_set}, packing {self.packing_ratio:g}{fill}{bed}, "
+                f"{len(self.holes)} holes, excited at P{self.excite_point}, "
+                f"{self.backend}/{self.coupling}, h={self.step:g} s")
+
+    def with_damper(self, **changes) -> "Case":
+        """A copy with [damper] keys changed (validated again)."""
+        return self.with_options(damper=dict(self.damper, **changes))
 
 
 # ---------------------------------------------------------------------------
@@ -234,8 +246,9 @@ def _no_extra(table: dict, where: str, known) -> None:
 
 SECTIONS = ("beam", "holes", "particles", "damper", "particle_sets", "damping", "excitation",
             "simulation", "point_masses")
-DAMPER_SHARED = ("strain_rate_invariant", "gas_density", "gravity", "coefficient_set",
-                 "amplitude_mode", "frequency_source")
+DAMPER_SHARED = ("strain_rate_invariant", "damping_scale", "gas_density", "gravity",
+                 "coefficient_set", "amplitude_mode", "frequency_source", "packing_definition",
+                 "bulk_packing", "bed_model", "bed_restitution", "lid")
 SET_FIELDS = ("particle_density", "particle_diameter", "restitution", "particle_friction",
               "wall_friction")
 COUPLINGS = ("implicit", "explicit")

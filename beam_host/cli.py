@@ -69,6 +69,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--step", type=_number("--step", lambda x: 0 < x <= 0.01,
                                           "0 < step <= 0.01 [s]"),
                    help="communication step H [s]")
+    p.add_argument("--bed-model", type=_number("--bed-model", lambda n: n in (0, 1), "0 or 1",
+                                               int),
+                   help="0: the paper's dashpot model; 1: the bouncing bed (rests, flies, "
+                   "strikes bottom and lid)")
     p.add_argument("--fmu", type=Path, help="the damper FMU (default: the built one, built on "
                    "first use)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory")
@@ -95,6 +99,8 @@ def effective_case(args):
             raise InputError("--particles", args.particles,
                              f"one of {', '.join(case.particle_sets)}")
         changes["particle_set"] = args.particles
+    if args.bed_model is not None:
+        changes["damper"] = dict(case.damper, bed_model=args.bed_model)
     return case.with_options(**changes) if changes else case
 
 

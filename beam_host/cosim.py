@@ -183,7 +183,8 @@ class Master:
         recorder = Recorder(s, n, t0, h) if record else None
         if record:
             recorder.record(0, u, v, a)
-        monitor = PassivityMonitor(s.energy(u, v)) if coupling.monitored else None
+        monitor = PassivityMonitor(s.energy(u, v), coupling.hint) if coupling.monitored \
+            else None
         track, account = self.track_energy, self.energy
         if not track:
             account.stop()

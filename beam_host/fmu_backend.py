@@ -17,7 +17,7 @@ from .bank import STEP_OUTPUTS, DamperError
 __all__ = ["FmuBank"]
 
 #: Variables the bank needs besides the parameters.
-_NEEDED = ("velocity", "frequency", "particle_mass", "energy") + STEP_OUTPUTS
+_NEEDED = ("velocity", "frequency", "particle_mass", "rigid_mass", "energy") + STEP_OUTPUTS
 
 
 class FmuBank(Closing):
@@ -48,8 +48,7 @@ class FmuBank(Closing):
                 self._instances.append(inst)
                 self._io.append(inst.fast_io(("velocity", "frequency"), STEP_OUTPUTS))
             self.reset(frequency, fresh=True)
-            self.particle_masses = np.array([i.get("particle_mass")[0]
-                                             for i in self._instances])
+            self._read_masses()
         except FmuError as err:
             self.close()
             raise DamperError(str(err)) from None
@@ -67,6 +66,22 @@ class FmuBank(Closing):
                 inst.initialize(0.0, frequency=float(frequency), **params)
             except FmuError as err:
                 raise DamperError(str(err)) from None
+
+    def reconfigure(self, parameter_sets: list, frequency: float) -> None:
+        """New parameters for every instance (the same holes): fmi2Reset and
+        initialise again with them."""
+        if len(parameter_sets) != len(self._instances):
+            raise ValueError(f"{len(parameter_sets)} parameter sets for "
+                             f"{len(self._instances)} instances")
+        self._params = [dict(p) for p in parameter_sets]
+        self.reset(frequency)
+        self._read_masses()
+
+    def _read_masses(self) -> None:
+        self.particle_masses = np.array([i.get("particle_mass")[0] for i in self._instances])
+        self.rigid_masses = np.array([i.get("rigid_mass")[0] for i in self._instances])
+        self.force_coupled = np.array([int(p.get("bed_model", 0)) == 1 for p in self._params],
+                                      dtype=bool)
 
     def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
         """One doStep of every instance: set velocity and frequency, step, read."""

@@ -51,7 +51,8 @@ class FreeVibration:
 
 
 def loaded_first_frequency(case: Case, masses) -> float:
-    """The first natural frequency [Hz] of the beam carrying ``masses`` at its holes."""
+    """The first natural frequency [Hz] of the beam carrying ``masses`` at its holes
+    (the powder's: a bed at rest moves with the beam)."""
     return float(assemble(case, "loaded", masses).natural_frequencies(1)[0][0])
 
 
@@ -70,12 +71,12 @@ def free_vibration(case: Case, configuration: str, duration: float = 2.0,
     try:
         if configuration == "loaded":
             bank = open_bank(backend or case.backend, hole_parameters(case), 10.0, fmu_path)
-            masses = bank.particle_masses.copy()
-            if damper_frequency is None:
+            masses, rigid = bank.particle_masses.copy(), bank.rigid_masses.copy()
+            if damper_frequency is None:      # the powder rides the beam at small amplitude
                 damper_frequency = loaded_first_frequency(case, masses)
         else:
-            masses = np.zeros(len(case.holes))
-        structure = assemble(case, configuration, masses)
+            masses = rigid = np.zeros(len(case.holes))
+        structure = assemble(case, configuration, rigid)
         tip = structure.force_vector(6)
         u0 = scipy.linalg.solve(structure.K, tip, assume_a="sym")
         u0 *= TIP_DEFLECTION / float(structure.points[:, 5] @ u0)

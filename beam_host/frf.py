@@ -90,7 +90,7 @@ class FrfResult:
 
 def _cost(case: Case, freqs, configuration: str) -> np.ndarray:
     """Rough wall time [s] of each frequency of a seeded stepped sine."""
-    periods = 4 if configuration == "loaded" else 2   # priming, the check, two measured
+    periods = 6 if configuration == "loaded" else 2   # prime, check, 2 measured, 2 stability
     fewest = min_steps(configuration)
     return np.array([periods * period_steps(f, case.step, fewest)[0] for f in freqs],
                     dtype=float) * _STEP_COST[configuration]
@@ -115,7 +115,8 @@ def _join(parts: list) -> SteppedSine:
                        cat([p.hole_velocity for p in parts]), cat([p.periods for p in parts]),
                        parts[0].particle_masses,
                        [f for p in parts for f in p.unsettled],
-                       [f for p in parts for f in p.seed_rejected])
+                       [f for p in parts for f in p.seed_rejected],
+                       [f for p in parts for f in p.seed_unstable])
 
 
 def stepped_sine_frf(case: Case, freqs, fmu_path=None, dwell: str = "seeded", jobs=None,
@@ -163,8 +164,8 @@ def _harmonic_frf(case: Case, freqs, fmu_path, progress) -> tuple:
         masses = curve.particle_masses.copy()
         H_e = harmonic_balance(assemble(case, "empty"), freqs, case.excite_point,
                                case.force_amplitude, progress=progress).H
-        res = harmonic_balance(assemble(case, "loaded", masses), freqs, case.excite_point,
-                               case.force_amplitude, curve, progress=progress)
+        res = harmonic_balance(assemble(case, "loaded", curve.rigid_masses), freqs,
+                               case.excite_point, case.force_amplitude, curve, progress=progress)
     notes = {"unconverged": res.unconverged,
              "max_iterations": int(res.iterations.max()) if len(res.iterations) else 0}
     if res.unconverged:
@@ -192,8 +193,9 @@ def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, fmu_path
     if dwell == "seeded":
         disc = Discretized(case.step, min_steps("loaded"), case.rho_inf)
         parts = []
-        with DampingCurve(case.backend, hole_parameters(case), fmu_path) as curve:
-            loaded = assemble(case, "loaded", curve.particle_masses)
+        with DampingCurve(case.backend, hole_parameters(case), fmu_path,
+                          discretization=disc) as curve:
+            loaded = assemble(case, "loaded", curve.rigid_masses)
             for f, i in zip(freqs, nearest):
                 r = harmonic_balance(loaded, [f], case.excite_point, case.force_amplitude,
                                      curve, initial=np.abs(grid_velocity[i]),
@@ -210,35 +212,64 @@ def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, fmu_path
     return dict(zip(freqs, np.abs(run.H)))
 
 
-def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, fmu_path) -> list:
-    """Eq 23/24 rows with each peak refined between grid points (docstring of
-    :func:`compute_frf`)."""
-    empty, loaded = assemble(case, "empty"), assemble(case, "loaded", masses)
-    f_e, f_l = empty.natural_frequencies(12)[0], loaded.natural_frequencies(12)[0]
+def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, fmu_path) -> tuple:
+    """(eq 23/24 rows with each peak refined between grid points, the peaks'
+    diagnostics) (docstring of :func:`compute_frf`)."""
+    empty = assemble(case, "empty")
+    f_e = empty.natural_frequencies(12)[0]
+    f_l = assemble(case, "loaded", masses).natural_frequencies(12)[0]   # powder riding
     mag_e, mag_l, total = np.abs(H_e), np.abs(H_l), float(masses.sum())
     disc = {c: Discretized(case.step, min_steps(c), case.rho_inf) for c in ("empty", "loaded")} \
         if method == "cosim" else {"empty": None, "loaded": None}
-    with DampingCurve(case.backend, hole_parameters(case), fmu_path) as curve:
+    with DampingCurve(case.backend, hole_parameters(case), fmu_path,
+                      discretization=disc["loaded"]) as curve:
+        loaded = assemble(case, "loaded", curve.rigid_masses)
         rows = refined_peaks(freqs, mag_e, mag_l, f_e, f_l, total,
                              _response_at(empty, case, discretization=disc["empty"]),
                              _response_at(loaded, case, curve, V_l, disc["loaded"]))
-    if method == "hb":
-        return rows
-    # the stepped sine's loaded peaks: searched on its own prediction, measured by
-    # co-simulating the refined frequencies
-    extra = sorted({r["frequency_loaded"] for r in rows} - set(freqs.tolist()))
-    nearest = [int(np.argmin(np.abs(freqs - f))) for f in extra]
-    measured = _measured_at(case, extra, V_l, nearest, dwell, fmu_path)
+    if method == "cosim":
+        # the stepped sine's loaded peaks: searched on its own prediction, measured by
+        # co-simulating the refined frequencies
+        extra = sorted({r["frequency_loaded"] for r in rows} - set(freqs.tolist()))
+        nearest = [int(np.argmin(np.abs(freqs - f))) for f in extra]
+        measured = _measured_at(case, extra, V_l, nearest, dwell, fmu_path)
+        for r in rows:
+            f = r["frequency_loaded"]
+            if f in measured:
+                grid_i = int(np.argmin(np.abs(freqs - f)))
+                a_p = float(measured[f][r["point"] - 1])
+                if a_p < mag_l[grid_i, r["point"] - 1]:    # the grid point is the maximum
+                    f, a_p = float(freqs[grid_i]), float(mag_l[grid_i, r["point"] - 1])
+                r.update(frequency_loaded=f, a_p=a_p, delta_a=r["a_f"] - a_p,
+                         delta_a_per_mass=(r["a_f"] - a_p) / total if total > 0 else None)
+    return rows, _peak_diagnostics(case, rows, freqs, V_l, disc["loaded"], fmu_path)
+
+
+def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, fmu_path) -> list:
+    """At every reported loaded peak: the hole that moves most, its velocity
+    amplitude V, Gamma = V w / g and eta_bed = c / (m_p w) (spec section 9)."""
+    from damper_fmu.bed import acceleration_ratio, inertia_ratio
+    from damper_fmu.model import DamperParameters
+
+    params = hole_parameters(case)
+    speeds = {}
+    with DampingCurve(case.backend, params, fmu_path, discretization=discretization) as curve:
+        loaded = assemble(case, "loaded", curve.rigid_masses)
+        for f in sorted({r["frequency_loaded"] for r in rows}):
+            i = int(np.argmin(np.abs(freqs - f)))
+            res = harmonic_balance(loaded, [f], case.excite_point, case.force_amplitude, curve,
+                                   initial=np.abs(V_l[i]), discretization=discretization)
+            speeds[f] = np.abs(res.hole_velocity[0])
+    out = []
     for r in rows:
         f = r["frequency_loaded"]
-        if f in measured:
-            grid_i = int(np.argmin(np.abs(freqs - f)))
-            a_p = float(measured[f][r["point"] - 1])
-            if a_p < mag_l[grid_i, r["point"] - 1]:    # the grid point is the maximum
-                f, a_p = float(freqs[grid_i]), float(mag_l[grid_i, r["point"] - 1])
-            r.update(frequency_loaded=f, a_p=a_p, delta_a=r["a_f"] - a_p,
-                     delta_a_per_mass=(r["a_f"] - a_p) / total if total > 0 else None)
-    return rows
+        j = int(np.argmax(speeds[f]))
+        p = DamperParameters(**params[j])
+        V = float(speeds[f][j])
+        out.append(dict(mode=r["mode"], point=r["point"], frequency=f, hole=j + 1,
+                        velocity_amplitude=V, gamma=acceleration_ratio(V, f, p.gravity),
+                        eta_bed=inertia_ratio(p, V, f)))
+    return out
 
 
 def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jobs=None,
@@ -269,6 +300,7 @@ def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jo
         masses, H_e, H_l, V_l = loaded.particle_masses, empty.H, loaded.H, loaded.hole_velocity
         notes = {"dwell": dwell, "unsettled_loaded": loaded.unsettled,
                  "seed_rejected_loaded": loaded.seed_rejected,
+                 "seed_unstable_loaded": loaded.seed_unstable,
                  "periods_loaded": int(loaded.periods.sum())}
         if loaded.unsettled:
             warnings.warn(f"{len(loaded.unsettled)} frequencies did not settle within the "
@@ -277,7 +309,8 @@ def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jo
         H_e, H_l, V_l, masses, notes = _harmonic_frf(case, freqs, fmu_path, progress)
     empty = assemble(case, "empty")
     if refine and len(freqs) > 1:
-        peaks = _refine(case, method, freqs, H_e, H_l, V_l, masses, dwell, fmu)
+        peaks, notes["peak_diagnostics"] = _refine(case, method, freqs, H_e, H_l, V_l, masses,
+                                                   dwell, fmu)
     else:
         peaks = resonance_peaks(freqs, np.abs(H_e), np.abs(H_l),
                                 empty.natural_frequencies(12)[0],

@@ -62,25 +62,151 @@ class Discretized:
         return steady_state_symbols(2.0 * math.pi * frequency, h, self.rho_inf)
 
 
-class DampingCurve(Closing):
-    """c_eq(V, f) of every hole from a damper bank in instantaneous mode.
+class BedImpedance:
+    """z(V, f) = -D(V, f) of one bouncing bed, D its describing function
+    (:func:`damper_fmu.bed.describing_function`): the hole's force phasor is
+    -z times its velocity phasor, as a dashpot's is -c times it.
 
-    Each call is one ``doStep`` of every instance with ``velocity = V_j`` and
-    ``frequency = f`` (the FMU is memoryless in this mode); the result is
-    ``damping_bottom + damping_lateral``.
+    In the wall's frame the bed's motion depends only on Gamma = V w / g and
+    on the headspace in units of g / w^2, eta_H = H w^2 / g (besides e_b, the
+    lid and the steps per period): D / (m w) is one function of
+    (Gamma, eta_H) for every frequency. It is computed once per node of a
+    log grid (factor 1.1 in Gamma, 1.2 in eta_H) as the sweep needs it (128
+    steps per period, 6 periods to settle, the first harmonic over 8: within
+    about 2 % of a describing function with 4 times the steps and periods,
+    where the bed's motion is regular), and interpolated bilinearly in
+    (log Gamma, log eta_H). Below Gamma = 1 the bed
+    rests and D is the rigid body's, exactly. With ``discretization`` (the
+    stepped sine's, for its seeds) the rigid value is the stepping's own at
+    that frequency's step, and D is divided by the weight
+    (1 - alpha_f) e^{i w h} + alpha_f that a force held over a step gets in
+    the generalized-alpha balance.
     """
 
-    def __init__(self, backend: str, parameter_sets: list, fmu_path=None):
-        sets = [dict(p, amplitude_mode=1, frequency_source=0) for p in parameter_sets]
-        self.bank = open_bank(backend, sets, 10.0, fmu_path)
+    GAMMA_GROWTH, HEADSPACE_GROWTH = 1.1, 1.2
+    STEPS, WARMUP, PERIODS = 128, 6, 8      # the describing function's simulation
+
+    def __init__(self, params, discretization=None):
+        from damper_fmu.model import headspace, particle_mass
+
+        self.params, self.discretization = params, discretization
+        self.mass = particle_mass(params)
+        self.headspace = headspace(params) if params.lid == 1 else math.inf
+        self._nodes = {}            # (k_gamma, k_eta) -> D / (m w)
+
+    def _discrete(self, f: float) -> tuple:
+        """(step, weight of a held force) of the discretization at f, or (None, 1)."""
+        if self.discretization is None:
+            return None, 1.0
+        from .integrator import alpha_parameters
+
+        _, h = period_steps(f, self.discretization.step, self.discretization.min_steps)
+        af = alpha_parameters(self.discretization.rho_inf)[1]
+        wh = 2 * math.pi * f * h
+        return h, (1.0 - af) * complex(math.cos(wh), math.sin(wh)) + af
+
+    def _node(self, kg: int, ke) -> complex:
+        """D / (m w) at Gamma = 1.05^kg, eta_H = 1.1^ke (ke None: no lid)."""
+        from damper_fmu.bed import describing_function, rigid_describing_function
+
+        if (kg, ke) not in self._nodes:
+            g = self.params.gravity
+            # a frequency at which the headspace is eta_H g / w^2 (any, without a lid)
+            w = 2 * math.pi if ke is None else \
+                math.sqrt(self.HEADSPACE_GROWTH ** ke * g / self.headspace)
+            f = w / (2 * math.pi)
+            if kg == 0:
+                d = rigid_describing_function(self.mass, f)
+            else:
+                d = describing_function(self.params, self.GAMMA_GROWTH ** kg * g / w, f,
+                                        self.STEPS, self.WARMUP, self.PERIODS)
+            self._nodes[(kg, ke)] = d / (self.mass * w)
+        return self._nodes[(kg, ke)]
+
+    def _interpolated(self, gamma: float, w: float) -> complex:
+        x = math.log(gamma) / math.log(self.GAMMA_GROWTH)
+        kg = int(math.floor(x))
+        if self.headspace == math.inf:
+            return (kg + 1 - x) * self._node(kg, None) + (x - kg) * self._node(kg + 1, None)
+        y = math.log(self.headspace * w * w / self.params.gravity) \
+            / math.log(self.HEADSPACE_GROWTH)
+        ke = int(math.floor(y))
+        total = 0j
+        for dg, wg in ((0, kg + 1 - x), (1, x - kg)):
+            for de, we in ((0, ke + 1 - y), (1, y - ke)):
+                total += wg * we * self._node(kg + dg, ke + de)
+        return total
+
+    def __call__(self, amplitude: float, f: float) -> complex:
+        from damper_fmu.bed import rigid_describing_function
+
+        h, weight = self._discrete(f)
+        w = 2.0 * math.pi * f
+        gamma = amplitude * w / self.params.gravity
+        if gamma <= 1.0 or self.mass == 0.0 or self.headspace <= 0.0:
+            d = rigid_describing_function(self.mass, f, h)
+        else:
+            d = self._interpolated(gamma, w) * self.mass * w
+            if h is not None:       # the stepping's own inertia, as at rest
+                d += rigid_describing_function(self.mass, f, h) \
+                    - rigid_describing_function(self.mass, f)
+        return -d / weight
+
+
+class DampingCurve(Closing):
+    """The impedance z_j(V_j, f) of every hole: the force phasor is -z_j v_j.
+
+    A dashpot hole (bed_model 0) gives c_eq(V, f) from a damper bank in
+    instantaneous mode: each call is one ``doStep`` of every instance with
+    ``velocity = V_j`` and ``frequency = f`` (memoryless in this mode), the
+    result ``damping_bottom + damping_lateral``. A bouncing bed gives
+    :class:`BedImpedance` (complex). The result is real when every hole is a
+    dashpot.
+    """
+
+    def __init__(self, backend: str, parameter_sets: list, fmu_path=None,
+                 discretization=None):
+        self.discretization = discretization
+        self.bank = open_bank(backend, self._instantaneous(parameter_sets), 10.0, fmu_path)
+        self._configure(parameter_sets)
+
+    @staticmethod
+    def _instantaneous(parameter_sets) -> list:
+        return [dict(p, amplitude_mode=1, frequency_source=0) for p in parameter_sets]
+
+    def reconfigure(self, parameter_sets: list) -> None:
+        """New parameters for the same holes (the bank's instances re-initialised)."""
+        self.bank.reconfigure(self._instantaneous(parameter_sets), 10.0)
+        self._configure(parameter_sets)
+
+    def _configure(self, parameter_sets: list) -> None:
+        from damper_fmu.model import DamperParameters
+
+        discretization = self.discretization
         self.particle_masses = self.bank.particle_masses.copy()
+        self.rigid_masses = self.bank.rigid_masses.copy()
+        shared = {}
+        self._beds = {}
+        for j, p in enumerate(parameter_sets):
+            if int(p.get("bed_model", 0)) == 1:
+                key = tuple(sorted(p.items()))
+                if key not in shared:
+                    shared[key] = BedImpedance(DamperParameters(**p), discretization)
+                self._beds[j] = shared[key]
+        self.complex = bool(self._beds)
         self._t = 0.0
 
     def __call__(self, amplitudes, frequency: float) -> np.ndarray:
         h = 1e-3
         out = self.bank.step(self._t, h, amplitudes, frequency)
         self._t += h
-        return out[:, 2] + out[:, 3]
+        c = out[:, 2] + out[:, 3]
+        if not self._beds:
+            return c
+        z = c.astype(complex)
+        for j, bed in self._beds.items():
+            z[j] = bed(float(amplitudes[j]), frequency)
+        return z
 
     def close(self) -> None:
         self.bank.close()
@@ -88,9 +214,10 @@ class DampingCurve(Closing):
 
 @dataclass
 class HarmonicResult:
-    """``frequency`` (k,), ``H`` (k, 6) inertance [(m/s2)/N], ``hole_velocity`` (k, m)
-    complex [m/s], ``damping`` (k, m) [N.s/m], ``iterations`` (k,); ``X`` (k, ndof)
-    the complex displacement amplitudes [m] (kept when asked for, else None)."""
+    """``frequency`` (k,), ``H`` (k, points) inertance [(m/s2)/N], ``hole_velocity``
+    (k, m) complex [m/s], ``damping`` (k, m) the holes' impedances z [N.s/m] (c_eq,
+    real, for dashpots; complex for beds), ``iterations`` (k,); ``X`` (k, ndof) the
+    complex displacement amplitudes [m] (kept when asked for, else None)."""
 
     frequency: np.ndarray
     H: np.ndarray
@@ -125,7 +252,10 @@ def _fixed_point(curve, f, s_v, PtZ, Pty, amp, tol, max_iterations) -> tuple:
         change = np.max(np.abs(step)) / max(np.max(np.abs(c_new)), 1e-300)
         # a growing or an oscillating update (the fixed-point map's slope
         # near -1 at a heavily damped resonance) halves the relaxation
-        if change > last_change or (last_step is not None and step @ last_step < 0):
+        reverses = last_step is not None and (
+            np.real(np.vdot(last_step, step)) < 0 if np.iscomplexobj(step)
+            else step @ last_step < 0)
+        if change > last_change or reverses:
             relax = max(relax / 2.0, 1.0 / 64.0)
         last_change, last_step = change, step
         c = c + relax * step
@@ -167,7 +297,7 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
     freqs = np.asarray(frequencies, dtype=float)
     H = np.zeros((len(freqs), structure.points.shape[1]), dtype=complex)
     V = np.zeros((len(freqs), m), dtype=complex)
-    C = np.zeros((len(freqs), m))
+    C = np.zeros((len(freqs), m), dtype=complex if getattr(curve, "complex", False) else float)
     iters = np.zeros(len(freqs), dtype=int)
     states = np.zeros((len(freqs), K.shape[0]), dtype=complex) if keep_state else None
     unconverged = []

@@ -20,8 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.model import DamperParameters, RANDOM_CLOSE_PACKING, evaluate, \
-    particle_mass
+from damper_fmu.bed import acceleration_ratio, inertia_ratio
+from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING, \
+    DamperParameters, evaluate
 from damper_fmu.results import atomic_path, save_figure, write_csv, write_json
 
 from .case import Case
@@ -40,6 +41,16 @@ STUDY_KINDS = ("packing", "density", "aspect")
 
 def _tag(a: float) -> str:
     return f"a{round(100 * a):03d}"
+
+
+def _against_bounds(eta: float) -> str:
+    """eta_bed with the bound it breaks: 0.5 (a free mass on any dashpot), 4/pi (a
+    perfectly plastic bed striking twice a cycle)."""
+    if eta > ETA_PLASTIC_IMPACT:
+        return f"{eta:.2f} (> 4/π)"
+    if eta > ETA_FREE_MASS:
+        return f"{eta:.2f} (> 0.5)"
+    return f"{eta:.2f}"
 
 
 def _progress(message: str) -> None:
@@ -65,6 +76,27 @@ def _study_job(case: Case, kind: str, values, modes: int, fmu):
     with warnings.catch_warnings():        # the skipped values are in the result
         warnings.simplefilter("ignore")
         return run_study(case, kind, values, point=6, modes=modes, fmu_path=fmu)
+
+
+#: The bed map's axes: Gamma = V w / g, and the headspace in mm (the default hole).
+MAP_GAMMAS = tuple(float(x) for x in np.geomspace(1.1, 30.0, 14))
+MAP_PACKINGS = (0.05, 0.2, 0.35, 0.45, 0.52, 0.57)     # headspaces 11 ... 0.6 mm
+
+
+def _bed_map_job(case: Case, frequency: float):
+    """eta_bed of the bouncing bed over Gamma x headspace (packing) at ``frequency``,
+    by its describing function (the damper package's own stepping)."""
+    from damper_fmu.bed import inertia_ratio
+    from damper_fmu.model import headspace
+
+    rows = []
+    for packing in MAP_PACKINGS:
+        p = DamperParameters(**dict(case.with_options(packing_ratio=packing)
+                                    .with_damper(bed_model=1).damper_parameters(0)))
+        etas = [inertia_ratio(p, g * p.gravity / (2 * math.pi * frequency), frequency)
+                for g in MAP_GAMMAS]
+        rows.append((packing, headspace(p), etas))
+    return rows
 
 
 @dataclass(frozen=True)
@@ -118,10 +150,18 @@ class _Plan:
         jobs.update({s.key: (compute_frf, (s.case, self.freqs, "hb", fmu))
                      for s in self.frf_sets})
         jobs["cosim_check"] = (_check_job, (self.check_case, self.check_freqs, fmu))
+        fill = self.tungsten.with_damper(packing_definition=1)
         for kind in STUDY_KINDS:
             values = DEFAULT_VALUES[kind][1::2] if self.quick else DEFAULT_VALUES[kind]
             jobs[f"study_{kind}"] = (_study_job, (self.tungsten, kind, values,
                                                   2 if self.quick else 3, fmu))
+            # the same finding under the other reading of the packing ratio (mode 1)
+            other = fill if self.tungsten.damper.get("packing_definition", 0) == 0 \
+                else self.tungsten.with_damper(packing_definition=0)
+            jobs[f"reading_{kind}"] = (_study_job, (other, kind, values, 1, fmu))
+        bed = self.tungsten.with_damper(bed_model=1)
+        jobs["bed_packing"] = (_study_job, (bed, "packing", DEFAULT_VALUES["packing"], 1, fmu))
+        jobs["bed_map"] = (_bed_map_job, (self.tungsten, 12.0))
         return jobs
 
 
@@ -163,20 +203,28 @@ def _frf_section(plan: _Plan, results: dict, out: Path) -> str:
             "are the panels P6, P4 and P5 of the P6-excited sets; Fig. 9 the P5-excited "
             "ones; Fig. 10 the steel set. Peak drops Δa (eq 23) and Δa/m_p (eq 24) of the "
             "first three modes at P4, P5, P6, each peak refined to its maximum between "
-            "grid points:", "",
+            "grid points; at the P6 peak, the hole that moves most: Γ = Vω/g (its wall's "
+            "acceleration over g; below 1 a real bed rests on the bottom) and the bed-"
+            "inertia ratio η_bed = c/(m_p ω), marked where it exceeds 0.5 (more than a "
+            "free mass on any dashpot can absorb) or 4/π (more than a perfectly plastic "
+            "bed striking twice a cycle):", "",
             "| set | excited | packing | m_p [g] | mode | Δa at P4 | Δa at P5 | Δa at P6 | "
-            "Δa/m_p at P6 [1/(N·s²)] |", "|---|---|---|---|---|---|---|---|---|"]
+            "Δa/m_p at P6 [1/(N·s²)] | Γ at P6 peak | η_bed at P6 peak |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
     figures = []
     for s in plan.frf_sets:
         res = results[s.key]
         write_frf(out / s.key, res)
+        diagnostics = {(d["mode"], d["point"]): d for d in res.notes.get("peak_diagnostics", [])}
         for mode in (1, 2, 3):
             pk = {p["point"]: p for p in res.peaks if p["mode"] == mode}
             if 6 in pk:
+                d = diagnostics[(mode, 6)]
                 text.append(f"| {s.name} | {s.excited} | {s.packing:g} | "
                             f"{1000 * res.total_particle_mass:.1f} | {mode} | "
                             f"{pk[4]['delta_a']:.2f} | {pk[5]['delta_a']:.2f} | "
-                            f"{pk[6]['delta_a']:.2f} | {pk[6]['delta_a_per_mass']:.0f} |")
+                            f"{pk[6]['delta_a']:.2f} | {pk[6]['delta_a_per_mass']:.0f} | "
+                            f"{d['gamma']:.2f} | {_against_bounds(d['eta_bed'])} |")
         figures += [f"![FRF {s.name} {s.excited} {s.packing:g}]({s.key}/frf.png)", "",
                     f"*Inertance at P1…P6, {s.case.describe()}, harmonic balance. Data: "
                     f"[{s.key}/frf.csv]({s.key}/frf.csv), "
@@ -252,15 +300,39 @@ def _trend(rows, mode=1):
 
 
 def validity_at_peak(case: Case, row: dict) -> dict:
-    """Series parameters, clamping and eta_bed at a study row's loaded peak, for
-    the hole that moves most there (the row's ``hole_speeds``)."""
+    """Series parameters, clamping, Gamma and eta_bed at a study row's loaded peak,
+    for the hole that moves most there (the row's ``hole_speeds``)."""
     j = int(np.argmax(row["hole_speeds"]))
     V, f = row["hole_speeds"][j], row["frequency_loaded"]
     p = DamperParameters(**case.damper_parameters(j))
     ev = evaluate(p, V, f)
     return dict(hole=j + 1, V=V, x_c=ev.series_x_collision, x_f=ev.series_x_friction,
                 clamped=ev.collision_clamped or ev.friction_clamped,
-                eta_bed=ev.total / (particle_mass(p) * 2 * math.pi * f), valid=ev.in_validity)
+                gamma=acceleration_ratio(V, f, p.gravity), eta_bed=inertia_ratio(p, V, f),
+                valid=ev.in_validity)
+
+
+def findings(study_rows: dict) -> list:
+    """The paper's four findings (section 4) from mode-1 study rows: a list of
+    (finding, what the model gives, reproduced)."""
+    out = []
+    x, da, dam, _ = _trend(study_rows["packing"])
+    spread = max(dam) / min(dam)
+    out.append(("damping grows with packing ratio",
+                f"Δa {da[0]:.1f} → {da[-1]:.1f} over α_p {x[0]:g}–{x[-1]:g}",
+                all(b > a for a, b in zip(da, da[1:]))))
+    out.append(("…with roughly constant Δa/m_p",
+                f"Δa/m_p {dam[0]:.0f} → {dam[-1]:.0f} (max/min {spread:.2f})", spread < 1.25))
+    x, da, _, _ = _trend(study_rows["density"])
+    out.append(("higher particle density damps more",
+                f"Δa {da[0]:.1f} → {da[-1]:.1f} over ρ_p {x[0]:g}–{x[-1]:g} kg/m³",
+                all(b > a for a, b in zip(da, da[1:]))))
+    x, da, _, sel = _trend(study_rows["aspect"])
+    out.append(("a smaller D/h damps more",
+                f"Δa {da[0]:.2f} → {da[-1]:.2f} over D/h {x[0]:.3g}–{x[-1]:g} (a_p "
+                f"{sel[0]['a_p']:.2f} → {sel[-1]['a_p']:.2f})",
+                all(b < a for a, b in zip(da, da[1:]))))
+    return out
 
 
 def _findings_section(plan: _Plan, results: dict, out: Path) -> str:
@@ -268,44 +340,116 @@ def _findings_section(plan: _Plan, results: dict, out: Path) -> str:
     text = ["## The paper's findings against the model", "",
             "| finding (paper section 4) | model, mode 1 at P6 | reproduced? |",
             "|---|---|---|"]
-    x, da, dam, _ = _trend(study_rows["packing"])
-    up = all(b > a for a, b in zip(da, da[1:]))
-    spread = max(dam) / min(dam)
-    text.append(f"| damping grows with packing ratio | Δa {da[0]:.1f} → {da[-1]:.1f} over "
-                f"α_p {x[0]:g}–{x[-1]:g} | {'yes' if up else 'no'} |")
-    text.append(f"| …with roughly constant Δa/m_p | Δa/m_p {dam[0]:.0f} → {dam[-1]:.0f} "
-                f"(max/min {spread:.2f}) | {'yes' if spread < 1.25 else 'no'} |")
-    x, da, _, _ = _trend(study_rows["density"])
-    up = all(b > a for a, b in zip(da, da[1:]))
-    text.append(f"| higher particle density damps more | Δa {da[0]:.1f} → {da[-1]:.1f} over "
-                f"ρ_p {x[0]:g}–{x[-1]:g} kg/m³ | {'yes' if up else 'no'} |")
-    x, da, _, sel = _trend(study_rows["aspect"])
-    down = all(b < a for a, b in zip(da, da[1:]))
-    text.append(f"| a smaller D/h damps more | Δa {da[0]:.2f} → {da[-1]:.2f} over D/h "
-                f"{x[0]:.3g}–{x[-1]:g} (a_p {sel[0]['a_p']:.2f} → {sel[-1]['a_p']:.2f}) | "
-                f"{'yes' if down else 'no'} |")
+    for finding, model, yes in findings(study_rows):
+        text.append(f"| {finding} | {model} | {'yes' if yes else 'no'} |")
     peaks = sorted((r for r in study_rows["packing"] if r["mode"] == 1),
                    key=lambda r: r["value"])
     validity = [validity_at_peak(plan.tungsten.with_options(packing_ratio=r["value"]), r)
                 for r in peaks]
     holes = ", ".join(sorted({f"{v['hole']} (x = {plan.tungsten.holes[v['hole'] - 1].position:g}"
                               " m)" for v in validity}))
+    solid = plan.tungsten.damper.get("packing_definition", 0) == 0
     text += ["", f"Where the model leaves its validity (the hole that moves most, hole "
              f"{holes}, at the loaded mode-1 peak of each packing ratio; series accurate to "
-             "~5 % for x ≤ 1, η_bed ≤ 0.5 for any dashpot on a free mass, packing above "
-             f"random close packing {RANDOM_CLOSE_PACKING}):", "",
-             "| packing | V [m/s] | x_c | x_f | clamped | η_bed | above RCP |",
-             "|---|---|---|---|---|---|---|"]
+             "~5 % for x ≤ 1; η_bed = c/(m_p ω) at most 0.5 for any dashpot on a free mass "
+             "and 4/π for a perfectly plastic bed; Γ = Vω/g below 1: a real bed rests on "
+             "the bottom; a solid fraction above random close packing "
+             f"{RANDOM_CLOSE_PACKING} is not a loose powder):", "",
+             "| packing | V [m/s] | Γ | x_c | x_f | clamped | η_bed | above RCP |",
+             "|---|---|---|---|---|---|---|---|"]
     for row, v in zip(peaks, validity):
-        text.append(f"| {row['value']:g} | {v['V']:.4f} | {v['x_c']:.3f} | "
-                    f"{v['x_f']:.3f} | {'yes' if v['clamped'] else 'no'} | "
-                    f"{v['eta_bed']:.2f} | "
-                    f"{'yes' if row['value'] > RANDOM_CLOSE_PACKING else 'no'} |")
+        above = solid and row["value"] > RANDOM_CLOSE_PACKING
+        text.append(f"| {row['value']:g} | {v['V']:.4f} | {v['gamma']:.2f} | "
+                    f"{v['x_c']:.3f} | {v['x_f']:.3f} | {'yes' if v['clamped'] else 'no'} | "
+                    f"{_against_bounds(v['eta_bed'])} | {'yes' if above else 'no'} |")
     return "\n".join(text + [""])
 
 
+def _readings_section(plan: _Plan, results: dict, out: Path) -> str:
+    """The four findings under both readings of the packing ratio, side by side."""
+    fill_default = plan.tungsten.damper.get("packing_definition", 0) == 1
+    main = findings({k: results[f"study_{k}"][0] for k in STUDY_KINDS})
+    other = findings({k: results[f"reading_{k}"][0] for k in STUDY_KINDS})
+    solid, fill = (other, main) if fill_default else (main, other)
+    yes = lambda rows: sum(r[2] for r in rows)      # noqa: E731
+    chosen = "fill ratio (packing_definition = 1)" if fill_default \
+        else "solid fraction (packing_definition = 0)"
+    text = ["## Two readings of the packing ratio", "",
+            "The paper calls α_p a \"mass packing ratio\" and a \"filling ratio\" and uses "
+            "values up to 0.9, above random close packing. Read as the solid fraction of the "
+            "hole (packing_definition = 0, the paper's equations as printed) or as the fill "
+            "ratio of a bed at bulk packing φ_b = "
+            f"{plan.tungsten.damper.get('bulk_packing', 0.6):g} (packing_definition = 1), mode 1 "
+            "at P6:", "",
+            "| finding | solid fraction: model | reproduced? | fill ratio: model | reproduced? |",
+            "|---|---|---|---|---|"]
+    for (finding, a, ya), (_, b, yb) in zip(solid, fill):
+        text.append(f"| {finding} | {a} | {'yes' if ya else 'no'} | {b} | "
+                    f"{'yes' if yb else 'no'} |")
+    text += ["", f"The solid-fraction reading reproduces {yes(solid)} of the four findings, the "
+             f"fill-ratio reading {yes(fill)}. This run uses the {chosen}"
+             + (", the paper's reading, which no other reproduces more of." if not fill_default
+                and yes(solid) >= yes(fill) else "."), ""]
+    return "\n".join(text)
+
+
+def _bed_section(plan: _Plan, results: dict, out: Path) -> str:
+    """The packing study with the bouncing bed beside the paper's model, and the
+    bed's eta_bed over Gamma and headspace."""
+    from .plots import pyplot
+
+    paper = sorted((r for r in results["study_packing"][0] if r["mode"] == 1),
+                   key=lambda r: r["value"])
+    bed = {r["value"]: r for r in results["bed_packing"][0] if r["mode"] == 1}
+    text = ["## How far to trust a prediction: the bouncing bed beside the paper's model", "",
+            "bed_model = 1 treats the powder as one rigid body under gravity that rests on the "
+            "bottom, lifts off when the wall's downward acceleration exceeds g, flies, and "
+            "strikes the bottom or the lid (here plastic, e_b = "
+            f"{plan.tungsten.damper.get('bed_restitution', 0.0):g}). Its dissipation is bounded "
+            "by the bed's inertia. Mode 1 at P6, the packing study under both models:", "",
+            "| packing | headspace [mm] | a_p paper | Δa paper | a_p bed | Δa bed | Γ at the bed's "
+            "peak | η_bed bed |", "|---|---|---|---|---|---|---|---|"]
+    for r in paper:
+        b = bed.get(r["value"])
+        if b is None:
+            continue
+        case = plan.tungsten.with_options(packing_ratio=r["value"]).with_damper(bed_model=1)
+        v = validity_at_peak(case, b)
+        from damper_fmu.model import headspace
+        hs = headspace(DamperParameters(**case.damper_parameters(0)))
+        text.append(f"| {r['value']:g} | {1000 * hs:.2f} | {r['a_p']:.2f} | {r['delta_a']:.1f} | "
+                    f"{b['a_p']:.2f} | {b['delta_a']:.1f} | {v['gamma']:.1f} | "
+                    f"{_against_bounds(v['eta_bed'])} |")
+    rows = results["bed_map"]
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for packing, hs, etas in rows:
+        ax.plot(MAP_GAMMAS, np.maximum(etas, 1e-4), "o-", label=f"headspace {1000 * hs:.1f} mm")
+    ax.axhline(ETA_FREE_MASS, color="C3", ls="--", label="0.5: a free mass on any dashpot")
+    ax.axhline(ETA_PLASTIC_IMPACT, color="C3", ls=":", label="4/π: a plastic bed")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("Γ = V ω / g [–]")
+    ax.set_ylabel("η_bed = c / (m_p ω) [–]")
+    ax.set_title("Bouncing bed at 12 Hz, tungsten, 10 × 12 mm hole, e_b = 0", fontsize=10)
+    ax.grid(which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, out / "bed_map" / "bed_map.png", dpi=110)
+    plt.close(fig)
+    write_csv(out / "bed_map" / "bed_map.csv", ["packing", "headspace"] +
+              [f"eta_at_gamma_{g:.3g}" for g in MAP_GAMMAS],
+              [[pk, hs, *etas] for pk, hs, etas in rows])
+    text += ["", "The bed's η_bed over Γ and the headspace (its describing function, "
+             "12 Hz): it dissipates nothing below Γ = 1, little just above, and never more than "
+             "4/π; a single rigid body is very sensitive to the headspace.", "",
+             "![bed map](bed_map/bed_map.png)", "",
+             "*Data: [bed_map/bed_map.csv](bed_map/bed_map.csv).*", ""]
+    return "\n".join(text)
+
+
 SECTIONS = (_free_section, _frf_section, _cosim_check_section, _studies_section,
-            _findings_section)
+            _findings_section, _readings_section, _bed_section)
 
 
 def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False, jobs=None) -> Path:

@@ -14,7 +14,7 @@ import numpy as np
 import scipy.optimize
 
 __all__ = ["peak_row", "resonance_peaks", "refined_peaks", "refine_peak", "refine_maximum",
-           "mode_band", "GridPeak"]
+           "mode_band", "mode_window", "GridPeak", "BAND"]
 
 
 def peak_row(mode: int, point: int, f_empty: float, f_loaded: float, a_f: float,
@@ -25,11 +25,23 @@ def peak_row(mode: int, point: int, f_empty: float, f_loaded: float, a_f: float,
                 delta_a_per_mass=(a_f - a_p) / total_mass if total_mass > 0 else None)
 
 
-def mode_band(frequency, fn, k: int) -> np.ndarray:
-    """Grid points nearer to mode k's natural frequency than to its neighbours'."""
-    lo = 0.5 * (fn[k - 1] + fn[k]) if k > 0 else 0.0
+#: A mode's peak is searched within this fraction of its natural frequency.
+BAND = 0.1
+
+
+def mode_window(fn, k: int) -> tuple:
+    """(lo, hi) [Hz] where mode k's peak is: nearer to its natural frequency than to
+    its neighbours', and within +-10 % of it (a heavily damped mode is flat: beyond
+    that the largest |H| belongs to no mode)."""
+    lo = 0.5 * (fn[k - 1] + fn[k]) if k > 0 else 0.5 * fn[0]
     hi = 0.5 * (fn[k] + fn[k + 1]) if k + 1 < len(fn) else np.inf
-    return (frequency >= lo) & (frequency < hi)
+    return max(lo, (1 - BAND) * fn[k]), min(hi, (1 + BAND) * fn[k])
+
+
+def mode_band(frequency, fn, k: int) -> np.ndarray:
+    """The grid points inside :func:`mode_window`."""
+    lo, hi = mode_window(fn, k)
+    return (frequency >= lo) & (frequency <= hi)
 
 
 class GridPeak(NamedTuple):
@@ -44,9 +56,9 @@ class GridPeak(NamedTuple):
 def grid_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded) -> list:
     """:class:`GridPeak` of every resonance inside the sweep and every point.
 
-    The peak of mode k is the largest magnitude within the band around its
-    natural frequency (half-way to the neighbours'), for the empty beam
-    (f_empty) and the loaded one (f_loaded) separately.
+    The peak of mode k is the largest magnitude within :func:`mode_window`
+    of its natural frequency, for the empty beam (f_empty) and the loaded one
+    (f_loaded) separately.
     """
     frequency = np.asarray(frequency)
     peaks = []
@@ -99,20 +111,23 @@ def refined_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded, total_mas
     at_e, at_l = _Cached(empty_at), _Cached(loaded_at)
     rows = []
     for g in grid_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded):
-        j = g.point - 1
+        j, k = g.point - 1, g.mode - 1
         f_e, a_f = refine_maximum(lambda f, i: at_e(f, i)[j], frequency, mag_empty[:, j],
-                                  g.empty)
+                                  g.empty, mode_window(f_empty, k))
         f_l, a_p = refine_maximum(lambda f, i: at_l(f, i)[j], frequency, mag_loaded[:, j],
-                                  g.loaded)
+                                  g.loaded, mode_window(f_loaded, k))
         rows.append(peak_row(g.mode, g.point, f_e, f_l, a_f, a_p, total_mass))
     return rows
 
 
-def refine_maximum(func, grid, values, i: int) -> tuple:
-    """(frequency, value) of the largest ``func(f, i)`` between grid[i-1] and grid[i+1],
-    ``values`` the function on the grid and i its grid maximum (the grid point
-    itself if the search finds nothing higher)."""
-    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+def refine_maximum(func, grid, values, i: int, window=(-np.inf, np.inf)) -> tuple:
+    """(frequency, value) of the largest ``func(f, i)`` between grid[i-1] and grid[i+1]
+    (and inside ``window``), ``values`` the function on the grid and i its grid
+    maximum (the grid point itself if the search finds nothing higher). A mode
+    damped out has no maximum inside its window: the search then ends at the
+    window's edge, as :func:`beam_host.studies.mode_peaks`' does."""
+    lo = max(grid[max(i - 1, 0)], window[0])
+    hi = min(grid[min(i + 1, len(grid) - 1)], window[1])
     if hi <= lo:
         return float(grid[i]), float(values[i])
     res = scipy.optimize.minimize_scalar(lambda f: -func(f, i), bounds=(lo, hi),

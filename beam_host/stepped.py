@@ -47,7 +47,8 @@ class SteppedSine:
     ``periods`` (k,): periods co-simulated at each frequency (priming and
     measurement included); ``unsettled``: frequencies that did not settle within
     the dwell limit; ``seed_rejected``: frequencies whose predicted steady state
-    the co-simulation did not reproduce (``dwell="seeded"``; they dwelt on).
+    the co-simulation did not reproduce, or that was unstable (``dwell="seeded"``;
+    they dwelt on); ``seed_unstable``: those of them whose perturbation grew.
     """
 
     frequency: np.ndarray
@@ -57,6 +58,19 @@ class SteppedSine:
     particle_masses: np.ndarray
     unsettled: list = field(default_factory=list)
     seed_rejected: list = field(default_factory=list)
+    seed_unstable: list = field(default_factory=list)
+
+
+#: Periods over which a bouncing bed is primed before a seeded period is checked
+#: (its state is more than an envelope: its transients die within a few impacts).
+BED_PRIME_PERIODS = 6
+#: The relative perturbation of an accepted seed's state whose decay is checked.
+PERTURBATION = 1e-3
+#: With bouncing beds the motion can be irregular (impacts at varying phases): the
+#: first harmonic fluctuates by 1-3 % from one period to the next (measured near the
+#: rig's first mode). The dwell then compares the means of consecutive blocks of
+#: BED_BLOCK periods, settled within BED_TOL, and measures over BED_MEASURE periods.
+BED_BLOCK, BED_TOL, BED_MEASURE = 8, 1e-2, 16
 
 
 @dataclass
@@ -125,8 +139,9 @@ def steady_state_seeds(case: Case, configuration: str, frequencies,
     freqs = np.asarray(frequencies, dtype=float)
     disc = Discretized(case.step, min_steps(configuration, min_steps_per_period), case.rho_inf)
     if configuration == "loaded":
-        with DampingCurve(backend or case.backend, hole_parameters(case), fmu_path) as curve:
-            structure = assemble(case, "loaded", curve.particle_masses)
+        with DampingCurve(backend or case.backend, hole_parameters(case), fmu_path,
+                          discretization=disc) as curve:
+            structure = assemble(case, "loaded", curve.rigid_masses)
             res = harmonic_balance(structure, freqs, excite, case.force_amplitude, curve,
                                    discretization=disc, keep_state=True)
     else:
@@ -145,14 +160,15 @@ def _period_amplitudes(seg, f: float, origin: float, values=None) -> np.ndarray:
     return 2.0 / len(t) * (phasor @ a)
 
 
-def _prime(bank, hole_amplitudes, f: float, n: int, h: float) -> None:
-    """Step the dampers over one period of the predicted hole velocities,
-    from t = 0: their envelope then holds exactly that period."""
+def _prime(bank, hole_amplitudes, f: float, n: int, h: float, periods: int = 1) -> None:
+    """Step the dampers over ``periods`` periods of the predicted hole velocities,
+    from t = 0: a dashpot's envelope then holds exactly that period."""
     w = 2.0 * math.pi * f
     phase = np.exp(1j * w * h * np.arange(n))
     velocities = (phase[:, None] * hole_amplitudes[None, :]).real
-    for k in range(n):
-        bank.step(k * h, h, velocities[k], f)
+    for j in range(periods):
+        for k in range(n):
+            bank.step((j * n + k) * h, h, velocities[k], f)
 
 
 @dataclass
@@ -169,6 +185,19 @@ class _Sweep:
     max_periods: int
     rho_inf: float
 
+    @property
+    def beds(self) -> bool:
+        beds = getattr(self.bank, "force_coupled", None)
+        return beds is not None and bool(np.any(beds))
+
+    @property
+    def prime_periods(self) -> int:
+        return BED_PRIME_PERIODS if self.beds else 1
+
+    @property
+    def block(self) -> int:
+        return BED_BLOCK if self.beds else 1
+
 
 def _start(sw: _Sweep, dwell: str, seeds, i: int, f: float, N: int, h: float) -> tuple:
     """Put the sweep on its start at frequency i: (phase origin, periods so far,
@@ -180,9 +209,10 @@ def _start(sw: _Sweep, dwell: str, seeds, i: int, f: float, N: int, h: float) ->
             master.set_harmonic(X, s_v, s_a, 0.0)
             return 0.0, 0, None
         bank.reset(float(f))
-        _prime(bank, s_v * (sw.structure.holes.T @ X), f, N, h)
-        master.set_harmonic(X, s_v, s_a, N * h)
-        return 0.0, 1, s_a * (sw.structure.points.T @ X)
+        primed = sw.prime_periods
+        _prime(bank, s_v * (sw.structure.holes.T @ X), f, N, h, primed)
+        master.set_harmonic(X, s_v, s_a, primed * N * h)
+        return 0.0, primed, s_a * (sw.structure.points.T @ X)
     origin = master.t
     if bank is None:
         master.set_harmonic(*periodic_state(sw.structure, h, sw.load, sw.F0, f, sw.rho_inf),
@@ -194,21 +224,55 @@ def _dwell(sw: _Sweep, f: float, N: int, h: float, origin: float, count: int,
            predicted) -> tuple:
     """Period by period until the amplitudes change by less than ``tol``:
     (periods, settled, seed rejected). A prediction is compared with the
-    first period; after that (and always without one) period with period."""
-    previous, seed_rejected = predicted, False
+    first period; after that (and always without one) period with period, or
+    with beds block mean with block mean (:data:`BED_BLOCK`)."""
+    previous, seed_rejected, history, block = predicted, False, [], sw.block
     while count < sw.max_periods:
         seg = sw.master.advance(N, h, sw.load, sw.F0, f, phase_origin=origin)
         count += 1
         amp = _period_amplitudes(seg, f, origin)
         seed_check = predicted is not None and previous is predicted
+        history.append(amp)
+        if block > 1 and not seed_check:
+            if len(history) < 2 * block or count < sw.min_periods:
+                continue
+            new, old = np.mean(history[-block:], axis=0), np.mean(history[-2 * block:-block],
+                                                                  axis=0)
+            if np.max(np.abs(new - old)) / max(np.max(np.abs(new)), 1e-300) < sw.tol:
+                return count, True, seed_rejected
+            continue
         if previous is not None and (count >= sw.min_periods or seed_check):
             change = np.max(np.abs(amp - previous)) / max(np.max(np.abs(amp)), 1e-300)
             if change < sw.tol:
                 return count, True, seed_rejected
             if seed_check:
                 seed_rejected = True
+                history = []
         previous = amp
     return count, False, seed_rejected
+
+
+def _perturbation_decays(sw: _Sweep, f: float, N: int, h: float, origin: float,
+                         orbit: tuple) -> bool:
+    """Is the seed's periodic orbit stable? The state is scaled by 1 - PERTURBATION
+    and co-simulated two periods; the deviation from the orbit, in the structure's
+    energy norm at the period ends, must decrease from the first to the second (a
+    damper responds to the last period's motion: the second period carries the
+    feedback). For the linear part alone that energy cannot grow."""
+    master, s = sw.master, sw.structure
+    u0, v0 = orbit
+
+    def deviation():
+        du, dv = master.u - u0, master.v - v0
+        return 0.5 * float(dv @ s.M @ dv) + 0.5 * float(du @ s.K @ du)
+
+    master.u, master.v, master.a = ((1.0 - PERTURBATION) * x for x in
+                                    (master.u, master.v, master.a))
+    energies = []
+    for _ in range(2):
+        master.advance(N, h, sw.load, sw.F0, f, record=False, phase_origin=origin)
+        energies.append(deviation())
+    return energies[1] < energies[0]
 
 
 def _measure(sw: _Sweep, f: float, N: int, h: float, origin: float, periods: int) -> tuple:
@@ -248,13 +312,18 @@ def stepped_sine(case: Case, configuration: str, frequencies, backend: str | Non
     ``"seeded"``: each frequency is a run of its own from t = 0, started on
     its predicted steady state (``seeds``, computed by
     :func:`steady_state_seeds` when not given). With powder the dampers are
-    reset and stepped over one period of the predicted hole velocities, so
-    that their envelope holds that period; the beam is then set on the
-    predicted state and co-simulated one period. If that period's
-    amplitudes equal the prediction within ``tol`` the state is periodic
-    and is measured; otherwise the frequency is listed in ``seed_rejected``
-    and dwells on as above. No frequency depends on another, so a sweep can
-    be split into pieces that give the same digits.
+    reset and stepped over one period of the predicted hole velocities (a
+    bouncing bed over :data:`BED_PRIME_PERIODS`), so that their envelope
+    holds that period; the beam is then set on the predicted state and
+    co-simulated one period. If that period's amplitudes equal the
+    prediction within ``tol`` the state is periodic and is measured;
+    otherwise the frequency is listed in ``seed_rejected`` and dwells on as
+    above. A seed is accepted only if its orbit is stable: after the
+    measurement a small perturbation must decay
+    (:func:`_perturbation_decays`); if it grows the frequency is listed in
+    ``seed_rejected`` and ``seed_unstable``, dwells on and is measured again.
+    No frequency depends on another, so a sweep can be split into pieces that
+    give the same digits.
     """
     if dwell not in DWELLS:
         raise ValueError(f"dwell {dwell!r}: one of {', '.join(DWELLS)}")
@@ -273,11 +342,15 @@ def stepped_sine(case: Case, configuration: str, frequencies, backend: str | Non
             bank = open_bank(backend or case.backend, hole_parameters(case), float(freqs[0]),
                              fmu_path)
             masses = bank.particle_masses.copy()
-        structure = assemble(case, configuration, masses)
+        structure = assemble(case, configuration,
+                             bank.rigid_masses if bank is not None else masses)
         master = Master(structure, bank, coupling or case.coupling, rho_inf=case.rho_inf)
         master.track_energy = False          # no energy balance is reported here
         sw = _Sweep(master, structure, bank, structure.force_vector(excite),
                     case.force_amplitude, tol, min_periods, max_periods, case.rho_inf)
+        if sw.beds:
+            sw.tol = max(tol, BED_TOL)
+            measure_periods = max(measure_periods, BED_MEASURE)
         return _sweep(sw, freqs, case.step, fewest, dwell, seeds, measure_periods, masses,
                       progress)
     finally:
@@ -290,7 +363,7 @@ def _sweep(sw: _Sweep, freqs, step: float, fewest: int, dwell: str, seeds,
     H = np.zeros((len(freqs), sw.structure.points.shape[1]), dtype=complex)
     V = np.zeros((len(freqs), sw.structure.holes.shape[1]), dtype=complex)
     periods = np.zeros(len(freqs), dtype=int)
-    unsettled, rejected = [], []
+    unsettled, rejected, unstable = [], [], []
     for i, f in enumerate(freqs):
         N, h = period_steps(f, step, fewest)
         origin, count, predicted = _start(sw, dwell, seeds, i, f, N, h)
@@ -301,7 +374,21 @@ def _sweep(sw: _Sweep, freqs, step: float, fewest: int, dwell: str, seeds,
             if not settled:
                 unsettled.append(float(f))
         H[i], V[i] = _measure(sw, f, N, h, origin, measure_periods)
-        periods[i] = count + measure_periods
+        count += measure_periods
+        if predicted is not None and not seed_rejected:
+            X = seeds.X[i]
+            orbit = (X.real.copy(), (seeds.s_v[i] * X).real)
+            count += 2
+            if not _perturbation_decays(sw, f, N, h, origin, orbit):
+                # an unstable orbit: dwell on from where the perturbation leads
+                rejected.append(float(f))
+                unstable.append(float(f))
+                count, settled, _ = _dwell(sw, f, N, h, origin, count, None)
+                if not settled:
+                    unsettled.append(float(f))
+                H[i], V[i] = _measure(sw, f, N, h, origin, measure_periods)
+                count += measure_periods
+        periods[i] = count
         if progress is not None:
             progress.update(1)
-    return SteppedSine(freqs, H, V, periods, masses, unsettled, rejected)
+    return SteppedSine(freqs, H, V, periods, masses, unsettled, rejected, unstable)

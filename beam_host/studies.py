@@ -20,7 +20,7 @@ from damper_fmu.results import write_csv
 from .case import Case, Hole
 from .dampers import hole_parameters
 from .harmonic import DampingCurve, harmonic_balance
-from .peaks import peak_row, refine_peak
+from .peaks import mode_window, peak_row, refine_peak
 from .structure import assemble
 
 __all__ = ["STUDIES", "DEFAULT_VALUES", "STUDY_COLUMNS", "study_case", "mode_peaks",
@@ -82,12 +82,6 @@ def study_case(case: Case, kind: str, value: float) -> tuple:
     raise ValueError(f"study {kind!r}: one of {', '.join(STUDIES)}")
 
 
-def _band(freqs, k: int) -> tuple:
-    lo = 0.5 * (freqs[k - 1] + freqs[k]) if k > 0 else 0.5 * freqs[0]
-    hi = 0.5 * (freqs[k] + freqs[k + 1])
-    return max(lo, 0.9 * freqs[k]), min(hi, 1.1 * freqs[k])
-
-
 def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) -> list:
     """Peak metrics of the first ``modes`` modes at P<point> for one case.
 
@@ -97,9 +91,10 @@ def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) 
     with DampingCurve(backend, hole_parameters(case), fmu_path) as curve:
         masses = curve.particle_masses.copy()
         empty = assemble(case, "empty")
-        loaded = assemble(case, "loaded", masses)
+        loaded = assemble(case, "loaded", curve.rigid_masses)
         fe = empty.natural_frequencies(modes + 1)[0]
-        fl = loaded.natural_frequencies(modes + 1)[0]
+        # the loaded modes with the powder riding (a resting bed moves with the beam)
+        fl = assemble(case, "loaded", masses).natural_frequencies(modes + 1)[0]
         excite = case.excite_point
 
         def empty_mag(f, i):
@@ -107,10 +102,10 @@ def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) 
 
         rows = []
         for k in range(modes):
-            f_f, a_f = refine_peak(empty_mag, np.linspace(*_band(fe, k), 200))
+            f_f, a_f = refine_peak(empty_mag, np.linspace(*mode_window(fe, k), 200))
             # the loaded peak: an upward sweep (continuation), then a local search
             # started from the neighbouring sweep point's solution
-            grid = np.linspace(*_band(fl, k), 200)
+            grid = np.linspace(*mode_window(fl, k), 200)
             sweep = harmonic_balance(loaded, grid, excite, case.force_amplitude, curve)
 
             def loaded_mag(f, i):

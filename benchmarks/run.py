@@ -10,7 +10,10 @@
     through the FMU, serially and with its pieces on a process pool;
 (e) the portable FMU (the trampoline that finds Python and forwards every
     fmi2 call) against pythonfmu's plain binary, the FMU as it was before:
-    the same forced run, per step.
+    the same forced run, per step;
+(f) the bouncing bed (bed_model = 1): the cost of a step, through the FMU and
+    in process, resting (Gamma < 1) and impacting, against the paper's model;
+    its harmonic-balance FRF 1-450 Hz against the paper's model's.
 
 ``--only a,c`` runs a subset. Prints a Markdown table (``--write FILE`` also
 writes it). These are measurements, not tests: nothing here asserts a time.
@@ -168,11 +171,45 @@ def portable_vs_plain(case, dur) -> list:
              "µs per step", f"{t_port / t_plain:.3f}× (pairs {ratios[0]:.3f}–{ratios[-1]:.3f}×)")]
 
 
+def bed_model(case, fmu, dur) -> list:
+    """(f) per-step cost of the bed (resting at 0.05 N and 30 Hz; impacting at 1 N
+    and 11.8 Hz) and its harmonic-balance sweep, each beside the paper's model."""
+    bed = case.with_damper(bed_model=1)
+    steps = int(round(dur / 1e-4))
+    rows = []
+    for what, amplitude, f in (("resting, 0.05 N at 30 Hz", 0.05, 30.0),
+                               ("impacting, 1 N at 11.8 Hz", 1.0, 11.8)):
+        times = {}
+        for name, c in (("paper", case), ("bed", bed)):
+            for backend in ("fmu", "inprocess"):
+                with open_bank(backend, hole_parameters(c), f, fmu) as bank:
+                    s = assemble(c, "loaded", bank.rigid_masses)
+                    master = Master(s, bank, "implicit", rho_inf=c.rho_inf)
+                    times[(name, backend)] = _timed(master.advance, steps, 1e-4,
+                                                    s.force_vector(6), amplitude, f)[1]
+        rows.append((f"(f) step, 4 holes, {what}: bed / paper's model, fmu",
+                     f"{1e6 * times[('bed', 'fmu')] / steps:.0f} µs / "
+                     f"{1e6 * times[('paper', 'fmu')] / steps:.0f} µs",
+                     f"{times[('bed', 'fmu')] / times[('paper', 'fmu')]:.2f}×"))
+        rows.append((f"(f) step, 4 holes, {what}: bed / paper's model, inprocess",
+                     f"{1e6 * times[('bed', 'inprocess')] / steps:.0f} µs / "
+                     f"{1e6 * times[('paper', 'inprocess')] / steps:.0f} µs",
+                     f"{times[('bed', 'inprocess')] / times[('paper', 'inprocess')]:.2f}×"))
+    full = np.arange(1.0, 451.0, 1.0)
+    t_paper = _timed(compute_frf, case, full, "hb", fmu)[1]
+    res, t_bed = _timed(compute_frf, bed, full, "hb", fmu)
+    rows.append(("(f) hb FRF 1–450 Hz at 1 Hz, P1…P6, empty + loaded, refined peaks: bed / "
+                 "paper's model", f"{t_bed:.1f} s / {t_paper:.1f} s",
+                 f"{t_bed / t_paper:.1f}× ({len(res.notes['unconverged'])} unconverged)"))
+    return rows
+
+
 SECTIONS = {"a": lambda c, f, q, d: fmu_layer(c, f, d),
             "b": lambda c, f, q, d: time_vs_frequency_domain(c, f, q),
             "c": lambda c, f, q, d: scaling(c, f, d),
             "d": lambda c, f, q, d: full_stepped_sine(c, f, q),
-            "e": lambda c, f, q, d: portable_vs_plain(c, d)}
+            "e": lambda c, f, q, d: portable_vs_plain(c, d),
+            "f": lambda c, f, q, d: bed_model(c, f, d)}
 
 
 def main(argv=None) -> int:

@@ -7,8 +7,8 @@ the tools (``python -m damper_fmu``) import fmpy and matplotlib when run.
 """
 
 from .model import DamperParameters, ParameterError, evaluate
-from .dynamics import DamperCore, StepRejected
+from .dynamics import BedCore, DamperCore, StepRejected, make_core
 
 __version__ = "0.1.0"
-__all__ = ["DamperParameters", "ParameterError", "evaluate", "DamperCore", "StepRejected",
-           "__version__"]
+__all__ = ["DamperParameters", "ParameterError", "evaluate", "DamperCore", "BedCore",
+           "make_core", "StepRejected", "__version__"]

@@ -1,10 +1,16 @@
-"""Characterise the FMU in isolation: c_eq over velocity amplitude x frequency.
+"""Characterise the FMU in isolation: c_eq and eta_bed over velocity amplitude x frequency.
 
 For every grid point the FMU instance is reset, initialised with the given
 parameters in envelope mode, and driven through fmpy with
-v(t) = V sin(2 pi f t) for one period of 64 steps; the outputs after that
-period are recorded. For a sampled sine over a whole period the envelope
-estimate is exactly V, so the table is c_eq(V, f) as the FMU computes it.
+v(t) = V sin(2 pi f t); the outputs after the last period are recorded. The
+paper's model needs one period of 64 steps: for a sampled sine over a whole
+period the envelope estimate is exactly V, so the table is c_eq(V, f) as the
+FMU computes it. The bouncing bed (bed_model 1) is driven 12 periods of 128
+steps, so that its transient has died; its damping is the dashpot that
+dissipates the last period's impact losses. Each row also gives the bed-inertia
+ratio eta_bed = c / (m_p 2 pi f) and Gamma = V 2 pi f / g; the plot sets
+eta_bed against its bounds, 0.5 (a free mass on any dashpot) and 4/pi (a
+perfectly plastic bed).
 """
 
 from __future__ import annotations
@@ -12,12 +18,13 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .model import DamperParameters
+from .model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, DamperParameters
 from .results import save_figure, write_csv
 
 COLUMNS = ["frequency", "velocity_amplitude", "damping", "damping_bottom", "damping_lateral",
-           "in_validity"]
-STEPS_PER_PERIOD = 64
+           "in_validity", "eta_bed", "gamma"]
+#: (steps per period, periods) for the paper's model and for the bouncing bed
+DRIVE = {0: (64, 1), 1: (128, 12)}
 
 
 def geomspace(lo: float, hi: float, n: int) -> list:
@@ -45,19 +52,21 @@ def characterize(fmu_path: Path, frequencies: list, amplitudes: list,
 
     params = dict(parameters or {})
     params.update(amplitude_mode=0, frequency_source=0)
-    DamperParameters(**params)       # fail early, with the field named
+    checked = DamperParameters(**params)       # fail early, with the field named
+    steps, periods = DRIVE[checked.bed_model]
     rows = []
     with ExtractedFmu(fmu_path) as fmu, FmuInstance(fmu, "characterize") as inst:
         for f in frequencies:
             for amp in amplitudes:
                 inst.reset()
                 inst.initialize(0.0, frequency=f, **params)
-                h = 1.0 / (f * STEPS_PER_PERIOD)
-                for n in range(STEPS_PER_PERIOD):
+                h = 1.0 / (f * steps)
+                for n in range(steps * periods):
                     t = n * h
                     inst.set(velocity=amp * math.sin(2.0 * math.pi * f * t))
                     inst.step(t, h)
-                rows.append([f, amp] + inst.get(*COLUMNS[2:]))
+                gamma = amp * 2.0 * math.pi * f / checked.gravity
+                rows.append([f, amp] + inst.get(*COLUMNS[2:-1]) + [gamma])
                 if progress is not None:
                     progress.update(1)
     return rows
@@ -69,7 +78,7 @@ def plot(rows: list, path: Path, title: str) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
     freqs = sorted({r[0] for r in rows})
     cmap = plt.get_cmap("viridis")
     for i, f in enumerate(freqs):
@@ -80,14 +89,26 @@ def plot(rows: list, path: Path, title: str) -> Path:
         bad = [r for r in pts if r[5] < 0.5]
         ax.plot([r[1] for r in bad], [max(r[2], 1e-12) for r in bad], "o", mfc="none",
                 color=color)
+        ax2.plot([r[7] for r in pts], [max(r[6], 1e-6) for r in pts], "-", color=color,
+                 label=f"{f:.3g} Hz")
     ax.plot([], [], "o", mfc="none", color="grey", label="outside series validity")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("velocity amplitude V [m/s]")
     ax.set_ylabel("equivalent damping c_eq [N s/m]")
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8, ncol=2)
+    for bound, label, style in ((ETA_FREE_MASS, "0.5: a free mass on any dashpot", "--"),
+                                (ETA_PLASTIC_IMPACT, "4/π: a plastic bed, two impacts a cycle",
+                                 ":")):
+        ax2.axhline(bound, color="C3", ls=style, label=label)
+    ax2.axvline(1.0, color="0.5", ls="-.", lw=0.8, label="Γ = 1 (the bed lifts off)")
+    ax2.set_xscale("log")
+    ax2.set_yscale("log")
+    ax2.set_xlabel("Γ = V ω / g [–]")
+    ax2.set_ylabel("η_bed = c / (m_p ω) [–]")
+    for a in (ax, ax2):
+        a.grid(True, which="both", alpha=0.3)
+        a.legend(fontsize=7, ncol=2)
+    fig.suptitle(title)
     fig.tight_layout()
     save_figure(fig, path, dpi=120)
     plt.close(fig)

@@ -11,11 +11,13 @@ import bisect
 import math
 from typing import NamedTuple
 
-from .model import DamperParameters, evaluate, janssen_coefficient, particle_mass, \
-    split_ratio, janssen_exponent, static_forces
+from .bed import BedState, advance
+from .model import ETA_FREE_MASS, DamperParameters, eta_bed, evaluate, headspace, \
+    janssen_coefficient, janssen_exponent, particle_mass, rigid_mass, split_ratio, \
+    static_forces
 
 __all__ = ["StepRejected", "AmplitudeEstimator", "FrequencyEstimator", "DamperOutputs",
-           "DamperCore", "OUTPUT_NAMES"]
+           "DamperCore", "BedCore", "make_core", "OUTPUT_NAMES"]
 
 
 class StepRejected(ValueError):
@@ -117,7 +119,7 @@ OUTPUT_NAMES = (
     "force_bottom", "force_lateral", "force", "damping_bottom", "damping_lateral",
     "damping", "damping_collision", "damping_friction", "velocity_amplitude",
     "frequency_used", "power", "energy", "series_x_collision", "series_x_friction",
-    "in_validity",
+    "in_validity", "eta_bed",
 )
 
 
@@ -139,29 +141,18 @@ class DamperOutputs(NamedTuple):
     series_x_collision: float
     series_x_friction: float
     in_validity: float
+    eta_bed: float
 
 
-class DamperCore:
-    """One particle-filled hole stepped through time.
+class _Core:
+    """What both cores share: the calculated parameters, the inputs' checks, the
+    amplitude and frequency estimators, warnings once per condition."""
 
-    Parameters
-    ----------
-    params : DamperParameters
-    frequency : float
-        The frequency input's value at initialisation [Hz], reported as
-        ``frequency_used`` before the first step.
-
-    Notes
-    -----
-    ``step(t, h, v, f)`` reads the inputs at t, updates the estimators with v
-    held over [t, t+h], computes every output and adds c_eq v^2 h to the
-    dissipated energy (spec section 7). A rejected step raises
-    :class:`StepRejected` and leaves the state as it was.
-    """
-
-    def __init__(self, params: DamperParameters, frequency: float = 10.0):
+    def __init__(self, params: DamperParameters, frequency: float):
         self.params = params
         self.particle_mass = particle_mass(params)
+        self.rigid_mass = rigid_mass(params)
+        self.headspace = headspace(params)
         self.janssen_coefficient = janssen_coefficient(params.particle_friction)
         self.epsilon = split_ratio(janssen_exponent(params))
         self.static_force_bottom, self.static_force_lateral = static_forces(params)
@@ -171,14 +162,20 @@ class DamperCore:
         self._warned = set()
         self.warnings = []
         f0 = float(frequency) if math.isfinite(frequency) and frequency > 0 else 0.0
-        self.outputs = DamperOutputs(*([0.0] * 9), f0, 0.0, 0.0, 0.0, 0.0, 1.0)
+        self.outputs = DamperOutputs(*([0.0] * 9), f0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0)
 
     def _warn_once(self, key: str, message: str) -> None:
         if key not in self._warned:
             self._warned.add(key)
             self.warnings.append(message)
 
-    def step(self, t: float, h: float, velocity: float, frequency: float) -> DamperOutputs:
+    def pop_warnings(self) -> list:
+        """The warnings raised since the last call (each condition once per core)."""
+        out, self.warnings = self.warnings, []
+        return out
+
+    def step(self, t: float, h: float, velocity: float, frequency: float,
+             start_velocity: float | None = None) -> DamperOutputs:
         """Advance over [t, t+h] with the inputs held at their values at t.
 
         Returns
@@ -192,15 +189,17 @@ class DamperCore:
             For a non-finite input, ``frequency <= 0`` while it is the
             frequency in use, or ``h <= 0``; nothing is changed.
         """
-        outputs, commit = self._compute(t, h, velocity, frequency)
+        outputs, commit = self._compute(t, h, velocity, frequency, start_velocity)
         commit()
         return outputs
 
-    def trial(self, t: float, h: float, velocity: float, frequency: float) -> DamperOutputs:
+    def trial(self, t: float, h: float, velocity: float, frequency: float,
+              start_velocity: float | None = None) -> DamperOutputs:
         """The outputs :meth:`step` would give, without changing any state."""
-        return self._compute(t, h, velocity, frequency)[0]
+        return self._compute(t, h, velocity, frequency, start_velocity)[0]
 
-    def _compute(self, t, h, velocity, frequency):
+    def _inputs(self, t, h, velocity, frequency) -> tuple:
+        """Checked inputs: (f in use, f token, V, V token)."""
         p = self.params
         if not math.isfinite(velocity):
             raise StepRejected(f"velocity = {velocity!r} at t = {t!r} s: must be finite")
@@ -221,25 +220,61 @@ class DamperCore:
             amp, a_token = self._amplitude.peek(t, h, velocity, 1.0 / f)
         else:
             amp, a_token = abs(velocity), None
+        return f, f_token, amp, a_token
+
+    def _commit_estimators(self, f_token, a_token) -> None:
+        if a_token is not None:
+            self._amplitude.commit(a_token)
+        if f_token is not None:
+            self._frequency.commit(f_token)
+
+
+class DamperCore(_Core):
+    """One particle-filled hole stepped through time: the paper's model (bed_model 0).
+
+    Parameters
+    ----------
+    params : DamperParameters
+    frequency : float
+        The frequency input's value at initialisation [Hz], reported as
+        ``frequency_used`` before the first step.
+
+    Notes
+    -----
+    ``step(t, h, v, f)`` reads the inputs at t, updates the estimators with v
+    held over [t, t+h], computes every output and adds c_eq v^2 h to the
+    dissipated energy (spec section 7). A rejected step raises
+    :class:`StepRejected` and leaves the state as it was. ``start_velocity``
+    is for the bed model's monolithic reference; this model ignores it.
+    """
+
+    def _compute(self, t, h, velocity, frequency, start_velocity=None):
+        p = self.params
+        f, f_token, amp, a_token = self._inputs(t, h, velocity, frequency)
         r = evaluate(p, amp, f, self.epsilon)
         power = r.total * velocity * velocity
         energy = self._energy + power * h
         f_b = -r.bottom * velocity
         f_w = -r.lateral * velocity
+        eta = eta_bed(r.total, self.particle_mass, f)
         outputs = DamperOutputs(
             f_b, f_w, f_b + f_w, r.bottom, r.lateral, r.total, r.collision, r.friction,
             amp, f, power, energy, r.series_x_collision, r.series_x_friction,
-            1.0 if r.in_validity else 0.0)
+            1.0 if r.in_validity else 0.0, eta)
 
         def commit():
-            if a_token is not None:
-                self._amplitude.commit(a_token)
-            if f_token is not None:
-                self._frequency.commit(f_token)
+            self._commit_estimators(f_token, a_token)
             self._energy = energy
             self.outputs = outputs
             if not r.in_validity:
                 self._note_validity(r, t, amp, f)
+            if eta > ETA_FREE_MASS:
+                self._warn_once("eta", f"eta_bed = {eta:.3g} > {ETA_FREE_MASS} at t = {t!r} s "
+                                f"(V = {amp:.4g} m/s, f = {f:.4g} Hz): more damping than a "
+                                "free mass of this powder can absorb on any dashpot; the "
+                                "paper's model overestimates here. Use bed_model = 1, or "
+                                "calibrate strain_rate_invariant and damping_scale to a "
+                                "measured FRF")
 
         return outputs, commit
 
@@ -258,7 +293,66 @@ class DamperCore:
         if r.friction_clamped:
             self._warn_once("clamp_f", f"friction damping clamped at zero {where}")
 
-    def pop_warnings(self) -> list:
-        """The warnings raised since the last call (each condition once per core)."""
-        out, self.warnings = self.warnings, []
-        return out
+
+class BedCore(_Core):
+    """One hole with the bouncing bed (bed_model 1, ``damper_fmu.bed``).
+
+    The wall's acceleration over a step is that of the last two velocity
+    inputs; the force is the bed's step-averaged force on the structure less
+    its weight, -m (u(t+h) - u(t)) / h. The damping outputs are an
+    equivalent dashpot c = 2 P / V^2, P the mean dissipated power over the
+    last period (the impact losses) and V the wall's velocity amplitude; they
+    are diagnostics, the force is the coupling. With ``start_velocity`` the
+    wall's velocity is linear from it to ``velocity`` over the step (the
+    monolithic reference, which knows the step's end).
+    """
+
+    def __init__(self, params: DamperParameters, frequency: float = 10.0):
+        super().__init__(params, frequency)
+        self._bed = BedState()
+        self._previous = None          # (velocity input, step) of the last step
+        self._losses = AmplitudeEstimator()   # mean square of sqrt(loss/h): mean power
+        self.work = 0.0                # of the wall on the bed [J], for energy checks
+
+    def _compute(self, t, h, velocity, frequency, start_velocity=None):
+        p = self.params
+        f, f_token, amp, a_token = self._inputs(t, h, velocity, frequency)
+        if start_velocity is not None:
+            v0, accel = start_velocity, (velocity - start_velocity) / h
+        elif self._previous is None:
+            v0, accel = velocity, 0.0
+            if self._bed.mode != "flight":
+                self._bed.u = velocity        # at rest on the wall at the start
+        else:
+            v0, accel = velocity, (velocity - self._previous[0]) / self._previous[1]
+        res = advance(self._bed, h, v0, accel, p)
+        m = self.particle_mass
+        force = -m * (res.end.u - self._bed.u) / h
+        mean_power, l_token = self._losses.peek(t, h, math.sqrt(res.loss / h), 1.0 / f)
+        mean_power = 0.5 * mean_power * mean_power
+        c = 2.0 * mean_power / (amp * amp) if amp > 0.0 else 0.0
+        energy = self._energy + res.loss
+        outputs = DamperOutputs(force, 0.0, force, c, 0.0, c, c, 0.0, amp, f, res.loss / h,
+                                energy, 0.0, 0.0, 1.0, eta_bed(c, m, f))
+
+        def commit():
+            self._commit_estimators(f_token, a_token)
+            self._losses.commit(l_token)
+            self._bed, self._previous = res.end, (velocity, h)
+            self._energy, self.work = energy, self.work + res.work
+            self.outputs = outputs
+            if p.lid == 1 and self.headspace <= 0.0:
+                self._warn_once("locked", "no headspace above the bed (packing fills the "
+                                "hole): the bed is locked to the wall and dissipates nothing")
+
+        return outputs, commit
+
+    @property
+    def bed(self) -> BedState:
+        """The bed's state after the last step."""
+        return self._bed
+
+
+def make_core(params: DamperParameters, frequency: float = 10.0):
+    """The core of ``params.bed_model``: :class:`DamperCore` (0) or :class:`BedCore` (1)."""
+    return BedCore(params, frequency) if params.bed_model == 1 else DamperCore(params, frequency)

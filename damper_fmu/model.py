@@ -21,6 +21,12 @@ __all__ = [
     "PARAMETER_INFO",
     "Coefficients",
     "DampingResult",
+    "solid_fraction",
+    "bed_height",
+    "headspace",
+    "model_height",
+    "rigid_mass",
+    "eta_bed",
     "radial_distribution",
     "mixture_density",
     "janssen_coefficient",
@@ -35,6 +41,12 @@ __all__ = [
 
 #: Packing ratio of randomly close-packed spheres; above it a bed is doubtful.
 RANDOM_CLOSE_PACKING = 0.64
+
+#: Bounds of the bed-inertia ratio eta_bed = c / (m_p 2 pi f) (spec section 9): a
+#: free mass on any dashpot absorbs at most 1/2; a perfectly plastic bed striking
+#: the wall twice a cycle, 4/pi.
+ETA_FREE_MASS = 0.5
+ETA_PLASTIC_IMPACT = 4.0 / math.pi
 
 #: Below this value of x (eq 20) the closed form of epsilon cancels badly.
 _SMALL_X = 1e-3
@@ -64,58 +76,82 @@ class _Info(NamedTuple):
     unit: str
     description: str
     allowed: str
+    ok: object            # value -> bool
+    switch: bool = False  # an Integer 0/1 switch (else a Real)
 
 
-#: Unit, description and allowed range of every parameter (spec section 1).
+def _switch(description: str, name: str) -> _Info:
+    return _Info("", description, f"{name} in {{0, 1}}", lambda x: x in (0, 1), True)
+
+
+#: Unit, description, allowed range and check of every parameter (spec sections 1, 9).
 PARAMETER_INFO = {
     "packing_ratio": _Info(
-        "1", "Packing ratio alpha_p: particle volume over hole volume",
-        "0 < packing_ratio < 1"),
+        "1", "Packing ratio alpha_p: with packing_definition 0 the solid volume over the "
+        "hole volume, with 1 the fraction of the hole the bed fills",
+        "0 < packing_ratio < 1", lambda x: 0.0 < x < 1.0),
     "particle_density": _Info(
-        "kg/m3", "Particle material density rho_p", "particle_density > 0"),
+        "kg/m3", "Particle material density rho_p", "particle_density > 0", lambda x: x > 0.0),
     "particle_diameter": _Info(
-        "m", "Mean particle diameter d_p",
-        "0 < particle_diameter < hole_diameter"),
+        "m", "Mean particle diameter d_p", "0 < particle_diameter < hole_diameter",
+        lambda x: x > 0.0),
     "restitution": _Info(
-        "1", "Particle coefficient of restitution e_p", "0 <= restitution <= 1"),
+        "1", "Particle coefficient of restitution e_p", "0 <= restitution <= 1",
+        lambda x: 0.0 <= x <= 1.0),
     "particle_friction": _Info(
         "1", "Particle-particle kinetic friction mu_p (internal friction angle atan(mu_p))",
-        "particle_friction >= 0"),
+        "particle_friction >= 0", lambda x: x >= 0.0),
     "wall_friction": _Info(
-        "1", "Particle-wall kinetic friction mu_w", "wall_friction >= 0"),
+        "1", "Particle-wall kinetic friction mu_w", "wall_friction >= 0", lambda x: x >= 0.0),
     "strain_rate_invariant": _Info(
         "1/s2", "Second invariant I_2D of the deviatoric strain-rate tensor (calibration)",
-        "strain_rate_invariant > 0"),
-    "hole_diameter": _Info("m", "Hole (cavity) diameter d = D", "hole_diameter > 0"),
-    "hole_depth": _Info("m", "Hole (cavity) depth h", "hole_depth > 0"),
+        "strain_rate_invariant > 0", lambda x: x > 0.0),
+    "hole_diameter": _Info("m", "Hole (cavity) diameter d = D", "hole_diameter > 0",
+                           lambda x: x > 0.0),
+    "hole_depth": _Info("m", "Hole (cavity) depth h", "hole_depth > 0", lambda x: x > 0.0),
     "gas_density": _Info("kg/m3", "Density of the gas between particles rho_g",
-                         "gas_density >= 0"),
-    "gravity": _Info("m/s2", "Gravitational acceleration g (static forces only)",
-                     "gravity > 0"),
-    "coefficient_set": _Info(
-        "", "Coefficient set: 0 = as printed in the paper, 1 = consistent reading",
-        "coefficient_set in {0, 1}"),
-    "amplitude_mode": _Info(
-        "", "Velocity amplitude V: 0 = envelope over one period, 1 = instantaneous |v|",
-        "amplitude_mode in {0, 1}"),
-    "frequency_source": _Info(
-        "", "Frequency f: 0 = the frequency input, 1 = estimated from zero crossings",
-        "frequency_source in {0, 1}"),
+                         "gas_density >= 0", lambda x: x >= 0.0),
+    "gravity": _Info("m/s2", "Gravitational acceleration g along the hole axis",
+                     "gravity > 0", lambda x: x > 0.0),
+    "coefficient_set": _switch(
+        "Coefficient set: 0 = as printed in the paper, 1 = consistent reading",
+        "coefficient_set"),
+    "amplitude_mode": _switch(
+        "Velocity amplitude V: 0 = envelope over one period, 1 = instantaneous |v|",
+        "amplitude_mode"),
+    "frequency_source": _switch(
+        "Frequency f: 0 = the frequency input, 1 = estimated from zero crossings",
+        "frequency_source"),
+    "damping_scale": _Info(
+        "1", "Damping scale kappa: multiplies the collision and friction damping "
+        "(calibration)", "0 < damping_scale <= 100", lambda x: 0.0 < x <= 100.0),
+    "packing_definition": _switch(
+        "Packing ratio reading: 0 = solid volume fraction of the hole, 1 = fill ratio of a "
+        "bed at bulk_packing", "packing_definition"),
+    "bulk_packing": _Info(
+        "1", "Solid fraction phi_b inside the powder bed", "0.3 <= bulk_packing <= 0.74",
+        lambda x: 0.3 <= x <= 0.74),
+    "bed_model": _switch(
+        "Bed model: 0 = the paper's dashpot c_eq, 1 = a rigid bed under gravity that rests, "
+        "flies and strikes the bottom or the lid", "bed_model"),
+    "bed_restitution": _Info(
+        "1", "Restitution e_b of the bed against the bottom or the lid (bed_model 1)",
+        "0 <= bed_restitution < 1", lambda x: 0.0 <= x < 1.0),
+    "lid": _switch("Lid: 1 = the hole is closed at its depth h, 0 = open top", "lid"),
 }
 
 
-def _check_real(name: str, value: object, ok) -> float:
+def _check(name: str, value: object):
+    info = PARAMETER_INFO[name]
+    if info.switch:
+        if isinstance(value, bool) or not isinstance(value, int) or not info.ok(value):
+            raise ParameterError(name, value, info.allowed)
+        return value
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(name, value, PARAMETER_INFO[name].allowed + " (a real number)")
+        raise ParameterError(name, value, info.allowed + " (a real number)")
     value = float(value)
-    if not math.isfinite(value) or not ok(value):
-        raise ParameterError(name, value, PARAMETER_INFO[name].allowed)
-    return value
-
-
-def _check_switch(name: str, value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value not in (0, 1):
-        raise ParameterError(name, value, PARAMETER_INFO[name].allowed)
+    if not math.isfinite(value) or not info.ok(value):
+        raise ParameterError(name, value, info.allowed)
     return value
 
 
@@ -124,7 +160,9 @@ class DamperParameters:
     """Parameters of one particle-filled hole, validated once on creation.
 
     All fields are SI (see :data:`PARAMETER_INFO` for units and ranges).
-    Defaults are the paper's tungsten powder in a 10 mm x 12 mm hole.
+    Defaults are the paper's tungsten powder in a 10 mm x 12 mm hole, with
+    the paper's model (``bed_model = 0``) and its reading of the packing
+    ratio (``packing_definition = 0``).
 
     Raises
     ------
@@ -147,25 +185,16 @@ class DamperParameters:
     coefficient_set: int = 0
     amplitude_mode: int = 0
     frequency_source: int = 0
+    damping_scale: float = 1.0
+    packing_definition: int = 0
+    bulk_packing: float = 0.6
+    bed_model: int = 0
+    bed_restitution: float = 0.0
+    lid: int = 1
 
     def __post_init__(self):
-        checks = {
-            "packing_ratio": lambda x: 0.0 < x < 1.0,
-            "particle_density": lambda x: x > 0.0,
-            "particle_diameter": lambda x: x > 0.0,
-            "restitution": lambda x: 0.0 <= x <= 1.0,
-            "particle_friction": lambda x: x >= 0.0,
-            "wall_friction": lambda x: x >= 0.0,
-            "strain_rate_invariant": lambda x: x > 0.0,
-            "hole_diameter": lambda x: x > 0.0,
-            "hole_depth": lambda x: x > 0.0,
-            "gas_density": lambda x: x >= 0.0,
-            "gravity": lambda x: x > 0.0,
-        }
-        for name, ok in checks.items():
-            object.__setattr__(self, name, _check_real(name, getattr(self, name), ok))
-        for name in ("coefficient_set", "amplitude_mode", "frequency_source"):
-            _check_switch(name, getattr(self, name))
+        for name in PARAMETER_INFO:
+            object.__setattr__(self, name, _check(name, getattr(self, name)))
         if not self.particle_diameter < self.hole_diameter:
             raise ParameterError(
                 "particle_diameter", self.particle_diameter,
@@ -176,12 +205,21 @@ class DamperParameters:
         """The parameter names, in declaration order."""
         return tuple(f.name for f in fields(cls))
 
+    @classmethod
+    def switches(cls) -> tuple:
+        """The Integer parameters (0/1 switches)."""
+        return tuple(n for n, info in PARAMETER_INFO.items() if info.switch)
+
     def warnings(self) -> list:
         """Messages for values that are legal but doubtful."""
         out = []
-        if self.packing_ratio > RANDOM_CLOSE_PACKING:
+        if self.packing_definition == 0 and self.packing_ratio > RANDOM_CLOSE_PACKING:
             out.append(
                 f"packing_ratio = {self.packing_ratio!r} is above random close packing "
+                f"({RANDOM_CLOSE_PACKING}); the bed cannot be a loose powder")
+        if self.packing_definition == 1 and self.bulk_packing > RANDOM_CLOSE_PACKING:
+            out.append(
+                f"bulk_packing = {self.bulk_packing!r} is above random close packing "
                 f"({RANDOM_CLOSE_PACKING}); the bed cannot be a loose powder")
         return out
 
@@ -190,13 +228,39 @@ class DamperParameters:
 # Bulk properties
 # ---------------------------------------------------------------------------
 
+def solid_fraction(p: DamperParameters) -> float:
+    """The solid volume fraction that eqs 2-13 see: alpha_p (packing_definition 0)
+    or the bed's bulk packing phi_b (packing_definition 1)."""
+    return p.packing_ratio if p.packing_definition == 0 else p.bulk_packing
+
+
+def bed_height(p: DamperParameters) -> float:
+    """Height h_bed [m] of the powder bed at its bulk packing phi_b (spec section 9):
+    min(h, alpha_p h / phi_b) when alpha_p is a solid fraction, alpha_p h when it is
+    the fill ratio."""
+    if p.packing_definition == 1:
+        return p.packing_ratio * p.hole_depth
+    return min(p.hole_depth, p.packing_ratio * p.hole_depth / p.bulk_packing)
+
+
+def headspace(p: DamperParameters) -> float:
+    """The free height above the bed, h - h_bed [m]."""
+    return p.hole_depth - bed_height(p)
+
+
+def model_height(p: DamperParameters) -> float:
+    """The height the gas-solid model uses for h (eq 7, Janssen's split): the hole's
+    depth (packing_definition 0, the paper's reading) or the bed's (1)."""
+    return p.hole_depth if p.packing_definition == 0 else bed_height(p)
+
+
 def radial_distribution(packing_ratio: float) -> float:
     """Radial distribution function g_p of the particle phase (eq 2).
 
     Parameters
     ----------
     packing_ratio : float
-        alpha_p, 0 < alpha_p < 1.
+        The solid fraction alpha_p, 0 < alpha_p < 1.
     """
     a = packing_ratio
     return 1.0 / (1.0 - a) + 1.5 * a / (1.0 - a) ** 2 + 0.5 * a * a / (1.0 - a) ** 3
@@ -204,7 +268,8 @@ def radial_distribution(packing_ratio: float) -> float:
 
 def mixture_density(p: DamperParameters) -> float:
     """Density of the gas-particle mixture rho_m [kg/m3] (eq 4)."""
-    return (1.0 - p.packing_ratio) * p.gas_density + p.packing_ratio * p.particle_density
+    a = solid_fraction(p)
+    return (1.0 - a) * p.gas_density + a * p.particle_density
 
 
 def janssen_coefficient(particle_friction: float) -> float:
@@ -213,9 +278,10 @@ def janssen_coefficient(particle_friction: float) -> float:
 
 
 def janssen_exponent(p: DamperParameters) -> float:
-    """x = 4 mu_w J h / D, the exponent of Janssen's solution (eqs 18-20)."""
+    """x = 4 mu_w J h / D, the exponent of Janssen's solution (eqs 18-20); h is
+    :func:`model_height`."""
     return 4.0 * p.wall_friction * janssen_coefficient(p.particle_friction) \
-        * p.hole_depth / p.hole_diameter
+        * model_height(p) / p.hole_diameter
 
 
 def split_ratio(x: float) -> float:
@@ -231,9 +297,18 @@ def split_ratio(x: float) -> float:
 
 
 def particle_mass(p: DamperParameters) -> float:
-    """Mass of the powder in the hole m_p = alpha_p rho_p pi d^2 h / 4 [kg] (eq 21)."""
-    return p.packing_ratio * p.particle_density * math.pi * p.hole_diameter ** 2 \
-        * p.hole_depth / 4.0
+    """Mass of the powder in the hole [kg]: m_p = alpha_p rho_p pi d^2 h / 4 (eq 21),
+    or alpha_p phi_b rho_p pi d^2 h / 4 when alpha_p is the fill ratio."""
+    fraction = p.packing_ratio if p.packing_definition == 0 \
+        else p.packing_ratio * p.bulk_packing
+    return fraction * p.particle_density * math.pi * p.hole_diameter ** 2 * p.hole_depth / 4.0
+
+
+def rigid_mass(p: DamperParameters) -> float:
+    """The mass the host adds rigidly at the hole [kg]: m_p with the paper's model
+    (the powder moves with the structure), 0 with the bouncing bed (its inertia is
+    inside the damper)."""
+    return particle_mass(p) if p.bed_model == 0 else 0.0
 
 
 def static_forces(p: DamperParameters) -> tuple:
@@ -275,8 +350,9 @@ class Coefficients(NamedTuple):
 
 
 def _k_terms(p: DamperParameters) -> tuple:
-    """K1 (eq 9), K2 (eq 13) and K3 (eq 9) for the chosen coefficient set."""
-    a = p.packing_ratio
+    """K1 (eq 9), K2 (eq 13) and K3 (eq 9) for the chosen coefficient set, at the
+    solid fraction of :func:`solid_fraction`."""
+    a = solid_fraction(p)
     gp = radial_distribution(a)
     rho_p = p.particle_density
     e = p.restitution
@@ -301,7 +377,7 @@ def coefficients(p: DamperParameters, frequency: float) -> Coefficients:
     k1, k2, k3 = _k_terms(p)
     alpha = k1 / k3                                              # eq 8
     alpha1 = k2 / k3                                             # eq 12
-    cbar = (9.0 / 16.0) * math.pi ** 3 * p.hole_diameter ** 2 * p.hole_depth \
+    cbar = (9.0 / 16.0) * math.pi ** 3 * p.hole_diameter ** 2 * model_height(p) \
         * mixture_density(p)                                     # eq 7
     third = 1.0 if p.coefficient_set == 1 else 4.0
     sf = math.sqrt(frequency)
@@ -341,7 +417,8 @@ class DampingResult(NamedTuple):
 
 def evaluate(p: DamperParameters, velocity_amplitude: float, frequency: float,
              epsilon: float | None = None) -> DampingResult:
-    """Equivalent damping of the hole at amplitude V [m/s] and frequency f [Hz].
+    """Equivalent damping of the hole at amplitude V [m/s] and frequency f [Hz]
+    (eqs 5-14, 22), the collision and friction parts scaled by ``damping_scale``.
 
     Parameters
     ----------
@@ -364,8 +441,8 @@ def evaluate(p: DamperParameters, velocity_amplitude: float, frequency: float,
     c_f = c.c11 * v + c.c21 * v * v - c.c31 * v * v * v          # eq 10
     clamp_c = c_c < 0.0
     clamp_f = c_f < 0.0
-    c_c = 0.0 if clamp_c else c_c                                # E4
-    c_f = 0.0 if clamp_f else c_f
+    c_c = 0.0 if clamp_c else p.damping_scale * c_c              # E4; kappa (section 9)
+    c_f = 0.0 if clamp_f else p.damping_scale * c_f
     c_eq = c_c + c_f                                             # eq 14
     eps = split_ratio(janssen_exponent(p)) if epsilon is None else epsilon
     c_b = c_eq / (1.0 + eps)                                     # eq 22
@@ -374,3 +451,9 @@ def evaluate(p: DamperParameters, velocity_amplitude: float, frequency: float,
     x_f = v * math.sqrt(c.alpha1 / frequency)
     valid = x_c <= 1.0 and x_f <= 1.0 and not clamp_c and not clamp_f
     return DampingResult(c_c, c_f, c_eq, c_b, c_w, x_c, x_f, clamp_c, clamp_f, valid)
+
+
+def eta_bed(damping: float, mass: float, frequency: float) -> float:
+    """The bed-inertia ratio eta_bed = c / (m_p 2 pi f) [1] (spec sections 6, 9); 0
+    without powder mass."""
+    return damping / (mass * 2.0 * math.pi * frequency) if mass > 0.0 else 0.0

@@ -14,12 +14,12 @@ from pythonfmu.enums import Fmi2Status
 
 try:  # imported as damper_fmu.slave
     from . import __version__
-    from .dynamics import DamperCore, StepRejected
+    from .dynamics import StepRejected, make_core
     from .interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, SWITCHES
     from .model import DamperParameters
 except ImportError:  # the FMU's top-level slave module
     from nopd_particle_damper import __version__
-    from nopd_particle_damper.dynamics import DamperCore, StepRejected
+    from nopd_particle_damper.dynamics import StepRejected, make_core
     from nopd_particle_damper.interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, \
         SWITCHES
     from nopd_particle_damper.model import DamperParameters
@@ -49,7 +49,7 @@ class ParticleDamper(Fmi2Slave):
             self.register_variable(Real(
                 name, causality=Fmi2Causality.input,
                 variability=Fmi2Variability.continuous, description=text))
-        self._core = DamperCore(defaults, INPUTS["frequency"][1])
+        self._core = make_core(defaults, INPUTS["frequency"][1])
         for name, (_, text) in OUTPUTS.items():
             self.register_variable(Real(
                 name, causality=Fmi2Causality.output,
@@ -71,7 +71,7 @@ class ParticleDamper(Fmi2Slave):
             self.log(str(err), Fmi2Status.error)
             self._survive_double_release()
             raise
-        self._core = DamperCore(params, self.frequency)
+        self._core = make_core(params, self.frequency)
         for message in params.warnings():
             self.log(message, Fmi2Status.warning)
 

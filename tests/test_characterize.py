@@ -1,13 +1,15 @@
 """`python -m damper_fmu characterize`: the FMU in isolation over V x f."""
 
 import csv
+import math
 import subprocess
 import sys
 
 import pytest
 
 from damper_fmu.characterize import COLUMNS
-from damper_fmu.model import DamperParameters, evaluate
+from figures import assert_figure
+from damper_fmu.model import DamperParameters, evaluate, particle_mass
 
 
 def test_characterize_writes_table_equal_to_the_model(fmu_path, tmp_path):
@@ -19,19 +21,24 @@ def test_characterize_writes_table_equal_to_the_model(fmu_path, tmp_path):
     assert done.returncode == 0, done.stderr
     with open(out / "characterization.csv") as fh:
         rows = list(csv.reader(fh))
-    assert rows[0] == COLUMNS == ["frequency", "velocity_amplitude", "damping",
-                                  "damping_bottom", "damping_lateral", "in_validity"]
+    # the interface contract's six columns, then eta_bed and Gamma (spec section 9)
+    assert rows[0][:6] == ["frequency", "velocity_amplitude", "damping", "damping_bottom",
+                           "damping_lateral", "in_validity"], rows[0]
+    assert rows[0] == COLUMNS and COLUMNS[6:] == ["eta_bed", "gamma"], rows[0]
     assert len(rows) == 1 + 3 * 5
     p = DamperParameters(packing_ratio=0.57, coefficient_set=1)
     for row in rows[1:]:
-        f, V, c, cb, cw, valid = map(float, row)
+        f, V, c, cb, cw, valid, eta, gamma = map(float, row)
         r = evaluate(p, V, f)
         # a sampled sine held over a whole period has mean square exactly V^2/2
         assert c == pytest.approx(r.total, rel=1e-10), f"f={f}, V={V}"
-        assert cb + cw == pytest.approx(c, rel=1e-14)
-        assert valid == float(r.in_validity)
-    png = (out / "characterization.png").read_bytes()
-    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+        assert cb + cw == pytest.approx(c, rel=1e-14), f"f={f}, V={V}: the split"
+        assert valid == float(r.in_validity), f"f={f}, V={V}: in_validity"
+        assert eta == pytest.approx(c / (particle_mass(p) * 2 * math.pi * f), rel=1e-14), \
+            f"f={f}, V={V}: eta_bed = c / (m_p w)"
+        assert gamma == pytest.approx(V * 2 * math.pi * f / p.gravity, rel=1e-14), \
+            f"f={f}, V={V}: Gamma = V w / g"
+    assert_figure(out / "characterization.png", min_size=(1200, 450))
     assert not list(out.glob("*.partial")), "temporary files left behind"
 
 

@@ -1,4 +1,4 @@
-"""The built FMU: validation by two tools, the interface of spec section 7."""
+"""The built FMU: validation by two tools, the interface of spec sections 7 and 9."""
 
 import os
 import shutil
@@ -12,23 +12,26 @@ import pytest
 
 from damper_fmu.model import DamperParameters
 
-# Spec section 7: name -> (causality, variability, unit); "1" or None for dimensionless.
+# Spec sections 7 and 9: name -> unit; "1" or None for dimensionless.
 PARAMETER_UNITS = {
     "packing_ratio": "1", "particle_density": "kg/m3", "particle_diameter": "m",
     "restitution": "1", "particle_friction": "1", "wall_friction": "1",
     "strain_rate_invariant": "1/s2", "hole_diameter": "m", "hole_depth": "m",
-    "gas_density": "kg/m3", "gravity": "m/s2",
+    "gas_density": "kg/m3", "gravity": "m/s2", "damping_scale": "1", "bulk_packing": "1",
+    "bed_restitution": "1",
 }
-SWITCHES = ("coefficient_set", "amplitude_mode", "frequency_source")
+SWITCHES = ("coefficient_set", "amplitude_mode", "frequency_source", "packing_definition",
+            "bed_model", "lid")
 OUTPUT_UNITS = {
     "force_bottom": "N", "force_lateral": "N", "force": "N",
     "damping_bottom": "N.s/m", "damping_lateral": "N.s/m", "damping": "N.s/m",
     "damping_collision": "N.s/m", "damping_friction": "N.s/m",
     "velocity_amplitude": "m/s", "frequency_used": "Hz", "power": "W", "energy": "J",
-    "series_x_collision": "1", "series_x_friction": "1", "in_validity": "1",
+    "series_x_collision": "1", "series_x_friction": "1", "in_validity": "1", "eta_bed": "1",
 }
 CALCULATED_UNITS = {"particle_mass": "kg", "epsilon": "1", "janssen_coefficient": "1",
-                    "static_force_bottom": "N", "static_force_lateral": "N"}
+                    "static_force_bottom": "N", "static_force_lateral": "N", "rigid_mass": "kg",
+                    "headspace": "m"}
 INPUT_UNITS = {"velocity": "m/s", "frequency": "Hz"}
 
 

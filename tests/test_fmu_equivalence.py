@@ -1,6 +1,6 @@
 """The FMU driven through fmpy equals the pure model, bit for bit.
 
-The slave delegates to the same DamperCore, running in the same interpreter
+The slave delegates to the same core (make_core), running in the same interpreter
 on the same doubles (FMI passes them unchanged), so for the same inputs the
 outputs are identical: the FMU layer adds no error.
 """
@@ -11,7 +11,7 @@ import random
 import numpy as np
 import pytest
 
-from damper_fmu.dynamics import OUTPUT_NAMES, DamperCore
+from damper_fmu.dynamics import OUTPUT_NAMES, make_core
 from damper_fmu.interface import CALCULATED
 from damper_fmu.model import DamperParameters
 from fmi_helpers import instance
@@ -35,6 +35,12 @@ def random_parameters(rng: random.Random, coefficient_set: int, amplitude_mode: 
         coefficient_set=coefficient_set,
         amplitude_mode=amplitude_mode,
         frequency_source=rng.randint(0, 1),
+        damping_scale=rng.uniform(0.1, 10.0),
+        packing_definition=rng.randint(0, 1),
+        bulk_packing=rng.uniform(0.3, 0.74),
+        bed_model=rng.randint(0, 1),
+        bed_restitution=rng.uniform(0.0, 0.9),
+        lid=rng.randint(0, 1),
     )
 
 
@@ -46,7 +52,7 @@ def drive_signal(rng, n, h):
 
 
 def reference(params, t, h, v, f):
-    core = DamperCore(DamperParameters(**params), f[0])
+    core = make_core(DamperParameters(**params), f[0])
     return np.array([core.step(t[k], h, v[k], f[k]) for k in range(len(t))]), core
 
 
@@ -72,7 +78,10 @@ def test_fmu2slave_equals_pure_model(fmu, cset, mode, seed):
     for j, name in enumerate(OUTPUT_NAMES):
         np.testing.assert_array_equal(got[:, j], expected[:, j],
                                       err_msg=f"{name}, params {params}")
-    assert expected[:, OUTPUT_NAMES.index("energy")][-1] > 0, "nothing was dissipated"
+    if params["bed_model"] == 0:
+        assert expected[:, OUTPUT_NAMES.index("energy")][-1] > 0, "nothing was dissipated"
+    else:   # a bed below Gamma = 1 dissipates nothing but pushes
+        assert np.any(expected[:, OUTPUT_NAMES.index("force")] != 0), "the bed never pushed"
 
 
 @pytest.mark.parametrize("cset,mode", [(0, 0), (1, 1)])

@@ -17,7 +17,8 @@ OUT_OF_RANGE = {
     "restitution": 1.5, "particle_friction": -0.2, "wall_friction": -1.0,
     "strain_rate_invariant": 0.0, "hole_diameter": -0.01, "hole_depth": 0.0,
     "gas_density": -1.0, "gravity": 0.0, "coefficient_set": 2, "amplitude_mode": -1,
-    "frequency_source": 7,
+    "frequency_source": 7, "damping_scale": 120.0, "packing_definition": 3,
+    "bulk_packing": 0.8, "bed_model": 2, "bed_restitution": 1.0, "lid": -1,
 }
 
 
@@ -39,8 +40,7 @@ def test_parameter_out_of_range_fails_exit_initialization(fmu, name, value):
         inst.close()
     text = "\n".join(inst.messages(ERROR) + inst.messages(FATAL))
     assert name in text, f"log does not name {name}: {inst.log}"
-    shown = repr(float(value)) if name not in ("coefficient_set", "amplitude_mode",
-                                               "frequency_source") else repr(value)
+    shown = repr(value) if name in DamperParameters.switches() else repr(float(value))
     assert shown in text, f"log does not give the value {shown}: {text}"
     allowed = PARAMETER_INFO[name].allowed.split(":")[0]
     assert allowed.split()[0] in text and any(op in text for op in ("<", ">", "in {")), \
@@ -125,3 +125,27 @@ def test_doubtful_values_warn_once_per_condition(fmu):
         fm.set(velocity=1e-3, frequency=12.0)
         fm.step(0.0, 1e-3)
         assert fm.messages(WARNING) == [], "defaults at small V are not doubtful"
+
+
+def test_eta_bed_above_one_half_warns_once_with_the_paper_s_model(fmu):
+    """eta_bed = c_eq / (m_p 2 pi f); one warning the first time it exceeds 0.5,
+    naming the value and pointing to bed_model = 1 and to calibration."""
+    from damper_fmu.model import evaluate, particle_mass
+
+    p = DamperParameters()
+    with instance(fmu, amplitude_mode=1) as fm:
+        for k in range(20):
+            fm.set(velocity=0.1 * (-1) ** k, frequency=12.0)    # eta 2.9 (spec worked values)
+            fm.step(k * 1e-3, 1e-3)
+        (eta,) = fm.get("eta_bed")
+        warnings = fm.messages(WARNING)
+    expected = evaluate(p, 0.1, 12.0).total / (particle_mass(p) * 2 * math.pi * 12.0)
+    assert eta == expected, f"eta_bed {eta} vs c_eq/(m_p w) = {expected}"
+    eta_lines = [w for w in warnings if "eta_bed" in w]
+    assert len(eta_lines) == 1, warnings
+    assert f"{eta:.3g}" in eta_lines[0] and "bed_model = 1" in eta_lines[0] \
+        and "calibrate" in eta_lines[0], eta_lines[0]
+    with instance(fmu, amplitude_mode=1) as fm:
+        fm.set(velocity=1e-6, frequency=12.0)          # eta 0.03: no warning
+        fm.step(0.0, 1e-3)
+        assert not [w for w in fm.messages(WARNING) if "eta_bed" in w], fm.messages(WARNING)

@@ -53,14 +53,17 @@ def peaks(freqs, mag, windows):
 
 @pytest.mark.parametrize("packing", [0.40, 0.80])
 def test_hb_and_cosim_peaks_agree_on_the_loaded_beam(packing):
-    """Envelope mode in the time domain, instantaneous c_eq(V, f) in hb: same peaks."""
+    """Envelope mode in the time domain, instantaneous c_eq(V, f) in hb: same peaks.
+
+    The stepped sine is seeded (its equivalence with the rig's protocol is
+    tests/test_seeded_sweep.py's; run's co-simulation check keeps the rig's)."""
     case = default_case().with_options(packing_ratio=packing, backend="inprocess")
     df = 4.0
     freqs = np.arange(6.0, 85.0, df)             # holds modes 1 (~12 Hz) and 2 (~74 Hz)
     with DampingCurve("inprocess", hole_parameters(case)) as curve:
         hb = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
                               curve=curve)
-    td = stepped_sine(case, "loaded", freqs)
+    td = stepped_sine(case, "loaded", freqs, dwell="seeded")
     assert not hb.unconverged and not td.unsettled, (hb.unconverged, td.unsettled)
     windows = [(6.0, 40.0), (40.0, 85.0)]
     for point in range(6):

@@ -161,6 +161,12 @@ BAD_VALUES = {
     "coefficient_set": [2, -1, 0.5],
     "amplitude_mode": [3],
     "frequency_source": [-1],
+    "damping_scale": [0.0, -1.0, 100.5],
+    "packing_definition": [2, 1.0],
+    "bulk_packing": [0.29, 0.75],
+    "bed_model": [-1, 2],
+    "bed_restitution": [-0.1, 1.0],
+    "lid": [2],
 }
 
 

@@ -76,7 +76,8 @@ def test_co_simulation_reproduces_the_predicted_steady_state(case):
     seeds = steady_state_seeds(case, "loaded", freqs)
     r = stepped_sine(case, "loaded", freqs, dwell="seeded", seeds=seeds)
     assert r.seed_rejected == [] and r.unsettled == [], (r.seed_rejected, r.unsettled)
-    np.testing.assert_array_equal(r.periods, 4, err_msg="priming, check, two measured")
+    np.testing.assert_array_equal(r.periods, 6, err_msg="priming, check, two measured, two "
+                                  "for the perturbation's decay")
     s = assemble(case, "loaded", r.particle_masses)
     # the seeds are for the sine drive Re(-i F0 z^n); H is relative to the force's phasor
     pred = seeds.s_a[:, None] * (seeds.X @ s.points) / (-1j * case.force_amplitude)
@@ -106,7 +107,7 @@ def test_a_wrong_seed_is_caught_and_the_dwell_goes_on(case):
     seeds.X = 1.05 * seeds.X                   # 5 % too large an amplitude
     bad = stepped_sine(case, "loaded", freqs, dwell="seeded", seeds=seeds)
     assert bad.seed_rejected == [12.0, 13.0], bad.seed_rejected
-    assert np.all(bad.periods > 4) and not bad.unsettled, (bad.periods, bad.unsettled)
+    assert np.all(bad.periods > 6) and not bad.unsettled, (bad.periods, bad.unsettled)
     np.testing.assert_allclose(np.abs(bad.H), np.abs(good.H), rtol=1e-2,
                                err_msg="the dwell from a wrong seed settles near the steady state")
 

@@ -92,15 +92,25 @@ def test_run_quick_writes_a_complete_report(tmp_path, fmu_path):
     report = (tmp_path / "report.md").read_text()
     links = re.findall(r"\]\(([^)]+)\)", report)
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
-    # free 0.4, 0.8; FRFs: 5 at P6, 2 at P5, 2 steel; the cosim check; 3 studies
-    assert len(images) == 2 + 9 + 1 + 3, f"{len(images)} figures"
+    # free 0.4, 0.8; FRFs: 5 at P6, 2 at P5, 2 steel; the cosim check; 3 studies; the bed map
+    assert len(images) == 2 + 9 + 1 + 3 + 1, f"{len(images)} figures"
     for link in links:
         assert (tmp_path / link).is_file(), f"report links a missing file {link}"
     for image in images:
         assert_figure(tmp_path / image)
     for heading in ("Free vibration", "Frequency response", "Co-simulation against",
-                    "Parameter studies", "findings against the model"):
+                    "Parameter studies", "findings against the model",
+                    "Two readings of the packing ratio", "How far to trust a prediction"):
         assert heading in report, heading
+    # every FRF peak row names Gamma and eta_bed against the bounds
+    frf_rows = [line for line in report.splitlines()
+                if line.startswith("| tungsten |") or line.startswith("| steel |")]
+    assert len(frf_rows) == 9 * 3, len(frf_rows)
+    for line in frf_rows:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        gamma, eta = float(cells[9]), float(cells[10].split()[0])
+        assert gamma > 0 and eta > 0, line
+        assert ("(> 4/π)" in cells[10]) == (eta > 4 / math.pi), line
     assert not list(tmp_path.rglob("*.partial")), "temporary files left"
     print(f"run --quick took {elapsed:.0f} s")
 
