@@ -12,10 +12,11 @@ layer over these same functions. See ``docs/api.md`` for a tour.
 (450, 6)
 """
 
+from .calibrate import calibrate, read_measurement, write_calibration
 from .case import Case, CaseError, InputError, default_case, load_case
 from .cosim import Master
 from .dampers import hole_parameters, open_bank, particle_masses
-from .free import compute_free, decay_fit, free_vibration, write_free
+from .free import compute_free, damping_vs_amplitude, decay_fit, free_vibration, write_free
 from .frf import FrfResult, compute_frf, sweep_frequencies, write_frf
 from .harmonic import DampingCurve, harmonic_balance
 from .stepped import stepped_sine
@@ -26,4 +27,5 @@ __all__ = ["Case", "CaseError", "InputError", "default_case", "load_case", "Stru
            "assemble", "hole_parameters", "open_bank", "particle_masses", "Master",
            "DampingCurve", "harmonic_balance", "stepped_sine", "FrfResult", "compute_frf",
            "sweep_frequencies", "write_frf", "free_vibration", "decay_fit", "compute_free",
-           "write_free", "run_study", "write_study"]
+           "write_free", "damping_vs_amplitude", "run_study", "write_study",
+           "read_measurement", "calibrate", "write_calibration"]

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from damper_fmu.model import DamperParameters, ParameterError
 
-__all__ = ["InputError", "CaseError", "Beam", "Hole", "PointMass", "Case", "load_case",
+__all__ = ["InputError", "CaseError", "DataFileError", "Beam", "Hole", "PointMass", "Case", "load_case",
            "default_case", "parse_case", "merge", "case_to_toml", "DEFAULT_CASE_TOML",
            "MEASUREMENT_POINTS", "POINT_NAMES"]
 
@@ -123,6 +123,18 @@ class InputError(ValueError):
 
 class CaseError(InputError):
     """A case field that is wrong (``name`` is the field's dotted path in the file)."""
+
+
+class DataFileError(InputError):
+    """A bad data file (a measurement, a mode-shape table, a matrix): names the
+    file and, where they apply, the row and the column."""
+
+    def __init__(self, path, row: int | None, column: str | None, problem: str):
+        where = str(path) + (f", row {row}" if row is not None else "") \
+            + (f", column {column!r}" if column is not None else "")
+        self.path, self.row, self.column = path, row, column
+        self.name, self.value, self.allowed = str(path), row, problem
+        ValueError.__init__(self, f"{where}: {problem}")
 
 
 @dataclass(frozen=True)

@@ -205,6 +205,35 @@ def cmd_study(args) -> int:
     return 0
 
 
+def _fit_names(text: str) -> tuple:
+    from .calibrate import KNOBS
+
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in KNOBS]
+    if not names or bad or len(set(names)) < len(names):
+        raise argparse.ArgumentTypeError(f"--fit = {text!r}: a comma list of distinct names "
+                                         f"out of {', '.join(KNOBS)}")
+    return names
+
+
+def cmd_calibrate(args) -> int:
+    from tqdm import tqdm
+
+    from .calibrate import DEFAULT_FIT, calibrate, read_measurement, write_calibration
+    from .case import POINT_NAMES
+
+    case = effective_case(args)
+    measurement = read_measurement(args.measured, POINT_NAMES)
+    with tqdm(desc="calibrate", unit="model") as bar:
+        cal = calibrate(case, measurement, args.fit or DEFAULT_FIT, args.fmu, progress=bar)
+    for name, (value, rel) in cal.fitted.items():
+        print(f"{name} = {value:.6g} (relative std {100 * rel:.2g} %)")
+    print(f"residual rms {cal.residual_rms:.4g} in log10|H| over {measurement.count} values; "
+          f"{'converged' if cal.converged else 'NOT converged: ' + cal.message}")
+    print("wrote " + ", ".join(map(str, write_calibration(args.out, cal))))
+    return 0
+
+
 def cmd_run(args) -> int:
     from .paper import run_paper
 
@@ -280,6 +309,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_free)
     _add_frf(sub)
     _add_study(sub)
+    p = sub.add_parser("calibrate", help="fit damper knobs to a measured FRF (harmonic "
+                       "balance at each force level)")
+    _common(p)
+    p.add_argument("--measured", type=Path, required=True, metavar="FILE",
+                   help="CSV: force [N], frequency [Hz] and one or more of P1..P6 holding "
+                   "|H| [(m/s2)/N]")
+    p.add_argument("--fit", type=_fit_names, default=None, metavar="NAMES",
+                   help="comma list out of strain_rate_invariant, damping_scale, zeta, "
+                   "bed_restitution (bed_model = 1 only); default "
+                   "strain_rate_invariant,damping_scale")
+    p.set_defaults(func=cmd_calibrate)
     p = sub.add_parser("run", help="the paper's cases into --out with report.md")
     _common(p)
     p.add_argument("--quick", action="store_true",

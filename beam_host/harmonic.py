@@ -72,9 +72,12 @@ class BedImpedance:
     lid and the steps per period): D / (m w) is one function of
     (Gamma, eta_H) for every frequency. It is computed once per node of a
     log grid (factor 1.1 in Gamma, 1.2 in eta_H) as the sweep needs it (128
-    steps per period, 6 periods to settle, the first harmonic over 8: within
-    about 2 % of a describing function with 4 times the steps and periods,
-    where the bed's motion is regular), and interpolated bilinearly in
+    steps per period unless ``steps`` says otherwise, 6 periods to settle, the
+    first harmonic over 8: within about 2 % of a describing function with 4
+    times the steps and periods, where the bed's motion is regular; the error
+    falls about as 1/steps and is rough in the parameters, e.g. +-1.5 % from one
+    e_b to the next 0.01 at 128 steps, +-0.3 % at 1024), and interpolated
+    bilinearly in
     (log Gamma, log eta_H). Below Gamma = 1 the bed
     rests and D is the rigid body's, exactly. With ``discretization`` (the
     stepped sine's, for its seeds) the rigid value is the stepping's own at
@@ -86,10 +89,11 @@ class BedImpedance:
     GAMMA_GROWTH, HEADSPACE_GROWTH = 1.1, 1.2
     STEPS, WARMUP, PERIODS = 128, 6, 8      # the describing function's simulation
 
-    def __init__(self, params, discretization=None):
+    def __init__(self, params, discretization=None, steps: int | None = None):
         from damper_fmu.model import headspace, particle_mass
 
         self.params, self.discretization = params, discretization
+        self.steps = int(steps or self.STEPS)
         self.mass = particle_mass(params)
         self.headspace = headspace(params) if params.lid == 1 else math.inf
         self._nodes = {}            # (k_gamma, k_eta) -> D / (m w)
@@ -119,7 +123,7 @@ class BedImpedance:
                 d = rigid_describing_function(self.mass, f)
             else:
                 d = describing_function(self.params, self.GAMMA_GROWTH ** kg * g / w, f,
-                                        self.STEPS, self.WARMUP, self.PERIODS)
+                                        self.steps, self.WARMUP, self.PERIODS)
             self._nodes[(kg, ke)] = d / (self.mass * w)
         return self._nodes[(kg, ke)]
 
@@ -160,13 +164,13 @@ class DampingCurve(Closing):
     instantaneous mode: each call is one ``doStep`` of every instance with
     ``velocity = V_j`` and ``frequency = f`` (memoryless in this mode), the
     result ``damping_bottom + damping_lateral``. A bouncing bed gives
-    :class:`BedImpedance` (complex). The result is real when every hole is a
-    dashpot.
+    :class:`BedImpedance` (complex; ``bed_steps`` steps per period in its
+    describing functions). The result is real when every hole is a dashpot.
     """
 
     def __init__(self, backend: str, parameter_sets: list, fmu_path=None,
-                 discretization=None):
-        self.discretization = discretization
+                 discretization=None, bed_steps: int | None = None):
+        self.discretization, self.bed_steps = discretization, bed_steps
         self.bank = open_bank(backend, self._instantaneous(parameter_sets), 10.0, fmu_path)
         self._configure(parameter_sets)
 
@@ -191,7 +195,8 @@ class DampingCurve(Closing):
             if int(p.get("bed_model", 0)) == 1:
                 key = tuple(sorted(p.items()))
                 if key not in shared:
-                    shared[key] = BedImpedance(DamperParameters(**p), discretization)
+                    shared[key] = BedImpedance(DamperParameters(**p), discretization,
+                                               self.bed_steps)
                 self._beds[j] = shared[key]
         self.complex = bool(self._beds)
         self._t = 0.0
@@ -318,7 +323,7 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
             if not done:
                 unconverged.append(float(f))
             X = y - Z @ q
-        H[i] = s_a * (structure.points.T @ X)
+        H[i] = s_a * (structure.points.T @ X) / force        # inertance: per newton
         V[i] = s_v * (P.T @ X)
         if keep_state:
             states[i] = X

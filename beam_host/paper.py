@@ -172,25 +172,34 @@ class _Plan:
 def _free_section(plan: _Plan, results: dict, out: Path) -> str:
     text = ["## Free vibration (paper Fig. 3)", "",
             f"Release from a 5 mm static tip deflection, {plan.duration:g} s, accelerations "
-            "at P1…P6; empty = holes without powder. f1 and ζ from the decay of the P6 "
-            "envelope.", "",
-            "| packing | f1 empty [Hz] | ζ empty | f1 loaded [Hz] | ζ loaded | powder [g] | "
-            "energy to the powder |", "|---|---|---|---|---|---|---|"]
+            "at P1…P6; empty = holes without powder. f1 and ζ from one exponential fitted "
+            "to the decay of the P6 envelope: with powder an average, since the powder's "
+            "damping falls with amplitude; the decay figures give ζ cycle by cycle (the log "
+            "decrement of the band-passed first mode) against the amplitude.", "",
+            "| packing | f1 empty [Hz] | ζ empty | f1 loaded [Hz] | ζ loaded (average) | "
+            "ζ loaded, first → last cycle | powder [g] | energy to the powder |",
+            "|---|---|---|---|---|---|---|---|"]
     figures = []
     for a in FREE_PACKINGS:
         name = f"free_{_tag(a)}"
         empty, loaded, s = results[name]
         write_free(out / name, plan.tungsten.with_options(packing_ratio=a), empty, loaded, s)
         e = s["energy"]
+        cycles = s["zeta_vs_amplitude"]["loaded"]
+        span = f"{cycles[0][1]:.4f} → {cycles[-1][1]:.4f}" if cycles else "–"
         text.append(f"| {a:g} | {s['f1_empty']:.3f} | {s['zeta_empty']:.4f} | "
-                    f"{s['f1_loaded']:.3f} | {s['zeta_loaded']:.4f} | "
+                    f"{s['f1_loaded']:.3f} | {s['zeta_loaded']:.4f} | {span} | "
                     f"{1000 * s['particle_mass']:.1f} | "
                     f"{100 * e['damper_dissipation'] / e['initial']:.1f} % |")
         figures += [f"![Free vibration, packing {a:g}]({name}/free.png)", "",
                     f"*Free vibration at P1…P6, tungsten, packing {a:g} ({s['case']}). "
                     f"Data: [{name}/free.csv]({name}/free.csv), "
                     f"[free_empty.csv]({name}/free_empty.csv), "
-                    f"[summary.json]({name}/summary.json).*", ""]
+                    f"[summary.json]({name}/summary.json).*", "",
+                    f"![Damping against amplitude, packing {a:g}]({name}/decay.png)", "",
+                    f"*Damping ratio per cycle against the first mode's acceleration amplitude "
+                    f"at P6, packing {a:g}; dotted: the one-exponential averages "
+                    f"(summary.json: zeta_vs_amplitude).*", ""]
     return "\n".join(text + [""] + figures)
 
 

@@ -59,6 +59,29 @@ def free_vibration_figure(path: Path, empty, loaded, title: str) -> Path:
     return path
 
 
+def decay_figure(path: Path, summary: dict) -> Path:
+    """Damping ratio against amplitude, cycle by cycle, empty and loaded (from
+    ``summary["zeta_vs_amplitude"]``), with the one-exponential averages."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for name, color, average in (("empty", "0.5", "zeta_empty"), ("loaded", "C0",
+                                                                   "zeta_loaded")):
+        curve = np.asarray(summary["zeta_vs_amplitude"][name]).reshape(-1, 2)
+        ax.semilogx(curve[:, 0], curve[:, 1], ".-", color=color, ms=3, lw=0.8,
+                    label=f"{name}: per cycle")
+        ax.axhline(summary[average], color=color, ls=":", lw=1,
+                   label=f"{name}: one exponential, ζ = {summary[average]:.4f}")
+    ax.set_xlabel("first-mode acceleration amplitude at P6 [m/s²]")
+    ax.set_ylabel("damping ratio ζ (per-cycle log decrement)")
+    ax.grid(which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"Free decay: damping against amplitude\n({summary['case']})", fontsize=9)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def frf_figure(path: Path, frequency, mag_empty, mag_loaded, point_names, title: str) -> Path:
     """Inertance magnitude at the measurement points, log scale, empty and loaded."""
     plt = pyplot()

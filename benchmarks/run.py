@@ -13,7 +13,11 @@
     the same forced run, per step;
 (f) the bouncing bed (bed_model = 1): the cost of a step, through the FMU and
     in process, resting (Gamma < 1) and impacting, against the paper's model;
-    its harmonic-balance FRF 1-450 Hz against the paper's model's.
+    its harmonic-balance FRF 1-450 Hz against the paper's model's;
+(g) calibration through the FMU: two knobs (I_2D, kappa) fitted to two force
+    levels x 40 frequencies around modes 1 and 2 at P4 and P6 (synthetic data
+    with 2 % noise); wall time, model evaluations, and the time of one
+    evaluation.
 
 ``--only a,c`` runs a subset. Prints a Markdown table (``--write FILE`` also
 writes it). These are measurements, not tests: nothing here asserts a time.
@@ -204,12 +208,37 @@ def bed_model(case, fmu, dur) -> list:
     return rows
 
 
+def calibration(case, fmu) -> list:
+    """(g) a two-knob fit through the FMU: total time, evaluations, one evaluation."""
+    from beam_host.calibrate import COARSE_FREQUENCIES, Level, Measurement, calibrate, forward
+
+    freqs = np.concatenate([np.linspace(11.3, 12.3, 20), np.linspace(73.5, 75.0, 20)])
+    truth = case.with_damper(strain_rate_invariant=30.0, damping_scale=0.15)
+    levels = [Level(F, np.arange(len(freqs)) + 2, freqs, {}) for F in (0.2, 2.0)]
+    data = Measurement("synthetic", ("P4", "P6"), levels)
+    with DampingCurve("fmu", hole_parameters(truth), fmu) as curve:
+        model, t_one = _timed(forward, truth, data, curve)
+    rng = np.random.default_rng(1)
+    for lv, mod in zip(levels, model):
+        lv.magnitude = {p: mod[p] * (1 + 0.02 * rng.standard_normal(len(freqs)))
+                        for p in data.points}
+    cal, t_fit = _timed(calibrate, case, data, fmu_path=fmu)
+    fitted = ", ".join(f"{n} {v:.4g} (true {truth.damper[n]:g}, ±{100 * r:.1f} %)"
+                       for n, (v, r) in cal.fitted.items())
+    return [("(g) calibrate, 2 knobs, 2 levels × 40 frequencies, P4 + P6, fmu: "
+             f"total / one model evaluation ({fitted})",
+             f"{t_fit:.1f} s / {t_one:.2f} s",
+             f"{cal.evaluations} evaluations (the coarse ones on {COARSE_FREQUENCIES} frequencies "
+             "a level)")]
+
+
 SECTIONS = {"a": lambda c, f, q, d: fmu_layer(c, f, d),
             "b": lambda c, f, q, d: time_vs_frequency_domain(c, f, q),
             "c": lambda c, f, q, d: scaling(c, f, d),
             "d": lambda c, f, q, d: full_stepped_sine(c, f, q),
             "e": lambda c, f, q, d: portable_vs_plain(c, d),
-            "f": lambda c, f, q, d: bed_model(c, f, d)}
+            "f": lambda c, f, q, d: bed_model(c, f, d),
+            "g": lambda c, f, q, d: calibration(c, f)}
 
 
 def main(argv=None) -> int:

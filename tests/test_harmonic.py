@@ -25,6 +25,24 @@ def test_hb_on_the_empty_beam_is_the_direct_solve():
                                atol=0, err_msg=f"condition {cond:.3g}")
 
 
+def test_hb_gives_the_inertance_per_newton_at_any_force():
+    # |H| is acceleration per newton: the empty (linear) structure's is the same at
+    # every force; with powder it changes with the force (amplitude-dependent damping)
+    case = default_case().with_options(backend="inprocess")
+    s = assemble(case, "empty")
+    freqs = np.array([11.0, 12.0, 75.0])
+    one, seven = (harmonic_balance(s, freqs, 6, F).H for F in (1.0, 7.0))
+    # the same solve with a scaled load: round-off x the solve's condition
+    cond = condition(s, freqs, continuous)
+    np.testing.assert_allclose(seven, one, rtol=100 * cond * EPS,
+                               err_msg=f"empty H at 7 N vs 1 N (condition {cond:.3g})")
+    with DampingCurve("inprocess", hole_parameters(case)) as curve:
+        loaded = assemble(case, "loaded", curve.rigid_masses)
+        weak, strong = (harmonic_balance(loaded, freqs, 6, F, curve).H for F in (0.1, 2.0))
+    assert np.all(np.abs(strong[:2, 5]) < 0.9 * np.abs(weak[:2, 5])), (weak[:, 5], strong[:, 5])
+    assert np.all(np.abs(weak) < 10 * np.abs(one)), "loaded H is not per newton"
+
+
 def test_hb_fixed_point_is_consistent(fmu_path):
     """At convergence c_j = c_eq(V_j, f) with V_j the hole's velocity amplitude."""
     case = default_case()

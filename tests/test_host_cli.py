@@ -48,6 +48,13 @@ def test_free_writes_its_files(fmu_path, tmp_path):
     assert summary["f1_loaded"] < summary["f1_empty"], summary
     assert summary["zeta_loaded"] > 2 * summary["zeta_empty"], summary
     assert_figure(tmp_path / "free.png", min_size=(1000, 700))
+    assert_figure(tmp_path / "decay.png", min_size=(600, 400))
+    curves = summary["zeta_vs_amplitude"]
+    assert set(curves) == {"empty", "loaded"}, curves.keys()
+    for name, pairs in curves.items():
+        assert pairs and all(len(p) == 2 for p in pairs), (name, pairs)
+        assert all(a > b for (a, _), (b, _) in zip(pairs, pairs[1:])), \
+            f"{name}: amplitudes not largest first"
     with open(tmp_path / "free.csv") as fh:
         rows = sum(1 for _ in fh) - 1
     assert rows == 10_001, "1 s at 1e-4 s: t0 .. t0 + 10000 h"

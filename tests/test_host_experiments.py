@@ -5,7 +5,7 @@ import pytest
 from scipy.signal import argrelextrema
 
 from beam_host.case import default_case
-from beam_host.free import decay_fit, free_vibration
+from beam_host.free import compute_free, damping_vs_amplitude, decay_fit, free_vibration
 from beam_host.harmonic import Discretized
 from beam_host.stepped import min_steps, stepped_sine
 from beam_host.structure import assemble
@@ -31,6 +31,42 @@ def test_decay_fit_recovers_a_synthetic_decay():
     f1, zeta = decay_fit(t, x + 0.3 * np.exp(-0.01 * 6 * w * t) * np.sin(6.3 * w * t), 20.0)
     assert f1 == pytest.approx(20.0, rel=1e-3), f"f1 {f1} vs 20 Hz"
     assert zeta == pytest.approx(0.01, rel=0.02), f"zeta {zeta} vs 0.01"
+
+
+def test_damping_vs_amplitude_is_exact_for_a_damped_oscillation_beside_a_second_mode():
+    # x = e^(-zeta w t) cos(w_d t) + a stiffer mode: every cycle's log decrement is
+    # 2 pi zeta / sqrt(1 - zeta^2) exactly; what is left is the FIR's stop-band
+    # leakage (100 dB: 1e-5 of the second mode) and the parabola's peak error
+    t = np.arange(40001) * 5e-5
+    w, zeta = 2 * np.pi * 20.0, 0.004
+    x = 3.0 * np.exp(-zeta * w * t) * np.cos(w * np.sqrt(1 - zeta ** 2) * t)
+    x += 2.0 * np.exp(-0.002 * 6.3 * w * t) * np.sin(6.3 * w * t)
+    curve = damping_vs_amplitude(t, x, 20.0, 6.3 * 20.0)
+    cycles = 2.0 * 20.0 - 2           # 2 s of 20 Hz less the filter's length
+    assert curve.shape[1] == 2 and curve.shape[0] >= 0.8 * cycles, curve.shape
+    assert np.all(np.diff(curve[:, 0]) < 0), "amplitudes are not largest first"
+    # leakage 1e-5 x (2 / 3) in each peak ratio: ~1e-5 in delta, 6e-5 of zeta's 0.025 delta
+    np.testing.assert_allclose(curve[:, 1], zeta, rtol=1e-3,
+                               err_msg="per-cycle zeta of an exact damped oscillation")
+    envelope = 3.0 * np.exp(-zeta * w * t)
+    assert envelope.min() < curve[-1, 0] < curve[0, 0] < 3.0, (curve[0], curve[-1])
+
+
+def test_free_decay_damping_against_amplitude_empty_constant_loaded_falling():
+    case = default_case().with_options(backend="inprocess")
+    _, _, summary = compute_free(case, 2.0)
+    empty = np.array(summary["zeta_vs_amplitude"]["empty"])
+    loaded = np.array(summary["zeta_vs_amplitude"]["loaded"])
+    assert len(empty) >= 15 and len(loaded) >= 15, (len(empty), len(loaded))
+    # the empty beam is linear with modal damping zeta0: per cycle zeta0 up to the
+    # integrator's algorithmic damping at w h = 0.008 (~1e-7) and the filter's leakage
+    np.testing.assert_allclose(empty[:, 1], case.zeta, rtol=5e-3,
+                               err_msg="empty beam: zeta(A) is not zeta0 at every amplitude")
+    assert np.all(np.diff(loaded[:, 0]) < 0), "loaded: amplitudes not largest first"
+    # the powder's damping depends on amplitude: it falls as the vibration decays
+    assert loaded[0, 1] > 2 * loaded[-1, 1] > 4 * case.zeta, loaded[[0, -1]]
+    # the one exponential lies between the per-cycle extremes: an average
+    assert loaded[:, 1].min() < summary["zeta_loaded"] < loaded[:, 1].max(), summary
 
 
 def _bands(f_fine, mag_fine):

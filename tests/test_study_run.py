@@ -92,8 +92,10 @@ def test_run_quick_writes_a_complete_report(tmp_path, fmu_path):
     report = (tmp_path / "report.md").read_text()
     links = re.findall(r"\]\(([^)]+)\)", report)
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
-    # free 0.4, 0.8; FRFs: 5 at P6, 2 at P5, 2 steel; the cosim check; 3 studies; the bed map
-    assert len(images) == 2 + 9 + 1 + 3 + 1, f"{len(images)} figures"
+    # free 0.4, 0.8 (each decay and damping against amplitude); FRFs: 5 at P6, 2 at P5,
+    # 2 steel; the cosim check; 3 studies; the bed map
+    assert len(images) == 2 * 2 + 9 + 1 + 3 + 1, f"{len(images)} figures"
+    assert sum(image.endswith("/decay.png") for image in images) == 2, images
     for link in links:
         assert (tmp_path / link).is_file(), f"report links a missing file {link}"
     for image in images:
@@ -148,3 +150,25 @@ def test_study_over_a_process_pool_equals_the_serial_run(tmp_path):
         assert done.returncode == 0, done.stderr
         outs[workers] = (out / "study.csv").read_text()
     assert outs[1] == outs[2], "parallel study differs from the serial one"
+
+
+@pytest.mark.parametrize("method,fmax,modes", [("hb", 450.0, 3), ("cosim", 14.0, 1)])
+def test_frf_and_study_report_the_same_refined_peaks(method, fmax, modes):
+    # a zeta0 = 0.003 mode is 0.07 Hz wide: on a 1 Hz grid only a refined peak is its top
+    from beam_host.frf import compute_frf, sweep_frequencies
+    from beam_host.studies import run_study
+
+    case = default_case().with_options(backend="inprocess")
+    result = compute_frf(case, sweep_frequencies(10.0 if method == "cosim" else 1.0, fmax, 1.0),
+                         method)
+    rows, _ = run_study(case, "packing", [case.packing_ratio], point=6, modes=modes)
+    assert len(rows) == modes, rows
+    for row in rows:
+        peak = next(p for p in result.peaks if p["point"] == 6 and p["mode"] == row["mode"])
+        # both refine to a maximum; the study's on the continuous response, the
+        # stepped sine's on its discrete one (Newmark's phase error: (w h)^2 / 12 ~ 5e-6)
+        np.testing.assert_allclose(peak["a_f"], row["a_f"], rtol=5e-3,
+                                   err_msg=f"{method} a_f of mode {row['mode']} at P6")
+        if method == "hb":
+            np.testing.assert_allclose(peak["a_p"], row["a_p"], rtol=5e-3,
+                                       err_msg=f"hb a_p of mode {row['mode']} at P6")

@@ -1,0 +1,462 @@
+"""``python -m beam_host calibrate``: fit damper knobs to a measured FRF.
+
+The measurement is a CSV with a header row: ``force`` [N] (the excitation
+amplitude of that measurement), ``frequency`` [Hz], and one or more of the
+structure's measurement points holding |H| [(m/s2)/N]; rows of several force
+levels may share the file. The excitation point is the case's.
+
+The fit is least squares on log10|H| over every given point and row. The
+forward model is harmonic balance of the loaded structure through the damper
+FMU (or in process) at each row's force level, the frequencies of a level
+swept upward (the damped branch, as a rig's sweep). The knobs
+(:data:`KNOBS`) are fitted in log scale within their allowed ranges (e_b,
+which may be 0, linearly). Each fitted value comes with its relative
+standard deviation from the Jacobian at the optimum,
+s^2 (J^T J)^-1 with s^2 = sum r^2 / (n - p), and the residual: a residual
+far above the measurement noise says the model cannot represent the data
+(model-form error).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.optimize
+
+from damper_fmu.results import save_figure, write_csv, write_json
+
+from .case import Case, DataFileError, InputError, case_to_toml
+from .dampers import hole_parameters
+from .harmonic import DampingCurve, harmonic_balance
+
+__all__ = ["KNOBS", "DEFAULT_FIT", "Measurement", "MeasurementError", "read_measurement",
+           "Calibration", "calibrate", "write_calibration", "forward"]
+
+
+@dataclass(frozen=True)
+class Knob:
+    """A fittable parameter: where it lives in the case, its range, its scale."""
+
+    name: str
+    lower: float
+    upper: float
+    grid: tuple
+    log: bool = True
+    #: finite-difference step of the Jacobian, relative to max(1, |x|) in the search scale
+    diff_step: float = 1e-4
+
+    def get(self, case: Case) -> float:
+        if self.name == "zeta":
+            return case.zeta
+        return float(case.damper_parameters(0)[self.name]) if case.holes else \
+            float(case.damper.get(self.name, 0.0))
+
+    def set(self, case: Case, value: float) -> Case:
+        if self.name == "zeta":
+            return case.with_options(zeta=value)
+        return case.with_damper(**{self.name: value})
+
+    def to_x(self, value: float) -> float:
+        return math.log(value) if self.log else value
+
+    def from_x(self, x: float) -> float:
+        return math.exp(x) if self.log else x
+
+
+def _decades(first: int, last: int, per_decade: int = 1) -> tuple:
+    return tuple(10.0 ** (k / per_decade) for k in range(first * per_decade,
+                                                          last * per_decade + 1))
+
+
+#: The knobs ``--fit`` takes; ranges inside the allowed ones (I_2D > 0, 0 < kappa <= 100,
+#: 0 <= zeta < 1, 0 <= e_b < 1), finite for a log-scale search; ``grid`` the values
+#: of the coarse search for starting points (the plausible range).
+KNOBS = {
+    "strain_rate_invariant": Knob("strain_rate_invariant", 1e-6, 1e12, _decades(0, 8)),
+    "damping_scale": Knob("damping_scale", 1e-4, 100.0, _decades(-2, 1, 2)),
+    "zeta": Knob("zeta", 1e-6, 0.5, _decades(-4, -1)),
+    # the bed's describing function is a simulation of the bouncing bed, rough on
+    # scales below a few 0.01 in e_b (impact sequences change; chaotic at large
+    # Gamma): a coarse step
+    "bed_restitution": Knob("bed_restitution", 0.0, 0.99, tuple(np.arange(10) / 10), log=False,
+                            diff_step=0.05),
+}
+#: Frequencies per force level in the coarse search (every k-th measured one).
+COARSE_FREQUENCIES = 12
+#: Local searches: from the best local minima of the coarse search.
+GRID_STARTS = 3
+#: Steps per period of the bed's describing functions in the fit (bed_model = 1): the
+#: misfit must be smooth on the scale of the Jacobian's steps (+-0.4 % rough in e_b,
+#: against +-1.5 % at harmonic balance's default 128).
+BED_STEPS = 512
+DEFAULT_FIT = ("strain_rate_invariant", "damping_scale")
+
+
+class MeasurementError(DataFileError):
+    """A bad measurement file: names the file, the row and the column."""
+
+
+@dataclass
+class Level:
+    """One force level: its rows' file row numbers, frequencies (ascending) and |H|
+    per point (NaN where a row left the point empty)."""
+
+    force: float
+    rows: np.ndarray
+    frequency: np.ndarray
+    magnitude: dict
+
+
+@dataclass
+class Measurement:
+    path: Path
+    points: tuple
+    levels: list
+
+    @property
+    def count(self) -> int:
+        """Measured values (rows x points given)."""
+        return sum(int(np.sum(np.isfinite(m))) for lv in self.levels
+                   for m in lv.magnitude.values())
+
+
+def _number(path, row: int, column: str, text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise MeasurementError(path, row, column, f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise MeasurementError(path, row, column, f"{text!r}: must be a number > 0")
+    return value
+
+
+def read_measurement(path, point_names) -> Measurement:
+    """Read and check a measured FRF (module docstring); rows are numbered as in the
+    file (the header is row 1).
+
+    Raises
+    ------
+    MeasurementError
+        Missing or unknown columns, non-numeric or non-positive values, fewer
+        than three frequencies for a force level, the same frequency twice.
+    """
+    path = Path(path)
+    try:
+        with open(path, newline="") as fh:
+            table = list(csv.reader(fh))
+    except OSError as err:
+        raise MeasurementError(path, None, None, f"cannot be read ({err.strerror})") from None
+    if not table:
+        raise MeasurementError(path, 1, None, "empty file: expected a header row")
+    header = [h.strip() for h in table[0]]
+    for needed in ("force", "frequency"):
+        if needed not in header:
+            raise MeasurementError(path, 1, needed, "missing column")
+    unknown = [h for h in header if h not in ("force", "frequency") + tuple(point_names)]
+    if unknown:
+        raise MeasurementError(path, 1, unknown[0], f"unknown column; allowed: force, "
+                               f"frequency, {', '.join(point_names)}")
+    points = tuple(h for h in header if h in point_names)
+    if not points:
+        raise MeasurementError(path, 1, None, f"no measurement point column (one or more of "
+                               f"{', '.join(point_names)})")
+    records = {}
+    for i, raw in enumerate(table[1:], start=2):
+        if not any(c.strip() for c in raw):
+            continue
+        if len(raw) != len(header):
+            raise MeasurementError(path, i, None, f"{len(raw)} fields, the header has "
+                                   f"{len(header)}")
+        cells = dict(zip(header, (c.strip() for c in raw)))
+        force = _number(path, i, "force", cells["force"])
+        freq = _number(path, i, "frequency", cells["frequency"])
+        values = {p: (_number(path, i, p, cells[p]) if cells[p] else math.nan) for p in points}
+        if all(math.isnan(v) for v in values.values()):
+            raise MeasurementError(path, i, points[0], "no magnitude in this row")
+        records.setdefault(force, []).append((i, freq, values))
+    if not records:
+        raise MeasurementError(path, 2, None, "no data rows")
+    levels = []
+    for force, recs in sorted(records.items()):
+        recs.sort(key=lambda r: r[1])
+        freqs = [r[1] for r in recs]
+        if len(set(freqs)) < len(freqs):       # the later row of the pair (stable sort)
+            dup = next(b for a, b in zip(recs, recs[1:]) if a[1] == b[1])
+            raise MeasurementError(path, dup[0], "frequency", f"{dup[1]!r} Hz appears twice "
+                                   f"for force {force!r} N")
+        if len(recs) < 3:
+            raise MeasurementError(path, recs[-1][0], "frequency", f"force {force!r} N has "
+                                   f"{len(recs)} frequencies; at least 3 are needed")
+        levels.append(Level(force, np.array([r[0] for r in recs]), np.array(freqs),
+                            {p: np.array([r[2][p] for r in recs]) for p in points}))
+    return Measurement(path, points, levels)
+
+
+def forward(case: Case, measurement: Measurement, curve: DampingCurve) -> list:
+    """|H| of the model at every measured row and point: a list (per level) of
+    {point: array}. ``curve`` must hold the case's damper parameters."""
+    from .structure import assemble
+
+    loaded = assemble(case, "loaded", curve.rigid_masses)
+    index = {name: i for i, name in enumerate(loaded.point_names)}
+    out = []
+    for lv in measurement.levels:
+        res = harmonic_balance(loaded, lv.frequency, case.excite_point, lv.force, curve)
+        out.append({p: np.abs(res.H[:, index[p]]) for p in measurement.points})
+    return out
+
+
+@dataclass
+class Calibration:
+    """What a fit gave. ``fitted``: name -> (value, relative standard deviation);
+    ``residual_rms`` of log10|H|; ``case`` the calibrated case; ``model`` the
+    fitted |H| at every measured row (as :func:`forward`); ``searches`` every local
+    search: its start, its end and its residual rms."""
+
+    fitted: dict
+    residual_rms: float
+    converged: bool
+    evaluations: int
+    seconds: float
+    case: Case
+    measurement: Measurement
+    model: list
+    message: str = ""
+    searches: list = field(default_factory=list)
+
+
+def _residuals(case, measurement, curve, knobs, x) -> tuple:
+    trial = case
+    for knob, xi in zip(knobs, x):
+        trial = knob.set(trial, knob.from_x(float(xi)))
+    curve.reconfigure(hole_parameters(trial))
+    model = forward(trial, measurement, curve)
+    r = []
+    for lv, mod in zip(measurement.levels, model):
+        for p in measurement.points:
+            keep = np.isfinite(lv.magnitude[p])
+            r.append(np.log10(mod[p][keep]) - np.log10(lv.magnitude[p][keep]))
+    return np.concatenate(r), trial, model
+
+
+def _subsample(measurement: Measurement, count: int) -> Measurement:
+    """Every k-th frequency of each level, at most about ``count`` of them."""
+    levels = []
+    for lv in measurement.levels:
+        cut = slice(0, None, max(1, math.ceil(len(lv.frequency) / count)))
+        levels.append(Level(lv.force, lv.rows[cut], lv.frequency[cut],
+                            {p: m[cut] for p, m in lv.magnitude.items()}))
+    return Measurement(measurement.path, measurement.points, levels)
+
+
+def _coarse_starts(cost, knobs, limit: int) -> list:
+    """Starting points for the local searches, best first, at most ``limit``; x in
+    the search scale.
+
+    The knobs other than damping_scale run over their coarse grids
+    (:attr:`Knob.grid`); at each grid point damping_scale, the overall level of
+    the powder's damping, is fitted alone (bounded scalar search of ``cost``), so
+    the narrow valley along which I_2D and kappa trade is followed rather than
+    sampled. The starts are the grid points lower than all their neighbours.
+    """
+    import scipy.ndimage
+
+    scale = [i for i, k in enumerate(knobs) if k.name == "damping_scale"]
+    shaped = [i for i, k in enumerate(knobs) if k.name != "damping_scale"]
+    axes = [np.array([knobs[i].to_x(v) for v in knobs[i].grid]) for i in shaped]
+    shape = tuple(len(ax) for ax in axes) or (1,)
+    values, points = np.full(shape, math.inf), np.empty(shape + (len(knobs),))
+    for idx in np.ndindex(shape):
+        x = np.empty(len(knobs))
+        x[shaped] = [ax[i] for ax, i in zip(axes, idx)]
+        if scale:
+            kappa = knobs[scale[0]]
+            best = scipy.optimize.minimize_scalar(
+                lambda xs: cost(np.where(np.arange(len(x)) == scale[0], xs, x)),
+                bounds=(kappa.to_x(kappa.grid[0]), kappa.to_x(kappa.grid[-1])),
+                method="bounded", options={"xatol": 0.02})
+            x[scale[0]] = best.x
+        c = cost(x)
+        values[idx], points[idx] = (c if math.isfinite(c) else math.inf), x
+    lowest = scipy.ndimage.minimum_filter(values, size=3, mode="nearest")
+    minima = sorted((values[idx], idx) for idx in np.ndindex(shape)
+                    if values[idx] == lowest[idx] and math.isfinite(values[idx]))
+    return [points[idx] for _, idx in minima[:limit]]
+
+
+def _check_fit(case: Case, measurement: Measurement, fit) -> list:
+    unknown = [n for n in fit if n not in KNOBS]
+    if unknown or not fit or len(set(fit)) < len(fit):
+        raise InputError("--fit", ",".join(fit), f"a comma list of distinct names out of "
+                         f"{', '.join(KNOBS)}")
+    if "bed_restitution" in fit and case.damper.get("bed_model", 0) != 1:
+        raise InputError("--fit", "bed_restitution", "only with bed_model = 1")
+    if measurement.count <= len(fit):
+        raise InputError("--measured", str(measurement.path),
+                         f"{measurement.count} values for {len(fit)} knobs: too few")
+    return [KNOBS[n] for n in fit]
+
+
+def _uncertainty(knobs, x, r, J) -> dict:
+    """name -> (value, relative standard deviation) from s^2 (J^T J)^-1."""
+    s2 = float(r @ r) / max(len(r) - len(knobs), 1)
+    try:
+        sd = np.sqrt(np.maximum(np.diag(s2 * np.linalg.inv(J.T @ J)), 0.0))
+    except np.linalg.LinAlgError:
+        sd = np.full(len(knobs), np.inf)
+    fitted = {}
+    for k, xi, si in zip(knobs, x, sd):
+        value = k.from_x(float(xi))
+        # log scale: the std of ln(value) is the relative std; linear: std / value
+        fitted[k.name] = (value, float(si) if k.log else
+                          (float(si) / value if value else math.inf))
+    return fitted
+
+
+def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=None,
+              progress=None) -> Calibration:
+    """Fit the knobs ``fit`` (names of :data:`KNOBS`) to ``measurement``.
+
+    The misfit has long valleys and more than one minimum (I_2D and kappa trade
+    against each other), so local least squares runs from the case's values and
+    from the best local minima of a coarse grid over the knobs' plausible ranges
+    (evaluated on a subsample of the frequencies); the lowest result wins and the
+    others are kept in :attr:`Calibration.searches`.
+    """
+    knobs = _check_fit(case, measurement, fit)
+    start = time.perf_counter()
+    lo = np.array([k.to_x(k.lower) for k in knobs])
+    hi = np.array([k.to_x(k.upper) for k in knobs])
+    inside = lambda x: np.clip(x, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))  # noqa: E731
+    x_case = inside([k.to_x(k.get(case)) if (not k.log or k.get(case) > 0) else lo[i]
+                     for i, k in enumerate(knobs)])
+    calls = [0]
+    coarse = _subsample(measurement, COARSE_FREQUENCIES)
+    with DampingCurve(case.backend, hole_parameters(case), fmu_path,
+                      bed_steps=BED_STEPS) as curve:
+        def fun(x, data=measurement):
+            calls[0] += 1
+            if progress is not None:
+                progress.update(1)
+            return _residuals(case, data, curve, knobs, x)[0]
+
+        starts = [inside(x) for x in _coarse_starts(
+            lambda x: float(np.mean(fun(x, coarse) ** 2)), knobs, GRID_STARTS)] or [x_case]
+        searches = []
+        for x0 in starts:
+            if any(np.allclose(x0, s[0]) for s in searches):
+                continue
+            # central differences where a knob's step is coarse (the bed's e_b)
+            res = scipy.optimize.least_squares(
+                fun, x0, bounds=(lo, hi), x_scale="jac", method="trf",
+                jac="3-point" if any(k.diff_step > 1e-3 for k in knobs) else "2-point",
+                diff_step=[k.diff_step for k in knobs])
+            searches.append((x0, res))
+        best = min((s[1] for s in searches), key=lambda res: res.cost)
+        r, fitted_case, model = _residuals(case, measurement, curve, knobs, best.x)
+    rms = lambda v: float(np.sqrt(np.mean(v * v)))  # noqa: E731
+    named = lambda x: {k.name: k.from_x(float(xi)) for k, xi in zip(knobs, x)}  # noqa: E731
+    return Calibration(_uncertainty(knobs, best.x, r, best.jac), rms(r), bool(best.status > 0),
+                       calls[0] + 1, time.perf_counter() - start, fitted_case, measurement,
+                       model, best.message,
+                       searches=[{"start": named(x0), "end": named(res.x),
+                                  "residual_rms": rms(res.fun)} for x0, res in searches])
+
+
+def _bands(freqs: np.ndarray) -> list:
+    """The measured frequencies in bands: split where a gap is over 10 times the
+    median spacing (a measurement around separate modes)."""
+    if len(freqs) < 3:
+        return [freqs]
+    gaps = np.diff(freqs)
+    cuts = np.nonzero(gaps > 10 * np.median(gaps))[0] + 1
+    return np.split(freqs, cuts)
+
+
+def _curves(cal: Calibration, points: int = 120) -> list:
+    """The fitted model on a fine grid over each level's measured bands: per level a
+    list of (grid, {point: |H|}) per band, each band swept upward from its start."""
+    from .structure import assemble
+
+    case = cal.case
+    out = []
+    with DampingCurve(case.backend, hole_parameters(case), bed_steps=BED_STEPS) as curve:
+        loaded = assemble(case, "loaded", curve.rigid_masses)
+        index = {name: i for i, name in enumerate(loaded.point_names)}
+        for lv in cal.measurement.levels:
+            bands = []
+            for band in _bands(lv.frequency):
+                grid = np.linspace(band[0], band[-1], points)
+                res = harmonic_balance(loaded, grid, case.excite_point, lv.force, curve)
+                bands.append((grid, {p: np.abs(res.H[:, index[p]])
+                                     for p in cal.measurement.points}))
+            out.append(bands)
+    return out
+
+
+def _figure(path: Path, cal: Calibration) -> Path:
+    from .plots import pyplot
+
+    plt = pyplot()
+    levels = cal.measurement.levels
+    curves = _curves(cal)
+    columns = max(len(c) for c in curves)
+    fig, axes = plt.subplots(len(levels), columns, figsize=(5 * columns, 3.6 * len(levels)),
+                             squeeze=False)
+    for row, (lv, bands) in enumerate(zip(levels, curves)):
+        for col, (grid, fitted) in enumerate(bands):
+            ax = axes[row, col]
+            inside = (lv.frequency >= grid[0]) & (lv.frequency <= grid[-1])
+            for k, p in enumerate(cal.measurement.points):
+                ax.semilogy(grid, fitted[p], "-", color=f"C{k}", lw=1, label=f"{p} fitted")
+                ax.semilogy(lv.frequency[inside], lv.magnitude[p][inside], "o", color=f"C{k}",
+                            ms=2.5, label=f"{p} measured")
+            ax.set_title(f"force {lv.force:g} N, {grid[0]:g}–{grid[-1]:g} Hz", fontsize=10)
+            ax.set_xlabel("frequency [Hz]")
+            ax.set_ylabel("|H| [(m/s²)/N]")
+            ax.grid(which="both", alpha=0.3)
+        for col in range(len(bands), columns):
+            axes[row, col].axis("off")
+    axes[0, 0].legend(fontsize=7, ncol=2)
+    knobs = ", ".join(f"{n} = {v:.4g} (±{100 * s:.1f} %)" for n, (v, s) in cal.fitted.items())
+    fig.suptitle(f"Calibration: {knobs}; residual rms {cal.residual_rms:.4f} in log10|H|",
+                 fontsize=10)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def write_calibration(out: Path, cal: Calibration) -> list:
+    """calibration.json, calibrated.toml, calibration.csv, calibration.png in ``out``."""
+    from damper_fmu.results import atomic_path
+
+    out = Path(out)
+    rows = []
+    for lv, mod in zip(cal.measurement.levels, cal.model):
+        for i, f in enumerate(lv.frequency):
+            for p in cal.measurement.points:
+                if np.isfinite(lv.magnitude[p][i]):
+                    rows.append([lv.force, f, p, lv.magnitude[p][i], mod[p][i]])
+    summary = {"fitted": {n: {"value": v, "relative_std": s} for n, (v, s) in
+                          cal.fitted.items()},
+               "residual_rms": cal.residual_rms, "rows": len(rows),
+               "force_levels": [lv.force for lv in cal.measurement.levels],
+               "converged": cal.converged, "evaluations": cal.evaluations,
+               "seconds": cal.seconds, "message": cal.message,
+               "searches": cal.searches,
+               "measured": str(cal.measurement.path), "case": cal.case.describe()}
+    paths = [write_json(out / "calibration.json", summary)]
+    toml = out / "calibrated.toml"
+    with atomic_path(toml) as tmp:
+        tmp.write_text(case_to_toml(cal.case))
+    paths.append(toml)
+    paths.append(write_csv(out / "calibration.csv",
+                           ["force", "frequency", "point", "measured", "fitted"], rows))
+    paths.append(_figure(out / "calibration.png", cal))
+    return paths
