@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import scipy.optimize
 
-from damper_fmu.results import save_figure, write_csv, write_json
+from damper_fmu.results import finish_figure, write_csv, write_json
 
 from .case import Case, DataFileError, InputError, case_to_toml
 from .dampers import hole_parameters
@@ -424,12 +424,8 @@ def _figure(path: Path, cal: Calibration) -> Path:
             axes[row, col].axis("off")
     axes[0, 0].legend(fontsize=7, ncol=2)
     knobs = ", ".join(f"{n} = {v:.4g} (±{100 * s:.1f} %)" for n, (v, s) in cal.fitted.items())
-    fig.suptitle(f"Calibration: {knobs}; residual rms {cal.residual_rms:.4f} in log10|H|",
-                 fontsize=10)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish_figure(fig, path, f"Calibration: {knobs}; residual rms "
+                         f"{cal.residual_rms:.4f} in log10|H|", title_size=10)
 
 
 def write_calibration(out: Path, cal: Calibration) -> list:

@@ -16,6 +16,8 @@ from pathlib import Path
 
 from damper_fmu.model import DamperParameters, ParameterError
 
+from .errors import CaseError, DataFileError, InputError, no_extra as _no_extra
+
 __all__ = ["InputError", "CaseError", "DataFileError", "Beam", "Hole", "PointMass", "Case", "load_case",
            "default_case", "parse_case", "merge", "case_to_toml", "DEFAULT_CASE_TOML",
            "MEASUREMENT_POINTS", "POINT_NAMES"]
@@ -113,30 +115,6 @@ rho_inf = 0.9           # generalized-alpha high-frequency radius; 1 = Newmark a
 """
 
 
-class InputError(ValueError):
-    """A value the user gave that is not allowed: names it, its value and what is allowed."""
-
-    def __init__(self, name: str, value: object, allowed: str):
-        self.name, self.value, self.allowed = name, value, allowed
-        super().__init__(f"{name} = {value!r}: {allowed}")
-
-
-class CaseError(InputError):
-    """A case field that is wrong (``name`` is the field's dotted path in the file)."""
-
-
-class DataFileError(InputError):
-    """A bad data file (a measurement, a mode-shape table, a matrix): names the
-    file and, where they apply, the row and the column."""
-
-    def __init__(self, path, row: int | None, column: str | None, problem: str):
-        where = str(path) + (f", row {row}" if row is not None else "") \
-            + (f", column {column!r}" if column is not None else "")
-        self.path, self.row, self.column = path, row, column
-        self.name, self.value, self.allowed = str(path), row, problem
-        ValueError.__init__(self, f"{where}: {problem}")
-
-
 @dataclass(frozen=True)
 class Beam:
     length: float
@@ -157,9 +135,13 @@ class Beam:
 
 @dataclass(frozen=True)
 class Hole:
-    position: float
+    """A powder-filled hole: at ``position`` [m] along the built-in beam, or at a
+    named ``location`` of an imported structure."""
+
+    position: float | None
     diameter: float
     depth: float
+    location: str | None = None
 
     @property
     def volume(self) -> float:
@@ -191,6 +173,26 @@ class Case:
     backend: str
     rho_inf: float = 0.9
     point_masses: tuple = field(default=())
+    #: None: the built-in beam ([beam]); else the imported structure
+    #: (:class:`beam_host.imported.StructureSpec`)
+    structure: object = None
+    point_names: tuple = POINT_NAMES
+
+    @property
+    def imported(self) -> bool:
+        return self.structure is not None
+
+    def point_index(self, point) -> int:
+        """The 1-based index of measurement point ``point`` (an index or a name)."""
+        if isinstance(point, str):
+            return self.point_names.index(point) + 1
+        return int(point)
+
+    @property
+    def excite_name(self) -> str:
+        """The excitation point's name (P<n> on the beam)."""
+        return self.excite_point if isinstance(self.excite_point, str) \
+            else self.point_names[self.excite_point - 1]
 
     def measurement_positions(self) -> list:
         return [self.beam.length * i / MEASUREMENT_POINTS
@@ -213,8 +215,9 @@ class Case:
         """One line naming the powder, the holes, the excitation and the numerics."""
         bed = ", bouncing bed" if self.damper.get("bed_model", 0) == 1 else ""
         fill = " (fill ratio)" if self.damper.get("packing_definition", 0) == 1 else ""
-        return (f"{self.particle_set}, packing {self.packing_ratio:g}{fill}{bed}, "
-                f"{len(self.holes)} holes, excited at P{self.excite_point}, "
+        where = f"{self.structure.kind} structure, " if self.imported else ""
+        return (f"{where}{self.particle_set}, packing {self.packing_ratio:g}{fill}{bed}, "
+                f"{len(self.holes)} holes, excited at {self.excite_name}, "
                 f"{self.backend}/{self.coupling}, h={self.step:g} s")
 
     def with_damper(self, **changes) -> "Case":
@@ -247,17 +250,10 @@ def _int(table: dict, key: str, where: str, ok, allowed: str) -> int:
     return value
 
 
-def _no_extra(table: dict, where: str, known) -> None:
-    if not isinstance(table, dict):
-        raise CaseError(where, table, "must be a table")
-    for key in table:
-        if key not in known:
-            raise CaseError(f"{where}.{key}" if where else key, table[key],
-                            f"unknown field; allowed: {', '.join(sorted(known))}")
-
-
 SECTIONS = ("beam", "holes", "particles", "damper", "particle_sets", "damping", "excitation",
-            "simulation", "point_masses")
+            "simulation", "point_masses", "structure", "measurement")
+#: Sections a case may leave out (the rest come from the default).
+OPTIONAL_SECTIONS = ("point_masses", "structure", "measurement")
 DAMPER_SHARED = ("strain_rate_invariant", "damping_scale", "gas_density", "gravity",
                  "coefficient_set", "amplitude_mode", "frequency_source", "packing_definition",
                  "bulk_packing", "bed_model", "bed_restitution", "lid")
@@ -278,12 +274,22 @@ def _parse_beam(b: dict) -> Beam:
     return Beam(elements=elements, **positive)
 
 
-def _parse_holes(items, beam: Beam) -> tuple:
+def _parse_holes(items, beam: Beam, imported: bool = False) -> tuple:
     if not isinstance(items, list):
         raise CaseError("holes", items, "an array of tables [[holes]]")
     holes = []
     for i, h in enumerate(items):
         where = f"holes[{i}]"
+        if imported:
+            _no_extra(h, where, ("location", "diameter", "depth"))
+            if not isinstance(h.get("location"), str):
+                raise CaseError(f"{where}.location", h.get("location"),
+                                "a location name of the imported structure (the holes of an "
+                                "imported structure name a location, not a position)")
+            holes.append(Hole(None, _real(h, "diameter", where, lambda x: x > 0, POSITIVE),
+                              _real(h, "depth", where, lambda x: x > 0, POSITIVE),
+                              location=h["location"]))
+            continue
         _no_extra(h, where, ("position", "diameter", "depth"))
         holes.append(Hole(
             position=_real(h, "position", where, lambda x: 0 < x <= beam.length,
@@ -342,21 +348,24 @@ def _parse_simulation(s: dict) -> dict:
     return out
 
 
-def parse_case(data: dict) -> Case:
+def parse_case(data: dict, base_dir: Path | None = None) -> Case:
     """Build and validate a :class:`Case` from a complete parsed TOML table
-    (:func:`load_case` merges a partial file over the default first)."""
+    (:func:`load_case` merges a partial file over the default first); the
+    files an imported [structure] names are relative to ``base_dir`` (the case
+    file's folder; default the working directory)."""
     _no_extra(data, "", SECTIONS)
-    for section in SECTIONS[:-1]:
-        if section not in data:
+    for section in SECTIONS:
+        if section not in data and section not in OPTIONAL_SECTIONS:
             raise CaseError(section, None, "missing section")
     beam = _parse_beam(data["beam"])
+    structure, point_names = _parse_structure(data, Path(base_dir or "."))
     p = data["particles"]
     _no_extra(p, "particles", ("set", "packing_ratio"))
     _no_extra(data["damper"], "damper", DAMPER_SHARED)
     ex = data["excitation"]
     _no_extra(ex, "excitation", ("amplitude", "point"))
     zeta, modes = _parse_damping(data["damping"])
-    case = Case(beam=beam, holes=_parse_holes(data["holes"], beam),
+    case = Case(beam=beam, holes=_parse_holes(data["holes"], beam, structure is not None),
                 particle_set=p.get("set"),
                 packing_ratio=_real(p, "packing_ratio", "particles", lambda x: 0 < x < 1,
                                     "0 < packing_ratio < 1"),
@@ -365,11 +374,69 @@ def parse_case(data: dict) -> Case:
                 damping_modes=modes,
                 force_amplitude=_real(ex, "amplitude", "excitation", lambda x: x > 0,
                                       "> 0 [N]"),
-                excite_point=_int(ex, "point", "excitation", lambda n: True,
-                                  f"a measurement point 1..{MEASUREMENT_POINTS}"),
+                excite_point=ex.get("point"),
                 point_masses=_parse_point_masses(data.get("point_masses", []), beam),
+                structure=structure, point_names=point_names,
                 **_parse_simulation(data["simulation"]))
     return validate(case)
+
+
+def _parse_structure(data: dict, base_dir: Path) -> tuple:
+    """(structure spec or None, measurement point names) from [structure] and
+    [measurement]."""
+    table = data.get("structure", {"kind": "beam"})
+    if not isinstance(table, dict):
+        raise CaseError("structure", table, "a table")
+    if table.get("kind", "beam") == "beam":
+        _no_extra(table, "structure", ("kind",))
+        if "measurement" in data:
+            raise CaseError("measurement", data["measurement"], "only with an imported "
+                            "structure: the beam's points are P1..P6 at x = L i / 6")
+        return None, POINT_NAMES
+    from .imported import parse_structure
+
+    if data.get("point_masses"):
+        raise CaseError("point_masses", data["point_masses"], "only with the built-in beam "
+                        "(an imported structure holds its masses)")
+    m = data.get("measurement")
+    _no_extra(m if m is not None else {}, "measurement", ("points",))
+    points = (m or {}).get("points")
+    if not (isinstance(points, list) and points and all(isinstance(n, str) for n in points)
+            and len(set(points)) == len(points)):
+        raise CaseError("measurement.points", points, "a list of distinct location names "
+                        "(an imported structure's measurement points)")
+    return parse_structure(table, base_dir), tuple(points)
+
+
+def _check_locations(case: Case) -> Case:
+    """The excitation point as the beam's index (1..6, or its name P1..P6), or an
+    imported structure's location name; every named location exists."""
+    ex = case.excite_point
+    if not case.imported:
+        if isinstance(ex, str) and ex in POINT_NAMES:
+            return replace(case, excite_point=POINT_NAMES.index(ex) + 1)
+        if isinstance(ex, bool) or not isinstance(ex, int) \
+                or ex not in range(1, MEASUREMENT_POINTS + 1):
+            raise CaseError("excitation.point", ex, f"a measurement point 1..{MEASUREMENT_POINTS} "
+                            f"or its name P1..P{MEASUREMENT_POINTS}")
+        return case
+    known = case.structure.location_names
+    where = case.structure.locations_file
+
+    def check(field_name: str, name) -> None:
+        if not isinstance(name, str) or name not in known:
+            raise CaseError(field_name, name, f"a location of {where} "
+                            f"({', '.join(list(known)[:8])}{', ...' if len(known) > 8 else ''})")
+
+    if isinstance(ex, int) and not isinstance(ex, bool) and 1 <= ex <= len(case.point_names):
+        ex = case.point_names[ex - 1]
+        case = replace(case, excite_point=ex)
+    check("excitation.point", ex)
+    for i, name in enumerate(case.point_names):
+        check(f"measurement.points[{i}]", name)
+    for i, h in enumerate(case.holes):
+        check(f"holes[{i}].location", h.location)
+    return case
 
 
 def _damper_field(case: Case, i: int, name: str) -> str:
@@ -391,9 +458,7 @@ def validate(case: Case) -> Case:
                         f"one of {', '.join(case.particle_sets)}")
     if not 0 < case.packing_ratio < 1:
         raise CaseError("particles.packing_ratio", case.packing_ratio, "0 < packing_ratio < 1")
-    if case.excite_point not in range(1, MEASUREMENT_POINTS + 1):
-        raise CaseError("excitation.point", case.excite_point,
-                        f"a measurement point 1..{MEASUREMENT_POINTS}")
+    case = _check_locations(case)
     if case.coupling not in COUPLINGS:
         raise CaseError("simulation.coupling", case.coupling, f"one of {', '.join(COUPLINGS)}")
     if case.backend not in BACKENDS:
@@ -444,9 +509,9 @@ def load_case(path: Path | None = None) -> Case:
     (:data:`DEFAULT_CASE_TOML`): a file needs to hold only what it changes.
     ``None`` gives the default itself."""
     data = tomllib.loads(DEFAULT_CASE_TOML)
-    if path is not None:
-        data = merge(data, read_toml(path))
-    return parse_case(data)
+    if path is None:
+        return parse_case(data)
+    return parse_case(merge(data, read_toml(path)), Path(path).resolve().parent)
 
 
 def default_case() -> Case:
@@ -461,8 +526,9 @@ def case_to_toml(case: Case) -> str:
     data = {
         "beam": dict(length=b.length, width=b.width, thickness=b.thickness,
                      youngs_modulus=b.youngs_modulus, density=b.density, elements=b.elements),
-        "holes": [dict(position=h.position, diameter=h.diameter, depth=h.depth)
-                  for h in case.holes],
+        "holes": [dict(location=h.location, diameter=h.diameter, depth=h.depth)
+                  if case.imported else dict(position=h.position, diameter=h.diameter,
+                                             depth=h.depth) for h in case.holes],
         "particles": {"set": case.particle_set, "packing_ratio": case.packing_ratio},
         "damper": dict(case.damper),
         "particle_sets": {k: dict(v) for k, v in case.particle_sets.items()},
@@ -474,6 +540,9 @@ def case_to_toml(case: Case) -> str:
     if case.point_masses:
         data["point_masses"] = [dict(position=m.position, mass=m.mass)
                                 for m in case.point_masses]
+    if case.imported:
+        data["structure"] = case.structure.to_table()      # absolute paths
+        data["measurement"] = {"points": list(case.point_names)}
     header = ("# Effective case (python -m beam_host case). Edit and pass with --case FILE;\n"
               "# a file needs to hold only what it changes. SI units: m, kg, s, N, Pa.\n")
     return header + tomli_w.dumps(data)

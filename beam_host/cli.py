@@ -18,7 +18,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from .case import BACKENDS, COUPLINGS, MEASUREMENT_POINTS, InputError, case_to_toml, load_case
+from .case import BACKENDS, COUPLINGS, InputError, case_to_toml, load_case
 
 __all__ = ["main", "build_parser", "effective_case"]
 
@@ -158,7 +158,13 @@ def cmd_frf(args) -> int:
 
     case = effective_case(args)
     if args.excite is not None:
-        case = case.with_options(excite_point=args.excite)
+        excite = args.excite
+        if not case.imported:
+            excite = _point_index(case, "--excite", excite)
+        elif excite not in case.structure.location_names:
+            excite = case.point_names[_point_index(case, "--excite", excite) - 1]
+        case = case.with_options(excite_point=excite)
+    _check_fmax(case, args.fmax)
     if args.fmax < args.fmin:
         raise InputError("--fmax", args.fmax, f">= --fmin = {args.fmin}")
     if args.method == "hb":
@@ -174,6 +180,14 @@ def cmd_frf(args) -> int:
                              dwell=args.dwell or "seeded")
     print("wrote " + ", ".join(map(str, write_frf(args.out, result))))
     return 0
+
+
+def _check_fmax(case, fmax: float) -> None:
+    """An imported matrix model is reduced for frequencies up to its [structure] fmax."""
+    if case.imported and case.structure.kind == "matrices" and fmax > case.structure.fmax:
+        raise InputError("--fmax", fmax, f"<= structure.fmax = {case.structure.fmax:g} Hz, "
+                         "the frequency the imported matrices were reduced for (raise fmax "
+                         "in the case file)")
 
 
 def _values(text: str) -> list:
@@ -193,10 +207,15 @@ def cmd_study(args) -> int:
     from .studies import DEFAULT_VALUES, run_study, write_study
 
     case = effective_case(args)
+    if case.imported and args.kind == "aspect":
+        raise InputError("study", "aspect", "not for an imported structure: it changes the "
+                         "holes' drilled volume, which is part of the imported model")
+    point = len(case.point_names) if args.point is None else \
+        _point_index(case, "--point", args.point)
     values = DEFAULT_VALUES[args.kind] if args.values is None else args.values
     with _jobs(args, len(values)) as jobs, \
             tqdm(total=len(values), desc=f"study {args.kind}", unit="value") as bar:
-        rows, _ = run_study(case, args.kind, values, args.point, args.modes,
+        rows, _ = run_study(case, args.kind, values, point, args.modes,
                             fmu_path=args.fmu, progress=bar, jobs=jobs)
     if not rows:
         raise InputError("--values", ",".join(f"{v:g}" for v in values),
@@ -220,10 +239,8 @@ def cmd_calibrate(args) -> int:
     from tqdm import tqdm
 
     from .calibrate import DEFAULT_FIT, calibrate, read_measurement, write_calibration
-    from .case import POINT_NAMES
-
     case = effective_case(args)
-    measurement = read_measurement(args.measured, POINT_NAMES)
+    measurement = read_measurement(args.measured, case.point_names)
     with tqdm(desc="calibrate", unit="model") as bar:
         cal = calibrate(case, measurement, args.fit or DEFAULT_FIT, args.fmu, progress=bar)
     for name, (value, rel) in cal.fitted.items():
@@ -234,10 +251,21 @@ def cmd_calibrate(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from .export import export_structure
+
+    case = effective_case(args)
+    print("wrote " + ", ".join(map(str, export_structure(case, args.kind, args.out))))
+    return 0
+
+
 def cmd_run(args) -> int:
     from .paper import run_paper
 
     case = effective_case(args)
+    if case.imported:
+        raise InputError("run", case.structure.kind, "run reproduces the paper's beam; for an "
+                         "imported structure use modes, free, frf, study and calibrate")
     with _jobs(args, 15) as jobs:
         report = run_paper(case, args.out, args.fmu, quick=args.quick, jobs=jobs)
     print(f"results in {args.out}/ ; report: {report}")
@@ -245,8 +273,23 @@ def cmd_run(args) -> int:
 
 
 def _point(flag: str):
-    return _number(flag, lambda n: 1 <= n <= MEASUREMENT_POINTS,
-                   f"a point 1..{MEASUREMENT_POINTS}", int)
+    """A measurement point: its number (1..6 on the beam) or a location name; checked
+    against the case by :func:`_point_index`."""
+    def parse(text: str):
+        text = text.strip()
+        return int(text) if text.isdigit() else text
+    return parse
+
+
+def _point_index(case, flag: str, point) -> int:
+    """The 1-based index of measurement point ``point`` of ``case`` (number or name)."""
+    names = case.point_names
+    if isinstance(point, int) and 1 <= point <= len(names):
+        return point
+    if isinstance(point, str) and point in names:
+        return names.index(point) + 1
+    raise InputError(flag, point, f"a measurement point 1..{len(names)} or its name "
+                     f"({', '.join(names)})")
 
 
 def _add_frf(sub) -> None:
@@ -255,7 +298,8 @@ def _add_frf(sub) -> None:
     p = sub.add_parser("frf", help="FRF at the measurement points, empty and loaded")
     _common(p)
     p.add_argument("--excite", type=_point("--excite"),
-                   help="excitation point 1..6 (default: the case's)")
+                   help="excitation point: 1..6 or P1..P6 on the beam, a location name of an "
+                   "imported structure (default: the case's)")
     hz = _number("--fmin", lambda x: x > 0, _POSITIVE_HZ)
     p.add_argument("--fmin", type=hz, default=1.0, help="first frequency [Hz] (1)")
     p.add_argument("--fmax", type=_number("--fmax", lambda x: x > 0, _POSITIVE_HZ),
@@ -280,8 +324,9 @@ def _add_study(sub) -> None:
     _common(p)
     p.add_argument("--values", type=_values,
                    help="comma-separated values of the studied parameter")
-    p.add_argument("--point", type=_point("--point"), default=6,
-                   help="measurement point 1..6 (6)")
+    p.add_argument("--point", type=_point("--point"),
+                   help="measurement point: its number or name (default: the last, P6 on the "
+                   "beam)")
     p.add_argument("--modes", type=_number("--modes", lambda n: 1 <= n <= 6, "1..6", int),
                    default=3, help="number of first modes (3)")
     _parallel(p)
@@ -320,6 +365,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "bed_restitution (bed_model = 1 only); default "
                    "strain_rate_invariant,damping_scale")
     p.set_defaults(func=cmd_calibrate)
+    p = sub.add_parser("export", help="the built-in beam as a modal model or as FE matrices, "
+                       "with a case file that imports it")
+    _common(p)
+    p.add_argument("--kind", type=_choice("--kind", ("modal", "matrices")), required=True,
+                   help="modal (frequencies, damping ratios, shapes.csv) | matrices (M.mtx, "
+                   "K.mtx, locations.csv)")
+    p.set_defaults(func=cmd_export)
     p = sub.add_parser("run", help="the paper's cases into --out with report.md")
     _common(p)
     p.add_argument("--quick", action="store_true",

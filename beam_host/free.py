@@ -1,9 +1,11 @@
 """Free vibration: release from a static deflection, decay fit, the ``free`` command.
 
 The structure is released at rest from the static deflection under a force
-at the tip (P6) that gives :data:`TIP_DEFLECTION` there; accelerations at
-the measurement points are recorded, without powder (empty) and with it
-(loaded). f1 and the damping ratio come from the decay of the P6 envelope:
+at the excitation point (the beam's tip P6 by default) that gives
+:data:`TIP_DEFLECTION` there; accelerations at the measurement points are
+recorded, without powder (empty) and with it (loaded). f1 and the damping
+ratio come from the decay of the envelope at the excitation point
+(:func:`decay_point`):
 one exponential fitted over the record, an average where the powder's
 damping depends on amplitude; :func:`damping_vs_amplitude` gives it cycle by
 cycle.
@@ -30,7 +32,7 @@ __all__ = ["TIP_DEFLECTION", "FreeVibration", "free_vibration", "decay_fit",
            "damping_vs_amplitude",
            "loaded_first_frequency", "compute_free", "write_free"]
 
-#: Free vibration starts from the static deflection giving this at the tip [m].
+#: Free vibration starts from the static deflection giving this at the excitation point [m].
 TIP_DEFLECTION = 0.005
 
 
@@ -81,9 +83,9 @@ def free_vibration(case: Case, configuration: str, duration: float = 2.0,
         else:
             masses = rigid = np.zeros(len(case.holes))
         structure = assemble(case, configuration, rigid)
-        tip = structure.force_vector(6)
-        u0 = scipy.linalg.solve(structure.K, tip, assume_a="sym")
-        u0 *= TIP_DEFLECTION / float(structure.points[:, 5] @ u0)
+        load = structure.force_vector(case.excite_point)
+        u0 = scipy.linalg.solve(structure.K, load, assume_a="sym")
+        u0 *= TIP_DEFLECTION / float(load @ u0)
         master = Master(structure, bank, coupling or case.coupling, rho_inf=case.rho_inf)
         master.set_state(u0)
         e0 = structure.energy(master.u, master.v)
@@ -186,24 +188,34 @@ def damping_vs_amplitude(time, signal, f1: float, f2: float | None = None,
     return np.column_stack([np.sqrt(peaks[:-1] * peaks[1:]), zeta])
 
 
+def decay_point(case: Case) -> int:
+    """The 0-based measurement point whose decay gives f1 and zeta: the excitation
+    point if it is one (P6 for the beam's default), else the last point."""
+    if case.excite_name in case.point_names:
+        return case.point_names.index(case.excite_name)
+    return len(case.point_names) - 1
+
+
 def compute_free(case: Case, duration: float, fmu_path=None) -> tuple:
     """Free vibration, empty and loaded: (empty, loaded, summary); writes nothing."""
     empty = free_vibration(case, "empty", duration)
     loaded = free_vibration(case, "loaded", duration, fmu_path=fmu_path)
     f_empty = float(assemble(case, "empty").natural_frequencies(1)[0][0])
     f_loaded = loaded_first_frequency(case, loaded.particle_masses)
-    f1e, ze = decay_fit(empty.time, empty.acceleration[:, 5], f_empty)
-    f1l, zl = decay_fit(loaded.time, loaded.acceleration[:, 5], f_loaded)
+    k = decay_point(case)
+    f1e, ze = decay_fit(empty.time, empty.acceleration[:, k], f_empty)
+    f1l, zl = decay_fit(loaded.time, loaded.acceleration[:, k], f_loaded)
     f2_empty = float(assemble(case, "empty").natural_frequencies(2)[0][1])
     f2_loaded = float(assemble(case, "loaded", loaded.particle_masses)
                       .natural_frequencies(2)[0][1])
-    curves = {"empty": damping_vs_amplitude(empty.time, empty.acceleration[:, 5], f_empty,
+    curves = {"empty": damping_vs_amplitude(empty.time, empty.acceleration[:, k], f_empty,
                                             f2_empty),
-              "loaded": damping_vs_amplitude(loaded.time, loaded.acceleration[:, 5], f_loaded,
+              "loaded": damping_vs_amplitude(loaded.time, loaded.acceleration[:, k], f_loaded,
                                              f2_loaded)}
     summary = {
         "f1_empty": f1e, "f1_loaded": f1l, "zeta_empty": ze, "zeta_loaded": zl,
         "zeta_vs_amplitude": {name: c.tolist() for name, c in curves.items()},
+        "decay_point": case.point_names[k],
         "f1_modes_empty": f_empty, "f1_modes_loaded": f_loaded,
         "particle_mass": float(np.sum(loaded.particle_masses)),
         "energy": {"initial": loaded.initial_energy, "final": loaded.final_energy,

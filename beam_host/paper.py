@@ -23,7 +23,7 @@ import numpy as np
 from damper_fmu.bed import acceleration_ratio, inertia_ratio
 from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING, \
     DamperParameters, evaluate
-from damper_fmu.results import atomic_path, save_figure, write_csv, write_json
+from damper_fmu.results import atomic_path, finish_figure, write_csv, write_json
 
 from .case import Case
 from .free import compute_free, write_free
@@ -261,9 +261,7 @@ def _cosim_check_section(plan: _Plan, results: dict, out: Path) -> str:
                  fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    save_figure(fig, folder / "cosim_check.png", dpi=110)
-    plt.close(fig)
+    finish_figure(fig, folder / "cosim_check.png")
     write_json(folder / "summary.json", {"max_relative_difference": float(diff),
                                          "frequencies": freqs.tolist()})
     return "\n".join([
@@ -443,9 +441,7 @@ def _bed_section(plan: _Plan, results: dict, out: Path) -> str:
     ax.set_title("Bouncing bed at 12 Hz, tungsten, 10 × 12 mm hole, e_b = 0", fontsize=10)
     ax.grid(which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    save_figure(fig, out / "bed_map" / "bed_map.png", dpi=110)
-    plt.close(fig)
+    finish_figure(fig, out / "bed_map" / "bed_map.png")
     write_csv(out / "bed_map" / "bed_map.csv", ["packing", "headspace"] +
               [f"eta_at_gamma_{g:.3g}" for g in MAP_GAMMAS],
               [[pk, hs, *etas] for pk, hs, etas in rows])

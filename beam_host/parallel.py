@@ -11,7 +11,6 @@ caller writes every file.
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 from damper_fmu.closing import Closing
 from damper_fmu.fmu_file import FmuBlob, ensure_fmu

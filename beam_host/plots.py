@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.results import save_figure
+from damper_fmu.results import finish_figure
 
 
 def pyplot():
@@ -51,12 +51,8 @@ def free_vibration_figure(path: Path, empty, loaded, title: str) -> Path:
     for ax in axes[-1]:
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=8, loc="upper right")
-    fig.suptitle(title + "\n(axes scaled to the response after the first 5 % of the record)",
-                 fontsize=10)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish_figure(fig, path, title + "\n(axes scaled to the response after the first "
+                         "5 % of the record)", title_size=10)
 
 
 def decay_figure(path: Path, summary: dict) -> Path:
@@ -71,15 +67,13 @@ def decay_figure(path: Path, summary: dict) -> Path:
                     label=f"{name}: per cycle")
         ax.axhline(summary[average], color=color, ls=":", lw=1,
                    label=f"{name}: one exponential, ζ = {summary[average]:.4f}")
-    ax.set_xlabel("first-mode acceleration amplitude at P6 [m/s²]")
+    ax.set_xlabel(f"first-mode acceleration amplitude at {summary.get('decay_point', 'P6')} "
+                  "[m/s²]")
     ax.set_ylabel("damping ratio ζ (per-cycle log decrement)")
     ax.grid(which="both", alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"Free decay: damping against amplitude\n({summary['case']})", fontsize=9)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish_figure(fig, path)
 
 
 def frf_figure(path: Path, frequency, mag_empty, mag_loaded, point_names, title: str) -> Path:
@@ -97,8 +91,4 @@ def frf_figure(path: Path, frequency, mag_empty, mag_loaded, point_names, title:
     for ax in axes[-1]:
         ax.set_xlabel("frequency [Hz]")
     axes[0, 0].legend(fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish_figure(fig, path, title)

@@ -16,13 +16,13 @@ attached (``particle_mass`` of each hole).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.linalg
 
-from .beam import build_beam, structural_damping
-from .case import POINT_NAMES, Case
+from .beam import build_beam, rayleigh_coefficients, structural_damping
+from .case import POINT_NAMES, Case, CaseError
 
 __all__ = ["Structure", "assemble", "CONFIGURATIONS"]
 
@@ -51,13 +51,19 @@ class Structure:
     holes: np.ndarray
     points: np.ndarray
     point_names: tuple = POINT_NAMES
+    locations: dict = field(default_factory=dict)
 
     @property
     def ndof(self) -> int:
         return self.K.shape[0]
 
-    def force_vector(self, point: int) -> np.ndarray:
-        """Unit point force at measurement point ``point`` (1-based)."""
+    def force_vector(self, point) -> np.ndarray:
+        """Unit point force at measurement point ``point`` (1-based index, or its
+        name), or at any named location of an imported structure."""
+        if isinstance(point, str):
+            if point in self.point_names:
+                return self.points[:, self.point_names.index(point)].copy()
+            return np.array(self.locations[point], dtype=float)
         return self.points[:, point - 1].copy()
 
     def energy(self, u, v) -> float:
@@ -80,6 +86,8 @@ def assemble(case: Case, configuration: str, masses=None) -> Structure:
     """
     if configuration not in CONFIGURATIONS:
         raise ValueError(f"configuration {configuration!r}: one of {', '.join(CONFIGURATIONS)}")
+    if case.imported:
+        return _assemble_imported(case, configuration, masses)
     empty = build_beam(case, "empty")
     beam = build_beam(case, configuration, masses)
     C0 = structural_damping(case, empty)
@@ -87,3 +95,36 @@ def assemble(case: Case, configuration: str, masses=None) -> Structure:
         if case.holes else np.zeros((beam.ndof, 0))
     points = np.column_stack([beam.attachment(x) for x in case.measurement_positions()])
     return Structure(beam.M, beam.K, C0, holes, points)
+
+
+def _assemble_imported(case: Case, configuration: str, masses) -> Structure:
+    """An imported structure in modal coordinates (:mod:`beam_host.imported`):
+    M = I (+ sum m_j p_j p_j^T loaded), K = diag(omega^2); "bare" is "empty" (the
+    drilled material is in the imported model). C0: the model's own (damping
+    ratios, a damping matrix), else zeta at every mode (modal) or Rayleigh from
+    [damping] at its two modes (matrices)."""
+    from .imported import modal_model
+
+    model = modal_model(case.structure)
+    w2 = model.omega2
+    M, K = np.eye(len(w2)), np.diag(w2)
+    if model.C0 is not None:
+        C0 = model.C0.copy()
+    elif case.structure.kind == "modal":
+        C0 = np.diag(2 * case.zeta * np.sqrt(w2))
+    else:
+        f = np.sort(np.sqrt(np.maximum(w2, 0))) / (2 * math.pi)
+        i, j = case.damping_modes
+        if max(i, j) > len(f):
+            raise CaseError("damping.modes", list(case.damping_modes),
+                            f"modes of the reduced model, 1..{len(f)}")
+        a, b = rayleigh_coefficients(f[i - 1], f[j - 1], case.zeta)
+        C0 = a * M + b * K
+    holes = np.column_stack([model.locations[h.location] for h in case.holes]) \
+        if case.holes else np.zeros((len(w2), 0))
+    points = np.column_stack([model.locations[n] for n in case.point_names])
+    if configuration == "loaded":
+        if masses is None or len(masses) != len(case.holes):
+            raise ValueError("loaded structure: one particle mass per hole is needed")
+        M = M + (holes * np.asarray(masses, dtype=float)) @ holes.T
+    return Structure(M, K, C0, holes, points, tuple(case.point_names), dict(model.locations))

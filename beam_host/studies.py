@@ -83,7 +83,8 @@ def study_case(case: Case, kind: str, value: float) -> tuple:
 
 
 def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) -> list:
-    """Peak metrics of the first ``modes`` modes at P<point> for one case.
+    """Peak metrics of the first ``modes`` modes at measurement point ``point``
+    (1-based) for one case.
 
     Each row has study.csv's columns, the refined peak frequencies and
     ``hole_speeds``: every hole's velocity amplitude [m/s] at the loaded peak.
@@ -119,8 +120,10 @@ def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) 
             nearest = int(np.argmin(np.abs(grid - f_p)))
             at_peak = harmonic_balance(loaded, [f_p], excite, case.force_amplitude, curve,
                                        initial=np.abs(sweep.hole_velocity[nearest]))
+            # study.csv names an imported structure's point; the beam's keeps its number
+            label = case.point_names[point - 1] if case.imported else point
             rows.append(dict(particle_mass=float(masses.sum()),
-                             **peak_row(k + 1, point, f_f, f_p, a_f, a_p, float(masses.sum())),
+                             **peak_row(k + 1, label, f_f, f_p, a_f, a_p, float(masses.sum())),
                              hole_speeds=[float(x) for x in np.abs(at_peak.hole_velocity[0])]))
     return rows
 
@@ -170,13 +173,17 @@ def write_study(out: Path, kind: str, rows: list, case: Case) -> list:
     what = {"packing": "packing ratio", "density": "particle density at packing 0.9",
             "aspect": "hole D/h at constant volume, packing and particle mass"}[kind]
     paths.append(study_figure(out / "study.png", kind, rows,
-                              f"Study of the {what}: peak drop at P{rows[0]['point']} "
+                              f"Study of the {what}: peak drop at {_label(rows[0]['point'])} "
                               f"({case.particle_set}, harmonic balance)"))
     return paths
 
 
+def _label(point) -> str:
+    return point if isinstance(point, str) else f"P{point}"
+
+
 def study_figure(path, kind: str, rows: list, title: str):
-    from damper_fmu.results import save_figure
+    from damper_fmu.results import finish_figure
     from .plots import pyplot
 
     plt = pyplot()
@@ -194,8 +201,4 @@ def study_figure(path, kind: str, rows: list, title: str):
             ax.set_yscale("log")
         ax.grid(which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
+    return finish_figure(fig, path, title)

@@ -17,7 +17,14 @@
 (g) calibration through the FMU: two knobs (I_2D, kappa) fitted to two force
     levels x 40 frequencies around modes 1 and 2 at P4 and P6 (synthetic data
     with 2 % noise); wall time, model evaluations, and the time of one
-    evaluation.
+    evaluation;
+(h) an imported structure at the scale of a real part: a simply supported
+    plate 1.2 m x 0.8 m x 20 mm as finite-difference matrices (20 000 DOFs,
+    200 x 100 nodes) with 50 holes: reading and reducing it, harmonic balance
+    1-450 Hz at 1 Hz through the FMU against the built-in beam's sweep in the
+    same run, a co-simulation step with 50 FMU instances split into structure
+    and FMU work, peak memory (in a subprocess), and how the costs grow with
+    DOFs (5 000 to 40 000) and holes (10 to 50), as fitted exponents.
 
 ``--only a,c`` runs a subset. Prints a Markdown table (``--write FILE`` also
 writes it). These are measurements, not tests: nothing here asserts a time.
@@ -232,13 +239,111 @@ def calibration(case, fmu) -> list:
              "a level)")]
 
 
+def _plate_case(folder, nx, ny, holes):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+    import plate
+
+    from beam_host.case import load_case
+    return load_case(plate.write_matrices_case(folder, nx, ny, holes))
+
+
+def _plate_costs(folder, nx, ny, holes, fmu, steps=200) -> dict:
+    """Reduction, harmonic-balance sweep and per-step costs of one plate [s]."""
+    from beam_host import imported
+
+    imported.modal_model.cache_clear()
+    case, t_read = _timed(_plate_case, folder, nx, ny, holes)
+    empty, t_reduce = _timed(assemble, case, "empty")
+    full = np.arange(1.0, 451.0, 1.0)
+    _, t_hb = _timed(compute_frf, case, full, "hb", fmu, refine=False)
+    with open_bank("fmu", hole_parameters(case), 110.0, fmu) as bank:
+        s = assemble(case, "loaded", bank.rigid_masses)
+        master = Master(s, bank, "implicit", rho_inf=case.rho_inf)
+        spent = [0.0]
+        step = bank.step
+
+        def timed_step(*args, **kw):
+            t0 = time.perf_counter()
+            try:
+                return step(*args, **kw)
+            finally:
+                spent[0] += time.perf_counter() - t0
+
+        bank.step = timed_step
+        _, t_steps = _timed(master.advance, steps, 1e-4, s.force_vector(case.excite_point),
+                            20.0, 110.0)
+    return {"read": t_read, "reduce": t_reduce, "hb": t_hb, "step": t_steps / steps,
+            "fmu": spent[0] / steps, "reduced": empty.ndof}
+
+
+_MEMORY = """
+import resource, sys, tempfile
+sys.path.insert(0, {root!r} + "/benchmarks")
+from run import _plate_costs
+from damper_fmu.fmu_file import ensure_fmu
+with tempfile.TemporaryDirectory() as tmp:
+    _plate_costs(tmp, 200, 100, 50, ensure_fmu(None), steps=20)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def scale(case, fmu, quick) -> list:
+    """(h) the 20 000-DOF plate with 50 holes, and how costs grow."""
+    import subprocess
+    import tempfile
+
+    full = np.arange(1.0, 451.0, 1.0)
+    t_beam = _timed(compute_frf, case, full, "hb", fmu, refine=False)[1]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        big = _plate_costs(Path(tmp) / "big", 200, 100, 50, fmu)
+        rows += [
+            ("(h) plate 20 000 DOFs, 50 holes: read + check the files / reduce "
+             f"(to {big['reduced']} DOFs)", f"{big['read']:.2f} s / {big['reduce']:.1f} s", ""),
+            ("(h) hb FRF 1–450 Hz at 1 Hz, empty + loaded, fmu: plate (50 holes) / built-in "
+             "beam (4 holes)", f"{big['hb']:.1f} s / {t_beam:.1f} s",
+             f"{big['hb'] / t_beam:.1f}×"),
+            ("(h) co-simulation step, 50 FMU instances: total / FMU work / structure",
+             f"{1e6 * big['step']:.0f} µs / {1e6 * big['fmu']:.0f} µs / "
+             f"{1e6 * (big['step'] - big['fmu']):.0f} µs",
+             f"FMU {100 * big['fmu'] / big['step']:.0f} %")]
+        dofs = [(50, 100), (100, 100), (200, 100)] + ([] if quick else [(200, 200)])
+        per_dof = [_plate_costs(Path(tmp) / f"d{nx}x{ny}", nx, ny, 50, fmu, steps=50)
+                   for nx, ny in dofs]
+        n = [nx * ny for nx, ny in dofs]
+        rows.append(("(h) growth with DOFs (" + ", ".join(f"{k:,}" for k in n) + "), 50 holes: "
+                     "reduce / hb sweep / step",
+                     " / ".join(f"{c['reduce']:.1f}" for c in per_dof) + " s (reduce)",
+                     f"exponents {slope(n, [c['reduce'] for c in per_dof]):.2f} / "
+                     f"{slope(n, [c['hb'] for c in per_dof]):.2f} / "
+                     f"{slope(n, [c['step'] for c in per_dof]):.2f}"))
+        holes = [10, 25, 50]
+        per_hole = [_plate_costs(Path(tmp) / f"h{k}", 100, 100, k, fmu, steps=50)
+                    for k in holes]
+        rows.append(("(h) growth with holes (10, 25, 50), 10 000 DOFs: hb sweep / step / "
+                     "its FMU work", " / ".join(f"{c['hb']:.1f}" for c in per_hole)
+                     + " s (hb)",
+                     f"exponents {slope(holes, [c['hb'] for c in per_hole]):.2f} / "
+                     f"{slope(holes, [c['step'] for c in per_hole]):.2f} / "
+                     f"{slope(holes, [c['fmu'] for c in per_hole]):.2f}"))
+    root = str(Path(__file__).resolve().parents[1])
+    done = subprocess.run([sys.executable, "-c", _MEMORY.format(root=root)],
+                          capture_output=True, text=True)
+    peak = f"{int(done.stdout.split()[-1]) / 1024:.0f} MB" if done.returncode == 0 else \
+        "failed: " + done.stderr[-200:]
+    rows.append(("(h) peak memory of a process that reads, reduces, sweeps and steps the "
+                 "20 000-DOF plate with 50 FMU instances", peak, "limit 1 GB"))
+    return rows
+
+
 SECTIONS = {"a": lambda c, f, q, d: fmu_layer(c, f, d),
             "b": lambda c, f, q, d: time_vs_frequency_domain(c, f, q),
             "c": lambda c, f, q, d: scaling(c, f, d),
             "d": lambda c, f, q, d: full_stepped_sine(c, f, q),
             "e": lambda c, f, q, d: portable_vs_plain(c, d),
             "f": lambda c, f, q, d: bed_model(c, f, d),
-            "g": lambda c, f, q, d: calibration(c, f)}
+            "g": lambda c, f, q, d: calibration(c, f),
+            "h": lambda c, f, q, d: scale(c, f, q)}
 
 
 def main(argv=None) -> int:

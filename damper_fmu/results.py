@@ -12,7 +12,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_path", "write_csv", "write_json", "save_figure"]
+__all__ = ["atomic_path", "write_csv", "write_json", "save_figure", "finish_figure"]
 
 
 @contextmanager
@@ -53,3 +53,17 @@ def save_figure(fig, path: Path, **kwargs) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=path.suffix.lstrip("."), **kwargs)
     return path
+
+
+def finish_figure(fig, path: Path, title: str | None = None, dpi: int = 110,
+                  title_size: float | None = None) -> Path:
+    """Give ``fig`` its overall title (if any), lay it out, save it atomically to
+    ``path`` and close it, so that no figure is left open in a long run."""
+    import matplotlib.pyplot as plt
+
+    if title is not None:
+        fig.suptitle(title, fontsize=title_size)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)

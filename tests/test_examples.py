@@ -15,6 +15,8 @@ EXPECTED = {
     "fmu_alone.py": [(r"c_eq = ([-\d.e]+)", "0.180273"), (r"force = ([-\d.e]+) mN", "-1.80273"),
                      (r"energy = ([-\d.e]+)", "1.80273e-07")],
     "frf_paper_case.py": [(r"a_f = ([\d.]+)", "412.6"), (r"a_p = ([\d.]+)", "11.0")],
+    "plate_modal.py": [(r"f_11 = ([\d.]+) Hz", "110.40"), (r"a_f = ([\d.]+)", "1.336"),
+                       (r"a_p = ([\d.]+)", "1.224")],
     "packing_study.py": [(r"packing 0.35: .* a_p = ([\d.]+)", "12.6"),
                          (r"packing 0.90: .* a_p = ([\d.]+)", "1.6"),
                          (r"packing 0.35: .*delta_a = ([\d.]+)", "400.0"),

@@ -7,8 +7,6 @@ import sys
 import textwrap
 from pathlib import Path
 
-import pytest
-
 from damper_fmu.dynamics import OUTPUT_NAMES, DamperCore
 from damper_fmu.model import DamperParameters
 from damper_fmu.fmi import FmuInstance
