@@ -115,6 +115,7 @@ def time_vs_frequency_domain(case, fmu, quick) -> list:
     what = f"(b) loaded FRF {freqs[0]:g}–{freqs[-1]:g} Hz, {len(freqs)} frequencies, FMU"
     full = np.arange(1.0, 451.0, 1.0)
     t_full = [_timed(compute_frf, case, full, "hb", fmu)[1] for _ in range(3)]
+    t_sweep = [_timed(_hb_sweep_only, case, full, fmu)[1] for _ in range(3)]
     return [(f"{what}: cosim continue / cosim seeded / hb",
              f"{t_td:.1f} s / {t_seeded:.1f} s / {t_hb:.3f} s",
              f"{t_td / t_seeded:.1f}× / {t_seeded / t_hb:.0f}×"),
@@ -123,8 +124,20 @@ def time_vs_frequency_domain(case, fmu, quick) -> list:
              f"{100 * abs(np.max(np.abs(seeded.H[:, 5])) / tip_hb - 1):.3f} %", ""),
             ("(b) periods co-simulated: continue / seeded",
              f"{td.periods.sum()} / {seeded.periods.sum()}", ""),
-            ("(b) hb, 1–450 Hz at 1 Hz, P1…P6, empty + loaded, FMU (fastest of 3)",
-             f"{min(t_full):.2f} s", f"slowest {max(t_full):.2f} s")]
+            ("(b) hb, 1–450 Hz at 1 Hz, P1…P6, empty + loaded, FMU (fastest of 3): the "
+             "command (refined peaks) / the sweep alone",
+             f"{min(t_full):.2f} s / {min(t_sweep):.2f} s",
+             f"slowest {max(t_full):.2f} s / {max(t_sweep):.2f} s")]
+
+
+def _hb_sweep_only(case, freqs, fmu):
+    """The two harmonic-balance sweeps of ``frf --method hb``, without its peak
+    refinement and files."""
+    with DampingCurve("fmu", hole_parameters(case), fmu) as curve:
+        harmonic_balance(assemble(case, "empty"), freqs, case.excite_point,
+                         case.force_amplitude)
+        harmonic_balance(assemble(case, "loaded", curve.rigid_masses), freqs,
+                         case.excite_point, case.force_amplitude, curve)
 
 
 def scaling(case, fmu, dur) -> list:
