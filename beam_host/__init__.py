@@ -13,9 +13,10 @@ layer over these same functions. See ``docs/api.md`` for a tour.
 """
 
 from .calibrate import calibrate, read_measurement, write_calibration
-from .case import Case, CaseError, InputError, default_case, load_case
+from .case import Case, default_case, load_case
 from .cosim import Master
 from .dampers import hole_parameters, open_bank, particle_masses
+from .errors import CaseError, InputError
 from .free import compute_free, damping_vs_amplitude, decay_fit, free_vibration, write_free
 from .frf import FrfResult, compute_frf, sweep_frequencies, write_frf
 from .harmonic import DampingCurve, harmonic_balance

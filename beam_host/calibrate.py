@@ -30,8 +30,9 @@ import scipy.optimize
 
 from damper_fmu.results import finish_figure, write_csv, write_json
 
-from .case import Case, DataFileError, InputError, case_to_toml
+from .case import Case, case_to_toml
 from .dampers import hole_parameters
+from .errors import DataFileError, InputError
 from .harmonic import DampingCurve, harmonic_balance
 
 __all__ = ["KNOBS", "DEFAULT_FIT", "Measurement", "MeasurementError", "read_measurement",

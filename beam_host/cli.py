@@ -18,7 +18,8 @@ import sys
 import warnings
 from pathlib import Path
 
-from .case import BACKENDS, COUPLINGS, InputError, case_to_toml, load_case
+from .case import BACKENDS, COUPLINGS, case_to_toml, load_case
+from .errors import InputError
 
 __all__ = ["main", "build_parser", "effective_case"]
 

@@ -31,7 +31,8 @@ import scipy.linalg
 
 from damper_fmu.results import atomic_path, write_csv
 
-from .case import InputError, case_to_toml
+from .case import case_to_toml
+from .errors import InputError
 from .structure import assemble
 
 __all__ = ["EXPORT_KINDS", "export_structure", "beam_locations"]

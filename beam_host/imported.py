@@ -2,8 +2,8 @@
 
 A case's ``[structure]`` table (``kind = "modal"`` or ``"matrices"``,
 ``docs/host.md``) names the files; :func:`parse_structure` reads and checks
-them once (every bad value raises :class:`beam_host.case.DataFileError` or
-:class:`beam_host.case.CaseError` naming the file, row and column, or the
+them once (every bad value raises :class:`beam_host.errors.DataFileError` or
+:class:`beam_host.errors.CaseError` naming the file, row and column, or the
 field) and returns a :class:`StructureSpec`; :func:`modal_model` gives the
 model in modal coordinates, cached per spec:
 

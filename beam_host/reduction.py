@@ -15,7 +15,8 @@ flexibility and its first corrections. Blocks are added until the reduced
 receptance at the location DOFs, at four frequencies up to ``fmax``, changes
 by less than ``tol`` (relative) from one block to the next, or the basis
 spans the whole space. Only sparse products and one sparse LU of K are used:
-no n x n matrix is ever formed densely.
+no n x n matrix is ever formed densely (except for a model of at most 64
+DOFs, whose modes are all computed by a dense eigensolver).
 """
 
 from __future__ import annotations

@@ -22,7 +22,8 @@ import numpy as np
 import scipy.linalg
 
 from .beam import build_beam, rayleigh_coefficients, structural_damping
-from .case import POINT_NAMES, Case, CaseError
+from .case import POINT_NAMES, Case
+from .errors import CaseError
 
 __all__ = ["Structure", "assemble", "CONFIGURATIONS"]
 
