@@ -82,6 +82,36 @@ def test_the_exported_beam_imports_back_to_the_built_in_results(exported, kind):
             f"{freqs[np.unravel_index(np.argmax(err), err.shape)[0]]:g} Hz"
 
 
+def test_the_bouncing_bed_on_the_exported_beam_gives_the_built_in_results(exported):
+    # bed_model = 1 on the imported beam: harmonic balance with the bed's describing
+    # function around mode 1 (Gamma up to ~20 at the tip), and a free vibration whose
+    # beds lift off and strike (Gamma ~ 3 at the tip after the release). Same system
+    # in other coordinates, the same beds: the round trip's criterion, 1e-6 of scale
+    # (measured 3e-7 for hb at the peak, 5e-8 for the free vibration)
+    from beam_host.free import free_vibration
+
+    cases = [c.with_options(backend="inprocess").with_damper(bed_model=1) for c in
+             (bh.default_case(), bh.load_case(exported / "modal" / "case.toml"))]
+    freqs = np.array([11.0, 11.5, 11.8, 12.0])
+    H, records = [], []
+    for case in cases:
+        with DampingCurve("inprocess", bh.hole_parameters(case)) as curve:
+            res = harmonic_balance(assemble(case, "loaded", curve.rigid_masses), freqs,
+                                   case.excite_point, case.force_amplitude, curve)
+        assert not res.unconverged, res.unconverged
+        H.append(res.H)
+        run = free_vibration(case, "loaded", 0.3)
+        assert run.damper_energy.sum() > 1e-3 * run.initial_energy, \
+            "the beds dissipate almost nothing: no impacts, the test would be vacuous"
+        records.append(run.acceleration)
+    scale = np.abs(H[0]).max(axis=0)
+    np.testing.assert_allclose(H[1] / scale, H[0] / scale, atol=1e-6, rtol=0,
+                               err_msg="bed_model = 1, harmonic balance: imported vs built-in")
+    scale = np.abs(records[0]).max(axis=0)
+    np.testing.assert_allclose(records[1] / scale, records[0] / scale, atol=1e-6, rtol=0,
+                               err_msg="bed_model = 1, free vibration: imported vs built-in")
+
+
 def test_the_exported_beam_runs_free_and_the_cosimulation_through_the_fmu(exported, fmu_path,
                                                                          tmp_path):
     # the same linear system in other coordinates: generalized-alpha is invariant
