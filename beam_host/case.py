@@ -167,7 +167,8 @@ class Case:
     zeta: float
     damping_modes: tuple
     force_amplitude: float
-    excite_point: int
+    #: 1..6 on the built-in beam, a location name on an imported structure
+    excite_point: int | str
     step: float
     coupling: str
     backend: str
@@ -181,12 +182,6 @@ class Case:
     @property
     def imported(self) -> bool:
         return self.structure is not None
-
-    def point_index(self, point) -> int:
-        """The 1-based index of measurement point ``point`` (an index or a name)."""
-        if isinstance(point, str):
-            return self.point_names.index(point) + 1
-        return int(point)
 
     @property
     def excite_name(self) -> str:

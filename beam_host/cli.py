@@ -273,13 +273,11 @@ def cmd_run(args) -> int:
     return 0
 
 
-def _point(flag: str):
+def _point(text: str):
     """A measurement point: its number (1..6 on the beam) or a location name; checked
     against the case by :func:`_point_index`."""
-    def parse(text: str):
-        text = text.strip()
-        return int(text) if text.isdigit() else text
-    return parse
+    text = text.strip()
+    return int(text) if text.isdigit() else text
 
 
 def _point_index(case, flag: str, point) -> int:
@@ -298,7 +296,7 @@ def _add_frf(sub) -> None:
 
     p = sub.add_parser("frf", help="FRF at the measurement points, empty and loaded")
     _common(p)
-    p.add_argument("--excite", type=_point("--excite"),
+    p.add_argument("--excite", type=_point,
                    help="excitation point: 1..6 or P1..P6 on the beam, a location name of an "
                    "imported structure (default: the case's)")
     hz = _number("--fmin", lambda x: x > 0, _POSITIVE_HZ)
@@ -325,7 +323,7 @@ def _add_study(sub) -> None:
     _common(p)
     p.add_argument("--values", type=_values,
                    help="comma-separated values of the studied parameter")
-    p.add_argument("--point", type=_point("--point"),
+    p.add_argument("--point", type=_point,
                    help="measurement point: its number or name (default: the last, P6 on the "
                    "beam)")
     p.add_argument("--modes", type=_number("--modes", lambda n: 1 <= n <= 6, "1..6", int),

@@ -26,6 +26,7 @@ import csv
 import functools
 import math
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -82,7 +83,6 @@ class ModalModel:
     omega2: np.ndarray
     C0: np.ndarray | None
     locations: dict
-    note: str
 
 
 # ---------------------------------------------------------------------------
@@ -273,22 +273,25 @@ def modal_model(spec: StructureSpec) -> ModalModel:
         w = 2 * math.pi * np.asarray(spec.frequencies)
         C0 = None if spec.damping_ratios is None else \
             np.diag(2 * np.asarray(spec.damping_ratios) * w)
-        return ModalModel(w * w, C0, dict(zip(names, shapes)),
-                          f"{len(w)} modes, {w[0] / (2 * math.pi):.4g}–"
-                          f"{w[-1] / (2 * math.pi):.4g} Hz")
-    from .reduction import reduce
+        return ModalModel(w * w, C0, dict(zip(names, shapes)))
+    from .reduction import REDUCTION_TOL, reduce
 
     M = _read_matrix(spec.file("mass"), _fingerprint([spec.file("mass")]))
     K = _read_matrix(spec.file("stiffness"), _fingerprint([spec.file("stiffness")]))
     names, dofs = _read_locations(spec.file("locations"), K.shape[0],
                                   _fingerprint([spec.file("locations")]))
     red = reduce(K, M, dofs, spec.fmax)
+    if red.change >= REDUCTION_TOL and red.basis.shape[1] < K.shape[0]:
+        settled = "no second block to compare" if math.isinf(red.change) else \
+            f"the last one changed the receptance by {red.change:.2g}"
+        warnings.warn(f"{Path(spec.file('stiffness')).name}: the reduction to "
+                      f"{red.basis.shape[1]} DOFs did not settle within {red.blocks} static-"
+                      f"correction blocks ({settled}; allowed {REDUCTION_TOL:g}): results "
+                      f"below {spec.fmax:g} Hz may be less accurate")
     T = red.basis
     C0 = None
     if spec.file("damping"):
         C = _read_matrix(spec.file("damping"), _fingerprint([spec.file("damping")]))
         C0 = T.T @ (C @ T)
         C0 = 0.5 * (C0 + C0.T)
-    return ModalModel(red.omega2, C0, {n: T[d].copy() for n, d in zip(names, dofs)},
-                      f"{K.shape[0]} DOFs reduced to {T.shape[1]}: {red.modes} modes below "
-                      f"{2 * spec.fmax:g} Hz and {red.blocks} static-correction blocks")
+    return ModalModel(red.omega2, C0, {n: T[d].copy() for n, d in zip(names, dofs)})

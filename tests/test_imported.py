@@ -190,6 +190,25 @@ def test_the_plate_example_against_its_closed_form(tmp_path):
                                err_msg="plate, loaded frequencies")
 
 
+def test_a_reduction_that_does_not_settle_says_so(tmp_path, monkeypatch):
+    # the same plate: the reduction settles (no warning); allowed a single static-
+    # correction block it cannot compare two, and warns rather than going on silently
+    import warnings
+
+    import beam_host.reduction as reduction
+    from beam_host.imported import modal_model
+
+    path = plate.write_matrices_case(tmp_path, 40, 30, 8)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        modal_model(bh.load_case(path).structure)
+    monkeypatch.setattr(reduction, "MAX_BLOCKS", 1)
+    modal_model.cache_clear()
+    with pytest.warns(UserWarning, match="did not settle within 1 static-correction"):
+        modal_model(bh.load_case(path).structure)
+    modal_model.cache_clear()
+
+
 def test_the_sparse_reduction_matches_a_direct_sparse_solve(tmp_path):
     # 1200 DOFs: reduced to the modes below 2 fmax and the static correction; the
     # empty FRF at every frequency below fmax within 1e-4 (relative, over the points)
