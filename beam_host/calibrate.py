@@ -19,7 +19,6 @@ far above the measurement noise says the model cannot represent the data
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from dataclasses import dataclass, field
@@ -32,7 +31,7 @@ from damper_fmu.results import finish_figure, write_csv, write_json
 
 from .case import Case, case_to_toml
 from .dampers import hole_parameters
-from .errors import DataFileError, InputError
+from .errors import DataFileError, InputError, read_csv
 from .harmonic import DampingCurve, harmonic_balance
 
 __all__ = ["KNOBS", "DEFAULT_FIT", "Measurement", "MeasurementError", "read_measurement",
@@ -147,41 +146,32 @@ def read_measurement(path, point_names) -> Measurement:
         than three frequencies for a force level, the same frequency twice.
     """
     path = Path(path)
-    try:
-        with open(path, newline="") as fh:
-            table = list(csv.reader(fh))
-    except OSError as err:
-        raise MeasurementError(path, None, None, f"cannot be read ({err.strerror})") from None
-    if not table:
-        raise MeasurementError(path, 1, None, "empty file: expected a header row")
-    header = [h.strip() for h in table[0]]
-    for needed in ("force", "frequency"):
-        if needed not in header:
-            raise MeasurementError(path, 1, needed, "missing column")
-    unknown = [h for h in header if h not in ("force", "frequency") + tuple(point_names)]
-    if unknown:
-        raise MeasurementError(path, 1, unknown[0], f"unknown column; allowed: force, "
-                               f"frequency, {', '.join(point_names)}")
+
+    def check_header(header: list) -> None:
+        if not header:
+            raise MeasurementError(path, 1, None, "empty file: expected a header row")
+        for needed in ("force", "frequency"):
+            if needed not in header:
+                raise MeasurementError(path, 1, needed, "missing column")
+        unknown = [h for h in header if h not in ("force", "frequency") + tuple(point_names)]
+        if unknown:
+            raise MeasurementError(path, 1, unknown[0], f"unknown column; allowed: force, "
+                                   f"frequency, {', '.join(point_names)}")
+        if not any(h in point_names for h in header):
+            raise MeasurementError(path, 1, None, f"no measurement point column (one or "
+                                   f"more of {', '.join(point_names)})")
+
+    header, rows = read_csv(path, check_header, MeasurementError)
     points = tuple(h for h in header if h in point_names)
-    if not points:
-        raise MeasurementError(path, 1, None, f"no measurement point column (one or more of "
-                               f"{', '.join(point_names)})")
     records = {}
-    for i, raw in enumerate(table[1:], start=2):
-        if not any(c.strip() for c in raw):
-            continue
-        if len(raw) != len(header):
-            raise MeasurementError(path, i, None, f"{len(raw)} fields, the header has "
-                                   f"{len(header)}")
-        cells = dict(zip(header, (c.strip() for c in raw)))
+    for i, raw in rows:
+        cells = dict(zip(header, raw))
         force = _number(path, i, "force", cells["force"])
         freq = _number(path, i, "frequency", cells["frequency"])
         values = {p: (_number(path, i, p, cells[p]) if cells[p] else math.nan) for p in points}
         if all(math.isnan(v) for v in values.values()):
             raise MeasurementError(path, i, points[0], "no magnitude in this row")
         records.setdefault(force, []).append((i, freq, values))
-    if not records:
-        raise MeasurementError(path, 2, None, "no data rows")
     levels = []
     for force, recs in sorted(records.items()):
         recs.sort(key=lambda r: r[1])

@@ -1,9 +1,12 @@
 """The errors a user's input raises, each naming the thing, its value and what is
-allowed; the CLI turns them into one line and exit status 2."""
+allowed (the CLI turns them into one line and exit status 2), and the checked
+reading of users' tables that raises them."""
 
 from __future__ import annotations
 
-__all__ = ["InputError", "CaseError", "DataFileError", "no_extra"]
+import csv
+
+__all__ = ["InputError", "CaseError", "DataFileError", "no_extra", "read_csv"]
 
 
 class InputError(ValueError):
@@ -38,3 +41,33 @@ def no_extra(table: dict, where: str, known) -> None:
         if key not in known:
             raise CaseError(f"{where}.{key}" if where else key, table[key],
                             f"unknown field; allowed: {', '.join(sorted(known))}")
+
+
+def read_csv(path, check_header, error=DataFileError) -> tuple:
+    """(header, rows) of a user's CSV file. The file is read and
+    ``check_header(header)`` called (``[]`` for an empty file; it raises on a bad
+    header) at once; ``rows`` then yields (row number, cells) as the caller goes,
+    numbered as in the file (the header is row 1), cells stripped, blank rows
+    skipped, and raises ``error`` naming the file and the row at a row of another
+    width than the header, or at the end if there was no data row."""
+    try:
+        with open(path, newline="") as fh:
+            table = list(csv.reader(fh))
+    except OSError as err:
+        raise error(path, None, None, f"cannot be read ({err.strerror})") from None
+    header = [c.strip() for c in table[0]] if table else []
+    check_header(header)
+
+    def rows():
+        count = 0
+        for i, raw in enumerate(table[1:], start=2):
+            if not any(c.strip() for c in raw):
+                continue
+            if len(raw) != len(header):
+                raise error(path, i, None, f"{len(raw)} fields, the header has {len(header)}")
+            count += 1
+            yield i, [c.strip() for c in raw]
+        if not count:
+            raise error(path, 2, None, "no data rows")
+
+    return header, rows()

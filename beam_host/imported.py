@@ -22,7 +22,6 @@ hole (the drilled material is already in the imported model).
 
 from __future__ import annotations
 
-import csv
 import functools
 import math
 import os
@@ -32,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import CaseError, DataFileError, no_extra
+from .errors import CaseError, DataFileError, no_extra, read_csv
 
 __all__ = ["KINDS", "StructureSpec", "parse_structure", "modal_model", "ModalModel"]
 
@@ -119,24 +118,15 @@ def _real_list(table: dict, key: str, ok, allowed: str, required: bool = True):
 
 
 def _csv_rows(path: str, header: list) -> list:
-    """Rows of a CSV file after checking its header's first field and width."""
-    try:
-        with open(path, newline="") as fh:
-            table = [r for r in csv.reader(fh)]
-    except OSError as err:
-        raise DataFileError(path, None, None, f"cannot be read ({err.strerror})") from None
-    if not table or [c.strip() for c in table[0]] != header:
-        got = ",".join(c.strip() for c in table[0]) if table else "an empty file"
-        raise DataFileError(path, 1, None, f"header {got!r}: expected {','.join(header)!r}")
-    rows = []
-    for i, raw in enumerate(table[1:], start=2):
-        if not any(c.strip() for c in raw):
-            continue
-        if len(raw) != len(header):
-            raise DataFileError(path, i, None, f"{len(raw)} fields, the header has {len(header)}")
-        rows.append((i, [c.strip() for c in raw]))
-    if not rows:
-        raise DataFileError(path, 2, None, "no data rows")
+    """Rows of a CSV file whose header must be ``header``; distinct location names
+    in its first column."""
+    def check_header(got: list) -> None:
+        if got != header:
+            shown = ",".join(got) if got else "an empty file"
+            raise DataFileError(path, 1, None, f"header {shown!r}: expected "
+                                f"{','.join(header)!r}")
+
+    rows = list(read_csv(path, check_header)[1])
     names = set()
     for i, r in rows:
         if not r[0] or r[0] in names:
