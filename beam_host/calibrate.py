@@ -219,6 +219,8 @@ class Calibration:
     model: list
     message: str = ""
     searches: list = field(default_factory=list)
+    #: the damper FMU the fit ran (None: the built one); the figure's curves use it too
+    fmu_path: object = None
 
 
 def _residuals(case, measurement, curve, knobs, x) -> tuple:
@@ -280,11 +282,17 @@ def _coarse_starts(cost, knobs, limit: int) -> list:
     return [points[idx] for _, idx in minima[:limit]]
 
 
-def _check_fit(case: Case, measurement: Measurement, fit) -> list:
+def check_fit_names(fit) -> None:
+    """``fit`` is a non-empty list of distinct names of :data:`KNOBS` (else an
+    InputError naming ``--fit``)."""
     unknown = [n for n in fit if n not in KNOBS]
     if unknown or not fit or len(set(fit)) < len(fit):
         raise InputError("--fit", ",".join(fit), f"a comma list of distinct names out of "
                          f"{', '.join(KNOBS)}")
+
+
+def _check_fit(case: Case, measurement: Measurement, fit) -> list:
+    check_fit_names(fit)
     if "bed_restitution" in fit and case.damper.get("bed_model", 0) != 1:
         raise InputError("--fit", "bed_restitution", "only with bed_model = 1")
     if measurement.count <= len(fit):
@@ -314,10 +322,10 @@ def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=No
     """Fit the knobs ``fit`` (names of :data:`KNOBS`) to ``measurement``.
 
     The misfit has long valleys and more than one minimum (I_2D and kappa trade
-    against each other), so local least squares runs from the case's values and
-    from the best local minima of a coarse grid over the knobs' plausible ranges
-    (evaluated on a subsample of the frequencies); the lowest result wins and the
-    others are kept in :attr:`Calibration.searches`.
+    against each other), so local least squares runs from the best local minima
+    of a coarse grid over the knobs' plausible ranges (evaluated on a subsample
+    of the frequencies; from the case's values only if the grid gives none); the
+    lowest result wins and the others are kept in :attr:`Calibration.searches`.
     """
     knobs = _check_fit(case, measurement, fit)
     start = time.perf_counter()
@@ -356,7 +364,8 @@ def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=No
                        calls[0] + 1, time.perf_counter() - start, fitted_case, measurement,
                        model, best.message,
                        searches=[{"start": named(x0), "end": named(res.x),
-                                  "residual_rms": rms(res.fun)} for x0, res in searches])
+                                  "residual_rms": rms(res.fun)} for x0, res in searches],
+                       fmu_path=fmu_path)
 
 
 def _bands(freqs: np.ndarray) -> list:
@@ -376,7 +385,8 @@ def _curves(cal: Calibration, points: int = 120) -> list:
 
     case = cal.case
     out = []
-    with DampingCurve(case.backend, hole_parameters(case), bed_steps=BED_STEPS) as curve:
+    with DampingCurve(case.backend, hole_parameters(case), cal.fmu_path,
+                      bed_steps=BED_STEPS) as curve:
         loaded = assemble(case, "loaded", curve.rigid_masses)
         index = {name: i for i, name in enumerate(loaded.point_names)}
         for lv in cal.measurement.levels:

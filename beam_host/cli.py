@@ -226,13 +226,13 @@ def cmd_study(args) -> int:
 
 
 def _fit_names(text: str) -> tuple:
-    from .calibrate import KNOBS
+    from .calibrate import check_fit_names
 
     names = tuple(n.strip() for n in text.split(",") if n.strip())
-    bad = [n for n in names if n not in KNOBS]
-    if not names or bad or len(set(names)) < len(names):
-        raise argparse.ArgumentTypeError(f"--fit = {text!r}: a comma list of distinct names "
-                                         f"out of {', '.join(KNOBS)}")
+    try:
+        check_fit_names(names)
+    except InputError as err:
+        raise argparse.ArgumentTypeError(f"--fit = {text!r}: {err.allowed}") from None
     return names
 
 

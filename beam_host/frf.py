@@ -2,8 +2,9 @@
 
 ``cosim``: stepped sine in the time domain through the co-simulation master;
 ``hb``: harmonic balance in the frequency domain (``harmonic``). Both give
-the inertance magnitude at P1..P6 of the empty and the loaded beam and the
-eq 23/24 metrics of every resonance in the sweep.
+the inertance at the measurement points (P1..P6 on the beam) of the empty
+and the loaded structure and the eq 23/24 metrics of every resonance in the
+sweep.
 
 The stepped sine's default dwell, ``seeded``, starts every frequency on its
 predicted steady state (one serial harmonic-balance pass on the time
