@@ -139,6 +139,13 @@ def read_measurement(path, point_names) -> Measurement:
     """Read and check a measured FRF (module docstring); rows are numbered as in the
     file (the header is row 1).
 
+    Parameters
+    ----------
+    path : path
+        The CSV file: force [N], frequency [Hz], |H| [(m/s²)/N] per point.
+    point_names : sequence of str
+        The case's measurement points (the allowed columns).
+
     Raises
     ------
     MeasurementError
@@ -284,19 +291,22 @@ def _coarse_starts(cost, knobs, limit: int) -> list:
 
 def check_fit_names(fit) -> None:
     """``fit`` is a non-empty list of distinct names of :data:`KNOBS` (else an
-    InputError naming ``--fit``)."""
+    InputError naming ``fit``)."""
     unknown = [n for n in fit if n not in KNOBS]
     if unknown or not fit or len(set(fit)) < len(fit):
-        raise InputError("--fit", ",".join(fit), f"a comma list of distinct names out of "
+        raise InputError("fit", ",".join(fit), f"a comma list of distinct names out of "
                          f"{', '.join(KNOBS)}")
 
 
-def _check_fit(case: Case, measurement: Measurement, fit) -> list:
+def check_calibration(case: Case, measurement: Measurement, fit) -> list:
+    """The knobs of ``fit`` if ``case`` and ``measurement`` can fit them, else an
+    :class:`InputError` naming ``fit`` or ``measurement`` (the CLI's --fit and
+    --measured); :func:`calibrate` calls it first."""
     check_fit_names(fit)
     if "bed_restitution" in fit and case.damper.get("bed_model", 0) != 1:
-        raise InputError("--fit", "bed_restitution", "only with bed_model = 1")
+        raise InputError("fit", "bed_restitution", "only with bed_model = 1")
     if measurement.count <= len(fit):
-        raise InputError("--measured", str(measurement.path),
+        raise InputError("measurement", str(measurement.path),
                          f"{measurement.count} values for {len(fit)} knobs: too few")
     return [KNOBS[n] for n in fit]
 
@@ -326,8 +336,22 @@ def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=No
     of a coarse grid over the knobs' plausible ranges (evaluated on a subsample
     of the frequencies; from the case's values only if the grid gives none); the
     lowest result wins and the others are kept in :attr:`Calibration.searches`.
+
+    Parameters
+    ----------
+    case : Case
+        The case whose knobs are fitted (its other values stay).
+    measurement : Measurement
+        What :func:`read_measurement` read.
+    fit : sequence of str
+        The knobs: strain_rate_invariant [-], damping_scale [-], zeta [-],
+        bed_restitution [-].
+    fmu_path : path, optional
+        The damper FMU (default: the built one).
+    progress : tqdm-like, optional
+        Advanced by one per model evaluation.
     """
-    knobs = _check_fit(case, measurement, fit)
+    knobs = check_calibration(case, measurement, fit)
     start = time.perf_counter()
     lo = np.array([k.to_x(k.lower) for k in knobs])
     hi = np.array([k.to_x(k.upper) for k in knobs])
@@ -430,7 +454,15 @@ def _figure(path: Path, cal: Calibration) -> Path:
 
 
 def write_calibration(out: Path, cal: Calibration) -> list:
-    """calibration.json, calibrated.toml, calibration.csv, calibration.png in ``out``."""
+    """calibration.json, calibrated.toml, calibration.csv, calibration.png in ``out``.
+
+    Parameters
+    ----------
+    out : path
+        The folder; made if missing.
+    cal : Calibration
+        What :func:`calibrate` returned.
+    """
     from damper_fmu.results import atomic_path
 
     out = Path(out)

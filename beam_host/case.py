@@ -203,7 +203,30 @@ class Case:
         return params
 
     def with_options(self, **changes) -> "Case":
-        """A copy with fields changed, validated again."""
+        """A copy with fields changed, validated again.
+
+        The keywords are the Case's field names: ``particle_set`` (the powder's
+        name, e.g. ``"steel"``), ``packing_ratio``, ``holes`` (a tuple of
+        :class:`Hole`), ``force_amplitude`` [N], ``excite_point``, ``step``
+        [s], ``backend``, ``coupling``, ``damper`` (a dict of FMU parameter
+        names), ``particle_sets``, ``zeta``, ... (docs/api.md lists them).
+
+        Raises
+        ------
+        InputError
+            Naming a keyword that is not a field, with the allowed ones.
+        CaseError
+            Naming a field whose new value is not allowed.
+        """
+        from dataclasses import fields
+
+        known = [f.name for f in fields(self)]
+        for name in changes:
+            if name not in known:
+                hint = " (the powder is particle_set)" if name in ("particles", "powder") \
+                    else ""
+                raise InputError(name, changes[name], f"not a Case field{hint}; one of "
+                                 f"{', '.join(known)}")
         return validate(replace(self, **changes))
 
     def describe(self) -> str:
@@ -502,7 +525,13 @@ def read_toml(path: Path) -> dict:
 def load_case(path: Path | None = None) -> Case:
     """Read and validate a case file merged over the embedded default
     (:data:`DEFAULT_CASE_TOML`): a file needs to hold only what it changes.
-    ``None`` gives the default itself."""
+    ``None`` gives the default itself.
+
+    Parameters
+    ----------
+    path : path, optional
+        The case file (TOML) [-]; ``None`` gives the embedded default.
+    """
     data = tomllib.loads(DEFAULT_CASE_TOML)
     if path is None:
         return parse_case(data)
@@ -510,6 +539,8 @@ def load_case(path: Path | None = None) -> Case:
 
 
 def default_case() -> Case:
+    """The embedded default case, the paper's rig (:data:`DEFAULT_CASE_TOML`): four
+    10 × 12 mm holes, tungsten at packing 0.4, 1 N at P6."""
     return load_case(None)
 
 

@@ -77,6 +77,29 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmu", type=Path, help="the damper FMU (default: the built one, built on "
                    "first use)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory")
+    p.add_argument("--progress", action="store_true", help="show progress bars also when "
+                   "stderr is not a terminal (by default only on a terminal)")
+
+
+def _bar(args, **kwargs):
+    """A tqdm progress bar, shown on a terminal or with --progress (never in a log)."""
+    from tqdm import tqdm
+
+    show = getattr(args, "progress", False) or sys.stderr.isatty()
+    return tqdm(disable=not show, **kwargs)
+
+
+#: The library's parameter names and the options that set them: an error the
+#: library raises about a parameter is reported under its option's name.
+FLAGS = {"duration": "--duration", "values": "--values", "point": "--point",
+         "excite": "--excite", "fmax": "--fmax", "fmin": "--fmin", "df": "--df",
+         "dwell": "--dwell", "workers": "--workers", "scheduler": "--scheduler",
+         "fit": "--fit", "measurement": "--measured", "count": "--count", "step": "--step",
+         "packing_ratio": "--packing",
+         "particle_set": "--particles", "out": "--out", "modes": "--modes"}
+
+#: Commands that write files into --out (checked before any work).
+WRITERS = ("free", "frf", "study", "calibrate", "export", "run")
 
 
 def _parallel(p: argparse.ArgumentParser) -> None:
@@ -123,12 +146,13 @@ def cmd_modes(args) -> int:
     from .structure import CONFIGURATIONS, assemble
 
     case = effective_case(args)
+    ndof = assemble(case, "empty").ndof
+    if args.count > ndof:
+        raise InputError("--count", args.count, f"at most {ndof} for this structure")
     masses = particle_masses(case, fmu_path=args.fmu)
     result = {}
     for config in CONFIGURATIONS:
         structure = assemble(case, config, masses)
-        if args.count > structure.ndof:
-            raise InputError("--count", args.count, f"at most {structure.ndof} for this mesh")
         result[config] = [float(f) for f in structure.natural_frequencies(args.count)[0]]
     if args.json:
         print(json.dumps(result))
@@ -141,9 +165,10 @@ def cmd_modes(args) -> int:
 
 
 def cmd_free(args) -> int:
-    from .free import compute_free, write_free
+    from .free import check_duration, compute_free, write_free
 
     case = effective_case(args)
+    check_duration(case, args.duration)
     empty, loaded, s = compute_free(case, args.duration, args.fmu)
     paths = write_free(args.out, case, empty, loaded, s)
     print(f"f1 empty {s['f1_empty']:.4f} Hz, zeta {s['zeta_empty']:.5f}; loaded "
@@ -153,8 +178,6 @@ def cmd_free(args) -> int:
 
 
 def cmd_frf(args) -> int:
-    from tqdm import tqdm
-
     from .frf import compute_frf, sweep_frequencies, write_frf
 
     case = effective_case(args)
@@ -176,7 +199,7 @@ def cmd_frf(args) -> int:
                 raise InputError(name, value, "only with --method cosim")
     freqs = sweep_frequencies(args.fmin, args.fmax, args.df)
     desc = "stepped sine" if args.method == "cosim" else "harmonic balance"
-    with _jobs(args, 6) as jobs, tqdm(total=2 * len(freqs), desc=desc, unit="freq") as bar:
+    with _jobs(args, 6) as jobs, _bar(args, total=2 * len(freqs), desc=desc, unit="freq") as bar:
         result = compute_frf(case, freqs, args.method, args.fmu, progress=bar, jobs=jobs,
                              dwell=args.dwell or "seeded")
     print("wrote " + ", ".join(map(str, write_frf(args.out, result))))
@@ -203,24 +226,17 @@ def _values(text: str) -> list:
 
 
 def cmd_study(args) -> int:
-    from tqdm import tqdm
-
-    from .studies import DEFAULT_VALUES, run_study, write_study
+    from .studies import DEFAULT_VALUES, check_study, run_study, write_study
 
     case = effective_case(args)
-    if case.imported and args.kind == "aspect":
-        raise InputError("study", "aspect", "not for an imported structure: it changes the "
-                         "holes' drilled volume, which is part of the imported model")
     point = len(case.point_names) if args.point is None else \
         _point_index(case, "--point", args.point)
     values = DEFAULT_VALUES[args.kind] if args.values is None else args.values
+    check_study(case, args.kind, values)           # before any work and any progress bar
     with _jobs(args, len(values)) as jobs, \
-            tqdm(total=len(values), desc=f"study {args.kind}", unit="value") as bar:
+            _bar(args, total=len(values), desc=f"study {args.kind}", unit="value") as bar:
         rows, _ = run_study(case, args.kind, values, point, args.modes,
                             fmu_path=args.fmu, progress=bar, jobs=jobs)
-    if not rows:
-        raise InputError("--values", ",".join(f"{v:g}" for v in values),
-                         "no value gave a hole that fits in the beam")
     print("wrote " + ", ".join(map(str, write_study(args.out, args.kind, rows, case))))
     return 0
 
@@ -237,12 +253,13 @@ def _fit_names(text: str) -> tuple:
 
 
 def cmd_calibrate(args) -> int:
-    from tqdm import tqdm
+    from .calibrate import DEFAULT_FIT, calibrate, check_calibration, read_measurement, \
+        write_calibration
 
-    from .calibrate import DEFAULT_FIT, calibrate, read_measurement, write_calibration
     case = effective_case(args)
     measurement = read_measurement(args.measured, case.point_names)
-    with tqdm(desc="calibrate", unit="model") as bar:
+    check_calibration(case, measurement, args.fit or DEFAULT_FIT)     # before the bar
+    with _bar(args, desc="calibrate", unit="model") as bar:
         cal = calibrate(case, measurement, args.fit or DEFAULT_FIT, args.fmu, progress=bar)
     for name, (value, rel) in cal.fitted.items():
         print(f"{name} = {value:.6g} (relative std {100 * rel:.2g} %)")
@@ -395,6 +412,7 @@ def main(argv=None) -> int:
 
     from damper_fmu.fmu_file import FmuError, check_fmu
     from damper_fmu.model import ParameterError
+    from damper_fmu.results import OutputError, check_output_dir
 
     from .bank import DamperError
     from .coupling import CouplingError
@@ -405,10 +423,18 @@ def main(argv=None) -> int:
         # the matrices are small (a few hundred unknowns): one BLAS thread is
         # faster, and gives the same digits as the jobs of beam_host.parallel
         with threadpool_limits(limits=1), _warnings_as_lines():
+            # before any work (and any progress bar)
+            if args.command in WRITERS:
+                check_output_dir(args.out)
             if getattr(args, "fmu", None) is not None:
-                check_fmu(args.fmu)          # before any work (and any progress bar)
+                check_fmu(args.fmu)
             return args.func(args)
-    except (InputError, DamperError, ParameterError, FmuError, FileNotFoundError) as err:
+    except InputError as err:
+        flag = FLAGS.get(err.name)
+        text = f"{flag} = {err.value!r}: {err.allowed}" if flag else str(err)
+        print(f"{prefix} {text}", file=sys.stderr)
+        return 2
+    except (DamperError, ParameterError, FmuError, OutputError, FileNotFoundError) as err:
         print(f"{prefix} {err}", file=sys.stderr)
         return 2
     except CouplingError as err:

@@ -18,7 +18,15 @@ BACKENDS = ("fmu", "inprocess")
 
 
 def hole_parameters(case: Case, **overrides) -> list:
-    """The FMU parameters of every hole of ``case`` (with ``overrides`` applied)."""
+    """The FMU parameters of every hole of ``case`` (with ``overrides`` applied).
+
+    Parameters
+    ----------
+    case : Case
+        The holes and their powder.
+    **overrides
+        FMU parameters [SI] set alike in every hole (e.g. ``amplitude_mode=1``).
+    """
     return [dict(case.damper_parameters(i), **overrides) for i in range(len(case.holes))]
 
 
@@ -27,6 +35,17 @@ def open_bank(backend: str, parameter_sets: list, frequency: float,
     """A damper bank for ``backend`` ("fmu" or "inprocess"); close it after use.
 
     With ``fmu`` the FMU is ``fmu_path``, or the default one (built if missing).
+
+    Parameters
+    ----------
+    backend : str
+        "fmu" or "inprocess".
+    parameter_sets : list of dict
+        One dict of FMU parameters [SI] per hole (:func:`hole_parameters`).
+    frequency : float
+        The dampers' initial frequency input [Hz].
+    fmu_path : path, optional
+        The damper FMU (default: the built one).
     """
     if backend == "inprocess":
         from .inprocess import InProcessBank
@@ -42,6 +61,16 @@ def open_bank(backend: str, parameter_sets: list, frequency: float,
 
 
 def particle_masses(case: Case, backend: str | None = None, fmu_path=None) -> np.ndarray:
-    """m_p of every hole [kg] as the damper reports it (``particle_mass``)."""
+    """m_p of every hole [kg] as the damper reports it (``particle_mass``).
+
+    Parameters
+    ----------
+    case : Case
+        The holes and their powder.
+    backend : str, optional
+        "fmu" or "inprocess" (default: the case's).
+    fmu_path : path, optional
+        The damper FMU (default: the built one).
+    """
     with open_bank(backend or case.backend, hole_parameters(case), 10.0, fmu_path) as bank:
         return bank.particle_masses.copy()

@@ -26,10 +26,12 @@ from damper_fmu.results import write_csv, write_json
 from .case import Case
 from .cosim import Master
 from .dampers import hole_parameters, open_bank
+from .errors import InputError
 from .structure import assemble
 
 __all__ = ["TIP_DEFLECTION", "FreeVibration", "free_vibration", "decay_fit",
-           "damping_vs_amplitude",
+           "damping_vs_amplitude", "min_duration", "check_duration", "MIN_DECAY_CYCLES",
+           "first_two_frequencies",
            "loaded_first_frequency", "compute_free", "write_free"]
 
 #: Free vibration starts from the static deflection giving this at the excitation point [m].
@@ -70,6 +72,23 @@ def free_vibration(case: Case, configuration: str, duration: float = 2.0,
 
     The dampers' ``frequency`` input is the loaded beam's first natural
     frequency unless given.
+
+    Parameters
+    ----------
+    case : Case
+        The structure, holes, powder and numerics.
+    configuration : str
+        "empty" or "loaded".
+    duration : float
+        Simulated time [s].
+    step : float, optional
+        Time step [s] (default: the case's).
+    backend, coupling : str, optional
+        Override the case's.
+    fmu_path : path, optional
+        The damper FMU (default: the built one).
+    damper_frequency : float, optional
+        The dampers' frequency input [Hz] (default: the loaded first mode's).
     """
     h = step or case.step
     n = int(round(duration / h))
@@ -100,49 +119,85 @@ def free_vibration(case: Case, configuration: str, duration: float = 2.0,
             bank.close()
 
 
-def decay_fit(time, signal, f_guess: float) -> tuple:
-    """(f1 [Hz], zeta) of the first mode from a decaying signal.
+def decay_fit(time, signal, f1: float, f2: float | None = None) -> tuple:
+    """(f1 [Hz], zeta) of the first mode from a decaying signal: one exponential.
 
-    The first 10 % of the record (the release transient of the stiff modes)
-    is dropped; the rest is band-passed around ``f_guess`` (0.6-1.5 f_guess,
-    zero phase), its Hilbert envelope fitted by a straight line in log scale
-    over the middle 80 % (the filter's edges dropped), and the damped
-    frequency taken from the zero crossings there; zeta = sigma / omega_n.
+    Parameters
+    ----------
+    time : array (n,)
+        Sample times [s], evenly spaced.
+    signal : array (n,)
+        The decaying record (any unit, e.g. acceleration [m/s2]).
+    f1 : float
+        The first mode's natural frequency [Hz] (a guess within ~20 %).
+    f2 : float, optional
+        The **next mode's** natural frequency [Hz] (not a band edge; default
+        3 f1): the first mode is isolated below it.
+
+    The first mode is isolated as in :func:`damping_vs_amplitude` (a
+    linear-phase FIR filter, which leaves no transient and no bias in a
+    decay); ln of its positive peaks is fitted by a straight line against the
+    peaks' times, slope -sigma, and the damped frequency is the mean peak
+    spacing; zeta = sigma / omega_n. For a viscously damped mode this is exact
+    up to the filter's stop-band leakage; where the damping depends on the
+    amplitude it is an average over the record.
+
+    Raises
+    ------
+    ValueError
+        If the filtered record holds fewer than :data:`MIN_DECAY_CYCLES` cycles
+        (see :func:`min_duration`).
     """
-    time, x = _first_mode(time, signal, f_guess)
-    dt = time[1] - time[0]
-    n = len(x)
-    lo, hi = int(0.1 * n), int(0.9 * n)
-    env = np.abs(scipy.signal.hilbert(x))
-    seg_t, seg_env = time[lo:hi], env[lo:hi]
-    keep = seg_env > 1e-12 * seg_env.max()
-    slope, _ = np.polyfit(seg_t[keep], np.log(seg_env[keep]), 1)
+    t, peaks = _mode_peaks(np.asarray(time, dtype=float), np.asarray(signal, dtype=float),
+                           f1, 3.0 * f1 if f2 is None else f2)
+    if len(peaks) < MIN_DECAY_CYCLES + 1:
+        raise ValueError(f"{max(len(peaks) - 1, 0)} cycles near {f1:.4g} Hz in the record "
+                         f"after the mode filter; at least {MIN_DECAY_CYCLES} are needed")
+    slope, _ = np.polyfit(t, np.log(peaks), 1)
     sigma = -slope
-    s = x[lo:hi]
-    idx = np.nonzero((s[:-1] < 0) & (s[1:] >= 0))[0]
-    if len(idx) < 2:
-        raise ValueError(f"fewer than two oscillations near {f_guess:.4g} Hz in the record")
-    crossings = seg_t[idx] - s[idx] * dt / (s[idx + 1] - s[idx])
-    f_d = (len(crossings) - 1) / (crossings[-1] - crossings[0])
-    w_d = 2 * math.pi * f_d
+    w_d = 2 * math.pi * (len(t) - 1) / (t[-1] - t[0])
     w_n = math.hypot(w_d, sigma)
     return w_n / (2 * math.pi), sigma / w_n
 
 
-def _first_mode(time, signal, f_guess: float) -> tuple:
-    """(time, band-passed signal) of the first mode: the first 10 % of the record
-    (the stiff modes' release transient) dropped, 0.6-1.5 f_guess, zero phase."""
-    time = np.asarray(time)
-    signal = np.asarray(signal)
-    start = int(0.1 * len(time))
-    time, signal = time[start:], signal[start:]
-    sos = scipy.signal.butter(4, [0.6 * f_guess, 1.5 * f_guess], btype="bandpass",
-                              fs=1.0 / (time[1] - time[0]), output="sos")
-    return time, scipy.signal.sosfiltfilt(sos, signal)
-
-
 #: Stop-band attenuation of the first-mode filter of :func:`damping_vs_amplitude` [dB].
 MODE_FILTER_DB = 100.0
+#: The fewest whole cycles of the first mode a decay fit accepts.
+MIN_DECAY_CYCLES = 8
+
+
+def _mode_filter(dt: float, f1: float, f2: float):
+    """The FIR low-pass that keeps mode 1 (f1) and stops the next one (f2), or None
+    if ``dt`` cannot resolve it."""
+    nyquist = 0.5 / dt
+    if not (0 < f1 < f2) or f1 + 0.5 * (f2 - f1) >= nyquist:
+        return None
+    taps, beta = scipy.signal.kaiserord(MODE_FILTER_DB, 0.4 * (f2 - f1) / nyquist)
+    taps |= 1                                     # odd: a whole-sample delay
+    return scipy.signal.firwin(taps, f1 + 0.5 * (f2 - f1), window=("kaiser", beta),
+                               fs=2 * nyquist)
+
+
+def _mode_peaks(time, signal, f1: float, f2: float, floor: float = 1e-6) -> tuple:
+    """(times [s], values) of the positive peaks of the first mode, isolated by
+    :func:`_mode_filter` where it lies fully inside the record, each refined by
+    a parabola through the three samples around it; peaks below ``floor``
+    times the largest are dropped."""
+    dt = time[1] - time[0]
+    fir = _mode_filter(dt, f1, f2)
+    if fir is None or len(fir) >= len(signal):
+        return np.zeros(0), np.zeros(0)
+    x = scipy.signal.fftconvolve(signal, fir, mode="valid")
+    k = np.nonzero((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:]) & (x[1:-1] > 0))[0] + 1
+    if len(k) == 0:
+        return np.zeros(0), np.zeros(0)
+    y0, y1, y2 = x[k - 1], x[k], x[k + 1]
+    bend = np.minimum(y0 - 2 * y1 + y2, -1e-300)
+    peaks = y1 - 0.125 * (y0 - y2) ** 2 / bend
+    offset = 0.5 * (y0 - y2) / bend                 # the parabola's vertex [samples]
+    times = time[0] + (k + offset + (len(fir) - 1) / 2) * dt
+    keep = peaks > floor * peaks.max()
+    return times[keep], peaks[keep]
 
 
 def damping_vs_amplitude(time, signal, f1: float, f2: float | None = None,
@@ -150,8 +205,21 @@ def damping_vs_amplitude(time, signal, f1: float, f2: float | None = None,
     """Damping ratio against amplitude, cycle by cycle: (cycles, 2) of [A, zeta],
     largest A first.
 
-    The first mode (natural frequency ``f1``, the next one ``f2``, default
-    3 f1) is isolated by a linear-phase FIR low-pass (Kaiser window,
+    Parameters
+    ----------
+    time : array (n,)
+        Sample times [s], evenly spaced.
+    signal : array (n,)
+        The decaying record; A comes out in its unit (e.g. [m/s2]).
+    f1 : float
+        The first mode's natural frequency [Hz].
+    f2 : float, optional
+        The **next mode's** natural frequency [Hz], not a band edge (default
+        3 f1); must exceed f1.
+    floor : float
+        Peaks below this fraction of the largest are dropped [-].
+
+    The first mode is isolated by a linear-phase FIR low-pass (Kaiser window,
     :data:`MODE_FILTER_DB` of stop-band attenuation from f1 + 0.7 (f2 - f1), pass
     band to f1 + 0.3 (f2 - f1)) kept where it is fully inside the record: a
     linear time-invariant filter maps a damped oscillation exp((-sigma + i
@@ -160,32 +228,65 @@ def damping_vs_amplitude(time, signal, f1: float, f2: float | None = None,
     cycle, each refined by a parabola through the three samples around it) give
     each cycle's logarithmic decrement delta = ln(A_k / A_k+1) and zeta =
     delta / sqrt(4 pi^2 + delta^2), exact for a viscously damped oscillator. A
-    is the cycle's mean amplitude sqrt(A_k A_k+1) in the signal's unit; peaks
-    below ``floor`` times the largest are dropped.
+    is the cycle's mean amplitude sqrt(A_k A_k+1). A record shorter than the
+    filter (see :func:`min_duration`) gives no rows.
+
+    Raises
+    ------
+    ValueError
+        If ``f2`` is not above ``f1`` (f2 is the next mode, not a band edge).
     """
     time = np.asarray(time, dtype=float)
     signal = np.asarray(signal, dtype=float)
     f2 = 3.0 * f1 if f2 is None else f2
-    nyquist = 0.5 / (time[1] - time[0])
-    taps, beta = scipy.signal.kaiserord(MODE_FILTER_DB, 0.4 * (f2 - f1) / nyquist)
-    taps |= 1                                     # odd: a whole-sample delay
-    if taps >= len(signal) or f1 + 0.5 * (f2 - f1) >= nyquist:
-        return np.zeros((0, 2))
-    fir = scipy.signal.firwin(taps, f1 + 0.5 * (f2 - f1), window=("kaiser", beta),
-                              fs=2 * nyquist)
-    x = scipy.signal.fftconvolve(signal, fir, mode="valid")
-    k = np.nonzero((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:]) & (x[1:-1] > 0))[0] + 1
-    if len(k) < 2:
-        return np.zeros((0, 2))
-    y0, y1, y2 = x[k - 1], x[k], x[k + 1]
-    bend = np.minimum(y0 - 2 * y1 + y2, -1e-300)
-    peaks = y1 - 0.125 * (y0 - y2) ** 2 / bend
-    peaks = peaks[peaks > floor * peaks.max()]
+    if not f2 > f1 > 0:
+        raise ValueError(f"f2 = {f2!r}: the next mode's natural frequency [Hz], above "
+                         f"f1 = {f1!r} > 0")
+    _, peaks = _mode_peaks(time, signal, f1, f2, floor)
     if len(peaks) < 2:
         return np.zeros((0, 2))
     delta = np.log(peaks[:-1] / peaks[1:])
     zeta = delta / np.sqrt(4 * math.pi ** 2 + delta ** 2)
     return np.column_stack([np.sqrt(peaks[:-1] * peaks[1:]), zeta])
+
+
+def first_two_frequencies(case: Case, masses=None) -> dict:
+    """configuration -> (f1, f2) [Hz]: the first two natural frequencies of the
+    "empty" and the "loaded" structure (the powder riding, as a resting bed
+    does); the particle masses [kg] by the damper model unless given."""
+    if masses is None:
+        from damper_fmu.model import DamperParameters, particle_mass
+
+        masses = np.array([particle_mass(DamperParameters(**p)) for p in hole_parameters(case)])
+    out = {}
+    for config, m in (("empty", None), ("loaded", masses)):
+        fn = (assemble(case, config, m) if m is not None else assemble(case, config)) \
+            .natural_frequencies(2)[0]
+        out[config] = (float(fn[0]), float(fn[1]))
+    return out
+
+
+def min_duration(case: Case, step: float | None = None) -> float:
+    """The shortest free-vibration record [s] whose decay fit is sound: the first
+    mode's filter (:func:`damping_vs_amplitude`) plus :data:`MIN_DECAY_CYCLES`
+    cycles of the first mode, for the empty and the loaded structure.
+
+    Parameters
+    ----------
+    case : Case
+        The structure and powder.
+    step : float, optional
+        The time step [s] (default: the case's).
+    """
+    h = step or case.step
+    need = 0.0
+    for f1, f2 in first_two_frequencies(case).values():
+        fir = _mode_filter(h, f1, f2)
+        if fir is None:
+            raise InputError("step", h, f"< {0.5 / (f1 + 0.5 * (f2 - f1)):.3g} s to resolve "
+                             f"the first mode ({f1:.4g} Hz) in a free vibration")
+        need = max(need, (len(fir) + 2) * h + (MIN_DECAY_CYCLES + 1) / f1)
+    return need
 
 
 def decay_point(case: Case) -> int:
@@ -196,18 +297,46 @@ def decay_point(case: Case) -> int:
     return len(case.point_names) - 1
 
 
+def check_duration(case: Case, duration: float) -> None:
+    """Raise :class:`InputError` naming ``duration`` if it is shorter than
+    :func:`min_duration` (a decay fit on a shorter record is unsound: 0.3 s of
+    the beam gives zeta0 50 times too large).
+
+    Parameters
+    ----------
+    case : Case
+        The structure and powder (their first two modes).
+    duration : float
+        The record's length [s].
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise InputError("duration", duration, "> 0 [s]")
+    need = min_duration(case)
+    if duration < need:
+        raise InputError("duration", duration, f">= {math.ceil(need * 100) / 100:g} s: the "
+                         f"first mode's filter and {MIN_DECAY_CYCLES} of its cycles")
+
+
 def compute_free(case: Case, duration: float, fmu_path=None) -> tuple:
-    """Free vibration, empty and loaded: (empty, loaded, summary); writes nothing."""
+    """Free vibration, empty and loaded: (empty, loaded, summary); writes nothing.
+
+    Parameters
+    ----------
+    case : Case
+        The structure, its holes and powder.
+    duration : float
+        Simulated time [s], at least :func:`min_duration` (checked first).
+    fmu_path : path, optional
+        The damper FMU (default: the built one).
+    """
+    check_duration(case, duration)
     empty = free_vibration(case, "empty", duration)
     loaded = free_vibration(case, "loaded", duration, fmu_path=fmu_path)
-    f_empty = float(assemble(case, "empty").natural_frequencies(1)[0][0])
-    f_loaded = loaded_first_frequency(case, loaded.particle_masses)
+    freqs = first_two_frequencies(case, loaded.particle_masses)
+    (f_empty, f2_empty), (f_loaded, f2_loaded) = freqs["empty"], freqs["loaded"]
     k = decay_point(case)
-    f1e, ze = decay_fit(empty.time, empty.acceleration[:, k], f_empty)
-    f1l, zl = decay_fit(loaded.time, loaded.acceleration[:, k], f_loaded)
-    f2_empty = float(assemble(case, "empty").natural_frequencies(2)[0][1])
-    f2_loaded = float(assemble(case, "loaded", loaded.particle_masses)
-                      .natural_frequencies(2)[0][1])
+    f1e, ze = decay_fit(empty.time, empty.acceleration[:, k], f_empty, f2_empty)
+    f1l, zl = decay_fit(loaded.time, loaded.acceleration[:, k], f_loaded, f2_loaded)
     curves = {"empty": damping_vs_amplitude(empty.time, empty.acceleration[:, k], f_empty,
                                             f2_empty),
               "loaded": damping_vs_amplitude(loaded.time, loaded.acceleration[:, k], f_loaded,
@@ -229,7 +358,19 @@ def compute_free(case: Case, duration: float, fmu_path=None) -> tuple:
 def write_free(out: Path, case: Case, empty: FreeVibration, loaded: FreeVibration,
                summary: dict) -> list:
     """The files of ``free``: free.csv, free_empty.csv, free.png, decay.png,
-    summary.json."""
+    summary.json.
+
+    Parameters
+    ----------
+    out : path
+        The folder; made if missing.
+    case : Case
+        The case the records are of (for the titles).
+    empty, loaded : FreeVibration
+        The records of :func:`compute_free`.
+    summary : dict
+        Its summary (f1 [Hz], zeta [-], energies [J]).
+    """
     from .plots import decay_figure, free_vibration_figure
 
     out = Path(out)

@@ -48,6 +48,13 @@ _STEP_COST = {"loaded": 130e-6, "empty": 40e-6}
 def sweep_frequencies(fmin: float, fmax: float, df: float) -> np.ndarray:
     """fmin, fmin + df, ... <= fmax [Hz].
 
+    Parameters
+    ----------
+    fmin, fmax : float
+        The first and the last frequency [Hz], 0 < fmin <= fmax.
+    df : float
+        The step [Hz], > 0.
+
     Raises
     ------
     ValueError
@@ -288,6 +295,25 @@ def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jo
     sine's discrete steady state (exact for the empty beam), the loaded
     heights then measured by co-simulating the refined frequencies with the
     same dwell. Without ``refine`` the peaks are the grid's.
+
+    Parameters
+    ----------
+    case : Case
+        The structure, holes, powder, excitation (point, force [N]) and numerics.
+    freqs : array (k,)
+        The sweep's frequencies [Hz] (:func:`sweep_frequencies`).
+    method : str
+        "hb" (harmonic balance) or "cosim" (stepped sine in the time domain).
+    fmu_path : path, optional
+        The damper FMU (default: the built one).
+    progress : tqdm-like, optional
+        Advanced by one per frequency and configuration.
+    jobs : beam_host.parallel.Jobs, optional
+        Where the stepped sine's pieces run (default: serially here).
+    dwell : str
+        The stepped sine's start at each frequency: "seeded" or "continue".
+    refine : bool
+        Refine every peak between grid points (below).
     """
     if method not in METHODS:
         raise ValueError(f"method = {method!r}: one of {', '.join(METHODS)}")
@@ -323,7 +349,15 @@ def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jo
 
 
 def write_frf(out: Path, result: FrfResult) -> list:
-    """frf.csv, frf.png, summary.json in ``out``; returns their paths."""
+    """frf.csv, frf.png, summary.json in ``out``; returns their paths.
+
+    Parameters
+    ----------
+    out : path
+        The folder [-]; made if missing.
+    result : FrfResult
+        What :func:`compute_frf` returned.
+    """
     from .plots import frf_figure
 
     out, point_names = Path(out), result.point_names
@@ -332,7 +366,7 @@ def write_frf(out: Path, result: FrfResult) -> list:
                        np.column_stack([result.frequency, mag_e, mag_l]))]
     how = "harmonic balance" if result.method == "hb" else "stepped sine (co-simulation)"
     paths.append(frf_figure(out / "frf.png", result.frequency, mag_e, mag_l, point_names,
-                            f"Inertance by {how}: {result.case.describe()}"))
+                            f"Inertance by {how}: {result.case.describe()}", result.peaks))
     summary = {"method": result.method, "particle_mass": result.total_particle_mass,
                "excite": result.case.excite_point, "peaks": result.peaks,
                "case": result.case.describe()}

@@ -276,24 +276,42 @@ def harmonic_balance(structure, frequencies, excite: int, force: float = 1.0,
                      max_iterations: int = 300, progress=None,
                      initial=None, discretization=None,
                      keep_state: bool = False) -> HarmonicResult:
-    """Harmonic-balance FRF at the measurement points; ``curve`` None gives the
-    linear structure.
+    """Harmonic-balance FRF at the measurement points.
 
     The fixed point starts from the previous frequency's hole velocity
     amplitudes (at the first frequency from ``initial``, else from the
-    undamped structure's) and is relaxed (the relaxation halves whenever the
-    change grows or the update reverses direction); a frequency that does
-    not converge to ``tol`` (relative change of c) within ``max_iterations``
-    is listed in ``unconverged``.
+    undamped structure's) and is relaxed (halved whenever the change grows or
+    the update reverses); a frequency that does not converge within
+    ``max_iterations`` is listed in ``unconverged``. Where the series are
+    clamped (erratum E4) a second, undamped fixed point can exist near a
+    resonance: sweeping upward in small steps follows the branch a stepped
+    sine follows.
 
-    The damper makes the problem nonlinear and, where the series are
-    clamped (erratum E4), a second, undamped fixed point can exist near a
-    resonance. Sweeping upward in small steps follows the branch that a
-    stepped-sine experiment (and the time-domain co-simulation) follows.
-
-    ``discretization`` (a callable f -> (k_m, s_v, s_a), e.g.
-    :class:`Discretized`) replaces the continuous symbols (:func:`continuous`);
-    ``keep_state`` keeps every frequency's X in the result.
+    Parameters
+    ----------
+    structure : Structure
+        The linear structure (:func:`beam_host.assemble`); the loaded one for dampers.
+    frequencies : array (k,)
+        Excitation frequencies [Hz], ascending for a continuation sweep.
+    excite : int or str
+        The excitation point (1-based number on the beam, or a location name).
+    force : float
+        Force amplitude [N]; H is per newton at any force.
+    curve : DampingCurve, optional
+        The dampers' describing function; ``None`` gives the linear structure.
+    tol : float
+        Relative change of c that ends the fixed point [-].
+    max_iterations : int
+        Fixed-point iterations per frequency [-].
+    progress : tqdm-like, optional
+        Advanced by one per frequency.
+    initial : array (holes,), optional
+        Hole velocity amplitudes [m/s] to start the first frequency from.
+    discretization : callable, optional
+        f [Hz] -> (k_m, s_v, s_a), the time stepping's symbols (e.g.
+        :class:`Discretized`) instead of the continuous ones (:func:`continuous`).
+    keep_state : bool
+        Keep every frequency's complex state X [m].
     """
     symbols = discretization or continuous
     K, M, C0, P = structure.K, structure.M, structure.C0, structure.holes

@@ -117,14 +117,31 @@ def _real_list(table: dict, key: str, ok, allowed: str, required: bool = True):
     return tuple(float(v) for v in values)
 
 
+def _short_header(header: list) -> str:
+    """``header`` as the user would write it, shortened in the middle when long."""
+    shown = header if len(header) <= 4 else header[:2] + ["…"] + header[-1:]
+    return repr(",".join(shown))
+
+
 def _csv_rows(path: str, header: list) -> list:
     """Rows of a CSV file whose header must be ``header``; distinct location names
     in its first column."""
     def check_header(got: list) -> None:
-        if got != header:
-            shown = ",".join(got) if got else "an empty file"
-            raise DataFileError(path, 1, None, f"header {shown!r}: expected "
-                                f"{','.join(header)!r}")
+        if got == header:
+            return
+        if not got:
+            raise DataFileError(path, 1, None, "an empty file: expected the header "
+                                + _short_header(header))
+        missing = [c for c in header if c not in got]
+        extra = [c for c in got if c not in header]
+        problems = ([f"missing column{'s' if len(missing) > 1 else ''} "
+                     + ", ".join(missing)] if missing else []) \
+            + ([f"unexpected column{'s' if len(extra) > 1 else ''} " + ", ".join(extra)]
+               if extra else [])
+        if not problems:
+            problems = ["the columns are out of order"]
+        raise DataFileError(path, 1, None, f"header: {'; '.join(problems)} (expected "
+                            f"{_short_header(header)})")
 
     rows = list(read_csv(path, check_header)[1])
     names = set()
@@ -240,10 +257,12 @@ def parse_structure(table: dict, base_dir: Path) -> StructureSpec:
     for key in ("mass", "stiffness", "damping"):
         if files[key]:
             sizes[key] = _read_matrix(files[key], _fingerprint([files[key]])).shape[0]
-    if len(set(sizes.values())) > 1:
-        raise DataFileError(files["stiffness"], None, None, "the matrices differ in size: "
-                            + ", ".join(f"{Path(files[k]).name} {n} x {n}"
-                                        for k, n in sizes.items()))
+    n_k = sizes["stiffness"]           # the reference: locations.csv indexes its DOFs
+    for key in ("mass", "damping"):
+        if key in sizes and sizes[key] != n_k:
+            raise DataFileError(files[key], None, None, f"{sizes[key]} x {sizes[key]}, but "
+                                f"the stiffness {Path(files['stiffness']).name} is {n_k} x "
+                                f"{n_k}: the matrices must have the same size")
     names, _ = _read_locations(files["locations"], sizes["stiffness"], _fingerprint(
         [files["locations"]]))
     return StructureSpec("matrices", tuple((k, v) for k, v in files.items() if v), fp, names,

@@ -27,6 +27,9 @@ from damper_fmu.results import atomic_path, finish_figure, write_csv, write_json
 
 from .case import Case
 from .free import compute_free, write_free
+from .peaks import BAND
+from .reading import MODEL_NAMES, accelerance_peak_ratio, drop_db, drop_percent, verdict, \
+    verdict_sentence, zeta_from_peaks
 from .frf import compute_frf, sweep_frequencies, write_frf
 from .studies import DEFAULT_VALUES, run_study, write_study
 
@@ -140,7 +143,16 @@ class _Plan:
         return cls(tungsten, tuple(sets), tungsten.with_options(packing_ratio=0.4),
                    np.arange(10.0, 14.01, 1.0) if quick else np.arange(9.0, 15.01, 0.5),
                    sweep_frequencies(1.0, 450.0, 10.0 if quick else 1.0),
-                   0.5 if quick else 2.0, quick)
+                   1.1 if quick else 2.0, quick)
+
+    def headline_points(self) -> tuple:
+        """(name, number) of the excitation points of the first screen: the tip and P5."""
+        return (("P6", 6), ("P5", 5))
+
+    def headline_case(self, point: int, bed_model: int) -> Case:
+        """The user's case (tungsten unless another set was asked for) excited at
+        ``point`` under ``bed_model``."""
+        return self.tungsten.with_options(excite_point=point).with_damper(bed_model=bed_model)
 
     def jobs(self, fmu) -> dict:
         """name -> (function, arguments) of every independent job."""
@@ -159,6 +171,10 @@ class _Plan:
             other = fill if self.tungsten.damper.get("packing_definition", 0) == 0 \
                 else self.tungsten.with_damper(packing_definition=0)
             jobs[f"reading_{kind}"] = (_study_job, (other, kind, values, 1, fmu))
+        for excited, point in self.headline_points():
+            for model in MODEL_NAMES:
+                jobs[f"headline_{excited.lower()}_{model}"] = (compute_frf, (
+                    self.headline_case(point, model), self.freqs, "hb", fmu))
         bed = self.tungsten.with_damper(bed_model=1)
         jobs["bed_packing"] = (_study_job, (bed, "packing", DEFAULT_VALUES["packing"], 1, fmu))
         jobs["bed_map"] = (_bed_map_job, (self.tungsten, 12.0))
@@ -168,6 +184,143 @@ class _Plan:
 # ---------------------------------------------------------------------------
 # Section builders: write a figure group's files, return its report text
 # ---------------------------------------------------------------------------
+
+#: The first screen's columns.
+HEADLINE_COLUMNS = ("mode", "point", "model", "empty peak [(m/s²)/N]", "at [Hz]",
+                    "loaded peak [(m/s²)/N]", "at [Hz]", "drop [%]", "drop [dB]", "Γ",
+                    "η_bed", "verdict")
+
+
+def headline_rows(result, bed_model: int, points) -> list:
+    """The first screen's rows of one FRF result: per mode and point in ``points``
+    (names), the refined empty and loaded peaks, the drop in % and dB, Γ and
+    η_bed at the loaded peak and the verdict (:mod:`beam_host.reading`)."""
+    diagnostics = {(d["mode"], d["point"]): d
+                   for d in result.notes.get("peak_diagnostics", [])}
+    rows = []
+    for pk in result.peaks:
+        name = result.point_names[pk["point"] - 1]
+        if name not in points:
+            continue
+        d = diagnostics[(pk["mode"], pk["point"])]
+        rows.append(dict(mode=pk["mode"], point=name, model=MODEL_NAMES[bed_model],
+                         a_f=pk["a_f"], frequency_empty=pk["frequency_empty"],
+                         a_p=pk["a_p"], frequency_loaded=pk["frequency_loaded"],
+                         drop_percent=drop_percent(pk["a_f"], pk["a_p"]),
+                         drop_db=drop_db(pk["a_f"], pk["a_p"]), gamma=d["gamma"],
+                         eta_bed=d["eta_bed"],
+                         verdict=verdict(bed_model, d["gamma"], d["eta_bed"])))
+    return rows
+
+
+def _headline_section(plan: _Plan, results: dict, out: Path) -> str:
+    """The first screen: per excitation, how much each resonance drops under each
+    model, and which to trust."""
+    text = ["## How much the resonances drop, and which model to trust", "",
+            f"The case above ({plan.tungsten.describe()}), {plan.freqs[0]:g}–"
+            f"{plan.freqs[-1]:g} Hz by harmonic balance ({plan.tungsten.backend} dampers), each "
+            "peak refined "
+            "to its maximum. Drop = 100 (1 − a_p/a_f) % = 20 log10(a_f/a_p) dB, a_f the "
+            "peak without powder, a_p with it. Γ = Vω/g and η_bed = c/(m_p ω) at the loaded "
+            "peak, for the hole that moves most. Verdicts (rules in “Reading the results” "
+            "below): *trusted*; *outside the bound* (the paper's model above η_bed = 0.5, "
+            "more than any dashpot on a free mass can absorb; the bed above 4/π); *locked "
+            "bed* (Γ < 1, or no headspace: a real bed moves with the wall).", ""]
+    for excited, _ in plan.headline_points():
+        points = tuple(dict.fromkeys((excited, "P6")))
+        rows, verdicts = [], {}
+        for model in MODEL_NAMES:
+            res = results[f"headline_{excited.lower()}_{model}"]
+            key = f"headline_{excited.lower()}_{'paper' if model == 0 else 'bed'}"
+            write_frf(out / key, res)
+            got = headline_rows(res, model, points)
+            rows += got
+            verdicts[model] = [r["verdict"] for r in got]
+        rows.sort(key=lambda r: (r["mode"], points.index(r["point"]), r["model"] !=
+                                 MODEL_NAMES[0]))
+        write_csv(out / f"headline_{excited.lower()}.csv",
+                  ["mode", "point", "model", "a_f", "frequency_empty", "a_p",
+                   "frequency_loaded", "drop_percent", "drop_db", "gamma", "eta_bed",
+                   "verdict"],
+                  [[r[k] for k in ("mode", "point", "model", "a_f", "frequency_empty", "a_p",
+                                   "frequency_loaded", "drop_percent", "drop_db", "gamma",
+                                   "eta_bed", "verdict")] for r in rows])
+        text += [f"### Excited at {excited}", "",
+                 "| " + " | ".join(HEADLINE_COLUMNS) + " |",
+                 "|" + "---|" * len(HEADLINE_COLUMNS)]
+        for r in rows:
+            text.append(f"| {r['mode']} | {r['point']} | {r['model']} | {r['a_f']:.2f} | "
+                        f"{r['frequency_empty']:.3f} | {r['a_p']:.3f} | "
+                        f"{r['frequency_loaded']:.3f} | {r['drop_percent']:.2f} | "
+                        f"{r['drop_db']:.2f} | {r['gamma']:.3f} | {r['eta_bed']:.3f} | "
+                        f"{r['verdict']} |")
+        text += [""] + [verdict_sentence(model, v) for model, v in verdicts.items()]
+        text += ["", f"*Data: [headline_{excited.lower()}.csv](headline_{excited.lower()}.csv); "
+                 f"FRFs: [paper's model](headline_{excited.lower()}_paper/frf.csv), "
+                 f"[bouncing bed](headline_{excited.lower()}_bed/frf.csv).*", ""]
+    return "\n".join(text)
+
+
+def mode1_peak_shift(case: Case, result) -> dict:
+    """Mode 1 at P6 of one FRF result, read as one damped mode: the loaded natural
+    frequency (the powder riding) f_n, the peak's frequency f_p, the damping
+    ratio the drop implies (:func:`beam_host.reading.zeta_from_peaks`), the
+    one-mode prediction f_n / sqrt(1 - 2 ζ²), and whether f_p lies at the edge
+    of the peak search (no peak inside it)."""
+    from .free import first_two_frequencies
+
+    pk = next(p for p in result.peaks if p["mode"] == 1 and p["point"] == 6)
+    f_n = first_two_frequencies(case)["loaded"][0]
+    zeta = zeta_from_peaks(case.zeta, pk["a_f"], pk["a_p"])
+    return dict(f_n=f_n, f_p=pk["frequency_loaded"], zeta=zeta,
+                predicted=f_n * accelerance_peak_ratio(zeta),
+                at_edge=pk["frequency_loaded"] >= (1 + BAND) * f_n * (1 - 1e-6))
+
+
+def _reading_section(plan: _Plan, results: dict, out: Path) -> str:
+    """How to read the tables: the verdicts' rules, and why a damped peak moves up."""
+    text = ["## Reading the results", "",
+            "**Which model to trust.** Both models are evaluated at each loaded peak, at the "
+            "hole that moves most. The paper's model (a dashpot, no gravity) is *trusted* "
+            "only where Γ ≥ 1 and η_bed ≤ 0.5; above 0.5 it is *outside the bound* (no "
+            "dashpot on a free mass of the powder's size absorbs more); below Γ = 1 a real "
+            "bed rests on the bottom and moves with the wall (*locked bed*), yet the model "
+            "still damps. Calibrate it on a measured FRF before trusting such peaks. The "
+            "bouncing bed (one rigid body under gravity) is bounded by the powder's inertia "
+            "(η_bed ≤ 4/π) and is *trusted* as a lower estimate where it flies (Γ ≥ 1 and "
+            "a headspace); where Γ < 1 or the headspace is closed it is a *locked bed* "
+            "that predicts no damping, while a real powder still dissipates some by "
+            "internal friction. docs/validation.md gives the evidence.", "",
+            "**Why the damped peak moves up while the free decay slows down.** For one mode "
+            "with viscous damping ratio ζ, the accelerance |a/F| = ω²|φ|²/|ω_n² − ω² + "
+            "2iζω_nω| peaks at ω_n/√(1 − 2ζ²), *above* the natural frequency (and has no "
+            "peak at all for ζ ≥ 1/√2), while the free decay oscillates at ω_n√(1 − ζ²), "
+            "below it. The powder adds mass (ω_n falls) and much damping (the peak moves "
+            "up): so with powder the FRF's peak can sit above the empty one while the free "
+            "decay's frequency falls. Mode 1 at P6, excited at P6 (ζ from the drop, "
+            "reading the mode as one damped mode of unchanged shape: ζ√(1 − ζ²) scales "
+            "as a_f/a_p):", "",
+            "| case | f_n loaded [Hz] | peak at [Hz] | peak / f_n | ζ from the drop | "
+            "one mode: 1/√(1 − 2ζ²) |", "|---|---|---|---|---|---|"]
+    sets = [(f"{s.name}, packing {s.packing:g}", s.case, results[s.key])
+            for s in plan.frf_sets if s.excited == "P6"]
+    for label, case, res in sets:
+        m = mode1_peak_shift(case, res)
+        ratio = m["f_p"] / m["f_n"]
+        one = accelerance_peak_ratio(m["zeta"])
+        peak = f"{m['f_p']:.3f}" + (" (edge of the search: no peak within "
+                                    f"+{100 * BAND:.0f} %)" if m["at_edge"] else "")
+        zeta = f"{m['zeta']:.3f}" if math.isfinite(m["zeta"]) else "> 0.707"
+        text.append(f"| {label} | {m['f_n']:.3f} | {peak} | {ratio:.4f} | {zeta} | "
+                    + (f"{one:.4f}" if math.isfinite(one) else "no peak (ζ ≥ 1/√2)") + " |")
+    text += ["", "The shift grows with the damping, as the one-mode formula says; the "
+             "formula underestimates it somewhat because the powder also changes the mode "
+             "(a dashpot at the tip is not modal damping). Where the peak sits at the edge "
+             "of the search window the mode is so heavily damped that it has no peak of its "
+             "own: a_p is then |H| at the window's edge (+10 % of f_n), not a resonance's "
+             "height.", ""]
+    return "\n".join(text)
+
 
 def _free_section(plan: _Plan, results: dict, out: Path) -> str:
     text = ["## Free vibration (paper Fig. 3)", "",
@@ -212,14 +365,16 @@ def _frf_section(plan: _Plan, results: dict, out: Path) -> str:
             "are the panels P6, P4 and P5 of the P6-excited sets; Fig. 9 the P5-excited "
             "ones; Fig. 10 the steel set. Peak drops Δa (eq 23) and Δa/m_p (eq 24) of the "
             "first three modes at P4, P5, P6, each peak refined to its maximum between "
-            "grid points; at the P6 peak, the hole that moves most: Γ = Vω/g (its wall's "
+            "grid points (a_f without powder, a_p with it, in (m/s²)/N), and the drop in % "
+            "and dB; at the P6 peak, the hole that moves most: Γ = Vω/g (its wall's "
             "acceleration over g; below 1 a real bed rests on the bottom) and the bed-"
             "inertia ratio η_bed = c/(m_p ω), marked where it exceeds 0.5 (more than a "
             "free mass on any dashpot can absorb) or 4/π (more than a perfectly plastic "
             "bed striking twice a cycle):", "",
-            "| set | excited | packing | m_p [g] | mode | Δa at P4 | Δa at P5 | Δa at P6 | "
-            "Δa/m_p at P6 [1/(N·s²)] | Γ at P6 peak | η_bed at P6 peak |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
+            "| set | excited | packing | m_p [g] | mode | P4: a_f → a_p | drop [dB] | "
+            "P5: a_f → a_p | drop [dB] | P6: a_f → a_p | drop [%] | drop [dB] | "
+            "Δa/m_p at P6 [(m/s²)/(N·kg)] | Γ at P6 peak | η_bed at P6 peak |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     figures = []
     for s in plan.frf_sets:
         res = results[s.key]
@@ -229,10 +384,16 @@ def _frf_section(plan: _Plan, results: dict, out: Path) -> str:
             pk = {p["point"]: p for p in res.peaks if p["mode"] == mode}
             if 6 in pk:
                 d = diagnostics[(mode, 6)]
+                cells = []
+                for point in (4, 5, 6):
+                    a_f, a_p = pk[point]["a_f"], pk[point]["a_p"]
+                    cells.append(f"{a_f:.1f} → {a_p:.2f}")
+                    if point == 6:
+                        cells.append(f"{drop_percent(a_f, a_p):.1f}")
+                    cells.append(f"{drop_db(a_f, a_p):.1f}")
                 text.append(f"| {s.name} | {s.excited} | {s.packing:g} | "
                             f"{1000 * res.total_particle_mass:.1f} | {mode} | "
-                            f"{pk[4]['delta_a']:.2f} | {pk[5]['delta_a']:.2f} | "
-                            f"{pk[6]['delta_a']:.2f} | {pk[6]['delta_a_per_mass']:.0f} | "
+                            + " | ".join(cells) + f" | {pk[6]['delta_a_per_mass']:.0f} | "
                             f"{d['gamma']:.2f} | {_against_bounds(d['eta_bed'])} |")
         figures += [f"![FRF {s.name} {s.excited} {s.packing:g}]({s.key}/frf.png)", "",
                     f"*Inertance at P1…P6, {s.case.describe()}, harmonic balance. Data: "
@@ -275,6 +436,16 @@ def _cosim_check_section(plan: _Plan, results: dict, out: Path) -> str:
         "[cosim_check/cosim_check.csv](cosim_check/cosim_check.csv).*", ""])
 
 
+#: The studied value's column heading, with its unit.
+STUDY_LABELS = {"packing": "packing ratio α_p [–]", "density": "ρ_p [kg/m³]",
+                "aspect": "D/h [–]"}
+
+
+def _value_text(kind: str, value: float) -> str:
+    """A studied value as the table prints it: densities as whole kg/m³."""
+    return f"{value:.0f}" if kind == "density" else f"{value:.3g}"
+
+
 def _studies_section(plan: _Plan, results: dict, out: Path) -> str:
     text = ["## Parameter studies (paper Figs. 11–13)", "",
             "Resonance peaks of the first modes at P6, without powder (a_f) and with it "
@@ -286,11 +457,15 @@ def _studies_section(plan: _Plan, results: dict, out: Path) -> str:
         for w in skipped:
             _progress(f"warning: {w}")
         write_study(out / name, kind, rows, plan.tungsten)
-        text += [f"### {kind}", "", "| value | mode | m_p [g] | a_f | a_p | Δa | Δa/m_p |",
-                 "|---|---|---|---|---|---|---|"]
+        label = STUDY_LABELS[kind]
+        text += [f"### {kind}", "", f"| {label} | mode | m_p [g] | a_f [(m/s²)/N] | "
+                 "a_p [(m/s²)/N] | f at a_p [Hz] | drop [%] | drop [dB] | Δa [(m/s²)/N] | "
+                 "Δa/m_p [(m/s²)/(N·kg)] |", "|---|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
-            text.append(f"| {r['value']:.4g} | {r['mode']} | {1000 * r['particle_mass']:.1f} | "
-                        f"{r['a_f']:.2f} | {r['a_p']:.3f} | {r['delta_a']:.2f} | "
+            text.append(f"| {_value_text(kind, r['value'])} | {r['mode']} | "
+                        f"{1000 * r['particle_mass']:.1f} | {r['a_f']:.2f} | {r['a_p']:.3f} | "
+                        f"{r['frequency_loaded']:.3f} | {drop_percent(r['a_f'], r['a_p']):.2f} | "
+                        f"{drop_db(r['a_f'], r['a_p']):.2f} | {r['delta_a']:.2f} | "
                         f"{r['delta_a_per_mass']:.0f} |")
         for w in skipped:
             text.append(f"\n*Skipped: {w}.*")
@@ -453,8 +628,9 @@ def _bed_section(plan: _Plan, results: dict, out: Path) -> str:
     return "\n".join(text)
 
 
-SECTIONS = (_free_section, _frf_section, _cosim_check_section, _studies_section,
-            _findings_section, _readings_section, _bed_section)
+SECTIONS = (_headline_section, _reading_section, _free_section, _frf_section,
+            _cosim_check_section, _studies_section, _findings_section, _readings_section,
+            _bed_section)
 
 
 def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False, jobs=None) -> Path:

@@ -14,6 +14,30 @@ With dampers in envelope mode the damper's V over a whole period of that
 motion is exactly |s_v p_j . X|, so c_j is constant and the same holds with
 C + sum c_j p_j p_j^T: harmonic balance on the time stepping predicts the
 stepped sine's steady state.
+
+The two dwells of :func:`stepped_sine`. The fewest steps per period are 512
+for the lightly damped empty beam (Newmark's phase error near its
+antiresonances) and 128 for the loaded one.
+
+- ``"continue"`` (the rig's protocol): each frequency continues from the state
+  the previous one left. The loaded beam dwells, period by period, until the
+  complex amplitude at every point changes by less than ``tol`` (relative to
+  the largest) between consecutive periods, at most ``max_periods``. The
+  empty beam is linear: its dwell is replaced by the periodic steady state it
+  converges to (:func:`periodic_state`).
+- ``"seeded"``: each frequency is a run of its own from t = 0, started on its
+  predicted steady state (``seeds``, by :func:`steady_state_seeds` when not
+  given). With powder the dampers are reset and stepped over one period of the
+  predicted hole velocities (a bouncing bed over :data:`BED_PRIME_PERIODS`),
+  so that their envelope holds that period; the beam is then set on the
+  predicted state and co-simulated one period. If that period's amplitudes
+  equal the prediction within ``tol`` the state is periodic and is measured;
+  otherwise the frequency is listed in ``seed_rejected`` and dwells on as
+  above. A seed is accepted only if its orbit is stable: after the measurement
+  a small perturbation must decay (:func:`_perturbation_decays`); if it grows
+  the frequency is listed in ``seed_rejected`` and ``seed_unstable``, dwells on
+  and is measured again. No frequency depends on another, so a sweep can be
+  split into pieces that give the same digits.
 """
 
 from __future__ import annotations
@@ -294,36 +318,39 @@ def stepped_sine(case: Case, configuration: str, frequencies, backend: str | Non
                  measure_periods: int = 2, min_steps_per_period: int | None = None,
                  progress=None, dwell: str = "continue",
                  seeds: Seeds | None = None) -> SteppedSine:
-    """Stepped-sine forced response of the "empty" or "loaded" beam.
+    """Stepped-sine forced response of the "empty" or "loaded" beam, measured over
+    ``measure_periods`` whole periods once it has settled; how it gets there is
+    ``dwell`` (module docstring: "continue", the rig's protocol, or "seeded",
+    each frequency on its predicted steady state, independent of the others).
+    Unsettled frequencies are listed in ``unsettled``, rejected and unstable
+    seeds in ``seed_rejected`` and ``seed_unstable``.
 
-    The fewest steps per period default to 512 for the lightly damped empty
-    beam (Newmark's phase error near its antiresonances) and 128 for the
-    loaded one. The amplitudes are measured over ``measure_periods`` whole
-    periods once the response has settled; how it gets there is ``dwell``:
-
-    ``"continue"`` (the rig's protocol): each frequency continues from the
-    state the previous one left. The loaded beam dwells, period by period,
-    until the complex amplitude at every point changes by less than ``tol``
-    (relative to the largest) between consecutive periods; frequencies that
-    do not settle within ``max_periods`` are listed in ``unsettled``. The
-    empty beam is linear: its dwell is replaced by the periodic steady state
-    it converges to (:func:`periodic_state`).
-
-    ``"seeded"``: each frequency is a run of its own from t = 0, started on
-    its predicted steady state (``seeds``, computed by
-    :func:`steady_state_seeds` when not given). With powder the dampers are
-    reset and stepped over one period of the predicted hole velocities (a
-    bouncing bed over :data:`BED_PRIME_PERIODS`), so that their envelope
-    holds that period; the beam is then set on the predicted state and
-    co-simulated one period. If that period's amplitudes equal the
-    prediction within ``tol`` the state is periodic and is measured;
-    otherwise the frequency is listed in ``seed_rejected`` and dwells on as
-    above. A seed is accepted only if its orbit is stable: after the
-    measurement a small perturbation must decay
-    (:func:`_perturbation_decays`); if it grows the frequency is listed in
-    ``seed_rejected`` and ``seed_unstable``, dwells on and is measured again.
-    No frequency depends on another, so a sweep can be split into pieces that
-    give the same digits.
+    Parameters
+    ----------
+    case : Case
+        The structure, holes, powder and numerics (step [s], coupling).
+    configuration : str
+        "empty" or "loaded".
+    frequencies : array (k,)
+        Excitation frequencies [Hz].
+    backend, coupling : str, optional
+        Override the case's ("fmu" | "inprocess"; "implicit" | "explicit").
+    fmu_path : path, optional
+        The damper FMU (default: the built one).
+    excite : int, optional
+        Excitation point, 1-based (default: the case's).
+    tol : float
+        Settling tolerance between periods, relative to the largest amplitude [-].
+    min_periods, max_periods, measure_periods : int
+        Periods dwelt at least, at most, and measured [-].
+    min_steps_per_period : int, optional
+        The fewest time steps per period [-] (default 512 empty, 128 loaded).
+    progress : tqdm-like, optional
+        Advanced by one per frequency.
+    dwell : str
+        "continue" or "seeded" (below).
+    seeds : Seeds, optional
+        The predicted steady states for ``dwell="seeded"``.
     """
     if dwell not in DWELLS:
         raise ValueError(f"dwell {dwell!r}: one of {', '.join(DWELLS)}")

@@ -84,6 +84,15 @@ def assemble(case: Case, configuration: str, masses=None) -> Structure:
     ``masses`` [kg], one per hole, are added rigidly at the hole centres of
     the loaded beam. The structural damping is the empty beam's in every
     configuration (the powder is not structure).
+
+    Parameters
+    ----------
+    case : Case
+        The structure and its holes.
+    configuration : str
+        "bare" (no holes), "empty" (holes, no powder) or "loaded".
+    masses : array (holes,), optional
+        Rigid masses at the holes [kg] (loaded only; default none).
     """
     if configuration not in CONFIGURATIONS:
         raise ValueError(f"configuration {configuration!r}: one of {', '.join(CONFIGURATIONS)}")

@@ -18,13 +18,14 @@ import numpy as np
 from damper_fmu.results import write_csv
 
 from .case import Case, Hole
+from .errors import CaseError, InputError
 from .dampers import hole_parameters
 from .harmonic import DampingCurve, harmonic_balance
 from .peaks import mode_window, peak_row, refine_peak
 from .structure import assemble
 
 __all__ = ["STUDIES", "DEFAULT_VALUES", "STUDY_COLUMNS", "study_case", "mode_peaks",
-           "run_study", "write_study"]
+           "check_study", "run_study", "write_study"]
 
 #: study.csv's columns (interfaces contract).
 STUDY_COLUMNS = ["value", "mode", "point", "particle_mass", "a_f", "a_p", "delta_a",
@@ -128,6 +129,35 @@ def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) 
     return rows
 
 
+def check_study(case: Case, kind: str, values) -> None:
+    """Refuse, before any work, a study that cannot run: an unknown ``kind``,
+    ``aspect`` on an imported structure, no values, a value the case refuses
+    (each raises :class:`InputError` naming the parameter), or values none of
+    whose holes fit in the beam."""
+    if kind not in STUDIES:
+        raise InputError("kind", kind, f"one of {', '.join(STUDIES)}")
+    if case.imported and kind == "aspect":
+        raise InputError("kind", "aspect", "not for an imported structure: it changes the "
+                         "holes' drilled volume, which is part of the imported model")
+    values = list(values)
+    if not values:
+        raise InputError("values", values, "one or more values")
+    fits = 0
+    for v in values:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                or v <= 0:
+            raise InputError("values", v, f"numbers > 0 ({LABELS[kind]})")
+        try:
+            variant, _ = study_case(case, kind, float(v))
+        except CaseError as err:
+            raise InputError("values", v, f"{LABELS[kind]}: {err.allowed} "
+                             f"({err.name})") from None
+        fits += variant is not None
+    if not fits:
+        raise InputError("values", ",".join(f"{v:g}" for v in values),
+                         "no value gave a hole that fits in the beam")
+
+
 def _study_value(case: Case, kind: str, value: float, point: int, modes: int, backend: str,
                  fmu_path) -> tuple:
     """(rows, warning) of one value: an independent job."""
@@ -148,9 +178,31 @@ def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
     gathered in the order of ``values``, so they equal the serial ones. A
     value whose holes do not fit is skipped, its reason in ``warnings``
     (and issued as a Python warning).
+
+    Parameters
+    ----------
+    case : Case
+        The case the study starts from.
+    kind : str
+        "packing", "density" or "aspect".
+    values : list of float
+        The studied values: packing ratio [-], particle density [kg/m³] or D/h [-].
+    point : int
+        Measurement point, 1-based [-].
+    modes : int
+        Number of first modes [-].
+    backend : str, optional
+        "fmu" or "inprocess" (default: the case's).
+    fmu_path : path, optional
+        The damper FMU (default: the built one).
+    progress : tqdm-like, optional
+        Advanced by one per value.
+    jobs : beam_host.parallel.Jobs, optional
+        Where the values run (default: serially here).
     """
     from .parallel import Jobs
 
+    check_study(case, kind, values)
     backend = backend or case.backend
     runner = jobs or Jobs()
     fmu = runner.fmu(fmu_path) if backend == "fmu" else None
@@ -166,14 +218,26 @@ def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
 
 
 def write_study(out: Path, kind: str, rows: list, case: Case) -> list:
-    """study.csv and study.png in ``out``; returns their paths."""
+    """study.csv and study.png in ``out``; returns their paths.
+
+    Parameters
+    ----------
+    out : path
+        The folder; made if missing.
+    kind : str
+        The study's kind (for the figure's labels).
+    rows : list of dict
+        :func:`run_study`'s rows (a_f, a_p in (m/s²)/N, masses in kg).
+    case : Case
+        The case studied (for the title).
+    """
     out = Path(out)
     paths = [write_csv(out / "study.csv", STUDY_COLUMNS,
                        [[r[c] for c in STUDY_COLUMNS] for r in rows])]
     what = {"packing": "packing ratio", "density": "particle density at packing 0.9",
             "aspect": "hole D/h at constant volume, packing and particle mass"}[kind]
     paths.append(study_figure(out / "study.png", kind, rows,
-                              f"Study of the {what}: peak drop at {_label(rows[0]['point'])} "
+                              f"Study of the {what}: peaks at {_label(rows[0]['point'])} "
                               f"({case.particle_set}, harmonic balance)"))
     return paths
 
@@ -191,14 +255,15 @@ def study_figure(path, kind: str, rows: list, title: str):
     for mode in sorted({r["mode"] for r in rows}):
         sel = [r for r in rows if r["mode"] == mode]
         x = [r["value"] for r in sel]
-        ax1.plot(x, [r["delta_a"] for r in sel], "o-", label=f"mode {mode}")
-        ax2.plot(x, [r["delta_a_per_mass"] for r in sel], "o-", label=f"mode {mode}")
-    ax1.set_ylabel("peak drop Δa [(m/s²)/N]")
-    ax2.set_ylabel("Δa / m_p [(m/s²)/(N·kg)]")
+        line, = ax1.semilogy(x, [r["a_p"] for r in sel], "o-", label=f"mode {mode}: a_p")
+        ax1.semilogy(x, [r["a_f"] for r in sel], ":", color=line.get_color(),
+                     label=f"mode {mode}: a_f (no powder)")
+        ax2.plot(x, [20 * math.log10(r["a_f"] / r["a_p"]) for r in sel], "o-",
+                 label=f"mode {mode}")
+    ax1.set_ylabel("peak |H| [(m/s²)/N]")
+    ax2.set_ylabel("peak drop 20 log10(a_f / a_p) [dB]")
     for ax in (ax1, ax2):
         ax.set_xlabel(LABELS[kind])
-        if all(r["delta_a"] > 0 for r in rows):
-            ax.set_yscale("log")
         ax.grid(which="both", alpha=0.3)
         ax.legend(fontsize=8)
     return finish_figure(fig, path, title)

@@ -45,10 +45,13 @@ def cmd_build(args) -> int:
     from .build import BuildError, build
     from .fmu_file import default_fmu_path
 
+    from .results import OutputError, check_output_dir
+
     out = args.out if args.out is not None else default_fmu_path().parent
     try:
+        check_output_dir(out)
         path = build(out)
-    except (BuildError, OSError) as err:
+    except (BuildError, OutputError, OSError) as err:
         print(f"python -m damper_fmu build: error: {err}", file=sys.stderr)
         return 2
     print(path)
@@ -58,6 +61,7 @@ def cmd_build(args) -> int:
 def cmd_characterize(args, parser) -> int:
     from .characterize import geomspace, run
     from .fmu_file import FmuError, ensure_fmu
+    from .results import OutputError, check_output_dir
 
     for lo, hi, what in ((args.fmin, args.fmax, "frequency"), (args.vmin, args.vmax, "velocity")):
         if lo > hi:
@@ -69,10 +73,11 @@ def cmd_characterize(args, parser) -> int:
                          "frequency input (amplitude_mode=0, frequency_source=0)")
     try:
         DamperParameters(**params)
+        check_output_dir(args.out)
         fmu = ensure_fmu(args.fmu)
         csv_path, png = run(fmu, args.out, geomspace(args.fmin, args.fmax, args.nf),
                             geomspace(args.vmin, args.vmax, args.nv), params)
-    except (ParameterError, FmuError) as err:
+    except (ParameterError, FmuError, OutputError) as err:
         print(f"python -m damper_fmu characterize: error: {err}", file=sys.stderr)
         return 2
     print(csv_path)
@@ -84,6 +89,8 @@ class _Parser(argparse.ArgumentParser):
     """Usage errors as one line, status 2."""
 
     def error(self, message):
+        if message.startswith("argument ") and ": --" in message:
+            message = message.split(": ", 1)[1]          # our own "--flag ...: ..." text
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 

@@ -114,10 +114,12 @@ def plot(rows: list, path: Path, title: str) -> Path:
 def run(fmu_path: Path, out: Path, frequencies: list, amplitudes: list,
         parameters: dict) -> tuple:
     """Characterise and write ``characterization.csv`` and ``characterization.png``."""
+    import sys
+
     from tqdm import tqdm
 
     with tqdm(total=len(frequencies) * len(amplitudes), desc="characterize",
-              unit="point") as bar:
+              unit="point", disable=not sys.stderr.isatty()) as bar:     # not in logs
         rows = characterize(fmu_path, frequencies, amplitudes, parameters, progress=bar)
     csv_path = write_csv(out / "characterization.csv", COLUMNS, rows)
     label = ", ".join(f"{k}={v}" for k, v in parameters.items()) or "default parameters"

@@ -45,24 +45,56 @@ def default_fmu_path() -> Path:
     return cache / "nopd-damping" / __version__ / FMU_NAME
 
 
-def check_fmu(path) -> Path:
-    """``path`` if it is a readable FMU (a zip archive with a modelDescription.xml
-    of FMI 2.0 co-simulation); else :class:`FmuError` naming the file and why."""
+def _platform_folder() -> str | None:
+    """The FMI 2.0 binaries folder of this platform (None where FMI 2.0 names none)."""
+    import platform
+    import sys
+
+    bits = "64" if sys.maxsize > 2 ** 32 else "32"
+    system = {"linux": "linux", "win32": "win", "darwin": "darwin"}.get(sys.platform)
+    if system is None or platform.machine().lower() not in ("x86_64", "amd64", "i386",
+                                                             "i686", "x86", "arm64"):
+        return None
+    return f"{system}{bits}"
+
+
+def check_fmu(path, option: str = "--fmu") -> Path:
+    """``path`` if it is a readable FMU that this machine can run: a file, a zip
+    archive with a modelDescription.xml of FMI 2.0 co-simulation and a binary
+    for this platform; else :class:`FmuError` naming ``option``, the file and
+    why."""
     path = Path(path)
+    if not path.exists():
+        raise FmuError(f"{option} {path}: no such file")
+    if path.is_dir():
+        raise FmuError(f"{option} {path}: a folder, not an FMU file (name the .fmu file)")
     if not path.is_file():
-        raise FmuError(f"--fmu {path}: no such file")
+        raise FmuError(f"{option} {path}: not a regular file (an FMU is a .fmu zip archive)")
     try:
         with zipfile.ZipFile(path) as zf:
             root = ElementTree.fromstring(zf.read("modelDescription.xml"))
+            names = set(zf.namelist())
     except zipfile.BadZipFile:
-        raise FmuError(f"--fmu {path}: not an FMU (not a zip archive)") from None
+        raise FmuError(f"{option} {path}: not an FMU (not a zip archive)") from None
     except KeyError:
-        raise FmuError(f"--fmu {path}: not an FMU (no modelDescription.xml)") from None
+        raise FmuError(f"{option} {path}: not an FMU (no modelDescription.xml)") from None
     except (ElementTree.ParseError, OSError) as err:
-        raise FmuError(f"--fmu {path}: not a valid FMU ({err})") from None
-    if root.get("fmiVersion") != "2.0" or root.find("CoSimulation") is None:
-        raise FmuError(f"--fmu {path}: not an FMI 2.0 co-simulation FMU "
+        raise FmuError(f"{option} {path}: not a valid FMU ({err})") from None
+    cs = root.find("CoSimulation")
+    if root.get("fmiVersion") != "2.0" or cs is None:
+        raise FmuError(f"{option} {path}: not an FMI 2.0 co-simulation FMU "
                        f"(fmiVersion {root.get('fmiVersion')!r})")
+    folder = _platform_folder()
+    identifier = cs.get("modelIdentifier", "")
+    suffix = {"linux": ".so", "win": ".dll", "darwin": ".dylib"}.get(
+        (folder or "").rstrip("0123456789"))
+    if folder is not None and suffix is not None:
+        binary = f"binaries/{folder}/{identifier}{suffix}"
+        if binary not in names:
+            have = sorted({n.split("/")[1] for n in names
+                           if n.startswith("binaries/") and n.count("/") >= 2})
+            raise FmuError(f"{option} {path}: no binary for this platform ({binary}; the "
+                           f"FMU has {', '.join(have) if have else 'no binaries'})")
     return path
 
 

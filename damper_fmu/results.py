@@ -1,6 +1,10 @@
 """Result files written atomically: a temporary name in the same folder, then rename.
 
-An interrupted run never leaves a truncated file that looks complete.
+An interrupted run never leaves a truncated file that looks complete. The
+files get the mode an ordinary ``open`` would give them (0666 less the
+umask: 0644 under the usual 022), so that a colleague or an FMI tool running
+as another user can read them. :func:`check_output_dir` tells, before any
+work, whether a results folder can be written.
 """
 
 from __future__ import annotations
@@ -12,7 +16,62 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_path", "write_csv", "write_json", "save_figure", "finish_figure"]
+__all__ = ["atomic_path", "write_csv", "write_json", "save_figure", "finish_figure",
+           "check_output_dir", "OutputError", "file_mode"]
+
+
+class OutputError(ValueError):
+    """A results folder that cannot be written: names the option, the path and why."""
+
+
+def file_mode() -> int:
+    """The permission bits a new file gets here: 0o666 less the process's umask."""
+    try:        # Linux: read it without changing it (os.umask is the only setter)
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def check_output_dir(path, option: str = "--out") -> Path:
+    """``path`` if it is, or can be made, a folder this process can write into;
+    else :class:`OutputError` naming ``option``, the path and why. Nothing is
+    left behind: a folder made for the check is removed again (the writers
+    make it when they write)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{option} = '{path}': a file, not a folder (name a folder to "
+                          "write the results into)")
+    made = []
+    probe = path
+    while not probe.exists():
+        made.append(probe)
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise OutputError(f"{option} = '{path}': '{probe}' is a file, not a folder")
+    try:
+        for folder in reversed(made):
+            folder.mkdir()
+        fd, tmp = tempfile.mkstemp(prefix=".write-test.", dir=path)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as err:
+        raise OutputError(f"{option} = '{path}': cannot be written "
+                          f"({err.strerror or err})") from None
+    finally:
+        for folder in made:
+            try:
+                folder.rmdir()
+            except OSError:
+                pass
+    return path
 
 
 @contextmanager
@@ -24,6 +83,7 @@ def atomic_path(path: Path):
     os.close(fd)
     try:
         yield Path(tmp)
+        os.chmod(tmp, file_mode())        # mkstemp makes 0600: give the usual mode
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -117,7 +117,7 @@ def test_harmonic_balance_with_the_describing_function_matches_the_stepped_sine(
 
 def test_free_and_frf_cosim_with_beds_through_the_fmu(fmu_path, tmp_path):
     base = [sys.executable, "-m", "beam_host"]
-    done = subprocess.run(base + ["free", "--bed-model", "1", "--duration", "0.5", "--fmu",
+    done = subprocess.run(base + ["free", "--bed-model", "1", "--duration", "1.1", "--fmu",
                                   str(fmu_path), "--out", str(tmp_path / "free")],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr

@@ -38,7 +38,7 @@ def test_case_prints_the_effective_case_as_toml():
 
 
 def test_free_writes_its_files(fmu_path, tmp_path):
-    done = run("free", "--fmu", fmu_path, "--out", tmp_path, "--duration", "1.0")
+    done = run("free", "--fmu", fmu_path, "--out", tmp_path, "--duration", "1.1")
     assert done.returncode == 0, done.stderr
     for name in ("free.csv", "free_empty.csv"):
         assert header(tmp_path / name) == ["time"] + POINTS, name
@@ -57,7 +57,7 @@ def test_free_writes_its_files(fmu_path, tmp_path):
             f"{name}: amplitudes not largest first"
     with open(tmp_path / "free.csv") as fh:
         rows = sum(1 for _ in fh) - 1
-    assert rows == 10_001, "1 s at 1e-4 s: t0 .. t0 + 10000 h"
+    assert rows == 11_001, "1.1 s at 1e-4 s: t0 .. t0 + 11000 h"
 
 
 def test_frf_cosim_writes_its_files(tmp_path):

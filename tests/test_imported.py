@@ -18,6 +18,7 @@ import scipy.sparse.linalg
 
 import beam_host as bh
 import plate
+from small_structures import MODAL_CASE, SHAPES
 from beam_host.beam import rayleigh_coefficients
 from beam_host.harmonic import DampingCurve, harmonic_balance
 from beam_host.structure import assemble
@@ -134,7 +135,7 @@ def test_the_exported_beam_runs_free_and_the_cosimulation_through_the_fmu(export
                                err_msg="stepped sine through the FMU: imported vs built-in")
     summaries = {}
     for name, extra in (("imported", ["--case", case_file]), ("beam", [])):
-        done = beam_host("free", *extra, "--fmu", fmu_path, "--duration", "0.5",
+        done = beam_host("free", *extra, "--fmu", fmu_path, "--duration", "1.1",
                          "--out", tmp_path / f"free_{name}")
         assert done.returncode == 0, done.stderr
         summaries[name] = json.loads((tmp_path / f"free_{name}" / "summary.json").read_text())
@@ -265,7 +266,7 @@ def test_free_frf_study_calibrate_on_an_imported_plate(tmp_path):
     data.levels[0].magnitude = model[0]
     cal = calibrate(case, data, fit=("damping_scale",))
     assert cal.fitted["damping_scale"][0] == pytest.approx(0.3, rel=1e-4), cal.fitted
-    done = beam_host("free", "--case", path, "--backend", "inprocess", "--duration", "0.3",
+    done = beam_host("free", "--case", path, "--backend", "inprocess", "--duration", "1.1",
                      "--out", tmp_path / "free")
     assert done.returncode == 0, done.stderr
     summary = json.loads((tmp_path / "free" / "summary.json").read_text())
@@ -278,23 +279,6 @@ def test_free_frf_study_calibrate_on_an_imported_plate(tmp_path):
 # Bad input: exit 2, one line naming the file, row and column (or the field)
 # ---------------------------------------------------------------------------
 
-MODAL_CASE = """[structure]
-kind = "modal"
-frequencies = FREQS
-shapes = "shapes.csv"
-
-[measurement]
-points = ["A", "B"]
-
-[excitation]
-point = "EXC"
-
-[[holes]]
-location = "H1"
-diameter = 0.01
-depth = 0.012
-"""
-SHAPES = ["location,mode_1,mode_2", "H1,0.1,0.2", "A,0.3,-0.1", "B,0.5,0.4"]
 
 
 def _modal(tmp_path, freqs="[10.0, 30.0]", shapes=SHAPES, excite="B"):
@@ -320,7 +304,7 @@ def _refused_naming(case, expected):
     (dict(shapes=SHAPES[:2] + ["A,0.3,inf"] + SHAPES[3:]), ["shapes.csv", "row 3", "'mode_2'"]),
     (dict(shapes=SHAPES[:3] + ["B,0.5,x"]), ["shapes.csv", "row 4", "'mode_2'", "not a number"]),
     (dict(shapes=["location,mode_1"] + [r.rsplit(",", 1)[0] for r in SHAPES[1:]]),
-     ["shapes.csv", "row 1", "mode_1,mode_2"]),
+     ["shapes.csv", "row 1", "missing column mode_2", "mode_1,mode_2"]),
     (dict(freqs="[10.0, -30.0]"), ["structure.frequencies[1]", "-30.0", "> 0"]),
     (dict(freqs="[30.0, 10.0]"), ["structure.frequencies[1]", "10.0", "ascending"]),
     (dict(excite="NOWHERE"), ["excitation.point", "'NOWHERE'", "a location of shapes.csv"]),
@@ -360,7 +344,9 @@ def test_a_tiny_matrix_model_runs(tmp_path):
 @pytest.mark.parametrize("change,expected", [
     (dict(K=scipy.sparse.csr_matrix(np.triu(np.ones((6, 6))) + 6 * np.eye(6))),
      ["K.mtx", "row 1", "column '2'", "not symmetric"]),
-    (dict(M=scipy.sparse.identity(5)), ["differ in size", "M.mtx 5 x 5", "K.mtx 6 x 6"]),
+    # the file named first is the bad one (the stiffness is the reference)
+    (dict(M=scipy.sparse.identity(5)), ["M.mtx: 5 x 5", "stiffness K.mtx is 6 x 6",
+                                        "same size"]),
     (dict(K=scipy.sparse.csr_matrix(np.ones((6, 5)))), ["K.mtx", "6 x 5", "square"]),
     (dict(locations=["location,dof", "H1,1", "A,6", "B,5"]),
      ["locations.csv", "row 3", "'dof'", "out of range", "0..5"]),

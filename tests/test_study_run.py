@@ -100,21 +100,95 @@ def test_run_quick_writes_a_complete_report(tmp_path, fmu_path):
         assert (tmp_path / link).is_file(), f"report links a missing file {link}"
     for image in images:
         assert_figure(tmp_path / image)
-    for heading in ("Free vibration", "Frequency response", "Co-simulation against",
+    for heading in ("How much the resonances drop", "Reading the results", "Free vibration",
+                    "Frequency response", "Co-simulation against",
                     "Parameter studies", "findings against the model",
                     "Two readings of the packing ratio", "How far to trust a prediction"):
         assert heading in report, heading
+    assert report.index("How much the resonances drop") < report.index("Free vibration"), \
+        "the drops are not the first thing the report says"
+    check_first_screen(report, tmp_path)
+    check_peak_shift_trend(report)
     # every FRF peak row names Gamma and eta_bed against the bounds
     frf_rows = [line for line in report.splitlines()
                 if line.startswith("| tungsten |") or line.startswith("| steel |")]
     assert len(frf_rows) == 9 * 3, len(frf_rows)
     for line in frf_rows:
         cells = [c.strip() for c in line.strip("|").split("|")]
-        gamma, eta = float(cells[9]), float(cells[10].split()[0])
+        gamma, eta = float(cells[13]), float(cells[14].split()[0])
         assert gamma > 0 and eta > 0, line
-        assert ("(> 4/π)" in cells[10]) == (eta > 4 / math.pi), line
+        assert ("(> 4/π)" in cells[14]) == (eta > 4 / math.pi), line
+        # P6: a_f -> a_p, drop in % and dB from the same two numbers (to print precision)
+        a_f, a_p = (float(x) for x in cells[9].split("→"))
+        assert float(cells[10]) == pytest.approx(100 * (1 - a_p / a_f), abs=0.06), line
+        assert float(cells[11]) == pytest.approx(20 * math.log10(a_f / a_p), abs=0.06), line
     assert not list(tmp_path.rglob("*.partial")), "temporary files left"
     print(f"run --quick took {elapsed:.0f} s")
+
+
+def _table_after(report: str, heading: str) -> list:
+    """The cells of the first markdown table after ``heading``, a list per row."""
+    lines = report[report.index(heading):].splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("| "))
+    rows = []
+    for line in lines[start + 2:]:
+        if not line.startswith("|"):
+            break
+        rows.append([c.strip() for c in line.strip("|").split("|")])
+    return rows
+
+
+def check_first_screen(report: str, folder) -> None:
+    """The first table per excitation: drops in % and dB from the refined peaks of
+    the same row and of the run's own FRF files; verdicts from Γ and η_bed."""
+    import json
+
+    for excited in ("P6", "P5"):
+        rows = _table_after(report, f"### Excited at {excited}")
+        assert {r[2] for r in rows} == {"paper's model", "bouncing bed"}, rows
+        assert {int(r[0]) for r in rows} >= {1, 2, 3}, "modes 1-3 in the first table"
+        peaks = {}
+        for model, name in (("paper's model", "paper"), ("bouncing bed", "bed")):
+            summary = json.loads((folder / f"headline_{excited.lower()}_{name}" /
+                                  "summary.json").read_text())
+            assert summary["peaks_refined"], "the first table's peaks are the refined ones"
+            for p in summary["peaks"]:
+                peaks[(model, p["mode"], f"P{p['point']}")] = p
+        for r in rows:
+            mode, point, model = int(r[0]), r[1], r[2]
+            a_f, f_f, a_p, f_p = map(float, r[3:7])
+            percent, db, gamma, eta = map(float, r[7:11])
+            pk = peaks[(model, mode, point)]
+            # the table prints the refined peaks (to its printed digits)
+            assert a_f == pytest.approx(pk["a_f"], abs=0.006), (r, pk)
+            assert a_p == pytest.approx(pk["a_p"], abs=6e-4), (r, pk)
+            assert f_p == pytest.approx(pk["frequency_loaded"], abs=6e-4), (r, pk)
+            # % and dB are 100 (1 - a_p/a_f) and 20 log10(a_f/a_p) of the refined peaks
+            assert percent == pytest.approx(100 * (1 - pk["a_p"] / pk["a_f"]), abs=0.006), r
+            assert db == pytest.approx(20 * math.log10(pk["a_f"] / pk["a_p"]), abs=0.006), r
+            # the verdict follows from the same row's Gamma and eta_bed
+            if model == "paper's model":
+                want = "locked bed" if gamma < 1 else \
+                    ("outside the bound" if eta > 0.5 else "trusted")
+            else:
+                want = "locked bed" if gamma < 1 or eta == 0 else \
+                    ("outside the bound" if eta > 4 / math.pi else "trusted")
+            assert r[11] == want, f"verdict {r[11]!r}, Γ {gamma}, η_bed {eta}: {want!r}"
+
+
+def check_peak_shift_trend(report: str) -> None:
+    """Reading the results: the mode-1 peak sits above the loaded natural frequency
+    by more as the damping the drop implies grows (the one-mode law
+    w_n / sqrt(1 - 2 zeta^2)), for the tungsten packing series."""
+    rows = [r for r in _table_after(report, "Why the damped peak moves up")
+            if r[0].startswith("tungsten")]
+    assert len(rows) == 5, rows
+    ratio = [float(r[3]) for r in rows]
+    zeta = [float(r[4]) if not r[4].startswith(">") else math.inf for r in rows]
+    assert all(x > 1 for x in ratio), f"every damped peak above f_n: {ratio}"
+    order = sorted(range(len(rows)), key=lambda i: zeta[i])
+    assert all(ratio[a] <= ratio[b] for a, b in zip(order, order[1:])), \
+        f"peak / f_n {ratio} does not grow with zeta {zeta}"
 
 
 def test_interrupted_run_leaves_no_report_and_no_truncated_file(tmp_path, fmu_path):

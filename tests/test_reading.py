@@ -1,0 +1,205 @@
+"""Reading the results: the drop, the verdicts, why a damped accelerance peak
+moves up (against the host), the refined peaks on the FRF figures, file modes,
+progress bars, and the public API's documented parameters."""
+
+from __future__ import annotations
+
+import inspect
+import math
+import os
+import re
+import stat
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import beam_host as bh
+from beam_host.harmonic import harmonic_balance
+from beam_host.reading import accelerance_peak_ratio, drop_db, drop_percent, verdict, \
+    zeta_from_peaks
+from beam_host.structure import assemble
+
+EPS = np.finfo(float).eps
+
+
+def test_drop_in_percent_and_db():
+    assert drop_percent(400.0, 4.0) == pytest.approx(99.0, rel=1e-15), "1 % left"
+    assert drop_db(400.0, 4.0) == pytest.approx(40.0, rel=1e-15), "a factor 100 is 40 dB"
+    assert drop_db(1.0, 2.0) < 0 and drop_percent(1.0, 2.0) < 0, "a peak that rises"
+
+
+@pytest.mark.parametrize("model,gamma,eta,want", [
+    (0, 0.99, 0.1, "locked bed"), (0, 1.0, 0.5, "trusted"), (0, 1.0, 0.5000001,
+                                                               "outside the bound"),
+    (0, 30.0, 0.2, "trusted"), (1, 0.5, 0.0, "locked bed"), (1, 30.0, 0.0, "locked bed"),
+    (1, 30.0, 0.02, "trusted"), (1, 2.0, 4 / math.pi + 1e-9, "outside the bound")])
+def test_verdicts_follow_the_bounds(model, gamma, eta, want):
+    assert verdict(model, gamma, eta) == want, (model, gamma, eta)
+
+
+def _one_mode_case(tmp_path, f_n: float, zeta: float):
+    """An imported modal structure of one mode (f_n, zeta), shape 1/sqrt(kg) at
+    the tip T: its accelerance is w^2 / (w_n^2 - w^2 + 2 i zeta w_n w)."""
+    (tmp_path / "shapes.csv").write_text("location,mode_1\nH,0.0\nT,1.0\n")
+    (tmp_path / "case.toml").write_text(
+        f'[structure]\nkind = "modal"\nfrequencies = [{f_n}]\ndamping_ratios = [{zeta}]\n'
+        'shapes = "shapes.csv"\n[measurement]\npoints = ["T"]\n[excitation]\npoint = "T"\n'
+        '[[holes]]\nlocation = "H"\ndiameter = 0.01\ndepth = 0.012\n')
+    return bh.load_case(tmp_path / "case.toml")
+
+
+@pytest.mark.parametrize("zeta", [0.05, 0.2, 0.4, 0.6])
+def test_the_accelerance_peak_of_one_damped_mode_is_above_its_natural_frequency(tmp_path,
+                                                                                zeta):
+    f_n = 12.0
+    s = assemble(_one_mode_case(tmp_path, f_n, zeta), "empty")
+    df = 1e-4 * f_n
+    f = np.arange(0.5 * f_n, 2.0 * f_n, df)
+    mag = np.abs(harmonic_balance(s, f, "T", 1.0).H[:, 0])
+    i = int(np.argmax(mag))
+    assert 0 < i < len(f) - 1, "the peak is inside the grid"
+    want = f_n * accelerance_peak_ratio(zeta)
+    assert abs(f[i] - want) <= df, f"peak at {f[i]} Hz, closed form {want} Hz (±{df})"
+    # the peak's height: 1 / (2 zeta sqrt(1 - zeta^2)) per unit modal mass
+    assert mag[i] == pytest.approx(1 / (2 * zeta * math.sqrt(1 - zeta ** 2)), rel=1e-6), \
+        "peak height (grid error (df/f)^2 ~ 1e-8)"
+    # and the drop read back gives the damping ratio
+    assert zeta_from_peaks(0.003, 1 / (2 * 0.003 * math.sqrt(1 - 0.003 ** 2)), mag[i]) == \
+        pytest.approx(zeta, rel=1e-5), "zeta from the drop"
+
+
+def test_a_mode_damped_past_one_over_root_two_has_no_accelerance_peak(tmp_path):
+    s = assemble(_one_mode_case(tmp_path, 12.0, 0.75), "empty")
+    f = np.linspace(1.0, 600.0, 4000)
+    mag = np.abs(harmonic_balance(s, f, "T", 1.0).H[:, 0])
+    assert np.all(np.diff(mag) > 0), "|a/F| rises monotonically"
+    assert accelerance_peak_ratio(0.75) == math.inf
+
+
+def test_the_free_decay_of_the_same_mode_oscillates_below_it(tmp_path):
+    """The other half of the explanation: a free decay at w_n sqrt(1 - zeta^2)."""
+    zeta, f_n = 0.2, 12.0
+    t = np.arange(0, 3.0, 1e-4)
+    w_n, w_d = 2 * math.pi * f_n, 2 * math.pi * f_n * math.sqrt(1 - zeta ** 2)
+    x = np.exp(-zeta * w_n * t) * np.cos(w_d * t)
+    f1, z = bh.decay_fit(t, x, f_n, 5 * f_n)
+    assert z == pytest.approx(zeta, rel=1e-6), "the decay fit's zeta (exact on a damped mode)"
+    assert f1 == pytest.approx(f_n, rel=1e-6), "w_n from the damped frequency and the decay"
+
+
+def test_the_frf_figure_marks_the_refined_peaks(tmp_path, monkeypatch):
+    import beam_host.plots as plots
+    from beam_host.plots import EMPTY_PEAK_LABEL, LOADED_PEAK_LABEL
+
+    case = bh.default_case().with_options(backend="inprocess")
+    res = bh.compute_frf(case, bh.sweep_frequencies(1, 100, 1), "hb")
+    figures = []
+    real = plots.finish_figure
+    monkeypatch.setattr(plots, "finish_figure",
+                        lambda fig, path, *a, **k: (figures.append(fig), real(fig, path, *a,
+                                                                               **k))[1])
+    bh.write_frf(tmp_path, res)
+    fig, = figures
+    tip = [ax for ax in fig.axes if ax.get_title() == "P6"][0]
+    marks = {line.get_label(): line for line in tip.get_lines()}
+    table = [p for p in res.peaks if p["point"] == 6]
+    for label, f_key, a_key in ((EMPTY_PEAK_LABEL, "frequency_empty", "a_f"),
+                                (LOADED_PEAK_LABEL, "frequency_loaded", "a_p")):
+        line = marks[label]
+        np.testing.assert_allclose(line.get_xdata(), [p[f_key] for p in table], rtol=1e-3,
+                                   err_msg=f"{label}: frequencies")
+        np.testing.assert_allclose(line.get_ydata(), [p[a_key] for p in table], rtol=1e-3,
+                                   err_msg=f"{label}: heights (0.1 %)")
+    # the 1 Hz grid misses the lightly damped empty peak by far more than that
+    grid = np.abs(res.H_empty[:, 5]).max()
+    assert grid < 0.5 * max(p["a_f"] for p in table), (grid, table)
+
+
+def _modes(folder) -> dict:
+    return {p.relative_to(folder).as_posix(): stat.S_IMODE(p.stat().st_mode)
+            for p in folder.rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize("mask,want", [(0o022, 0o644), (0o077, 0o600)])
+def test_written_files_honour_the_umask(tmp_path, mask, want):
+    def umask():
+        os.umask(mask)
+
+    commands = [["-m", "damper_fmu", "build", "--out", str(tmp_path / "fmu")],
+                ["-m", "beam_host", "frf", "--method", "hb", "--fmax", "20", "--backend",
+                 "inprocess", "--out", str(tmp_path / "frf")],
+                ["-m", "beam_host", "export", "--kind", "modal", "--out",
+                 str(tmp_path / "export")]]
+    if mask == 0o077:
+        commands = commands[1:]          # the FMU once is enough
+    for cmd in commands:
+        done = subprocess.run([sys.executable, *cmd], capture_output=True, text=True,
+                              preexec_fn=umask, timeout=600)
+        assert done.returncode == 0, done.stderr
+    modes = _modes(tmp_path)
+    assert len(modes) >= 5, modes
+    wrong = {name: oct(m) for name, m in modes.items() if m != want}
+    assert not wrong, f"under umask {oct(mask)} expected {oct(want)}: {wrong}"
+
+
+def test_progress_bars_only_on_a_terminal_or_when_asked(tmp_path):
+    args = [sys.executable, "-m", "beam_host", "frf", "--method", "hb", "--fmax", "20",
+            "--backend", "inprocess"]
+    quiet = subprocess.run(args + ["--out", str(tmp_path / "a")], capture_output=True,
+                           text=True, timeout=600)
+    assert quiet.returncode == 0 and "harmonic balance" not in quiet.stderr, quiet.stderr
+    loud = subprocess.run(args + ["--out", str(tmp_path / "b"), "--progress"],
+                          capture_output=True, text=True, timeout=600)
+    assert loud.returncode == 0 and "harmonic balance" in loud.stderr, loud.stderr
+
+
+def _documented(doc: str) -> set:
+    """The parameter names of a numpydoc "Parameters" section."""
+    match = re.search(r"Parameters\n\s*-+\n(.*?)(\n\s*\n\s*[A-Z][a-z]+\n\s*-+\n|\Z)",
+                      inspect.cleandoc(doc), re.S)
+    if not match:
+        return set()
+    names = set()
+    for line in match.group(1).splitlines():
+        if line and not line[0].isspace() and ":" in line or line.startswith("**"):
+            for name in line.split(":")[0].split(","):
+                names.add(name.strip().lstrip("*"))
+    return names
+
+
+def test_every_public_function_documents_its_parameters_with_units():
+    missing = {}
+    for name in bh.__all__:
+        obj = getattr(bh, name)
+        if not inspect.isfunction(obj):
+            continue
+        params = [p for p in inspect.signature(obj).parameters]
+        if not params:
+            continue
+        lacking = set(params) - _documented(obj.__doc__ or "")
+        if lacking:
+            missing[name] = sorted(lacking)
+    assert not missing, f"public functions whose docstrings lack parameters: {missing}"
+    # units: every physical parameter's entry names one in brackets
+    for name, param in (("compute_frf", "freqs"), ("free_vibration", "duration"),
+                        ("harmonic_balance", "force"), ("run_study", "values"),
+                        ("sweep_frequencies", "df"), ("damping_vs_amplitude", "f2")):
+        lines = inspect.cleandoc(getattr(bh, name).__doc__).splitlines()
+        at = next(i for i, line in enumerate(lines) if re.match(rf"{param}\b.*:", line))
+        entry = lines[at:at + 2]
+        assert re.search(r"\[[^\]]+\]", " ".join(entry)), f"{name}({param}): no unit: {entry}"
+
+
+def test_with_options_names_an_unknown_field():
+    with pytest.raises(bh.InputError) as info:
+        bh.default_case().with_options(particles="steel")
+    assert "particles" in str(info.value) and "particle_set" in str(info.value), info.value
+
+
+def test_damping_vs_amplitude_refuses_a_band_edge_for_the_next_mode():
+    t = np.arange(0, 2.0, 1e-4)
+    x = np.exp(-0.02 * t) * np.cos(2 * math.pi * 12 * t)
+    with pytest.raises(ValueError, match="next mode"):
+        bh.damping_vs_amplitude(t, x, 12.0, 10.0)
