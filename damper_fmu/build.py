@@ -109,6 +109,7 @@ def model_description(resources: Path) -> Element:
     from pythonfmu.builder import get_model_description
 
     from .interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, UNITS
+    from .model import PARAMETER_INFO
 
     name, root = get_model_description(resources / f"{SLAVE_MODULE}.py", SLAVE_MODULE,
                                        MODEL_NAME)
@@ -140,6 +141,12 @@ def model_description(resources: Path) -> Element:
                 raise BuildError(f"variable {vname!r} has no unit in damper_fmu.interface")
             if unit:
                 real.set("unit", unit)
+        info = PARAMETER_INFO.get(vname)
+        typed = real if real is not None else sv.find("Integer")
+        if info is not None and typed is not None:   # the range, for importers to check
+            for attr, bound in (("min", info.minimum), ("max", info.maximum)):
+                if bound is not None:
+                    typed.set(attr, str(int(bound)) if info.switch else repr(float(bound)))
 
     structure = root.find("ModelStructure")
     for unknown in structure.find("Outputs"):

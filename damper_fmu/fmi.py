@@ -50,6 +50,15 @@ def logging_callbacks(log: list):
     return cb
 
 
+def _c_function(slave, name: str):
+    """The FMI function ``name`` of ``slave``'s library as a ctypes function (fmpy
+    keeps them, argument types set, in ``_functions``); fmpy's checking method of
+    the same name where this fmpy keeps none (it raises instead of returning a
+    bad status)."""
+    raw = getattr(slave, "_functions", None) or {}
+    return raw.get(name) or getattr(slave, name)
+
+
 class ExtractedFmu(Closing):
     """A co-simulation FMU unzipped into a temporary folder; ``close`` removes it.
 
@@ -178,7 +187,9 @@ class FmuInstance(Closing):
         It sets the Real ``inputs`` to ``values``, steps over [t, t+h] and
         returns a numpy view of the Real ``outputs`` (overwritten by the next
         call: copy what you keep). The value-reference and value arrays are
-        built once; each call is one fmi2SetReal, fmi2DoStep and fmi2GetReal.
+        built once; each call is one fmi2SetReal, fmi2DoStep and fmi2GetReal,
+        made on the library's C functions themselves (fmpy's checking wrapper
+        costs more than the damper's step), their status checked here.
         """
         slave = self.slave
         in_vr = (fmi2ValueReference * len(inputs))(*[self._lookup(n)[0] for n in inputs])
@@ -187,17 +198,20 @@ class FmuInstance(Closing):
         out_val = (fmi2Real * len(outputs))()
         view = np.ctypeslib.as_array(out_val)
         n_in, n_out = len(inputs), len(outputs)
-        set_real, do_step, get_real = slave.fmi2SetReal, slave.fmi2DoStep, slave.fmi2GetReal
+        set_real, do_step, get_real = (_c_function(slave, name) for name in
+                                       ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal"))
+        component = slave.component
 
         def io(values, t, h):
             for i in range(n_in):
                 in_val[i] = values[i]
-            set_real(slave.component, in_vr, n_in, in_val)
             try:
-                do_step(slave.component, t, h, fmi2True)
+                if (set_real(component, in_vr, n_in, in_val) > WARNING
+                        or do_step(component, t, h, fmi2True) > WARNING
+                        or get_real(component, out_vr, n_out, out_val) > WARNING):
+                    raise FMICallException("fmi2DoStep", ERROR)
             except FMICallException:
                 raise FmuError(f"{self.name}: {self.first_error()}") from None
-            get_real(slave.component, out_vr, n_out, out_val)
             return view
 
         return io

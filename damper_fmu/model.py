@@ -76,43 +76,64 @@ class _Info(NamedTuple):
     unit: str
     description: str
     allowed: str
-    ok: object            # value -> bool
-    switch: bool = False  # an Integer 0/1 switch (else a Real)
+    ok: object                   # value -> bool
+    switch: bool = False         # an Integer 0/1 switch (else a Real)
+    minimum: float | None = None  # the model description's min / max (inclusive:
+    maximum: float | None = None  # FMI has no open bound; ``ok`` is the exact rule)
 
 
 def _switch(description: str, name: str) -> _Info:
-    return _Info("", description, f"{name} in {{0, 1}}", lambda x: x in (0, 1), True)
+    return _Info("", description, f"{name} in {{0, 1}}", lambda x: x in (0, 1), True, 0, 1)
+
+
+def _real(unit: str, description: str, name: str, lo: float | None = None,
+          hi: float | None = None, open_lo: bool = False, open_hi: bool = False,
+          allowed: str | None = None) -> _Info:
+    """A Real parameter's entry from its bounds, stated once: the words, the check
+    and the min/max of the model description all follow from them."""
+    if allowed is None:
+        lo_op, hi_op = ("<" if open_lo else "<="), ("<" if open_hi else "<=")
+        if lo is not None and hi is not None:
+            allowed = f"{lo:g} {lo_op} {name} {hi_op} {hi:g}"
+        elif lo is not None:
+            allowed = f"{name} {'>' if open_lo else '>='} {lo:g}"
+        else:
+            allowed = f"{name} {hi_op} {hi:g}"
+
+    def ok(x) -> bool:
+        return ((lo is None or (x > lo if open_lo else x >= lo))
+                and (hi is None or (x < hi if open_hi else x <= hi)))
+
+    return _Info(unit, description, allowed, ok, False, lo, hi)
 
 
 #: Unit, description, allowed range and check of every parameter (spec sections 1, 9).
 PARAMETER_INFO = {
-    "packing_ratio": _Info(
+    "packing_ratio": _real(
         "1", "Packing ratio alpha_p: with packing_definition 0 the solid volume over the "
         "hole volume, with 1 the fraction of the hole the bed fills",
-        "0 < packing_ratio < 1", lambda x: 0.0 < x < 1.0),
-    "particle_density": _Info(
-        "kg/m3", "Particle material density rho_p", "particle_density > 0", lambda x: x > 0.0),
-    "particle_diameter": _Info(
-        "m", "Mean particle diameter d_p", "0 < particle_diameter < hole_diameter",
-        lambda x: x > 0.0),
-    "restitution": _Info(
-        "1", "Particle coefficient of restitution e_p", "0 <= restitution <= 1",
-        lambda x: 0.0 <= x <= 1.0),
-    "particle_friction": _Info(
+        "packing_ratio", 0.0, 1.0, open_lo=True, open_hi=True),
+    "particle_density": _real("kg/m3", "Particle material density rho_p", "particle_density",
+                              0.0, open_lo=True),
+    "particle_diameter": _real(
+        "m", "Mean particle diameter d_p", "particle_diameter", 0.0, open_lo=True,
+        allowed="0 < particle_diameter < hole_diameter"),
+    "restitution": _real("1", "Particle coefficient of restitution e_p", "restitution",
+                         0.0, 1.0),
+    "particle_friction": _real(
         "1", "Particle-particle kinetic friction mu_p (internal friction angle atan(mu_p))",
-        "particle_friction >= 0", lambda x: x >= 0.0),
-    "wall_friction": _Info(
-        "1", "Particle-wall kinetic friction mu_w", "wall_friction >= 0", lambda x: x >= 0.0),
-    "strain_rate_invariant": _Info(
+        "particle_friction", 0.0),
+    "wall_friction": _real("1", "Particle-wall kinetic friction mu_w", "wall_friction", 0.0),
+    "strain_rate_invariant": _real(
         "1/s2", "Second invariant I_2D of the deviatoric strain-rate tensor (calibration)",
-        "strain_rate_invariant > 0", lambda x: x > 0.0),
-    "hole_diameter": _Info("m", "Hole (cavity) diameter d = D", "hole_diameter > 0",
-                           lambda x: x > 0.0),
-    "hole_depth": _Info("m", "Hole (cavity) depth h", "hole_depth > 0", lambda x: x > 0.0),
-    "gas_density": _Info("kg/m3", "Density of the gas between particles rho_g",
-                         "gas_density >= 0", lambda x: x >= 0.0),
-    "gravity": _Info("m/s2", "Gravitational acceleration g along the hole axis",
-                     "gravity > 0", lambda x: x > 0.0),
+        "strain_rate_invariant", 0.0, open_lo=True),
+    "hole_diameter": _real("m", "Hole (cavity) diameter d = D", "hole_diameter", 0.0,
+                           open_lo=True),
+    "hole_depth": _real("m", "Hole (cavity) depth h", "hole_depth", 0.0, open_lo=True),
+    "gas_density": _real("kg/m3", "Density of the gas between particles rho_g",
+                         "gas_density", 0.0),
+    "gravity": _real("m/s2", "Gravitational acceleration g along the hole axis", "gravity",
+                     0.0, open_lo=True),
     "coefficient_set": _switch(
         "Coefficient set: 0 = as printed in the paper, 1 = consistent reading",
         "coefficient_set"),
@@ -122,21 +143,20 @@ PARAMETER_INFO = {
     "frequency_source": _switch(
         "Frequency f: 0 = the frequency input, 1 = estimated from zero crossings",
         "frequency_source"),
-    "damping_scale": _Info(
+    "damping_scale": _real(
         "1", "Damping scale kappa: multiplies the collision and friction damping "
-        "(calibration)", "0 < damping_scale <= 100", lambda x: 0.0 < x <= 100.0),
+        "(calibration)", "damping_scale", 0.0, 100.0, open_lo=True),
     "packing_definition": _switch(
         "Packing ratio reading: 0 = solid volume fraction of the hole, 1 = fill ratio of a "
         "bed at bulk_packing", "packing_definition"),
-    "bulk_packing": _Info(
-        "1", "Solid fraction phi_b inside the powder bed", "0.3 <= bulk_packing <= 0.74",
-        lambda x: 0.3 <= x <= 0.74),
+    "bulk_packing": _real("1", "Solid fraction phi_b inside the powder bed", "bulk_packing",
+                          0.3, 0.74),
     "bed_model": _switch(
         "Bed model: 0 = the paper's dashpot c_eq, 1 = a rigid bed under gravity that rests, "
         "flies and strikes the bottom or the lid", "bed_model"),
-    "bed_restitution": _Info(
+    "bed_restitution": _real(
         "1", "Restitution e_b of the bed against the bottom or the lid (bed_model 1)",
-        "0 <= bed_restitution < 1", lambda x: 0.0 <= x < 1.0),
+        "bed_restitution", 0.0, 1.0, open_hi=True),
     "lid": _switch("Lid: 1 = the hole is closed at its depth h, 0 = open top", "lid"),
 }
 

@@ -1,7 +1,11 @@
-"""Shared fixtures: one FMU built per test session, extracted once."""
+"""Shared fixtures: one FMU built per test session (shared by pytest-xdist's
+workers: the first to ask builds it under a lock, the others wait), extracted
+once per worker."""
 
 from __future__ import annotations
 
+import fcntl
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,13 +17,21 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="session")
 def fmu_path(tmp_path_factory) -> Path:
-    """The FMU built by ``python build_fmu.py --out DIR`` into a temporary DIR."""
-    out = tmp_path_factory.mktemp("fmu")
-    done = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out", str(out)],
-                          capture_output=True, text=True, cwd=ROOT)
-    assert done.returncode == 0, f"build_fmu.py failed:\n{done.stdout}\n{done.stderr}"
-    path = Path(done.stdout.strip().splitlines()[-1])
-    assert path == out / "ParticleDamper.fmu", f"build printed {path}"
+    """The FMU built by ``python build_fmu.py --out DIR`` into a temporary DIR, once
+    per session whatever the number of xdist workers."""
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent                   # the session's folder, shared by workers
+    out = base / "fmu-shared"
+    with open(base / "fmu-shared.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        path = out / "ParticleDamper.fmu"
+        if not path.is_file():
+            done = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--out",
+                                   str(out)], capture_output=True, text=True, cwd=ROOT)
+            assert done.returncode == 0, f"build_fmu.py failed:\n{done.stdout}\n{done.stderr}"
+            printed = Path(done.stdout.strip().splitlines()[-1])
+            assert printed == path, f"build printed {printed}"
     return path
 
 

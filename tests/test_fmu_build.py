@@ -91,6 +91,32 @@ def test_start_values_are_the_spec_defaults(fmu):
     assert float(v["frequency"].start) == 10.0
 
 
+def test_every_bounded_parameter_carries_its_range_as_min_and_max(fmu_path):
+    """min/max (inclusive, as FMI has them) agree with the model's own check: the
+    bound itself is where the check changes, open bounds refused at the bound."""
+    from damper_fmu.model import PARAMETER_INFO, ParameterError
+
+    with zipfile.ZipFile(fmu_path) as zf:
+        root = ElementTree.fromstring(zf.read("modelDescription.xml"))
+    typed = {sv.get("name"): sv[0] for sv in root.find("ModelVariables")}
+    bounded = 0
+    for name, info in PARAMETER_INFO.items():
+        element = typed[name]
+        for attr, bound in (("min", info.minimum), ("max", info.maximum)):
+            if bound is None:
+                assert element.get(attr) is None, f"{name}: {attr} without a bound"
+                continue
+            bounded += 1
+            assert float(element.get(attr)) == bound, (name, attr, element.get(attr))
+            step = 1 if info.switch else 1e-9 * max(1.0, abs(bound))
+            outside = bound - step if attr == "min" else bound + step
+            assert not info.ok(outside), f"{name} = {outside} passes the check beyond {attr}"
+            if name != "particle_diameter":
+                with pytest.raises(ParameterError):
+                    DamperParameters(**{name: int(outside) if info.switch else outside})
+    assert bounded >= 25, f"{bounded} bounds"
+
+
 def test_model_structure_and_metadata(fmu_path):
     with zipfile.ZipFile(fmu_path) as zf:
         root = ElementTree.fromstring(zf.read("modelDescription.xml"))
