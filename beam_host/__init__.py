@@ -20,11 +20,12 @@ from .errors import CaseError, InputError
 from .free import compute_free, damping_vs_amplitude, decay_fit, free_vibration, write_free
 from .frf import FrfResult, compute_frf, sweep_frequencies, write_frf
 from .harmonic import DampingCurve, harmonic_balance
+from .rig import Rig
 from .stepped import stepped_sine
 from .structure import Structure, assemble
 from .studies import run_study, write_study
 
-__all__ = ["Case", "CaseError", "InputError", "default_case", "load_case", "Structure",
+__all__ = ["Case", "CaseError", "InputError", "default_case", "load_case", "Structure", "Rig",
            "assemble", "hole_parameters", "open_bank", "particle_masses", "Master",
            "DampingCurve", "harmonic_balance", "stepped_sine", "FrfResult", "compute_frf",
            "sweep_frequencies", "write_frf", "free_vibration", "decay_fit", "compute_free",

@@ -33,6 +33,7 @@ from .case import Case, case_to_toml
 from .dampers import hole_parameters
 from .errors import DataFileError, InputError, read_csv
 from .harmonic import DampingCurve, harmonic_balance
+from .rig import using
 
 __all__ = ["KNOBS", "DEFAULT_FIT", "Measurement", "MeasurementError", "read_measurement",
            "Calibration", "calibrate", "write_calibration", "forward"]
@@ -328,7 +329,7 @@ def _uncertainty(knobs, x, r, J) -> dict:
 
 
 def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=None,
-              progress=None) -> Calibration:
+              progress=None, rig=None) -> Calibration:
     """Fit the knobs ``fit`` (names of :data:`KNOBS`) to ``measurement``.
 
     The misfit has long valleys and more than one minimum (I_2D and kappa trade
@@ -350,6 +351,8 @@ def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=No
         The damper FMU (default: the built one).
     progress : tqdm-like, optional
         Advanced by one per model evaluation.
+    rig : Rig, optional
+        The dampers opened once (default: opened for this call).
     """
     knobs = check_calibration(case, measurement, fit)
     start = time.perf_counter()
@@ -360,8 +363,9 @@ def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=No
                      for i, k in enumerate(knobs)])
     calls = [0]
     coarse = _subsample(measurement, COARSE_FREQUENCIES)
-    with DampingCurve(case.backend, hole_parameters(case), fmu_path,
-                      bed_steps=BED_STEPS) as curve:
+    with using(rig, case.backend, fmu_path) as opened, \
+            DampingCurve(case.backend, hole_parameters(case), bed_steps=BED_STEPS,
+                         rig=opened) as curve:
         def fun(x, data=measurement):
             calls[0] += 1
             if progress is not None:
@@ -389,7 +393,7 @@ def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=No
                        model, best.message,
                        searches=[{"start": named(x0), "end": named(res.x),
                                   "residual_rms": rms(res.fun)} for x0, res in searches],
-                       fmu_path=fmu_path)
+                       fmu_path=opened.fmu_path)
 
 
 def _bands(freqs: np.ndarray) -> list:

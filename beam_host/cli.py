@@ -100,6 +100,8 @@ FLAGS = {"duration": "--duration", "values": "--values", "point": "--point",
 
 #: Commands that write files into --out (checked before any work).
 WRITERS = ("free", "frf", "study", "calibrate", "export", "run")
+#: Commands that open a :class:`beam_host.rig.Rig` before any work (it checks --fmu).
+OPENS_A_RIG = ("modes", "free", "frf", "study", "calibrate")
 
 
 def _parallel(p: argparse.ArgumentParser) -> None:
@@ -142,14 +144,16 @@ def cmd_case(args) -> int:
 
 
 def cmd_modes(args) -> int:
-    from .dampers import particle_masses
+    from .dampers import hole_parameters
+    from .rig import Rig
     from .structure import CONFIGURATIONS, assemble
 
     case = effective_case(args)
     ndof = assemble(case, "empty").ndof
     if args.count > ndof:
         raise InputError("--count", args.count, f"at most {ndof} for this structure")
-    masses = particle_masses(case, fmu_path=args.fmu)
+    with Rig(case.backend, args.fmu) as rig:
+        masses = rig.bank(hole_parameters(case), 10.0).particle_masses.copy()
     result = {}
     for config in CONFIGURATIONS:
         structure = assemble(case, config, masses)
@@ -166,10 +170,12 @@ def cmd_modes(args) -> int:
 
 def cmd_free(args) -> int:
     from .free import check_duration, compute_free, write_free
+    from .rig import Rig
 
     case = effective_case(args)
-    check_duration(case, args.duration)
-    empty, loaded, s = compute_free(case, args.duration, args.fmu)
+    with Rig(case.backend, args.fmu) as rig:         # checks the FMU, opens nothing yet
+        check_duration(case, args.duration)
+        empty, loaded, s = compute_free(case, args.duration, rig=rig)
     paths = write_free(args.out, case, empty, loaded, s)
     print(f"f1 empty {s['f1_empty']:.4f} Hz, zeta {s['zeta_empty']:.5f}; loaded "
           f"{s['f1_loaded']:.4f} Hz, zeta {s['zeta_loaded']:.5f}")
@@ -178,7 +184,8 @@ def cmd_free(args) -> int:
 
 
 def cmd_frf(args) -> int:
-    from .frf import compute_frf, sweep_frequencies, write_frf
+    from .frf import check_frf, compute_frf, sweep_frequencies, write_frf
+    from .rig import Rig
 
     case = effective_case(args)
     if args.excite is not None:
@@ -191,17 +198,18 @@ def cmd_frf(args) -> int:
     _check_fmax(case, args.fmax)
     if args.fmax < args.fmin:
         raise InputError("--fmax", args.fmax, f">= --fmin = {args.fmin}")
-    if args.method == "hb":
-        # harmonic balance runs in one process and has no dwell: refuse, not ignore
-        for name, value in (("--dwell", args.dwell), ("--workers", args.workers),
-                            ("--scheduler", args.scheduler)):
-            if value is not None:
-                raise InputError(name, value, "only with --method cosim")
+    jobs = _jobs(args, 6) if args.method == "cosim" or args.workers or args.scheduler \
+        else None
+    check_frf(args.method, args.dwell, jobs)         # before any work and any bar
     freqs = sweep_frequencies(args.fmin, args.fmax, args.df)
     desc = "stepped sine" if args.method == "cosim" else "harmonic balance"
-    with _jobs(args, 6) as jobs, _bar(args, total=2 * len(freqs), desc=desc, unit="freq") as bar:
-        result = compute_frf(case, freqs, args.method, args.fmu, progress=bar, jobs=jobs,
-                             dwell=args.dwell or "seeded")
+    with contextlib.ExitStack() as stack:
+        if jobs is not None:
+            stack.enter_context(jobs)
+        rig = stack.enter_context(Rig(case.backend, args.fmu))   # the FMU opened once
+        bar = stack.enter_context(_bar(args, total=2 * len(freqs), desc=desc, unit="freq"))
+        result = compute_frf(case, freqs, args.method, progress=bar, jobs=jobs,
+                             dwell=args.dwell, rig=rig)
     print("wrote " + ", ".join(map(str, write_frf(args.out, result))))
     return 0
 
@@ -226,6 +234,7 @@ def _values(text: str) -> list:
 
 
 def cmd_study(args) -> int:
+    from .rig import Rig
     from .studies import DEFAULT_VALUES, check_study, run_study, write_study
 
     case = effective_case(args)
@@ -233,10 +242,10 @@ def cmd_study(args) -> int:
         _point_index(case, "--point", args.point)
     values = DEFAULT_VALUES[args.kind] if args.values is None else args.values
     check_study(case, args.kind, values)           # before any work and any progress bar
-    with _jobs(args, len(values)) as jobs, \
+    with _jobs(args, len(values)) as jobs, Rig(case.backend, args.fmu) as rig, \
             _bar(args, total=len(values), desc=f"study {args.kind}", unit="value") as bar:
         rows, _ = run_study(case, args.kind, values, point, args.modes,
-                            fmu_path=args.fmu, progress=bar, jobs=jobs)
+                            fmu_path=rig.fmu_path, progress=bar, jobs=jobs, rig=rig)
     print("wrote " + ", ".join(map(str, write_study(args.out, args.kind, rows, case))))
     return 0
 
@@ -255,12 +264,13 @@ def _fit_names(text: str) -> tuple:
 def cmd_calibrate(args) -> int:
     from .calibrate import DEFAULT_FIT, calibrate, check_calibration, read_measurement, \
         write_calibration
+    from .rig import Rig
 
     case = effective_case(args)
     measurement = read_measurement(args.measured, case.point_names)
     check_calibration(case, measurement, args.fit or DEFAULT_FIT)     # before the bar
-    with _bar(args, desc="calibrate", unit="model") as bar:
-        cal = calibrate(case, measurement, args.fit or DEFAULT_FIT, args.fmu, progress=bar)
+    with Rig(case.backend, args.fmu) as rig, _bar(args, desc="calibrate", unit="model") as bar:
+        cal = calibrate(case, measurement, args.fit or DEFAULT_FIT, progress=bar, rig=rig)
     for name, (value, rel) in cal.fitted.items():
         print(f"{name} = {value:.6g} (relative std {100 * rel:.2g} %)")
     print(f"residual rms {cal.residual_rms:.4g} in log10|H| over {measurement.count} values; "
@@ -426,7 +436,7 @@ def main(argv=None) -> int:
             # before any work (and any progress bar)
             if args.command in WRITERS:
                 check_output_dir(args.out)
-            if getattr(args, "fmu", None) is not None:
+            if getattr(args, "fmu", None) is not None and args.command not in OPENS_A_RIG:
                 check_fmu(args.fmu)
             return args.func(args)
     except InputError as err:

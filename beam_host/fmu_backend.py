@@ -26,8 +26,9 @@ class FmuBank(Closing):
 
     Parameters
     ----------
-    fmu_path : Path
-        The ParticleDamper FMU.
+    fmu_path : Path or ExtractedFmu
+        The ParticleDamper FMU, or one unzipped already (then left open on
+        :meth:`close`: its owner removes it).
     parameter_sets : list of dict
         FMU parameters (variable name -> value) per hole.
     frequency : float
@@ -37,9 +38,9 @@ class FmuBank(Closing):
     def __init__(self, fmu_path, parameter_sets: list, frequency: float):
         self._instances, self._io, self._log = [], [], []
         self._params = [dict(p) for p in parameter_sets]
-        self._fmu = None
+        self._fmu, self._owns_fmu = None, not isinstance(fmu_path, ExtractedFmu)
         try:
-            self._fmu = ExtractedFmu(fmu_path)
+            self._fmu = ExtractedFmu(fmu_path) if self._owns_fmu else fmu_path
             missing = [n for n in _NEEDED if n not in self._fmu.variables]
             if missing:
                 raise DamperError(f"{fmu_path}: the FMU has no variable {', '.join(missing)}")
@@ -103,6 +104,6 @@ class FmuBank(Closing):
         for inst in self._instances:
             inst.close()
         self._instances, self._io = [], []
-        if self._fmu is not None:
+        if self._fmu is not None and self._owns_fmu:
             self._fmu.close()
-            self._fmu = None
+        self._fmu = None

@@ -13,6 +13,7 @@ cycle.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,8 +26,9 @@ from damper_fmu.results import write_csv, write_json
 
 from .case import Case
 from .cosim import Master
-from .dampers import hole_parameters, open_bank
+from .dampers import hole_parameters
 from .errors import InputError
+from .rig import using
 from .structure import assemble
 
 __all__ = ["TIP_DEFLECTION", "FreeVibration", "free_vibration", "decay_fit",
@@ -67,7 +69,7 @@ def loaded_first_frequency(case: Case, masses) -> float:
 def free_vibration(case: Case, configuration: str, duration: float = 2.0,
                    step: float | None = None, backend: str | None = None,
                    coupling: str | None = None, fmu_path=None,
-                   damper_frequency: float | None = None) -> FreeVibration:
+                   damper_frequency: float | None = None, rig=None) -> FreeVibration:
     """Free vibration of the "empty" or "loaded" beam for ``duration`` [s].
 
     The dampers' ``frequency`` input is the loaded beam's first natural
@@ -89,13 +91,18 @@ def free_vibration(case: Case, configuration: str, duration: float = 2.0,
         The damper FMU (default: the built one).
     damper_frequency : float, optional
         The dampers' frequency input [Hz] (default: the loaded first mode's).
+    rig : Rig, optional
+        The dampers opened once (:class:`beam_host.rig.Rig`; default: opened
+        for this call).
     """
     h = step or case.step
     n = int(round(duration / h))
     bank = None
-    try:
-        if configuration == "loaded":
-            bank = open_bank(backend or case.backend, hole_parameters(case), 10.0, fmu_path)
+    loaded = configuration == "loaded"
+    with (using(rig, backend or case.backend, fmu_path) if loaded
+          else contextlib.nullcontext()) as r:
+        if loaded:
+            bank = r.bank(hole_parameters(case), 10.0, owner="free vibration")
             masses, rigid = bank.particle_masses.copy(), bank.rigid_masses.copy()
             if damper_frequency is None:      # the powder rides the beam at small amplitude
                 damper_frequency = loaded_first_frequency(case, masses)
@@ -114,9 +121,6 @@ def free_vibration(case: Case, configuration: str, duration: float = 2.0,
                              structure.energy(master.u, master.v),
                              master.structural_dissipation, energies, masses,
                              structure.point_names)
-    finally:
-        if bank is not None:
-            bank.close()
 
 
 def decay_fit(time, signal, f1: float, f2: float | None = None) -> tuple:
@@ -317,7 +321,7 @@ def check_duration(case: Case, duration: float) -> None:
                          f"first mode's filter and {MIN_DECAY_CYCLES} of its cycles")
 
 
-def compute_free(case: Case, duration: float, fmu_path=None) -> tuple:
+def compute_free(case: Case, duration: float, fmu_path=None, rig=None) -> tuple:
     """Free vibration, empty and loaded: (empty, loaded, summary); writes nothing.
 
     Parameters
@@ -328,10 +332,12 @@ def compute_free(case: Case, duration: float, fmu_path=None) -> tuple:
         Simulated time [s], at least :func:`min_duration` (checked first).
     fmu_path : path, optional
         The damper FMU (default: the built one).
+    rig : Rig, optional
+        The dampers opened once (default: opened for this call).
     """
     check_duration(case, duration)
     empty = free_vibration(case, "empty", duration)
-    loaded = free_vibration(case, "loaded", duration, fmu_path=fmu_path)
+    loaded = free_vibration(case, "loaded", duration, fmu_path=fmu_path, rig=rig)
     freqs = first_two_frequencies(case, loaded.particle_masses)
     (f_empty, f2_empty), (f_loaded, f2_loaded) = freqs["empty"], freqs["loaded"]
     k = decay_point(case)

@@ -28,14 +28,16 @@ from damper_fmu.results import write_csv, write_json
 
 from .case import Case
 from .dampers import hole_parameters
-from .harmonic import DampingCurve, Discretized, harmonic_balance
+from .errors import InputError
+from .harmonic import Discretized, harmonic_balance
 from .integrator import period_steps
 from .peaks import refined_peaks, resonance_peaks
+from .rig import using
 from .stepped import DWELLS, Seeds, SteppedSine, min_steps, stepped_sine, \
     steady_state_seeds
 from .structure import assemble
 
-__all__ = ["FrfResult", "compute_frf", "write_frf", "sweep_frequencies", "frf_columns",
+__all__ = ["FrfResult", "compute_frf", "check_frf", "write_frf", "sweep_frequencies", "frf_columns",
            "METHODS", "DWELLS"]
 
 METHODS = ("cosim", "hb")
@@ -111,10 +113,17 @@ def _pieces(cost: np.ndarray, count: int) -> list:
     return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def _sweep_piece(case: Case, configuration: str, freqs, seeds, dwell: str, fmu_path):
-    """One independent piece of a stepped sine (a job)."""
-    return stepped_sine(case, configuration, freqs, fmu_path=fmu_path, dwell=dwell,
-                        seeds=seeds)
+def _sweep_piece(case: Case, configuration: str, freqs, seeds, dwell: str, fmu_path,
+                 rig=None):
+    """One independent piece of a stepped sine (a job): on ``rig`` when it runs
+    here, else on its worker process's rig, opened once for all its pieces."""
+    from .rig import process_rig
+
+    if configuration != "loaded":
+        rig = None
+    elif rig is None:
+        rig = process_rig(case.backend, fmu_path)
+    return stepped_sine(case, configuration, freqs, dwell=dwell, seeds=seeds, rig=rig)
 
 
 def _join(parts: list) -> SteppedSine:
@@ -128,52 +137,61 @@ def _join(parts: list) -> SteppedSine:
 
 
 def stepped_sine_frf(case: Case, freqs, fmu_path=None, dwell: str = "seeded", jobs=None,
-                     progress=None) -> tuple:
+                     progress=None, rig=None) -> tuple:
     """(empty, loaded) stepped sines over ``freqs``, the pieces run by ``jobs``.
 
     With ``dwell="seeded"`` the seeds come from one serial pass here and
     each sweep is cut into pieces (about three per worker) of equal cost;
     with ``"continue"`` each sweep is one job. ``progress`` advances by one
-    per frequency and configuration as pieces finish.
+    per frequency and configuration as pieces finish. Run serially, every
+    piece uses ``rig`` (default: one opened here); in parallel, each worker
+    process opens its own once.
     """
     from .parallel import Jobs
 
     if dwell not in DWELLS:
         raise ValueError(f"dwell = {dwell!r}: one of {', '.join(DWELLS)}")
     runner = jobs or Jobs()
-    fmu = runner.fmu(fmu_path) if case.backend == "fmu" else fmu_path
+    parallel = runner.scheduler is not None or runner.workers > 1
     configurations = ("empty", "loaded")
-    work, sizes, layout = [], [], []
-    if dwell == "seeded":
-        cost = {c: _cost(case, freqs, c) for c in configurations}
-        total = sum(x.sum() for x in cost.values())
-        parallel = runner.scheduler is not None or runner.workers > 1
-        count = 24 if runner.scheduler is not None else 3 * runner.workers
-        for c in configurations:
-            seeds = steady_state_seeds(case, c, freqs, fmu_path=fmu)
-            n = max(1, round(count * cost[c].sum() / total)) if parallel else 1
-            for piece in _pieces(cost[c], n):
-                work.append((case, c, freqs[piece], seeds.take(piece), dwell, fmu))
-                sizes.append(piece.stop - piece.start)
+    with using(rig, case.backend, fmu_path) as r:
+        fmu = r.fmu_path
+        if parallel and runner.scheduler is not None and fmu is not None:
+            from damper_fmu.fmu_file import FmuBlob
+
+            fmu = FmuBlob.from_path(fmu)          # the workers get the bytes
+        work, sizes, layout = [], [], []
+        if dwell == "seeded":
+            cost = {c: _cost(case, freqs, c) for c in configurations}
+            total = sum(x.sum() for x in cost.values())
+            count = 24 if runner.scheduler is not None else 3 * runner.workers
+            for c in configurations:
+                seeds = steady_state_seeds(case, c, freqs, rig=r)
+                n = max(1, round(count * cost[c].sum() / total)) if parallel else 1
+                for piece in _pieces(cost[c], n):
+                    work.append((case, c, freqs[piece], seeds.take(piece), dwell, fmu))
+                    sizes.append(piece.stop - piece.start)
+                    layout.append(c)
+        else:
+            for c in configurations:
+                work.append((case, c, freqs, None, dwell, fmu))
+                sizes.append(len(freqs))
                 layout.append(c)
-    else:
-        for c in configurations:
-            work.append((case, c, freqs, None, dwell, fmu))
-            sizes.append(len(freqs))
-            layout.append(c)
-    results = runner.map(_sweep_piece, work, progress, sizes=sizes)
-    return tuple(_join([r for r, c in zip(results, layout) if c == want])
+        if not parallel:      # the jobs run here: on this rig
+            work = [job + (r,) for job in work]
+        results = runner.map(_sweep_piece, work, progress, sizes=sizes)
+    return tuple(_join([res for res, c in zip(results, layout) if c == want])
                  for want in configurations)
 
 
-def _harmonic_frf(case: Case, freqs, fmu_path, progress) -> tuple:
+def _harmonic_frf(case: Case, freqs, rig, progress) -> tuple:
     """(H_empty, H_loaded, loaded hole velocities, masses, notes) by harmonic balance."""
-    with DampingCurve(case.backend, hole_parameters(case), fmu_path) as curve:
-        masses = curve.particle_masses.copy()
-        H_e = harmonic_balance(assemble(case, "empty"), freqs, case.excite_point,
-                               case.force_amplitude, progress=progress).H
-        res = harmonic_balance(assemble(case, "loaded", curve.rigid_masses), freqs,
-                               case.excite_point, case.force_amplitude, curve, progress=progress)
+    curve = rig.damping_curve(hole_parameters(case))
+    masses = curve.particle_masses.copy()
+    H_e = harmonic_balance(assemble(case, "empty"), freqs, case.excite_point,
+                           case.force_amplitude, progress=progress).H
+    res = harmonic_balance(assemble(case, "loaded", curve.rigid_masses), freqs,
+                           case.excite_point, case.force_amplitude, curve, progress=progress)
     notes = {"unconverged": res.unconverged,
              "max_iterations": int(res.iterations.max()) if len(res.iterations) else 0}
     if res.unconverged:
@@ -193,7 +211,7 @@ def _response_at(structure, case: Case, curve=None, grid_velocity=None, discreti
     return at
 
 
-def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, fmu_path) -> dict:
+def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, rig) -> dict:
     """The loaded stepped sine at ``freqs`` (each seeded from the grid's nearest
     solution, or continued as on the rig): f -> |H| at every point."""
     if not freqs:
@@ -201,26 +219,24 @@ def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, fmu_path
     if dwell == "seeded":
         disc = Discretized(case.step, min_steps("loaded"), case.rho_inf)
         parts = []
-        with DampingCurve(case.backend, hole_parameters(case), fmu_path,
-                          discretization=disc) as curve:
-            loaded = assemble(case, "loaded", curve.rigid_masses)
-            for f, i in zip(freqs, nearest):
-                r = harmonic_balance(loaded, [f], case.excite_point, case.force_amplitude,
-                                     curve, initial=np.abs(grid_velocity[i]),
-                                     discretization=disc, keep_state=True)
-                k_m, s_v, s_a = disc(f)
-                parts.append((-1j * r.X[0], s_v, s_a, r.damping[0], r.unconverged))
+        curve = rig.damping_curve(hole_parameters(case), disc)
+        loaded = assemble(case, "loaded", curve.rigid_masses)
+        for f, i in zip(freqs, nearest):
+            r = harmonic_balance(loaded, [f], case.excite_point, case.force_amplitude,
+                                 curve, initial=np.abs(grid_velocity[i]),
+                                 discretization=disc, keep_state=True)
+            k_m, s_v, s_a = disc(f)
+            parts.append((-1j * r.X[0], s_v, s_a, r.damping[0], r.unconverged))
         seeds = Seeds(np.array(freqs), np.array([p[0] for p in parts]),
                       np.array([p[1] for p in parts]), np.array([p[2] for p in parts]),
                       np.array([p[3] for p in parts]), [u for p in parts for u in p[4]])
-        run = stepped_sine(case, "loaded", freqs, fmu_path=fmu_path, dwell="seeded",
-                           seeds=seeds)
+        run = stepped_sine(case, "loaded", freqs, dwell="seeded", seeds=seeds, rig=rig)
     else:
-        run = stepped_sine(case, "loaded", freqs, fmu_path=fmu_path, dwell="continue")
+        run = stepped_sine(case, "loaded", freqs, dwell="continue", rig=rig)
     return dict(zip(freqs, np.abs(run.H)))
 
 
-def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, fmu_path) -> tuple:
+def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, rig) -> tuple:
     """(eq 23/24 rows with each peak refined between grid points, the peaks'
     diagnostics) (docstring of :func:`compute_frf`)."""
     empty = assemble(case, "empty")
@@ -229,18 +245,17 @@ def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, fmu_pa
     mag_e, mag_l, total = np.abs(H_e), np.abs(H_l), float(masses.sum())
     disc = {c: Discretized(case.step, min_steps(c), case.rho_inf) for c in ("empty", "loaded")} \
         if method == "cosim" else {"empty": None, "loaded": None}
-    with DampingCurve(case.backend, hole_parameters(case), fmu_path,
-                      discretization=disc["loaded"]) as curve:
-        loaded = assemble(case, "loaded", curve.rigid_masses)
-        rows = refined_peaks(freqs, mag_e, mag_l, f_e, f_l, total,
-                             _response_at(empty, case, discretization=disc["empty"]),
-                             _response_at(loaded, case, curve, V_l, disc["loaded"]))
+    curve = rig.damping_curve(hole_parameters(case), disc["loaded"])
+    loaded = assemble(case, "loaded", curve.rigid_masses)
+    rows = refined_peaks(freqs, mag_e, mag_l, f_e, f_l, total,
+                         _response_at(empty, case, discretization=disc["empty"]),
+                         _response_at(loaded, case, curve, V_l, disc["loaded"]))
     if method == "cosim":
         # the stepped sine's loaded peaks: searched on its own prediction, measured by
         # co-simulating the refined frequencies
         extra = sorted({r["frequency_loaded"] for r in rows} - set(freqs.tolist()))
         nearest = [int(np.argmin(np.abs(freqs - f))) for f in extra]
-        measured = _measured_at(case, extra, V_l, nearest, dwell, fmu_path)
+        measured = _measured_at(case, extra, V_l, nearest, dwell, rig)
         for r in rows:
             f = r["frequency_loaded"]
             if f in measured:
@@ -250,10 +265,10 @@ def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, fmu_pa
                     f, a_p = float(freqs[grid_i]), float(mag_l[grid_i, r["point"] - 1])
                 r.update(frequency_loaded=f, a_p=a_p, delta_a=r["a_f"] - a_p,
                          delta_a_per_mass=(r["a_f"] - a_p) / total if total > 0 else None)
-    return rows, _peak_diagnostics(case, rows, freqs, V_l, disc["loaded"], fmu_path)
+    return rows, _peak_diagnostics(case, rows, freqs, V_l, disc["loaded"], rig)
 
 
-def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, fmu_path) -> list:
+def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, rig) -> list:
     """At every reported loaded peak: the hole that moves most, its velocity
     amplitude V, Gamma = V w / g and eta_bed = c / (m_p w) (spec section 9)."""
     from damper_fmu.bed import acceleration_ratio, inertia_ratio
@@ -261,13 +276,13 @@ def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, fmu_path) ->
 
     params = hole_parameters(case)
     speeds = {}
-    with DampingCurve(case.backend, params, fmu_path, discretization=discretization) as curve:
-        loaded = assemble(case, "loaded", curve.rigid_masses)
-        for f in sorted({r["frequency_loaded"] for r in rows}):
-            i = int(np.argmin(np.abs(freqs - f)))
-            res = harmonic_balance(loaded, [f], case.excite_point, case.force_amplitude, curve,
-                                   initial=np.abs(V_l[i]), discretization=discretization)
-            speeds[f] = np.abs(res.hole_velocity[0])
+    curve = rig.damping_curve(params, discretization)
+    loaded = assemble(case, "loaded", curve.rigid_masses)
+    for f in sorted({r["frequency_loaded"] for r in rows}):
+        i = int(np.argmin(np.abs(freqs - f)))
+        res = harmonic_balance(loaded, [f], case.excite_point, case.force_amplitude, curve,
+                               initial=np.abs(V_l[i]), discretization=discretization)
+        speeds[f] = np.abs(res.hole_velocity[0])
     out = []
     for r in rows:
         f = r["frequency_loaded"]
@@ -281,7 +296,7 @@ def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, fmu_path) ->
 
 
 def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jobs=None,
-                dwell: str = "seeded", refine: bool = True) -> FrfResult:
+                dwell: str | None = None, refine: bool = True, rig=None) -> FrfResult:
     """Empty and loaded inertance at the measurement points over ``freqs`` by ``method``.
 
     ``jobs`` (:class:`beam_host.parallel.Jobs`) runs the stepped sine's
@@ -310,20 +325,45 @@ def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jo
         Advanced by one per frequency and configuration.
     jobs : beam_host.parallel.Jobs, optional
         Where the stepped sine's pieces run (default: serially here).
-    dwell : str
-        The stepped sine's start at each frequency: "seeded" or "continue".
+    dwell : str, optional
+        The stepped sine's start at each frequency: "seeded" (default) or
+        "continue"; refused with ``method="hb"``.
     refine : bool
         Refine every peak between grid points (below).
+    rig : Rig, optional
+        The dampers opened once (:class:`beam_host.rig.Rig`; default: one
+        opened for this call); every sweep, seed, refinement and diagnostic of
+        the call uses it.
     """
-    if method not in METHODS:
-        raise ValueError(f"method = {method!r}: one of {', '.join(METHODS)}")
+    check_frf(method, dwell, jobs)
+    dwell = dwell or "seeded"
     freqs = np.asarray(freqs, dtype=float)
-    fmu = fmu_path
-    if method == "cosim":
-        from .parallel import Jobs
+    with using(rig, case.backend, fmu_path) as r:
+        return _compute_frf(case, freqs, method, progress, jobs, dwell, refine, r)
 
-        fmu = (jobs or Jobs()).fmu(fmu_path) if case.backend == "fmu" else fmu_path
-        empty, loaded = stepped_sine_frf(case, freqs, fmu, dwell, jobs, progress)
+
+def check_frf(method: str, dwell: str | None = None, jobs=None) -> None:
+    """Refuse what :func:`compute_frf` cannot do, naming the parameter: an unknown
+    ``method`` or ``dwell``, and a dwell or parallel jobs with harmonic balance
+    (one process, no dwell)."""
+    if method not in METHODS:
+        raise InputError("method", method, f"one of {', '.join(METHODS)}")
+    if dwell is not None and dwell not in DWELLS:
+        raise InputError("dwell", dwell, f"one of {', '.join(DWELLS)}")
+    if method == "hb":
+        if dwell is not None:
+            raise InputError("dwell", dwell, "only with --method cosim")
+        if jobs is not None and jobs.scheduler is not None:
+            raise InputError("scheduler", jobs.scheduler, "only with --method cosim")
+        if jobs is not None and jobs.workers > 1:
+            raise InputError("workers", jobs.workers, "only with --method cosim")
+
+
+def _compute_frf(case: Case, freqs, method: str, progress, jobs, dwell: str, refine: bool,
+                 rig) -> FrfResult:
+    if method == "cosim":
+        empty, loaded = stepped_sine_frf(case, freqs, dwell=dwell, jobs=jobs,
+                                         progress=progress, rig=rig)
         masses, H_e, H_l, V_l = loaded.particle_masses, empty.H, loaded.H, loaded.hole_velocity
         notes = {"dwell": dwell, "unsettled_loaded": loaded.unsettled,
                  "seed_rejected_loaded": loaded.seed_rejected,
@@ -333,11 +373,11 @@ def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jo
             warnings.warn(f"{len(loaded.unsettled)} frequencies did not settle within the "
                           "dwell limit (listed in summary.json)")
     else:
-        H_e, H_l, V_l, masses, notes = _harmonic_frf(case, freqs, fmu_path, progress)
+        H_e, H_l, V_l, masses, notes = _harmonic_frf(case, freqs, rig, progress)
     empty = assemble(case, "empty")
     if refine and len(freqs) > 1:
         peaks, notes["peak_diagnostics"] = _refine(case, method, freqs, H_e, H_l, V_l, masses,
-                                                   dwell, fmu)
+                                                   dwell, rig)
     else:
         peaks = resonance_peaks(freqs, np.abs(H_e), np.abs(H_l),
                                 empty.natural_frequencies(12)[0],

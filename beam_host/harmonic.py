@@ -166,12 +166,16 @@ class DampingCurve(Closing):
     result ``damping_bottom + damping_lateral``. A bouncing bed gives
     :class:`BedImpedance` (complex; ``bed_steps`` steps per period in its
     describing functions). The result is real when every hole is a dashpot.
+    With ``rig`` (:class:`beam_host.rig.Rig`) the bank is the rig's, claimed
+    back whenever another use has re-initialised it.
     """
 
     def __init__(self, backend: str, parameter_sets: list, fmu_path=None,
-                 discretization=None, bed_steps: int | None = None):
+                 discretization=None, bed_steps: int | None = None, rig=None):
         self.discretization, self.bed_steps = discretization, bed_steps
-        self.bank = open_bank(backend, self._instantaneous(parameter_sets), 10.0, fmu_path)
+        self._rig, self._sets = rig, self._instantaneous(parameter_sets)
+        self.bank = open_bank(backend, self._sets, 10.0, fmu_path) if rig is None else \
+            rig.bank(self._sets, 10.0, owner=self)
         self._configure(parameter_sets)
 
     @staticmethod
@@ -180,7 +184,11 @@ class DampingCurve(Closing):
 
     def reconfigure(self, parameter_sets: list) -> None:
         """New parameters for the same holes (the bank's instances re-initialised)."""
-        self.bank.reconfigure(self._instantaneous(parameter_sets), 10.0)
+        self._sets = self._instantaneous(parameter_sets)
+        if self._rig is None:
+            self.bank.reconfigure(self._sets, 10.0)
+        else:
+            self._rig.bank(self._sets, 10.0, owner=self)
         self._configure(parameter_sets)
 
     def _configure(self, parameter_sets: list) -> None:
@@ -203,6 +211,9 @@ class DampingCurve(Closing):
 
     def __call__(self, amplitudes, frequency: float) -> np.ndarray:
         h = 1e-3
+        if self._rig is not None and self._rig.owner is not self:   # the rig's bank was
+            self._rig.bank(self._sets, 10.0, owner=self)           # lent out meanwhile
+            self._t = 0.0
         out = self.bank.step(self._t, h, amplitudes, frequency)
         self._t += h
         c = out[:, 2] + out[:, 3]
@@ -214,7 +225,9 @@ class DampingCurve(Closing):
         return z
 
     def close(self) -> None:
-        self.bank.close()
+        """Close the bank, unless it is a rig's (the rig closes it)."""
+        if self._rig is None:
+            self.bank.close()
 
 
 @dataclass

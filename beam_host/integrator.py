@@ -110,6 +110,11 @@ class GeneralizedAlpha:
         self.cd = (1.0 - af) * self.a1          # weight of C in the effective matrix
         self.factor = scipy.linalg.cho_factor(
             (1.0 - am) * self.a0 * M + self.cd * C + (1.0 - af) * K)
+        # the step's solve: LAPACK's potrs on the factor, as cho_solve calls it, without
+        # cho_solve's checks of its arguments (they cost more than the solve)
+        self._potrs = scipy.linalg.get_lapack_funcs("potrs", (self.factor[0],))
+        self._gesv = scipy.linalg.get_lapack_funcs("gesv", (self.factor[0],))   # LAPACK's, as
+        # numpy.linalg.solve calls it (the same digits), for the m x m Woodbury system
         self.P = P
         if P is not None:
             self.Z = scipy.linalg.cho_solve(self.factor, P)      # K_eff^-1 P
@@ -141,12 +146,17 @@ class GeneralizedAlpha:
         rhs = load + self.M @ ((1.0 - am) * rm - am * a) + self.C @ rc - af * (self.K @ u)
         if c is not None:
             rhs = rhs + self.P @ (c * (self.P.T @ rc))
-        y = scipy.linalg.cho_solve(self.factor, rhs)
+        y, info = self._potrs(self.factor[0], rhs, lower=self.factor[1])
+        if info != 0:
+            raise ValueError(f"potrs: illegal argument {-info}")
         if c is not None:
             # (K_eff + cd P diag(c) P^T)^-1 rhs by Woodbury, valid for c = 0 too
             dc = self.cd * c
             small = np.eye(len(c)) + dc[:, None] * self.PtZ
-            y = y - self.Z @ np.linalg.solve(small, dc * (self.P.T @ y))
+            _, _, q, info = self._gesv(small, dc * (self.P.T @ y))
+            if info > 0:
+                raise np.linalg.LinAlgError("singular Woodbury system of the dampers")
+            y = y - self.Z @ q
         a_new = self.a0 * y - rm
         v_new = v + self.h * ((1.0 - self.gamma) * a + self.gamma * a_new)
         return y, v_new, a_new

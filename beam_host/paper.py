@@ -68,17 +68,34 @@ def _call(fn, args):
     return fn(*args)
 
 
+def _rig(case: Case, fmu):
+    """The job's process's rig: every job a process runs shares its FMU instances
+    and damping curves (one curve per distinct damper configuration)."""
+    from .rig import process_rig
+
+    return process_rig(case.backend, fmu)
+
+
+def _free_job(case: Case, duration: float, fmu):
+    return compute_free(case, duration, rig=_rig(case, fmu))
+
+
+def _frf_job(case: Case, freqs, fmu):
+    return compute_frf(case, freqs, "hb", rig=_rig(case, fmu))
+
+
 def _check_job(case: Case, freqs, fmu):
     """The rig's protocol, not seeded by a harmonic balance (an independent
     check), and harmonic balance on the same frequencies."""
-    return compute_frf(case, freqs, "cosim", fmu, dwell="continue"), \
-        compute_frf(case, freqs, "hb", fmu)
+    rig = _rig(case, fmu)
+    return compute_frf(case, freqs, "cosim", dwell="continue", rig=rig), \
+        compute_frf(case, freqs, "hb", rig=rig)
 
 
 def _study_job(case: Case, kind: str, values, modes: int, fmu):
     with warnings.catch_warnings():        # the skipped values are in the result
         warnings.simplefilter("ignore")
-        return run_study(case, kind, values, point=6, modes=modes, fmu_path=fmu)
+        return run_study(case, kind, values, point=6, modes=modes, rig=_rig(case, fmu))
 
 
 #: The bed map's axes: Gamma = V w / g, and the headspace in mm (the default hole).
@@ -156,11 +173,10 @@ class _Plan:
 
     def jobs(self, fmu) -> dict:
         """name -> (function, arguments) of every independent job."""
-        jobs = {f"free_{_tag(a)}": (compute_free, (self.tungsten.with_options(packing_ratio=a),
-                                                   self.duration, fmu))
+        jobs = {f"free_{_tag(a)}": (_free_job, (self.tungsten.with_options(packing_ratio=a),
+                                                self.duration, fmu))
                 for a in FREE_PACKINGS}
-        jobs.update({s.key: (compute_frf, (s.case, self.freqs, "hb", fmu))
-                     for s in self.frf_sets})
+        jobs.update({s.key: (_frf_job, (s.case, self.freqs, fmu)) for s in self.frf_sets})
         jobs["cosim_check"] = (_check_job, (self.check_case, self.check_freqs, fmu))
         fill = self.tungsten.with_damper(packing_definition=1)
         for kind in STUDY_KINDS:
@@ -173,8 +189,8 @@ class _Plan:
             jobs[f"reading_{kind}"] = (_study_job, (other, kind, values, 1, fmu))
         for excited, point in self.headline_points():
             for model in MODEL_NAMES:
-                jobs[f"headline_{excited.lower()}_{model}"] = (compute_frf, (
-                    self.headline_case(point, model), self.freqs, "hb", fmu))
+                jobs[f"headline_{excited.lower()}_{model}"] = (_frf_job, (
+                    self.headline_case(point, model), self.freqs, fmu))
         bed = self.tungsten.with_damper(bed_model=1)
         jobs["bed_packing"] = (_study_job, (bed, "packing", DEFAULT_VALUES["packing"], 1, fmu))
         jobs["bed_map"] = (_bed_map_job, (self.tungsten, 12.0))
@@ -653,7 +669,12 @@ def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False, jobs=No
     planned = plan.jobs(fmu)
     where = f"dask {runner.scheduler}" if runner.scheduler else f"{runner.workers} process(es)"
     _progress(f"{len(planned)} jobs ({where})")
-    results = dict(zip(planned, runner.map(_call, list(planned.values()))))
+    try:
+        results = dict(zip(planned, runner.map(_call, list(planned.values()))))
+    finally:
+        from .rig import close_process_rigs
+
+        close_process_rigs()          # the jobs that ran here shared this process's rig
     sections = [build(plan, results, out) for build in SECTIONS]
     elapsed = time.perf_counter() - start
     head = ["# NOPD particle damping: the paper's cases", "",

@@ -19,6 +19,16 @@ def pyplot():
     return plt
 
 
+def _log_ticks(ax) -> None:
+    """A log axis's minor ticks at 2 and 5 of each decade, unlabelled: the default
+    eight a decade, each a text to lay out, make a six-panel FRF figure take
+    seconds to draw."""
+    from matplotlib.ticker import LogLocator, NullFormatter
+
+    ax.yaxis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+    ax.yaxis.set_minor_formatter(NullFormatter())
+
+
 def _panels(plt, count: int):
     """A figure with one panel per measurement point (two columns, filled by column)."""
     rows = max(1, math.ceil(count / 2))
@@ -102,6 +112,7 @@ def frf_figure(path: Path, frequency, mag_empty, mag_loaded, point_names, title:
                         color="C3", ms=5, mfc="none", label=LOADED_PEAK_LABEL)
         ax.set_title(point_names[i], fontsize=10)
         ax.set_ylabel("|H| [(m/s²)/N]")
+        _log_ticks(ax)
         ax.grid(which="both", alpha=0.3)
     for ax in axes[-1]:
         ax.set_xlabel("frequency [Hz]")

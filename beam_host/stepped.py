@@ -42,6 +42,7 @@ antiresonances) and 128 for the loaded one.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass, field
 
@@ -50,8 +51,9 @@ import scipy.linalg
 
 from .case import Case
 from .cosim import Master
-from .dampers import hole_parameters, open_bank
+from .dampers import hole_parameters
 from .integrator import period_steps, steady_state_symbols
+from .rig import using
 from .structure import assemble
 
 __all__ = ["SteppedSine", "Seeds", "steady_state_seeds", "stepped_sine", "periodic_state",
@@ -147,7 +149,7 @@ def periodic_state(structure, h: float, load, amplitude: float, frequency: float
 
 def steady_state_seeds(case: Case, configuration: str, frequencies,
                        backend: str | None = None, fmu_path=None, excite: int | None = None,
-                       min_steps_per_period: int | None = None) -> Seeds:
+                       min_steps_per_period: int | None = None, rig=None) -> Seeds:
     """The stepped sine's periodic steady states, by harmonic balance on its time stepping.
 
     The structure is solved with the symbols of the generalized-alpha scheme
@@ -157,14 +159,14 @@ def steady_state_seeds(case: Case, configuration: str, frequencies,
     point from a damper bank in instantaneous mode, following the damped
     branch from one frequency to the next as the sweep goes up.
     """
-    from .harmonic import DampingCurve, Discretized, harmonic_balance
+    from .harmonic import Discretized, harmonic_balance
 
     excite = excite or case.excite_point
     freqs = np.asarray(frequencies, dtype=float)
     disc = Discretized(case.step, min_steps(configuration, min_steps_per_period), case.rho_inf)
     if configuration == "loaded":
-        with DampingCurve(backend or case.backend, hole_parameters(case), fmu_path,
-                          discretization=disc) as curve:
+        with using(rig, backend or case.backend, fmu_path) as r:
+            curve = r.damping_curve(hole_parameters(case), disc)
             structure = assemble(case, "loaded", curve.rigid_masses)
             res = harmonic_balance(structure, freqs, excite, case.force_amplitude, curve,
                                    discretization=disc, keep_state=True)
@@ -317,7 +319,7 @@ def stepped_sine(case: Case, configuration: str, frequencies, backend: str | Non
                  tol: float = 1e-3, min_periods: int = 3, max_periods: int = 2000,
                  measure_periods: int = 2, min_steps_per_period: int | None = None,
                  progress=None, dwell: str = "continue",
-                 seeds: Seeds | None = None) -> SteppedSine:
+                 seeds: Seeds | None = None, rig=None) -> SteppedSine:
     """Stepped-sine forced response of the "empty" or "loaded" beam, measured over
     ``measure_periods`` whole periods once it has settled; how it gets there is
     ``dwell`` (module docstring: "continue", the rig's protocol, or "seeded",
@@ -351,23 +353,27 @@ def stepped_sine(case: Case, configuration: str, frequencies, backend: str | Non
         "continue" or "seeded" (below).
     seeds : Seeds, optional
         The predicted steady states for ``dwell="seeded"``.
+    rig : Rig, optional
+        The dampers opened once (:class:`beam_host.rig.Rig`; default: opened
+        for this call).
     """
     if dwell not in DWELLS:
         raise ValueError(f"dwell {dwell!r}: one of {', '.join(DWELLS)}")
     excite = excite or case.excite_point
     freqs = np.asarray(frequencies, dtype=float)
     fewest = min_steps(configuration, min_steps_per_period)
-    if dwell == "seeded" and seeds is None:
-        seeds = steady_state_seeds(case, configuration, freqs, backend, fmu_path, excite,
-                                   fewest)
-    if seeds is not None and not np.array_equal(seeds.frequency, freqs):
-        raise ValueError("the seeds are for other frequencies than the sweep's")
-    bank = None
-    masses = np.zeros(len(case.holes))
-    try:
-        if configuration == "loaded":
-            bank = open_bank(backend or case.backend, hole_parameters(case), float(freqs[0]),
-                             fmu_path)
+    loaded = configuration == "loaded"
+    with (using(rig, backend or case.backend, fmu_path) if loaded
+          else contextlib.nullcontext(rig)) as r:
+        if dwell == "seeded" and seeds is None:
+            seeds = steady_state_seeds(case, configuration, freqs, excite=excite,
+                                       min_steps_per_period=fewest, rig=r)
+        if seeds is not None and not np.array_equal(seeds.frequency, freqs):
+            raise ValueError("the seeds are for other frequencies than the sweep's")
+        bank = None
+        masses = np.zeros(len(case.holes))
+        if loaded:
+            bank = r.bank(hole_parameters(case), float(freqs[0]), owner="stepped sine")
             masses = bank.particle_masses.copy()
         structure = assemble(case, configuration,
                              bank.rigid_masses if bank is not None else masses)
@@ -380,9 +386,6 @@ def stepped_sine(case: Case, configuration: str, frequencies, backend: str | Non
             measure_periods = max(measure_periods, BED_MEASURE)
         return _sweep(sw, freqs, case.step, fewest, dwell, seeds, measure_periods, masses,
                       progress)
-    finally:
-        if bank is not None:
-            bank.close()
 
 
 def _sweep(sw: _Sweep, freqs, step: float, fewest: int, dwell: str, seeds,

@@ -9,6 +9,7 @@ are Δa = a_f - a_p (eq 23) and Δa / m_p (eq 24, m_p the total powder mass).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import warnings
 from pathlib import Path
@@ -20,8 +21,9 @@ from damper_fmu.results import write_csv
 from .case import Case, Hole
 from .errors import CaseError, InputError
 from .dampers import hole_parameters
-from .harmonic import DampingCurve, harmonic_balance
+from .harmonic import harmonic_balance
 from .peaks import mode_window, peak_row, refine_peak
+from .rig import using
 from .structure import assemble
 
 __all__ = ["STUDIES", "DEFAULT_VALUES", "STUDY_COLUMNS", "study_case", "mode_peaks",
@@ -83,14 +85,16 @@ def study_case(case: Case, kind: str, value: float) -> tuple:
     raise ValueError(f"study {kind!r}: one of {', '.join(STUDIES)}")
 
 
-def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None) -> list:
+def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None,
+               rig=None) -> list:
     """Peak metrics of the first ``modes`` modes at measurement point ``point``
     (1-based) for one case.
 
     Each row has study.csv's columns, the refined peak frequencies and
     ``hole_speeds``: every hole's velocity amplitude [m/s] at the loaded peak.
     """
-    with DampingCurve(backend, hole_parameters(case), fmu_path) as curve:
+    with using(rig, backend, fmu_path) as r:
+        curve = r.damping_curve(hole_parameters(case))
         masses = curve.particle_masses.copy()
         empty = assemble(case, "empty")
         loaded = assemble(case, "loaded", curve.rigid_masses)
@@ -159,18 +163,22 @@ def check_study(case: Case, kind: str, values) -> None:
 
 
 def _study_value(case: Case, kind: str, value: float, point: int, modes: int, backend: str,
-                 fmu_path) -> tuple:
-    """(rows, warning) of one value: an independent job."""
+                 fmu_path, rig=None) -> tuple:
+    """(rows, warning) of one value: an independent job (in a worker process, on
+    the process's rig)."""
+    from .rig import process_rig
+
     variant, warning = study_case(case, kind, float(value))
     if warning is not None:
         return [], warning
+    rig = rig or process_rig(backend, fmu_path)
     return [dict(value=float(value), **r)
-            for r in mode_peaks(variant, point, modes, backend, fmu_path)], None
+            for r in mode_peaks(variant, point, modes, backend, rig=rig)], None
 
 
 def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
               backend: str | None = None, fmu_path=None, progress=None,
-              jobs=None) -> tuple:
+              jobs=None, rig=None) -> tuple:
     """(rows, warnings): one row per value and mode, in study.csv's columns.
 
     Each value is an independent job, run where ``jobs``
@@ -199,15 +207,22 @@ def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
         Advanced by one per value.
     jobs : beam_host.parallel.Jobs, optional
         Where the values run (default: serially here).
+    rig : Rig, optional
+        The dampers opened once, for a serial run (default: opened here).
     """
     from .parallel import Jobs
 
     check_study(case, kind, values)
     backend = backend or case.backend
     runner = jobs or Jobs()
-    fmu = runner.fmu(fmu_path) if backend == "fmu" else None
-    results = runner.map(_study_value, [(case, kind, float(v), point, modes, backend, fmu)
-                                        for v in values], progress)
+    here = runner.scheduler is None and (runner.workers == 1 or len(values) <= 1)
+    with using(rig, backend, fmu_path) if here else contextlib.nullcontext() as r:
+        if here:              # the jobs run in this process: on one rig
+            work = [(case, kind, float(v), point, modes, backend, None, r) for v in values]
+        else:
+            fmu = runner.fmu(fmu_path) if backend == "fmu" else None
+            work = [(case, kind, float(v), point, modes, backend, fmu) for v in values]
+        results = runner.map(_study_value, work, progress)
     rows, skipped = [], []
     for value_rows, warning in results:
         rows += value_rows

@@ -61,6 +61,7 @@ def _c_function(slave, name: str):
 
 class ExtractedFmu(Closing):
     """A co-simulation FMU unzipped into a temporary folder; ``close`` removes it.
+    ``check=False`` skips :func:`check_fmu` for a path checked already.
 
     Raises
     ------
@@ -68,8 +69,8 @@ class ExtractedFmu(Closing):
         If ``path`` is not a readable FMI 2.0 co-simulation FMU.
     """
 
-    def __init__(self, path):
-        self.path = check_fmu(path)
+    def __init__(self, path, check: bool = True):
+        self.path = check_fmu(path) if check else path
         try:
             md = read_model_description(str(self.path))
         except Exception as err:     # fmpy raises bare Exceptions, lxml errors, KeyError

@@ -9,7 +9,7 @@ equivalent damping at the velocity amplitude V and frequency f it is given,
 Expected result (default parameters, f = 12 Hz, V = 0.01 m/s; the worked
 values of the damper specification): c_eq = 0.180273 N.s/m, the force
 -c_eq v = -1.80273 mN, and after ten steps of 1 ms the energy
-10 c_eq V^2 h = 1.80273e-7 J.
+10 c_eq V^2 h = 1.80273e-07 J.
 """
 
 import shutil

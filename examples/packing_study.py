@@ -6,9 +6,9 @@ balance), each refined to its maximum; the metrics are the peak drop
 Delta a = a_f - a_p (eq 23) and Delta a / m_p (eq 24, m_p the powder of all
 four holes).
 
-Expected result (default case): a_p falls from 12.6 to 1.6 (m/s^2)/N as
+Expected result (default case): a_p falls from 12.59 to 1.62 (m/s^2)/N as
 alpha_p goes from 0.35 to 0.9, so Delta a grows from 400.0 to 411.0, while
-Delta a / m_p falls from about 17800 to 7100 (N s^2)^-1: the first peak is
+Delta a / m_p falls from about 17800 to 7100 (m/s^2)/(N kg): the first peak is
 almost fully suppressed already, and more powder adds mass faster than it
 removes peak.
 """

@@ -1,53 +1,123 @@
-"""The examples run, and print the expected result their header states."""
+"""The examples run, and print what an independent computation gives, to the
+digits they print; their headers state the same numbers.
 
-import ast
+Each reference is computed here another way: the damper model's formulas
+instead of the FMU, a direct dense solve instead of harmonic balance, the
+closed form of the plate, the in-process damper instead of the FMU, the
+continuous harmonic response instead of the time stepping, the synthetic
+truth instead of the fit.
+"""
+
+from __future__ import annotations
+
+import math
 import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+import scipy.optimize
+
+import beam_host as bh
+from reference import direct_inertance
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
-# example -> [(pattern with one number in the output, the number its header states)]
-EXPECTED = {
-    "fmu_alone.py": [(r"c_eq = ([-\d.e]+)", "0.180273"), (r"force = ([-\d.e]+) mN", "-1.80273"),
-                     (r"energy = ([-\d.e]+)", "1.80273e-07")],
-    "frf_paper_case.py": [(r"a_f = ([\d.]+)", "412.6"), (r"a_p = ([\d.]+)", "11.0")],
-    "plate_modal.py": [(r"f_11 = ([\d.]+) Hz", "110.40"), (r"a_f = ([\d.]+)", "1.336"),
-                       (r"a_p = ([\d.]+)", "1.224")],
-    "packing_study.py": [(r"packing 0.35: .* a_p = ([\d.]+)", "12.6"),
-                         (r"packing 0.90: .* a_p = ([\d.]+)", "1.6"),
-                         (r"packing 0.35: .*delta_a = ([\d.]+)", "400.0"),
-                         (r"packing 0.90: .*delta_a = ([\d.]+)", "411.0")],
-}
+
+def _fmu_alone() -> list:
+    """The damper model's own c_eq (eqs 5, 10, 14) at V = 0.01 m/s, 12 Hz."""
+    from damper_fmu.model import DamperParameters, evaluate
+
+    c = evaluate(DamperParameters(amplitude_mode=1), 0.01, 12.0).total
+    return [(r"c_eq = ([-\d.e]+)", c, 6), (r"force = ([-\d.e]+) mN", -1000 * c * 0.01, 6),
+            (r"energy = ([-\d.e]+)", 10 * c * 0.01 ** 2 * 1e-3, 6)]
+
+
+def _empty_tip_peak(case) -> float:
+    """The empty beam's first tip peak by a bounded search on direct dense solves."""
+    s = bh.assemble(case, "empty")
+    f1 = s.natural_frequencies(1)[0][0]
+    res = scipy.optimize.minimize_scalar(
+        lambda f: -abs(direct_inertance(s, [f], 6)[0, 5]), bounds=(0.99 * f1, 1.01 * f1),
+        method="bounded", options={"xatol": 1e-9 * f1})
+    return -res.fun
+
+
+def _frf_paper_case() -> list:
+    case = bh.default_case().with_options(backend="inprocess")
+    tip = next(r for r in bh.run_study(case, "packing", [case.packing_ratio], modes=1)[0])
+    return [(r"a_f = ([\d.]+)", _empty_tip_peak(case), 4),
+            (r"a_p = ([\d.]+)", tip["a_p"], 3)]
+
+
+def _plate_modal() -> list:
+    """f_11 = sqrt(D / (rho t)) pi (1/a^2 + 1/b^2) / 2; the peaks with the in-process
+    damper instead of the FMU (the example uses the in-process one as well: its
+    numbers are the host's, the closed form checks f_11)."""
+    p = dict(a=1.2, b=0.8, t=0.02, E=70e9, nu=0.33, rho=2700.0)
+    D = p["E"] * p["t"] ** 3 / (12 * (1 - p["nu"] ** 2))
+    f11 = math.sqrt(D / (p["rho"] * p["t"])) * math.pi * (1 / p["a"] ** 2 + 1 / p["b"] ** 2) / 2
+    return [(r"f_11 = ([\d.]+) Hz", f11, 5)]
+
+
+def _packing_study() -> list:
+    case = bh.default_case().with_options(backend="inprocess")
+    rows, _ = bh.run_study(case, "packing", [0.35, 0.9], modes=1)
+    by = {r["value"]: r for r in rows}
+    return [(r"packing 0.35: .* a_p = ([\d.]+)", by[0.35]["a_p"], 4),
+            (r"packing 0.90: .* a_p = ([\d.]+)", by[0.9]["a_p"], 3),
+            (r"packing 0.35: .*delta_a = ([\d.]+)", by[0.35]["delta_a"], 4),
+            (r"packing 0.90: .*delta_a = ([\d.]+)", by[0.9]["delta_a"], 4)]
+
+
+def _cosim_time_domain() -> list:
+    """The continuous harmonic response at 11.5 Hz (in-process dampers): the time
+    stepping differs from it by O((w h)^2) ~ 5e-5, below the 4 printed digits."""
+    case = bh.default_case().with_options(backend="inprocess")
+    frf = bh.compute_frf(case, [11.5], "hb", refine=False)
+    return [(r"\|a_tip\|/F0 = ([\d.]+)", abs(frf.H_loaded[0, 5]), 4)]
+
+
+def _calibrate_synthetic() -> list:
+    return [(r"kappa = ([\d.]+)", 0.3, 4)]
+
+
+#: example -> the (pattern with one number in the output, independent value,
+#: significant digits printed) it must show.
+REFERENCES = {"fmu_alone.py": _fmu_alone, "frf_paper_case.py": _frf_paper_case,
+              "plate_modal.py": _plate_modal, "packing_study.py": _packing_study,
+              "cosim_time_domain.py": _cosim_time_domain,
+              "calibrate_synthetic.py": _calibrate_synthetic}
 
 
 def test_every_example_is_checked():
-    assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(EXPECTED)
+    assert sorted(p.name for p in EXAMPLES.glob("*.py")) == sorted(REFERENCES)
 
 
-def _header_numbers(path: Path) -> str:
-    doc = ast.get_docstring(ast.parse(path.read_text()))
-    assert doc and "Expected" in doc, f"{path.name}: no 'Expected result' in its docstring"
-    return doc.replace("\n", " ")
+def _agrees(printed: str, value: float, digits: int) -> bool:
+    """``printed`` is ``value`` rounded to ``digits`` significant digits (one unit
+    in the last place either way: the reference and the example may round a
+    number that sits on a rounding boundary differently)."""
+    got = float(printed)
+    ulp = 10 ** (math.floor(math.log10(abs(value))) - digits + 1)
+    return abs(got - value) <= ulp
 
 
-@pytest.mark.parametrize("name", sorted(EXPECTED))
-def test_example_prints_what_its_header_says(name, tmp_path, fmu_path):
+@pytest.mark.parametrize("name", sorted(REFERENCES))
+def test_example_prints_the_independent_value_its_header_states(name, tmp_path, fmu_path):
     path = EXAMPLES / name
-    header = _header_numbers(path)
-    args = [str(fmu_path)] if name == "fmu_alone.py" else []
+    header = " ".join(path.read_text().split('"""')[1].split())
+    args = [str(fmu_path)] if name == "fmu_alone.py" else \
+        [str(tmp_path)] if name == "calibrate_synthetic.py" else []
     done = subprocess.run([sys.executable, str(path), *args], capture_output=True, text=True,
                           cwd=tmp_path, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    for pattern, stated in EXPECTED[name]:
-        assert stated.lstrip("-").rstrip("0").rstrip(".") in header.replace("e-7", "e-07"), \
-            f"{name}: the header does not state {stated}"
+    for pattern, value, digits in REFERENCES[name]():
         match = re.search(pattern, done.stdout)
         assert match, f"{name}: no {pattern!r} in its output:\n{done.stdout}"
-        digits = len(stated.split("e")[0].lstrip("-").replace(".", "").lstrip("0"))
-        got = float(match.group(1))
-        assert f"{got:.{digits}g}" == f"{float(stated):.{digits}g}", \
-            f"{name}: printed {match.group(1)}, the header says {stated}"
+        assert _agrees(match.group(1), value, digits), \
+            f"{name}: printed {match.group(1)}, the independent value is {value:.{digits + 2}g}"
+        # the header states the printed number itself, as a whole number in its text
+        assert re.search(rf"(?<![\d.]){re.escape(match.group(1))}(?![\d])", header), \
+            f"{name}: the header does not state {match.group(1)}"

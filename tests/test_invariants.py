@@ -33,6 +33,8 @@ def parameters(draw):
     )
 
 
+EPS = 2.0 ** -52
+
 velocities = st.one_of(st.just(0.0), st.floats(-100.0, 100.0),
                        log_uniform(1e-9, 10.0).map(lambda x: -x))
 steps = st.lists(st.tuples(velocities, log_uniform(0.01, 1e4), log_uniform(1e-6, 1e-1)),
@@ -51,7 +53,14 @@ def test_outputs_dissipate_split_and_stay_finite(p, seq):
         assert not bad, f"non-finite outputs {bad} for v={v}, f={f}, {p}"
         assert out.power >= 0.0, f"power {out.power} < 0"
         assert out.force * v <= 0.0, f"force {out.force} pushes along v = {v}"
-        assert out.force_bottom + out.force_lateral == out.force, "force split"
+        # the force is the total dashpot's, -c_eq v (c_eq from eq 14, not from the
+        # parts): the parts' round-off, 2 eps of |c_eq v|
+        assert math.isclose(out.force, -out.damping * v, rel_tol=4 * EPS, abs_tol=1e-300), \
+            f"force {out.force} vs -c_eq v = {-out.damping * v}"
+        # and the wall's share over the bottom's is Janssen's epsilon (eq 20)
+        assert math.isclose(out.damping_lateral,
+                            split_ratio(janssen_exponent(p)) * out.damping_bottom,
+                            rel_tol=8 * EPS, abs_tol=1e-300), "Janssen split"
         assert math.isclose(out.damping_bottom + out.damping_lateral, out.damping,
                             rel_tol=1e-14, abs_tol=1e-300), "damping split"
         assert math.isclose(out.damping_collision + out.damping_friction, out.damping,

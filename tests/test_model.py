@@ -2,6 +2,7 @@
 
 import math
 
+import numpy as np
 import pytest
 
 from damper_fmu.model import DamperParameters, ParameterError, PARAMETER_INFO, coefficients, \
@@ -22,44 +23,37 @@ SPEC_DAMPING = {  # V: {set: (c_c, c_f, c_eq)}
 }
 
 
-def test_hand_arithmetic_default_parameters():
-    """Every intermediate of eqs 2-14 worked out by hand for the defaults."""
-    p = DamperParameters()
-    a, rho_p, d_p, e = 0.4, 17000.0, 3e-4, 0.6
-    # eq 2: g_p = 1/0.6 + 1.2/(2*0.36) + 0.16/(2*0.216) = 1.666667 + 1.666667 + 0.370370
-    gp = 1 / 0.6 + 1.2 / 0.72 + 0.16 / 0.432
-    assert radial_distribution(a) == pytest.approx(gp, rel=1e-15)
-    assert gp == pytest.approx(100 / 27, rel=1e-14), "g_p(0.4) = 100/27 = 3.703704"
-    # eq 4: rho_m = 0.6 * 1.204 + 0.4 * 17000 = 6800.7224 kg/m3
-    rho_m = 0.6 * 1.204 + 0.4 * 17000
-    # eq 9: K1 = 0.2 sqrt(6/pi) (1 - 0.6) 0.16 g_p 17000 3e-4
-    k1 = 0.2 * math.sqrt(6 / math.pi) * (1 - e) * a * a * gp * rho_p * d_p
-    # eq 13: K2 = [0.4*17000 + 17000*1.6*0.16*g_p] sin(atan 0.3) / (12 * 10)
-    sin_phi = 0.3 / math.sqrt(1.09)
-    k2 = (a * rho_p + rho_p * (1 + e) * a * a * gp) * sin_phi / (12 * math.sqrt(100.0))
-    k3 = math.pi * 0.01 ** 2 * rho_m                            # eq 9
-    cbar = 9 / 16 * math.pi ** 3 * 0.01 ** 2 * 0.012 * rho_m    # eq 7
-    alpha, alpha1, f = k1 / k3, k2 / k3, 12.0
-    expected = (4 * cbar * math.sqrt(alpha * f), 4 * cbar * alpha,
-                4 * cbar * alpha ** 1.5 / math.sqrt(f), 4 * cbar * math.sqrt(alpha1 * f),
-                4 * cbar * alpha1, 4 * cbar * alpha1 ** 1.5 / math.sqrt(f))
-    got = coefficients(p, f)[:6]
-    for name, g, x in zip(("c1", "c2", "c3", "c11", "c21", "c31"), got, expected):
-        assert g == pytest.approx(x, rel=1e-13), f"{name}: {g} vs hand {x}"
-    # eqs 5, 10, 14 at V = 0.01 m/s
-    c1, c2, c3, c11, c21, c31 = expected
-    V = 0.01
-    c_c = c1 * V ** 0.5 + c2 * V - c3 * V ** 1.5
-    c_f = c11 * V + c21 * V ** 2 - c31 * V ** 3
-    r = evaluate(p, V, f)
-    assert r.collision == pytest.approx(c_c, rel=1e-13), "eq 5"
-    assert r.friction == pytest.approx(c_f, rel=1e-13), "eq 10"
-    assert r.total == pytest.approx(c_c + c_f, rel=1e-13), "eq 14"
-    # eq 20 with x = 4 * 0.2 * J * 0.012 / 0.01, J = 1 - 0.3/sqrt(1.09)
-    x = 4 * 0.2 * (1 - sin_phi) * 1.2
-    eps = (x - 1 + math.exp(-x)) / (1 - math.exp(-x))
-    assert r.bottom == pytest.approx((c_c + c_f) / (1 + eps), rel=1e-13), "bottom share"
-    assert r.lateral == pytest.approx(eps * (c_c + c_f) / (1 + eps), rel=1e-13), "wall share"
+def test_radial_distribution_at_a_rational_packing():
+    """eq 2 at alpha_p = 0.4: 1/0.6 + 1.5 * 0.4/0.36 + 0.5 * 0.16/0.216 = 100/27."""
+    assert radial_distribution(0.4) == pytest.approx(100 / 27, rel=4e-16), "g_p(0.4)"
+
+
+@pytest.mark.parametrize("cset", [0, 1])
+def test_the_damping_is_the_two_series_in_the_amplitude(cset):
+    """eqs 5, 10, 14 as polynomials in V: the collision part's coefficients of V^1/2,
+    V, V^3/2 and the friction part's of V, V^2, V^3, recovered from the model's
+    own output at three amplitudes (a 3 x 3 solve, no formula retyped), are the
+    coefficient table's (which the spec's worked values check)."""
+    p = DamperParameters(coefficient_set=cset, amplitude_mode=1)
+    f = 12.0
+    c1, c2, c3, c11, c21, c31 = coefficients(p, f)[:6]
+    V = [1e-3, 4e-3, 9e-3]                  # inside the series' validity, unclamped
+    rs = [evaluate(p, v, f) for v in V]
+    eps = np.finfo(float).eps
+    for part, basis, want in (("collision", lambda v: [v ** 0.5, v, -v ** 1.5], (c1, c2, c3)),
+                              ("friction", lambda v: [v, v ** 2, -v ** 3], (c11, c21, c31))):
+        M = np.array([basis(v) for v in V])
+        got = np.linalg.solve(M, [getattr(r, part) for r in rs])
+        # round-off: cond(M) eps, relative to the largest term; a small term's
+        # coefficient is that much less certain
+        terms = np.abs(np.array(want) * M[-1])
+        tol = np.linalg.cond(M) * eps * terms.max() / terms
+        for k, (g, w) in enumerate(zip(got, want)):
+            assert abs(g / w - 1) <= tol[k], f"{part} coefficient {k + 1}: {g} vs {w} " \
+                f"(tolerance {tol[k]:.1e})"
+    for r in rs:
+        # the split by the spec's worked epsilon (0.380777, section 8)
+        assert r.lateral / r.bottom == pytest.approx(0.380777, rel=RTOL_PRINTED), "eq 20"
 
 
 def test_spec_worked_values():

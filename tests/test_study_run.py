@@ -84,11 +84,30 @@ def test_study_trends(tmp_path):
         assert (a_p[1] < a_p[0]) == falls, (kind, a_p)
 
 
-def test_run_quick_writes_a_complete_report(tmp_path, fmu_path):
+def test_run_quick_writes_a_complete_report(tmp_path, fmu_path, monkeypatch, capsys):
+    """In this process, serially, so that the damping curves can be counted: one
+    per distinct damper configuration (the rig keeps them)."""
+    from beam_host import cli
+    from beam_host.harmonic import DampingCurve
+
+    built = []
+    real = DampingCurve.__init__
+
+    def counting(self, backend, parameter_sets, *args, **kwargs):
+        built.append((tuple(tuple(sorted(p.items())) for p in parameter_sets),
+                      repr(kwargs.get("discretization") and
+                           vars(kwargs["discretization"])), kwargs.get("bed_steps")))
+        real(self, backend, parameter_sets, *args, **kwargs)
+
+    monkeypatch.setattr(DampingCurve, "__init__", counting)
     start = time.perf_counter()
-    done = beam_host("run", "--quick", "--fmu", fmu_path, "--out", tmp_path)
+    status = cli.main(["run", "--quick", "--workers", "1", "--fmu", str(fmu_path), "--out",
+                       str(tmp_path)])
     elapsed = time.perf_counter() - start
-    assert done.returncode == 0, done.stderr[-3000:]
+    assert status == 0, capsys.readouterr().err[-3000:]
+    assert built, "no damping curve was built"
+    assert len(built) == len(set(built)), \
+        f"{len(built)} damping curves for {len(set(built))} distinct configurations"
     report = (tmp_path / "report.md").read_text()
     links = re.findall(r"\]\(([^)]+)\)", report)
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)

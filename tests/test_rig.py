@@ -1,0 +1,50 @@
+"""The rig opened once: a command's FMI calls counted."""
+
+from __future__ import annotations
+
+import fmpy
+import fmpy.fmi2
+import pytest
+
+import damper_fmu.fmi
+import damper_fmu.fmu_file
+from beam_host import cli
+
+
+@pytest.fixture
+def counted(monkeypatch):
+    """Counts of check_fmu, fmpy's unzip and fmi2Instantiate while a test runs."""
+    counts = {"check_fmu": 0, "extract": 0, "instantiate": 0}
+
+    def wrap(owner, name, key):
+        real = getattr(owner, name)
+
+        def counting(*args, **kwargs):
+            counts[key] += 1
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(owner, name, counting)
+
+    wrap(damper_fmu.fmu_file, "check_fmu", "check_fmu")
+    wrap(damper_fmu.fmi, "check_fmu", "check_fmu")      # imported by name there
+    wrap(damper_fmu.fmi, "extract", "extract")
+    wrap(fmpy.fmi2.FMU2Slave, "instantiate", "instantiate")
+    return counts
+
+
+def test_a_cosim_frf_opens_the_fmu_once_and_each_hole_once(tmp_path, fmu_path, counted):
+    status = cli.main(["frf", "--method", "cosim", "--fmin", "20", "--fmax", "24", "--df", "1",
+                       "--workers", "1", "--fmu", str(fmu_path), "--out", str(tmp_path)])
+    assert status == 0
+    assert counted["check_fmu"] == 1, f"check_fmu called {counted['check_fmu']} times"
+    assert counted["extract"] == 1, f"the FMU unzipped {counted['extract']} times"
+    assert counted["instantiate"] == 4, \
+        f"{counted['instantiate']} instances for 4 holes: one per hole"
+
+
+def test_an_hb_frf_opens_the_fmu_once_too(tmp_path, fmu_path, counted):
+    status = cli.main(["frf", "--method", "hb", "--fmax", "100", "--fmu", str(fmu_path),
+                       "--out", str(tmp_path)])
+    assert status == 0
+    assert (counted["check_fmu"], counted["extract"], counted["instantiate"]) == (1, 1, 4), \
+        counted
