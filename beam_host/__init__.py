@@ -12,18 +12,42 @@ layer over these same functions. See ``docs/api.md`` for a tour.
 (450, 6)
 """
 
-from .calibrate import calibrate, read_measurement, write_calibration
-from .case import Case, default_case, load_case
-from .cosim import Master
-from .dampers import hole_parameters, open_bank, particle_masses
-from .errors import CaseError, InputError
-from .free import compute_free, damping_vs_amplitude, decay_fit, free_vibration, write_free
-from .frf import FrfResult, compute_frf, sweep_frequencies, write_frf
-from .harmonic import DampingCurve, harmonic_balance
-from .rig import Rig
-from .stepped import stepped_sine
-from .structure import Structure, assemble
-from .studies import run_study, write_study
+#: Each public name and the module that defines it: imported on first use
+#: (PEP 562), so that a command loads only what it runs (``frf`` needs neither
+#: scipy.signal nor scipy.stats, which ``free`` loads: a second less at every start).
+_WHERE = {
+    "calibrate": "calibrate", "read_measurement": "calibrate", "write_calibration": "calibrate",
+    "Case": "case", "default_case": "case", "load_case": "case", "Master": "cosim",
+    "hole_parameters": "dampers", "open_bank": "dampers", "particle_masses": "dampers",
+    "CaseError": "errors", "InputError": "errors", "compute_free": "free",
+    "damping_vs_amplitude": "free", "decay_fit": "free", "free_vibration": "free",
+    "write_free": "free", "FrfResult": "frf", "compute_frf": "frf",
+    "sweep_frequencies": "frf", "write_frf": "frf", "DampingCurve": "harmonic",
+    "harmonic_balance": "harmonic", "Rig": "rig", "stepped_sine": "stepped",
+    "Structure": "structure", "assemble": "structure", "run_study": "studies",
+    "write_study": "studies",
+}
+
+
+# ``calibrate`` is both a module and its function: importing the module binds the
+# package's attribute to the module, so the function is bound here, after it
+from .calibrate import calibrate  # noqa: E402
+
+
+def __getattr__(name: str):
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'beam_host' has no attribute {name!r}")
+    import importlib
+
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_WHERE))
+
 
 __all__ = ["Case", "CaseError", "InputError", "default_case", "load_case", "Structure", "Rig",
            "assemble", "hole_parameters", "open_bank", "particle_masses", "Master",

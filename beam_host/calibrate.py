@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import scipy.optimize
 
-from damper_fmu.results import finish_figure, write_csv, write_json
+from damper_fmu.results import write_csv, write_json
 
 from .case import Case, case_to_toml
 from .dampers import hole_parameters
@@ -453,6 +453,8 @@ def _figure(path: Path, cal: Calibration) -> Path:
             axes[row, col].axis("off")
     axes[0, 0].legend(fontsize=7, ncol=2)
     knobs = ", ".join(f"{n} = {v:.4g} (±{100 * s:.1f} %)" for n, (v, s) in cal.fitted.items())
+    from .plots import finish_figure
+
     return finish_figure(fig, path, f"Calibration: {knobs}; residual rms "
                          f"{cal.residual_rms:.4f} in log10|H|", title_size=10)
 

@@ -23,11 +23,12 @@ import numpy as np
 from damper_fmu.bed import acceleration_ratio, inertia_ratio
 from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING, \
     DamperParameters, evaluate
-from damper_fmu.results import atomic_path, finish_figure, write_csv, write_json
+from damper_fmu.results import atomic_path, write_csv, write_json
 
 from .case import Case
 from .free import compute_free, write_free
 from .peaks import BAND
+from .plots import finish_figure
 from .reading import MODEL_NAMES, accelerance_peak_ratio, drop_db, drop_percent, verdict, \
     verdict_sentence, zeta_from_peaks
 from .frf import compute_frf, sweep_frequencies, write_frf

@@ -7,7 +7,23 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.results import finish_figure
+from damper_fmu.results import atomic_path
+
+
+def finish_figure(fig, path: Path, title: str | None = None, dpi: int = 110,
+                  title_size: float | None = None) -> Path:
+    """Give ``fig`` its overall title (if any), lay it out, save it atomically to
+    ``path`` (format from its suffix) and close it, so that no figure is left
+    open in a long run."""
+    plt = pyplot()
+    path = Path(path)
+    if title is not None:
+        fig.suptitle(title, fontsize=title_size)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format=path.suffix.lstrip("."), dpi=dpi)
+    plt.close(fig)
+    return path
 
 
 def pyplot():

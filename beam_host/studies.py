@@ -262,8 +262,7 @@ def _label(point) -> str:
 
 
 def study_figure(path, kind: str, rows: list, title: str):
-    from damper_fmu.results import finish_figure
-    from .plots import pyplot
+    from .plots import finish_figure, pyplot
 
     plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))

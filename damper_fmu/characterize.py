@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 
 from .model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, DamperParameters
-from .results import finish_figure, write_csv
+from .results import atomic_path, write_csv
 
 COLUMNS = ["frequency", "velocity_amplitude", "damping", "damping_bottom", "damping_lateral",
            "in_validity", "eta_bed", "gamma"]
@@ -108,7 +108,12 @@ def plot(rows: list, path: Path, title: str) -> Path:
     for a in (ax, ax2):
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7, ncol=2)
-    return finish_figure(fig, path, title, dpi=120)
+    fig.suptitle(title)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=120)
+    plt.close(fig)
+    return Path(path)
 
 
 def run(fmu_path: Path, out: Path, frequencies: list, amplitudes: list,

@@ -1,4 +1,5 @@
 """Result files written atomically: a temporary name in the same folder, then rename.
+Standard library only (the host's figures are the host's: ``beam_host.plots``).
 
 An interrupted run never leaves a truncated file that looks complete. The
 files get the mode an ordinary ``open`` would give them (0666 less the
@@ -16,8 +17,8 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-__all__ = ["atomic_path", "write_csv", "write_json", "save_figure", "finish_figure",
-           "check_output_dir", "OutputError", "file_mode"]
+__all__ = ["atomic_path", "write_csv", "write_json", "check_output_dir", "OutputError",
+           "file_mode"]
 
 
 class OutputError(ValueError):
@@ -104,26 +105,4 @@ def write_csv(path: Path, header: list, rows) -> Path:
 def write_json(path: Path, data) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(data, indent=2) + "\n")
-    return Path(path)
-
-
-def save_figure(fig, path: Path, **kwargs) -> Path:
-    """Save a matplotlib figure atomically (format from ``path``'s suffix)."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip("."), **kwargs)
-    return path
-
-
-def finish_figure(fig, path: Path, title: str | None = None, dpi: int = 110,
-                  title_size: float | None = None) -> Path:
-    """Give ``fig`` its overall title (if any), lay it out, save it atomically to
-    ``path`` and close it, so that no figure is left open in a long run."""
-    import matplotlib.pyplot as plt
-
-    if title is not None:
-        fig.suptitle(title, fontsize=title_size)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=dpi)
-    plt.close(fig)
     return Path(path)

@@ -68,3 +68,24 @@ def test_no_function_over_80_lines(name):
             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
             and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES]
     assert not long, f"{path.name}: {', '.join(long)}"
+
+
+def _third_party_imports(path: Path) -> set:
+    """Top-level names of every module the file imports, anywhere in it."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            found.add(node.module.split(".")[0])
+    return found
+
+
+def test_only_the_damper_tools_that_draw_import_matplotlib():
+    """The figures are the host's (beam_host.plots) and the characterisation
+    command's; no other module of damper_fmu imports matplotlib."""
+    drawing = {"damper_fmu.characterize"}
+    offenders = [name for name, path in _modules().items()
+                 if name.startswith("damper_fmu") and name not in drawing
+                 and "matplotlib" in _third_party_imports(path)]
+    assert not offenders, f"damper_fmu modules importing matplotlib: {offenders}"

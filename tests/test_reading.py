@@ -192,6 +192,20 @@ def test_every_public_function_documents_its_parameters_with_units():
         assert re.search(r"\[[^\]]+\]", " ".join(entry)), f"{name}({param}): no unit: {entry}"
 
 
+def test_the_package_exports_what_it_lists_lazily():
+    """Every name of __all__ is found on first use, and only those (a command
+    imports only the modules it runs)."""
+    assert set(bh.__all__) == set(bh._WHERE), set(bh.__all__) ^ set(bh._WHERE)
+    for name in bh.__all__:
+        assert getattr(bh, name) is not None, name
+    with pytest.raises(AttributeError):
+        getattr(bh, "no_such_name")
+    done = subprocess.run([sys.executable, "-c", "import sys, beam_host.cli; "
+                           "print('scipy.stats' in sys.modules, 'scipy.signal' in "
+                           "sys.modules)"], capture_output=True, text=True, timeout=120)
+    assert done.stdout.split() == ["False", "False"], done.stdout + done.stderr
+
+
 def test_with_options_names_an_unknown_field():
     with pytest.raises(bh.InputError) as info:
         bh.default_case().with_options(particles="steel")
