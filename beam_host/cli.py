@@ -96,7 +96,8 @@ FLAGS = {"duration": "--duration", "values": "--values", "point": "--point",
          "dwell": "--dwell", "workers": "--workers", "scheduler": "--scheduler",
          "fit": "--fit", "measurement": "--measured", "count": "--count", "step": "--step",
          "packing_ratio": "--packing",
-         "particle_set": "--particles", "out": "--out", "modes": "--modes"}
+         "particle_set": "--particles", "out": "--out", "modes": "--modes",
+         "kind": "study", "method": "--method"}
 
 #: Commands that write files into --out (checked before any work).
 WRITERS = ("free", "frf", "study", "calibrate", "export", "run")

@@ -258,3 +258,45 @@ def test_a_bad_damper_tool_input_exits_2_with_one_line_and_writes_nothing(
 
 def test_there_are_at_least_fifty_cases():
     assert len(CASES) + len(DAMPER_CASES) >= 50, len(CASES) + len(DAMPER_CASES)
+
+
+def test_the_api_refuses_what_the_cli_refuses_with_the_same_message(tmp_path, capsys,
+                                                                      monkeypatch):
+    """Each rule lives in the function that owns it: called from Python it raises
+    InputError naming the parameter, and the CLI's line is that message under the
+    option's name."""
+    import beam_host as bh
+    from beam_host.calibrate import Level, Measurement
+    from beam_host.parallel import Jobs
+
+    (tmp_path / "shapes.csv").write_text(SHAPES)
+    (tmp_path / "case.toml").write_text(MODAL)
+    imported = bh.load_case(tmp_path / "case.toml").with_options(backend="inprocess")
+    case = bh.default_case().with_options(backend="inprocess")
+    data = Measurement("m.csv", ("P6",), [Level(1.0, [10.0, 11.0, 12.0], [10.0, 11.0, 12.0],
+                                                {"P6": [1.0, 2.0, 3.0]})])
+    rules = [
+        (lambda: bh.run_study(imported, "aspect", [1.0]),
+         ["study", "aspect", "--case", str(tmp_path / "case.toml"), *FAST]),
+        (lambda: bh.run_study(case, "packing", [1.5]),
+         ["study", "packing", "--values", "1.5", *FAST]),
+        (lambda: bh.compute_frf(case, [10.0, 11.0], "hb", dwell="continue"),
+         ["frf", "--method", "hb", "--dwell", "continue", *FAST]),
+        (lambda: bh.compute_frf(case, [10.0, 11.0], "hb", jobs=Jobs(2)),
+         ["frf", "--method", "hb", "--workers", "2", *FAST]),
+        (lambda: bh.compute_free(case, 0.3),
+         ["free", "--duration", "0.3", *FAST]),
+        (lambda: bh.calibrate(case, data, fit=("bed_restitution",)), None),
+    ]
+    monkeypatch.chdir(tmp_path)
+    for call, argv in rules:
+        with pytest.raises(bh.InputError) as info:
+            call()
+        err = info.value
+        if argv is None:
+            assert err.name == "fit" and "bed_model = 1" in err.allowed, err
+            continue
+        status, line = _run(cli.main, argv, capsys)
+        assert status == 2, (argv, line)
+        assert line.strip().endswith(f": {err.allowed}"), f"API: {err}\nCLI: {line}"
+        assert f"{cli.FLAGS.get(err.name, err.name)} = " in line, (err.name, line)
