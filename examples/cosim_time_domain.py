@@ -21,7 +21,6 @@ import math
 import numpy as np
 
 import beam_host as bh
-from beam_host.harmonic import Discretized
 from beam_host.stepped import min_steps, steady_state_seeds
 
 case = bh.default_case()

@@ -9,7 +9,6 @@ its line must hold.
 
 from __future__ import annotations
 
-import os
 import zipfile
 from pathlib import Path
 
