@@ -170,13 +170,12 @@ def cmd_modes(args) -> int:
 
 
 def cmd_free(args) -> int:
-    from .free import check_duration, compute_free, write_free
+    from .free import compute_free, write_free
     from .rig import Rig
 
     case = effective_case(args)
     with Rig(case.backend, args.fmu) as rig:         # checks the FMU, opens nothing yet
-        check_duration(case, args.duration)
-        empty, loaded, s = compute_free(case, args.duration, rig=rig)
+        empty, loaded, s = compute_free(case, args.duration, rig=rig)  # duration first
     paths = write_free(args.out, case, empty, loaded, s)
     print(f"f1 empty {s['f1_empty']:.4f} Hz, zeta {s['zeta_empty']:.5f}; loaded "
           f"{s['f1_loaded']:.4f} Hz, zeta {s['zeta_loaded']:.5f}")

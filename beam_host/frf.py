@@ -37,8 +37,8 @@ from .stepped import DWELLS, Seeds, SteppedSine, min_steps, stepped_sine, \
     steady_state_seeds
 from .structure import assemble
 
-__all__ = ["FrfResult", "compute_frf", "check_frf", "write_frf", "sweep_frequencies", "frf_columns",
-           "METHODS", "DWELLS"]
+__all__ = ["FrfResult", "compute_frf", "check_frf", "write_frf", "sweep_frequencies",
+           "frf_columns", "METHODS", "DWELLS"]
 
 METHODS = ("cosim", "hb")
 
@@ -155,11 +155,8 @@ def stepped_sine_frf(case: Case, freqs, fmu_path=None, dwell: str = "seeded", jo
     parallel = runner.scheduler is not None or runner.workers > 1
     configurations = ("empty", "loaded")
     with using(rig, case.backend, fmu_path) as r:
-        fmu = r.fmu_path
-        if parallel and runner.scheduler is not None and fmu is not None:
-            from damper_fmu.fmu_file import FmuBlob
-
-            fmu = FmuBlob.from_path(fmu)          # the workers get the bytes
+        # what the workers get: the rig's path locally, its bytes on a cluster
+        fmu = runner.fmu(r.fmu_path) if parallel and r.fmu_path is not None else r.fmu_path
         work, sizes, layout = [], [], []
         if dwell == "seeded":
             cost = {c: _cost(case, freqs, c) for c in configurations}

@@ -202,7 +202,10 @@ class _Plan:
 # Section builders: write a figure group's files, return its report text
 # ---------------------------------------------------------------------------
 
-#: The first screen's columns.
+#: The first screen's rows' keys, headline_<point>.csv's columns.
+HEADLINE_KEYS = ("mode", "point", "model", "a_f", "frequency_empty", "a_p",
+                 "frequency_loaded", "drop_percent", "drop_db", "gamma", "eta_bed", "verdict")
+#: The first screen's columns in report.md.
 HEADLINE_COLUMNS = ("mode", "point", "model", "empty peak [(m/s²)/N]", "at [Hz]",
                     "loaded peak [(m/s²)/N]", "at [Hz]", "drop [%]", "drop [dB]", "Γ",
                     "η_bed", "verdict")
@@ -255,13 +258,8 @@ def _headline_section(plan: _Plan, results: dict, out: Path) -> str:
             verdicts[model] = [r["verdict"] for r in got]
         rows.sort(key=lambda r: (r["mode"], points.index(r["point"]), r["model"] !=
                                  MODEL_NAMES[0]))
-        write_csv(out / f"headline_{excited.lower()}.csv",
-                  ["mode", "point", "model", "a_f", "frequency_empty", "a_p",
-                   "frequency_loaded", "drop_percent", "drop_db", "gamma", "eta_bed",
-                   "verdict"],
-                  [[r[k] for k in ("mode", "point", "model", "a_f", "frequency_empty", "a_p",
-                                   "frequency_loaded", "drop_percent", "drop_db", "gamma",
-                                   "eta_bed", "verdict")] for r in rows])
+        write_csv(out / f"headline_{excited.lower()}.csv", list(HEADLINE_KEYS),
+                  [[r[k] for k in HEADLINE_KEYS] for r in rows])
         text += [f"### Excited at {excited}", "",
                  "| " + " | ".join(HEADLINE_COLUMNS) + " |",
                  "|" + "---|" * len(HEADLINE_COLUMNS)]

@@ -45,17 +45,18 @@ def default_fmu_path() -> Path:
     return cache / "nopd-damping" / __version__ / FMU_NAME
 
 
-def _platform_folder() -> str | None:
-    """The FMI 2.0 binaries folder of this platform (None where FMI 2.0 names none)."""
+def _platform_binary() -> tuple | None:
+    """(binaries folder, library suffix) of this platform in FMI 2.0 (None where
+    FMI 2.0 names none)."""
     import platform
     import sys
 
-    bits = "64" if sys.maxsize > 2 ** 32 else "32"
-    system = {"linux": "linux", "win32": "win", "darwin": "darwin"}.get(sys.platform)
+    system = {"linux": ("linux", ".so"), "win32": ("win", ".dll"),
+              "darwin": ("darwin", ".dylib")}.get(sys.platform)
     if system is None or platform.machine().lower() not in ("x86_64", "amd64", "i386",
                                                              "i686", "x86", "arm64"):
         return None
-    return f"{system}{bits}"
+    return f"{system[0]}{64 if sys.maxsize > 2 ** 32 else 32}", system[1]
 
 
 def check_fmu(path, option: str = "--fmu") -> Path:
@@ -84,12 +85,10 @@ def check_fmu(path, option: str = "--fmu") -> Path:
     if root.get("fmiVersion") != "2.0" or cs is None:
         raise FmuError(f"{option} {path}: not an FMI 2.0 co-simulation FMU "
                        f"(fmiVersion {root.get('fmiVersion')!r})")
-    folder = _platform_folder()
-    identifier = cs.get("modelIdentifier", "")
-    suffix = {"linux": ".so", "win": ".dll", "darwin": ".dylib"}.get(
-        (folder or "").rstrip("0123456789"))
-    if folder is not None and suffix is not None:
-        binary = f"binaries/{folder}/{identifier}{suffix}"
+    platform_binary = _platform_binary()
+    if platform_binary is not None:
+        folder, suffix = platform_binary
+        binary = f"binaries/{folder}/{cs.get('modelIdentifier', '')}{suffix}"
         if binary not in names:
             have = sorted({n.split("/")[1] for n in names
                            if n.startswith("binaries/") and n.count("/") >= 2})
