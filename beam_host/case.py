@@ -38,7 +38,8 @@ density = 2750.0
 elements = 40           # Euler-Bernoulli Hermite elements
 
 # Holes drilled into the top face; the removed aluminium leaves the beam's
-# mass, the loss of bending stiffness is neglected.
+# mass, the loss of bending stiffness is neglected. A hole may hold its own
+# packing_ratio (it then overrides [particles]' for that hole).
 [[holes]]
 position = 0.92
 diameter = 0.010
@@ -136,12 +137,14 @@ class Beam:
 @dataclass(frozen=True)
 class Hole:
     """A powder-filled hole: at ``position`` [m] along the built-in beam, or at a
-    named ``location`` of an imported structure."""
+    named ``location`` of an imported structure. ``packing_ratio`` is this hole's
+    own packing (``None``: the case's shared ``[particles] packing_ratio``)."""
 
     position: float | None
     diameter: float
     depth: float
     location: str | None = None
+    packing_ratio: float | None = None
 
     @property
     def volume(self) -> float:
@@ -198,9 +201,14 @@ class Case:
         hole = self.holes[i]
         params = dict(self.particle_sets[self.particle_set])
         params.update(self.damper)
-        params.update(packing_ratio=self.packing_ratio, hole_diameter=hole.diameter,
+        params.update(packing_ratio=self.hole_packing(i), hole_diameter=hole.diameter,
                       hole_depth=hole.depth)
         return params
+
+    def hole_packing(self, i: int) -> float:
+        """Hole i's packing ratio [-]: its own, else the shared one."""
+        own = self.holes[i].packing_ratio
+        return self.packing_ratio if own is None else own
 
     def with_options(self, **changes) -> "Case":
         """A copy with fields changed, validated again.
@@ -269,9 +277,10 @@ def _int(table: dict, key: str, where: str, ok, allowed: str) -> int:
 
 
 SECTIONS = ("beam", "holes", "particles", "damper", "particle_sets", "damping", "excitation",
-            "simulation", "point_masses", "structure", "measurement")
-#: Sections a case may leave out (the rest come from the default).
-OPTIONAL_SECTIONS = ("point_masses", "structure", "measurement")
+            "simulation", "point_masses", "structure", "measurement", "design")
+#: Sections a case may leave out (the rest come from the default); [design] is
+#: read by the design command only (beam_host.design).
+OPTIONAL_SECTIONS = ("point_masses", "structure", "measurement", "design")
 DAMPER_SHARED = ("strain_rate_invariant", "damping_scale", "gas_density", "gravity",
                  "coefficient_set", "amplitude_mode", "frequency_source", "packing_definition",
                  "bulk_packing", "bed_model", "bed_restitution", "lid")
@@ -298,25 +307,34 @@ def _parse_holes(items, beam: Beam, imported: bool = False) -> tuple:
     holes = []
     for i, h in enumerate(items):
         where = f"holes[{i}]"
+        own = _hole_packing(h, where)
         if imported:
-            _no_extra(h, where, ("location", "diameter", "depth"))
+            _no_extra(h, where, ("location", "diameter", "depth", "packing_ratio"))
             if not isinstance(h.get("location"), str):
                 raise CaseError(f"{where}.location", h.get("location"),
                                 "a location name of the imported structure (the holes of an "
                                 "imported structure name a location, not a position)")
             holes.append(Hole(None, _real(h, "diameter", where, lambda x: x > 0, POSITIVE),
                               _real(h, "depth", where, lambda x: x > 0, POSITIVE),
-                              location=h["location"]))
+                              location=h["location"], packing_ratio=own))
             continue
-        _no_extra(h, where, ("position", "diameter", "depth"))
+        _no_extra(h, where, ("position", "diameter", "depth", "packing_ratio"))
         holes.append(Hole(
             position=_real(h, "position", where, lambda x: 0 < x <= beam.length,
                            f"0 < position <= beam.length = {beam.length}"),
             diameter=_real(h, "diameter", where, lambda x: 0 < x < beam.width,
                            f"0 < diameter < beam.width = {beam.width}"),
             depth=_real(h, "depth", where, lambda x: 0 < x < beam.thickness,
-                        f"0 < depth < beam.thickness = {beam.thickness}")))
+                        f"0 < depth < beam.thickness = {beam.thickness}"),
+            packing_ratio=own))
     return tuple(holes)
+
+
+def _hole_packing(h, where: str) -> float | None:
+    """A hole's own packing_ratio (optional; it overrides [particles]' for that hole)."""
+    if not isinstance(h, dict) or "packing_ratio" not in h:
+        return None
+    return _real(h, "packing_ratio", where, lambda x: 0 < x < 1, "0 < packing_ratio < 1")
 
 
 def _parse_point_masses(items, beam: Beam) -> tuple:
@@ -459,7 +477,9 @@ def _check_locations(case: Case) -> Case:
 
 def _damper_field(case: Case, i: int, name: str) -> str:
     """The case field that a hole's damper parameter ``name`` comes from."""
-    fixed = {"packing_ratio": "particles.packing_ratio", "hole_diameter": f"holes[{i}].diameter",
+    own = case.holes[i].packing_ratio is not None
+    fixed = {"packing_ratio": f"holes[{i}].packing_ratio" if own else "particles.packing_ratio",
+             "hole_diameter": f"holes[{i}].diameter",
              "hole_depth": f"holes[{i}].depth"}
     if name in fixed:
         return fixed[name]
@@ -476,6 +496,10 @@ def validate(case: Case) -> Case:
                         f"one of {', '.join(case.particle_sets)}")
     if not 0 < case.packing_ratio < 1:
         raise CaseError("particles.packing_ratio", case.packing_ratio, "0 < packing_ratio < 1")
+    for i, h in enumerate(case.holes):
+        if h.packing_ratio is not None and not 0 < h.packing_ratio < 1:
+            raise CaseError(f"holes[{i}].packing_ratio", h.packing_ratio,
+                            "0 < packing_ratio < 1")
     case = _check_locations(case)
     if case.coupling not in COUPLINGS:
         raise CaseError("simulation.coupling", case.coupling, f"one of {', '.join(COUPLINGS)}")
@@ -544,6 +568,12 @@ def default_case() -> Case:
     return load_case(None)
 
 
+def _hole_table(h: Hole, imported: bool) -> dict:
+    where = dict(location=h.location) if imported else dict(position=h.position)
+    own = {} if h.packing_ratio is None else dict(packing_ratio=h.packing_ratio)
+    return dict(where, diameter=h.diameter, depth=h.depth, **own)
+
+
 def case_to_toml(case: Case) -> str:
     """The effective case as TOML (what ``python -m beam_host case`` prints)."""
     import tomli_w
@@ -552,9 +582,7 @@ def case_to_toml(case: Case) -> str:
     data = {
         "beam": dict(length=b.length, width=b.width, thickness=b.thickness,
                      youngs_modulus=b.youngs_modulus, density=b.density, elements=b.elements),
-        "holes": [dict(location=h.location, diameter=h.diameter, depth=h.depth)
-                  if case.imported else dict(position=h.position, diameter=h.diameter,
-                                             depth=h.depth) for h in case.holes],
+        "holes": [_hole_table(h, case.imported) for h in case.holes],
         "particles": {"set": case.particle_set, "packing_ratio": case.packing_ratio},
         "damper": dict(case.damper),
         "particle_sets": {k: dict(v) for k, v in case.particle_sets.items()},

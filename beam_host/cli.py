@@ -97,12 +97,14 @@ FLAGS = {"duration": "--duration", "values": "--values", "point": "--point",
          "fit": "--fit", "measurement": "--measured", "count": "--count", "step": "--step",
          "packing_ratio": "--packing",
          "particle_set": "--particles", "out": "--out", "modes": "--modes",
-         "kind": "study", "method": "--method"}
+         "kind": "study", "method": "--method", "force": "--force",
+         "mass_budget": "--mass-budget", "evaluations": "--evaluations", "pick": "--pick",
+         "seed": "--seed", "population": "--population"}
 
 #: Commands that write files into --out (checked before any work).
-WRITERS = ("free", "frf", "study", "calibrate", "export", "run")
+WRITERS = ("free", "frf", "study", "calibrate", "export", "run", "design")
 #: Commands that open a :class:`beam_host.rig.Rig` before any work (it checks --fmu).
-OPENS_A_RIG = ("modes", "free", "frf", "study", "calibrate")
+OPENS_A_RIG = ("modes", "free", "frf", "study", "calibrate", "design")
 
 
 def _parallel(p: argparse.ArgumentParser) -> None:
@@ -300,6 +302,70 @@ def cmd_run(args) -> int:
     return 0
 
 
+def _modes(text: str) -> tuple:
+    try:
+        modes = tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--modes = {text!r}: comma-separated mode numbers "
+                                         "1..6") from None
+    if not modes or len(set(modes)) != len(modes) or not all(1 <= k <= 6 for k in modes):
+        raise argparse.ArgumentTypeError(f"--modes = {text!r}: distinct mode numbers 1..6")
+    return modes
+
+
+def cmd_design(args) -> int:
+    from .design import DesignSettings, check_design, check_pick, design_space, \
+        parse_design, run_design
+    from .design_report import write_design
+    from .rig import Rig
+
+    case = effective_case(args)
+    space = parse_design(design_space(args.case), case)
+    settings = DesignSettings(modes=args.modes, force=args.force, mass_budget=args.mass_budget)
+    check_design(case, space, settings)            # before any work and any bar
+    check_pick(args.pick, settings.modes)
+    from damper_fmu.results import check_output_dir
+
+    check_output_dir(args.out)
+    args.out.mkdir(parents=True, exist_ok=True)
+    with _jobs(args, args.population or 8) as jobs, Rig(case.backend, args.fmu) as rig, \
+            _bar(args, total=args.evaluations, desc="design", unit="design") as bar:
+        result = run_design(case, space, settings, args.evaluations, args.seed,
+                            args.population, fmu_path=rig.fmu_path, jobs=jobs, rig=rig,
+                            archive_path=args.out / "evaluations.jsonl", progress=bar)
+    paths = write_design(args.out, result, args.pick)
+    print(f"{len(result.front)} designs on the Pareto front of {result.evaluations} "
+          f"({result.computed} computed, {result.reused} from an earlier run)")
+    print("wrote " + ", ".join(map(str, paths)))
+    return 0
+
+
+def _add_design(sub) -> None:
+    from .design import PICKS
+
+    p = sub.add_parser("design", help="a Pareto front of layouts: peaks of the target modes "
+                       "against added mass (NSGA-II over the case's [design] table)")
+    _common(p)
+    p.add_argument("--modes", type=_modes, default=(1,), help="target modes, e.g. 1,2 (1)")
+    p.add_argument("--force", type=_number("--force", lambda x: x > 0, "> 0 [N]"),
+                   default=1.0, help="force amplitude at the excitation point [N] (1)")
+    p.add_argument("--mass-budget", type=_number("--mass-budget", lambda x: x > 0,
+                                                 "> 0 [kg]"),
+                   help="the most powder the designs may add [kg] (default: no limit)")
+    p.add_argument("--seed", type=_number("--seed", lambda n: n >= 0, "an integer >= 0", int),
+                   default=1, help="the optimiser's seed (1); the same seed gives the same "
+                   "front, serially or in parallel")
+    p.add_argument("--evaluations", type=_number("--evaluations", lambda n: n >= 1,
+                                                 "an integer >= 1", int),
+                   default=320, help="designs to evaluate (320)")
+    p.add_argument("--population", type=_number("--population", lambda n: n >= 4,
+                                                "an integer >= 4", int),
+                   help="NSGA-II's population (default: 4 per variable, 8..40)")
+    p.add_argument("--pick", default="knee", help=f"best.toml's design: {PICKS} (knee)")
+    _parallel(p)
+    p.set_defaults(func=cmd_design)
+
+
 def _point(text: str):
     """A measurement point: its number (1..6 on the beam) or a location name; checked
     against the case by :func:`_point_index`."""
@@ -404,6 +470,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="shorter runs and coarser sweeps (a smoke test of the job)")
     _parallel(p)
     p.set_defaults(func=cmd_run)
+    _add_design(sub)
     return parser
 
 

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.bed import acceleration_ratio, inertia_ratio
+from damper_fmu.bed import inertia_ratio
 from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING, \
-    DamperParameters, evaluate
+    DamperParameters
 from damper_fmu.results import atomic_path, write_csv, write_json
 
 from .case import Case
@@ -30,7 +30,7 @@ from .free import compute_free, write_free
 from .peaks import BAND
 from .plots import finish_figure
 from .reading import MODEL_NAMES, accelerance_peak_ratio, drop_db, drop_percent, verdict, \
-    verdict_sentence, zeta_from_peaks
+    validity_at_peak, verdict_sentence, zeta_from_peaks
 from .frf import compute_frf, sweep_frequencies, write_frf
 from .studies import DEFAULT_VALUES, run_study, write_study
 
@@ -107,7 +107,6 @@ MAP_PACKINGS = (0.05, 0.2, 0.35, 0.45, 0.52, 0.57)     # headspaces 11 ... 0.6 m
 def _bed_map_job(case: Case, frequency: float):
     """eta_bed of the bouncing bed over Gamma x headspace (packing) at ``frequency``,
     by its describing function (the damper package's own stepping)."""
-    from damper_fmu.bed import inertia_ratio
     from damper_fmu.model import headspace
 
     rows = []
@@ -494,19 +493,6 @@ def _trend(rows, mode=1):
     sel = sorted((r for r in rows if r["mode"] == mode), key=lambda r: r["value"])
     return [r["value"] for r in sel], [r["delta_a"] for r in sel], \
         [r["delta_a_per_mass"] for r in sel], sel
-
-
-def validity_at_peak(case: Case, row: dict) -> dict:
-    """Series parameters, clamping, Gamma and eta_bed at a study row's loaded peak,
-    for the hole that moves most there (the row's ``hole_speeds``)."""
-    j = int(np.argmax(row["hole_speeds"]))
-    V, f = row["hole_speeds"][j], row["frequency_loaded"]
-    p = DamperParameters(**case.damper_parameters(j))
-    ev = evaluate(p, V, f)
-    return dict(hole=j + 1, V=V, x_c=ev.series_x_collision, x_f=ev.series_x_friction,
-                clamped=ev.collision_clamped or ev.friction_clamped,
-                gamma=acceleration_ratio(V, f, p.gravity), eta_bed=inertia_ratio(p, V, f),
-                valid=ev.in_validity)
 
 
 def findings(study_rows: dict) -> list:

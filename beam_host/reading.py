@@ -31,10 +31,13 @@ from __future__ import annotations
 
 import math
 
-from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT
+import numpy as np
+
+from damper_fmu.bed import acceleration_ratio, inertia_ratio
+from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, DamperParameters, evaluate
 
 __all__ = ["drop_percent", "drop_db", "verdict", "VERDICTS", "MODEL_NAMES",
-           "verdict_sentence", "accelerance_peak_ratio", "zeta_from_peaks"]
+           "verdict_sentence", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak"]
 
 #: The verdicts, in the order the report explains them.
 VERDICTS = ("trusted", "outside the bound", "locked bed")
@@ -116,3 +119,16 @@ def zeta_from_peaks(zeta_empty: float, a_f: float, a_p: float) -> float:
     if y >= 0.5:
         return math.inf
     return math.sqrt(0.5 * (1.0 - math.sqrt(1.0 - 4.0 * y * y)))
+
+
+def validity_at_peak(case, row: dict) -> dict:
+    """Series parameters, clamping, Gamma and eta_bed at a study row's loaded peak,
+    for the hole that moves most there (the row's ``hole_speeds``)."""
+    j = int(np.argmax(row["hole_speeds"]))
+    V, f = row["hole_speeds"][j], row["frequency_loaded"]
+    p = DamperParameters(**case.damper_parameters(j))
+    ev = evaluate(p, V, f)
+    return dict(hole=j + 1, V=V, x_c=ev.series_x_collision, x_f=ev.series_x_friction,
+                clamped=ev.collision_clamped or ev.friction_clamped,
+                gamma=acceleration_ratio(V, f, p.gravity), eta_bed=inertia_ratio(p, V, f),
+                valid=ev.in_validity)

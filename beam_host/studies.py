@@ -12,13 +12,14 @@ from __future__ import annotations
 import contextlib
 import math
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from damper_fmu.results import write_csv
 
-from .case import Case, Hole
+from .case import Case
 from .errors import CaseError, InputError
 from .dampers import hole_parameters
 from .harmonic import harmonic_balance
@@ -27,7 +28,7 @@ from .rig import using
 from .structure import assemble
 
 __all__ = ["STUDIES", "DEFAULT_VALUES", "STUDY_COLUMNS", "study_case", "mode_peaks",
-           "check_study", "run_study", "write_study"]
+           "loaded_peak", "check_study", "run_study", "write_study"]
 
 #: study.csv's columns (interfaces contract).
 STUDY_COLUMNS = ["value", "mode", "point", "particle_mass", "a_f", "a_p", "delta_a",
@@ -55,12 +56,13 @@ def study_case(case: Case, kind: str, value: float) -> tuple:
     thickness, wider than the width, or overlapping their neighbours) gives
     the warning and no case.
     """
+    shared = tuple(replace(h, packing_ratio=None) for h in case.holes)   # one packing
     if kind == "packing":
-        return case.with_options(packing_ratio=value), None
+        return case.with_options(packing_ratio=value, holes=shared), None
     if kind == "density":
         sets = dict(case.particle_sets)
         sets[case.particle_set] = dict(sets[case.particle_set], particle_density=value)
-        return case.with_options(particle_sets=sets, packing_ratio=0.9), None
+        return case.with_options(particle_sets=sets, packing_ratio=0.9, holes=shared), None
     if kind == "aspect":
         holes = []
         xs = sorted(h.position for h in case.holes)
@@ -80,9 +82,33 @@ def study_case(case: Case, kind: str, value: float) -> tuple:
                                 f"{1000 * spacing:g} mm")
             if problems:
                 return None, f"D/h = {value:g}: the hole no longer fits ({'; '.join(problems)})"
-            holes.append(Hole(h.position, d, depth))
+            holes.append(replace(h, diameter=d, depth=depth))
         return case.with_options(holes=tuple(holes)), None
     raise ValueError(f"study {kind!r}: one of {', '.join(STUDIES)}")
+
+
+def loaded_peak(loaded, curve, excite: int, force: float, point: int, window: tuple,
+                points: int = 200) -> tuple:
+    """(frequency [Hz], |H| [(m/s²)/N], hole velocity amplitudes [m/s]) of the loaded
+    structure's refined peak at ``point`` (1-based) inside ``window`` (Hz), by
+    harmonic balance with ``curve``: an upward sweep over ``points`` frequencies
+    (continuation), then a bounded search between the best one's neighbours,
+    started from the nearest sweep point's solution."""
+    grid = np.linspace(*window, points)
+    sweep = harmonic_balance(loaded, grid, excite, force, curve)
+
+    def magnitude(f, i):
+        if f == grid[i]:
+            return abs(sweep.H[i, point - 1])
+        r = harmonic_balance(loaded, [f], excite, force, curve,
+                             initial=np.abs(sweep.hole_velocity[i]))
+        return abs(r.H[0, point - 1])
+
+    f_p, a_p = refine_peak(magnitude, grid)
+    nearest = int(np.argmin(np.abs(grid - f_p)))
+    at_peak = harmonic_balance(loaded, [f_p], excite, force, curve,
+                               initial=np.abs(sweep.hole_velocity[nearest]))
+    return f_p, a_p, np.abs(at_peak.hole_velocity[0])
 
 
 def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None,
@@ -109,27 +135,13 @@ def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None,
         rows = []
         for k in range(modes):
             f_f, a_f = refine_peak(empty_mag, np.linspace(*mode_window(fe, k), 200))
-            # the loaded peak: an upward sweep (continuation), then a local search
-            # started from the neighbouring sweep point's solution
-            grid = np.linspace(*mode_window(fl, k), 200)
-            sweep = harmonic_balance(loaded, grid, excite, case.force_amplitude, curve)
-
-            def loaded_mag(f, i):
-                if f == grid[i]:
-                    return abs(sweep.H[i, point - 1])
-                r = harmonic_balance(loaded, [f], excite, case.force_amplitude, curve,
-                                     initial=np.abs(sweep.hole_velocity[i]))
-                return abs(r.H[0, point - 1])
-
-            f_p, a_p = refine_peak(loaded_mag, grid)
-            nearest = int(np.argmin(np.abs(grid - f_p)))
-            at_peak = harmonic_balance(loaded, [f_p], excite, case.force_amplitude, curve,
-                                       initial=np.abs(sweep.hole_velocity[nearest]))
+            f_p, a_p, speeds = loaded_peak(loaded, curve, excite, case.force_amplitude, point,
+                                           mode_window(fl, k))
             # study.csv names an imported structure's point; the beam's keeps its number
             label = case.point_names[point - 1] if case.imported else point
             rows.append(dict(particle_mass=float(masses.sum()),
                              **peak_row(k + 1, label, f_f, f_p, a_f, a_p, float(masses.sum())),
-                             hole_speeds=[float(x) for x in np.abs(at_peak.hole_velocity[0])]))
+                             hole_speeds=[float(x) for x in speeds]))
     return rows
 
 
