@@ -324,10 +324,6 @@ def cmd_design(args) -> int:
     settings = DesignSettings(modes=args.modes, force=args.force, mass_budget=args.mass_budget)
     check_design(case, space, settings)            # before any work and any bar
     check_pick(args.pick, settings.modes)
-    from damper_fmu.results import check_output_dir
-
-    check_output_dir(args.out)
-    args.out.mkdir(parents=True, exist_ok=True)
     with _jobs(args, args.population or 8) as jobs, Rig(case.backend, args.fmu) as rig, \
             _bar(args, total=args.evaluations, desc="design", unit="design") as bar:
         result = run_design(case, space, settings, args.evaluations, args.seed,

@@ -482,6 +482,8 @@ def run_design(case: Case, space: DesignSpace, settings: DesignSettings,
     progress : tqdm-like, optional
         Advanced by one per design.
     """
+    from threadpoolctl import threadpool_limits
+
     from .parallel import Jobs
     from .rig import using
 
@@ -497,16 +499,16 @@ def run_design(case: Case, space: DesignSpace, settings: DesignSettings,
         fmu = None if here or backend != "fmu" else runner.fmu(r.fmu_path)
 
         def evaluate(designs):
-            if here:
-                return [evaluate_design(case, space, settings, d, r) for d in designs]
-            return runner.map(_evaluate_job,
-                              [(case, space, settings, d, backend, fmu) for d in designs])
+            # in this process too through the runner: one BLAS thread, the same digits
+            return runner.map(_evaluate_job, [(case, space, settings, d, backend, fmu)
+                                              + ((r,) if here else ()) for d in designs])
 
         search(space.variables, evaluate, 1 + len(settings.modes), 2, evaluations, population,
                seed, archive, progress)
         # the case's own layout, whatever its mass (the figure marks it)
-        reference = evaluate_case(case, replace(settings, mass_budget=None), r,
-                                  space.design_of(case))
+        with threadpool_limits(limits=1):
+            reference = evaluate_case(case, replace(settings, mass_budget=None), r,
+                                      space.design_of(case))
     front = sorted(non_dominated(archive.evaluations), key=lambda ev: ev.objectives)
     return DesignResult(case=case, space=space, settings=settings, front=front,
                         reference=reference, evaluations=len(archive.evaluations),

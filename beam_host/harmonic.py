@@ -62,6 +62,12 @@ class Discretized:
         return steady_state_symbols(2.0 * math.pi * frequency, h, self.rho_inf)
 
 
+#: The beds' describing-function nodes, D / (m w) by (restitution, lid, gravity,
+#: steps, k_gamma, k_eta), shared by every bed of the process.
+_NODES: dict = {}
+_CANONICAL_HEADSPACE = 1e-3
+
+
 class BedImpedance:
     """z(V, f) = -D(V, f) of one bouncing bed, D its describing function
     (:func:`damper_fmu.bed.describing_function`): the hole's force phasor is
@@ -70,7 +76,8 @@ class BedImpedance:
     In the wall's frame the bed's motion depends only on Gamma = V w / g and
     on the headspace in units of g / w^2, eta_H = H w^2 / g (besides e_b, the
     lid and the steps per period): D / (m w) is one function of
-    (Gamma, eta_H) for every frequency. It is computed once per node of a
+    (Gamma, eta_H) for every frequency and every hole. It is computed once per
+    process (for a canonical hole, so every bed gets the same digits) per node of a
     log grid (factor 1.1 in Gamma, 1.2 in eta_H) as the sweep needs it (128
     steps per period unless ``steps`` says otherwise, 6 periods to settle, the
     first harmonic over 8: within about 2 % of a describing function with 4
@@ -96,7 +103,6 @@ class BedImpedance:
         self.steps = int(steps or self.STEPS)
         self.mass = particle_mass(params)
         self.headspace = headspace(params) if params.lid == 1 else math.inf
-        self._nodes = {}            # (k_gamma, k_eta) -> D / (m w)
 
     def _discrete(self, f: float) -> tuple:
         """(step, weight of a held force) of the discretization at f, or (None, 1)."""
@@ -110,22 +116,36 @@ class BedImpedance:
         return h, (1.0 - af) * complex(math.cos(wh), math.sin(wh)) + af
 
     def _node(self, kg: int, ke) -> complex:
-        """D / (m w) at Gamma = 1.05^kg, eta_H = 1.1^ke (ke None: no lid)."""
-        from damper_fmu.bed import describing_function, rigid_describing_function
+        """D / (m w) at Gamma = 1.1^kg, eta_H = 1.2^ke (ke None: no lid)."""
+        key = (self.params.bed_restitution, self.params.lid, self.params.gravity, self.steps,
+               kg, ke)
+        node = _NODES.get(key)
+        if node is None:
+            node = _NODES[key] = self._compute_node(kg, ke)
+        return node
 
-        if (kg, ke) not in self._nodes:
-            g = self.params.gravity
-            # a frequency at which the headspace is eta_H g / w^2 (any, without a lid)
-            w = 2 * math.pi if ke is None else \
-                math.sqrt(self.HEADSPACE_GROWTH ** ke * g / self.headspace)
-            f = w / (2 * math.pi)
-            if kg == 0:
-                d = rigid_describing_function(self.mass, f)
-            else:
-                d = describing_function(self.params, self.GAMMA_GROWTH ** kg * g / w, f,
-                                        self.steps, self.WARMUP, self.PERIODS)
-            self._nodes[(kg, ke)] = d / (self.mass * w)
-        return self._nodes[(kg, ke)]
+    def _compute_node(self, kg: int, ke) -> complex:
+        """D / (m w) of a canonical bed (headspace 1 mm, fill 1/2): every bed with the
+        same restitution, lid and gravity shares the node, bit for bit, whichever
+        hole asked for it first."""
+        from dataclasses import asdict
+
+        from damper_fmu.bed import describing_function, rigid_describing_function
+        from damper_fmu.model import DamperParameters, particle_mass
+
+        p = DamperParameters(**dict(asdict(self.params), packing_definition=1,
+                                    packing_ratio=0.5, hole_depth=2 * _CANONICAL_HEADSPACE))
+        g, mass = p.gravity, particle_mass(p)
+        # a frequency at which the headspace is eta_H g / w^2 (any, without a lid)
+        w = 2 * math.pi if ke is None else \
+            math.sqrt(self.HEADSPACE_GROWTH ** ke * g / _CANONICAL_HEADSPACE)
+        f = w / (2 * math.pi)
+        if kg == 0:
+            d = rigid_describing_function(mass, f)
+        else:
+            d = describing_function(p, self.GAMMA_GROWTH ** kg * g / w, f, self.steps,
+                                    self.WARMUP, self.PERIODS)
+        return d / (mass * w)
 
     def _interpolated(self, gamma: float, w: float) -> complex:
         x = math.log(gamma) / math.log(self.GAMMA_GROWTH)

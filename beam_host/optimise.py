@@ -99,6 +99,7 @@ class Archive:
         for ev in new:
             self._known[design_key(ev.design)] = ev
         if self.path is not None and new:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
             with open(self.path, "a") as f:
                 for ev in new:
                     f.write(json.dumps(dict(tag=self.tag, design=ev.design,

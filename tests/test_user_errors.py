@@ -69,10 +69,19 @@ def _inputs(tmp: Path, fmu_path: Path) -> dict:
     (tmp / "measured_value.csv").write_text("force,frequency,P6\n1,10,1\n1,11,x\n1,12,1\n")
     (tmp / "measured_few.csv").write_text("force,frequency,P6\n1,10,1\n1,11,2\n")
     (tmp / "measured_ok.csv").write_text("force,frequency,P6\n1,10,1\n1,11,2\n1,12,3\n")
+    for name, table in DESIGN_TABLES.items():
+        (tmp / f"design_{name}.toml").write_text(f"[design]\n{table}\n")
     return {"fmu": fmu_path}
 
 
 FAST = ["--backend", "inprocess"]
+
+#: [design] tables that cannot be designed (design_<name>.toml)
+DESIGN_TABLES = {"packing": "packing = [0.1, 1.2]", "depth": "depth = [0.005, 0.02]",
+                 "both": "packing = [0.2, 0.5]\nheadspace = [0.001, 0.002]",
+                 "unknown": "colour = 1", "powders": 'powders = ["sand"]',
+                 "locations": "locations = [0.5, 0.6]",
+                 "reversed": "packing = [0.6, 0.3]"}
 
 #: (id, command line with {tmp} and {fmu} placeholders, text the line must hold)
 CASES = [
@@ -165,6 +174,28 @@ CASES = [
     ("export-kind-x", ["export", "--kind", "stl"], "--kind = 'stl'"),
     ("run-imported", ["run", "--case", "{tmp}/modal/case.toml", *FAST],
      "for an imported structure use"),
+    # design
+    ("design-packing-1.2", ["design", "--case", "{tmp}/design_packing.toml", *FAST],
+     "design.packing = [0.1, 1.2]: [low, high] with 0 < low < high < 1"),
+    ("design-packing-reversed", ["design", "--case", "{tmp}/design_reversed.toml", *FAST],
+     "design.packing = [0.6, 0.3]"),
+    ("design-depth-over-thickness", ["design", "--case", "{tmp}/design_depth.toml", *FAST],
+     "design.depth = [0.005, 0.02]: [low, high] with 0 < low < high < beam.thickness"),
+    ("design-packing-and-headspace", ["design", "--case", "{tmp}/design_both.toml", *FAST],
+     "design.headspace"),
+    ("design-unknown-key", ["design", "--case", "{tmp}/design_unknown.toml", *FAST],
+     "design.colour"),
+    ("design-powder-unknown", ["design", "--case", "{tmp}/design_powders.toml", *FAST],
+     "design.powders = ['sand']"),
+    ("design-too-few-locations", ["design", "--case", "{tmp}/design_locations.toml", *FAST],
+     "4 or more distinct positions"),
+    ("design-budget-below-lightest", ["design", "--mass-budget", "0.0001", *FAST],
+     "--mass-budget = 0.0001: >= "),
+    ("design-modes-9", ["design", "--modes", "1,9", *FAST], "--modes = '1,9'"),
+    ("design-force-0", ["design", "--force", "0", *FAST], "--force = 0.0"),
+    ("design-pick-x", ["design", "--pick", "best", *FAST], "--pick = 'best'"),
+    ("design-evaluations-0", ["design", "--evaluations", "0", *FAST], "--evaluations = 0"),
+    ("design-out-proc", ["design", *FAST, "--out", "/proc/x"], "cannot be written"),
     # calibrate
     ("calibrate-missing-file", ["calibrate", "--measured", "{tmp}/nothere.csv", *FAST],
      "nothere.csv"),
