@@ -25,7 +25,8 @@ _WHERE = {
     "sweep_frequencies": "frf", "write_frf": "frf", "DampingCurve": "harmonic",
     "harmonic_balance": "harmonic", "Rig": "rig", "stepped_sine": "stepped",
     "Structure": "structure", "assemble": "structure", "run_study": "studies",
-    "write_study": "studies",
+    "write_study": "studies", "DesignSettings": "design", "parse_design": "design",
+    "run_design": "design", "write_design": "design_report",
 }
 
 
@@ -54,4 +55,5 @@ __all__ = ["Case", "CaseError", "InputError", "default_case", "load_case", "Stru
            "DampingCurve", "harmonic_balance", "stepped_sine", "FrfResult", "compute_frf",
            "sweep_frequencies", "write_frf", "free_vibration", "decay_fit", "compute_free",
            "write_free", "damping_vs_amplitude", "run_study", "write_study",
-           "read_measurement", "calibrate", "write_calibration"]
+           "read_measurement", "calibrate", "write_calibration", "DesignSettings",
+           "parse_design", "run_design", "write_design"]

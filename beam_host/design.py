@@ -186,9 +186,19 @@ def _bounds(table: dict, key: str, low: float, high: float, allowed: str,
 
 
 def parse_design(table: dict | None, case: Case) -> DesignSpace:
-    """The design space of a ``[design]`` table (None: every hole's packing in
-    0.1–0.9), checked against ``case``; a bad key or bound raises CaseError
-    naming ``design.<key>``, its value and what is allowed."""
+    """The design space of a ``[design]`` table, checked against ``case``; a bad
+    key or bound raises CaseError naming ``design.<key>``, its value and what is
+    allowed.
+
+    Parameters
+    ----------
+    table : dict or None
+        The ``[design]`` table (:func:`design_space` reads it from a case file);
+        None: every hole's packing in 0.1–0.9 [-].
+    case : Case
+        The case designed: its holes, beam (for the depth and diameter limits
+        [m]) and particle sets.
+    """
     n = len(case.holes)
     if not table:
         return DesignSpace(holes=n, packing=DEFAULT_PACKING)
@@ -419,7 +429,8 @@ class DesignResult:
     reused: int
     seed: int
     population: int
-    extra: dict = field(default_factory=dict)
+    #: every evaluation, in the order asked (generation by generation)
+    history: list = field(default_factory=list)
 
     def case_of(self, evaluation: Evaluation) -> Case:
         """The complete case of a front design (at the design's force)."""
@@ -513,7 +524,8 @@ def run_design(case: Case, space: DesignSpace, settings: DesignSettings,
     return DesignResult(case=case, space=space, settings=settings, front=front,
                         reference=reference, evaluations=len(archive.evaluations),
                         computed=len(archive.evaluations) - archive.reused,
-                        reused=archive.reused, seed=seed, population=population)
+                        reused=archive.reused, seed=seed, population=population,
+                        history=list(archive.evaluations))
 
 
 # ---------------------------------------------------------------------------

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from damper_fmu.results import atomic_path, write_csv, write_json
 
 from .design import DesignResult, pick
@@ -60,7 +62,14 @@ def pareto_figure(path: Path, result: DesignResult, chosen, label: str) -> Path:
         mass = [1000 * ev.objectives[0] for ev in front]
         peak = [ev.objectives[1 + j] for ev in front]
         invalid = [i for i, ev in enumerate(front) if not ev.extra["valid"]]
-        line, = ax.semilogy(mass, peak, "o-", ms=4, label=f"mode {k}: Pareto front")
+        # the front's designs, and the lowest peak any of them reaches at or below
+        # each mass (with several objectives a design's other peaks also count)
+        order = np.argsort(mass)
+        line, = ax.semilogy([mass[i] for i in order], np.minimum.accumulate(
+            [peak[i] for i in order]), "-", drawstyle="steps-post",
+            label=f"mode {k}: lowest peak for the mass")
+        ax.semilogy(mass, peak, "o", ms=4, color=line.get_color(),
+                    label=f"mode {k}: Pareto-front designs")
         if invalid:
             ax.semilogy([mass[i] for i in invalid], [peak[i] for i in invalid], "x",
                         color=line.get_color(), ms=7,
@@ -84,8 +93,19 @@ def pareto_figure(path: Path, result: DesignResult, chosen, label: str) -> Path:
 
 def write_design(out: Path, result: DesignResult, how: str = "knee") -> list:
     """pareto.csv, pareto.png, best.toml (the picked design, a complete case) and
-    design.json in ``out``; returns their paths. ``how`` picks best.toml's design
-    (:func:`beam_host.design.pick`)."""
+    design.json in ``out``; returns their paths.
+
+    Parameters
+    ----------
+    out : path
+        The folder; made if missing.
+    result : DesignResult
+        :func:`beam_host.design.run_design`'s result (masses in kg, peaks in
+        (m/s²)/N).
+    how : str
+        best.toml's design (:func:`beam_host.design.pick`): "knee", "lightest",
+        "mode<K>" or a row number of pareto.csv.
+    """
     out = Path(out)
     chosen = pick(result, how)
     row = result.front.index(chosen) + 1
@@ -109,5 +129,8 @@ def write_design(out: Path, result: DesignResult, how: str = "knee") -> list:
         evaluations=dict(total=result.evaluations, computed=result.computed,
                          reused=result.reused, on_front=len(result.front)),
         reference=_summary(result, result.reference),
-        picked=dict(how=how, row=row, **summary))))
+        picked=dict(how=how, row=row, **summary),
+        history=[dict(design=ev.design, objectives=list(ev.objectives),
+                      constraints=list(ev.constraints), feasible=ev.feasible)
+                 for ev in result.history])))
     return paths

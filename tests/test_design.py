@@ -153,22 +153,33 @@ def test_the_front_is_within_2_percent_of_an_exhaustive_grid_in_a_quarter_of_its
     assert len(result.front) >= 10, f"{len(result.front)} designs on the front"
 
 
-def _small_run(case, jobs=None, archive_path=None, evaluations=16):
+def _small_run(case, jobs=None, archive_path=None, evaluations=16, fmu_path=None):
     space = parse_design(None, case)
     return run_design(case, space, DesignSettings(modes=(1,)), evaluations=evaluations,
-                      population=8, seed=5, jobs=jobs, archive_path=archive_path)
+                      population=8, seed=5, jobs=jobs, archive_path=archive_path,
+                      fmu_path=fmu_path)
 
 
 def _front(result):
     return [(ev.design, ev.objectives) for ev in result.front]
 
 
-def test_a_parallel_run_gives_the_serial_front():
-    case = default_case().with_options(backend="inprocess")
-    serial = _small_run(case)
+def test_a_parallel_run_gives_the_serial_front(fmu_path):
+    case = default_case()                       # through the FMU, one instance per hole
+    serial = _small_run(case, fmu_path=fmu_path)
+    assert len(serial.front) >= 3, f"{len(serial.front)} designs on the front"
     with Jobs(workers=2) as jobs:
-        parallel = _small_run(case, jobs)
-    assert _front(parallel) == _front(serial), "the parallel front differs from the serial one"
+        parallel = _small_run(case, jobs, fmu_path=fmu_path)
+    assert _front(parallel) == _front(serial), "the 2-process front differs from the serial one"
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            Jobs(scheduler=cluster.scheduler_address) as jobs:
+        cluster_run = _small_run(case, jobs, fmu_path=fmu_path)
+    assert _front(cluster_run) == _front(serial), "the Dask front differs from the serial one"
+    # the in-process cores give the FMU's numbers
+    inprocess = _small_run(case.with_options(backend="inprocess"))
+    assert _front(inprocess) == _front(serial), "the in-process front differs from the FMU's"
 
 
 def test_an_interrupted_run_resumes_from_its_evaluations(tmp_path):
