@@ -165,7 +165,7 @@ def search(variables: list, evaluate, n_objectives: int, n_constraints: int,
     asked = 0
     while asked < evaluations:
         pop = algorithm.ask()
-        if len(pop) == 0:             # nothing new left to try (every choice seen)
+        if pop is None or len(pop) == 0:    # nothing new left to try (every choice seen)
             break
         pop = pop[:evaluations - asked]
         designs = [{k: _plain(x[k]) for k in x} for x in pop.get("X")]

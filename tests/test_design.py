@@ -232,3 +232,27 @@ def test_the_mass_budget_bounds_the_front_and_the_files_describe_it(tmp_path):
     # the reference is the case itself: packing 0.4 in every hole
     assert info["reference"]["design"] == {"packing": 0.4}, info["reference"]
     tomllib.loads((tmp_path / "best.toml").read_text())
+
+
+@pytest.mark.parametrize("mode,expected", [(1, "H2"), (2, "H3")])
+def test_on_an_imported_structure_the_hole_goes_to_the_named_location_of_largest_phi(
+        tmp_path, mode, expected):
+    from small_structures import MODAL_CASE
+
+    (tmp_path / "shapes.csv").write_text(
+        "location,mode_1,mode_2\nH1,0.1,0.2\nH2,0.4,-0.05\nH3,0.25,0.35\nA,0.3,-0.1\n"
+        "B,0.5,0.4\n")
+    (tmp_path / "case.toml").write_text(
+        MODAL_CASE.replace("FREQS", "[10.0, 30.0]").replace("EXC", "B")
+        + '\n[simulation]\nbackend = "inprocess"\n'
+        + '\n[design]\nlocations = ["H1", "H2", "H3"]\n')
+    from beam_host.design import design_space
+
+    case = load_case(tmp_path / "case.toml")
+    space = parse_design(design_space(tmp_path / "case.toml"), case)
+    result = run_design(case, space, DesignSettings(modes=(mode,)), evaluations=8,
+                        population=4, seed=1)
+    best = min(result.front, key=lambda ev: ev.objectives[1])
+    assert best.design["location_1"] == expected, \
+        f"mode {mode}: the hole went to {best.design['location_1']}, |phi| is largest at " \
+        f"{expected}"
