@@ -1,5 +1,6 @@
-"""Damper tools: ``python -m damper_fmu build [--out DIR]`` and
-``python -m damper_fmu characterize [--fmu PATH] --out DIR``.
+"""Damper tools: ``python -m damper_fmu build [--out DIR]``,
+``python -m damper_fmu characterize [--fmu PATH] --out DIR`` and
+``python -m damper_fmu dem --out DIR --frequencies F,... --amplitudes V,...``.
 
 Errors end with status 2 and one line naming what is wrong.
 """
@@ -85,6 +86,80 @@ def cmd_characterize(args, parser) -> int:
     return 0
 
 
+def _numbers(flag: str):
+    def parse(text: str) -> list:
+        try:
+            values = [float(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: comma-separated numbers "
+                                             "> 0") from None
+        if not values or not all(v > 0 and v < float("inf") for v in values):
+            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: comma-separated numbers > 0")
+        return values
+    return parse
+
+
+def cmd_dem(args) -> int:
+    import shlex
+
+    from tqdm import tqdm
+
+    from .dem import DemError, DemSettings, find_lammps
+    from .dem_table import run_table
+    from .results import OutputError, check_output_dir
+
+    prefix = "python -m damper_fmu dem: error:"
+    try:
+        params = dict(args.parameters)
+        DamperParameters(**params)
+        settings = DemSettings(grain_diameter=args.grain_diameter, modulus=args.modulus,
+                               cycles=args.cycles, warmup=args.warmup, mpi=args.mpi)
+        check_output_dir(args.out)
+        find_lammps()
+        show = args.progress or sys.stderr.isatty()
+        total = len(args.frequencies) * len(args.amplitudes)
+        with tqdm(total=total, desc="dem", unit="point", disable=not show) as bar:
+            paths = run_table(args.out, params, args.frequencies, args.amplitudes, settings,
+                              args.workers, args.scheduler, progress=bar,
+                              command="python -m damper_fmu " + shlex.join(sys.argv[1:]))
+    except (ParameterError, DemError, OutputError) as err:
+        print(f"{prefix} {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("python -m damper_fmu dem: interrupted; the points done are in table.csv",
+              file=sys.stderr)
+        return 130
+    for path in paths:
+        print(path)
+    return 0
+
+
+def _add_dem(sub) -> None:
+    dm = sub.add_parser("dem", help="a describing-function table of one hole's powder by "
+                        "DEM (LAMMPS)")
+    dm.add_argument("--out", type=Path, required=True, help="output directory (table.csv, "
+                    "dem.json, dem.png); points already in its table.csv are kept")
+    dm.add_argument("--frequencies", type=_numbers("--frequencies"), required=True,
+                    metavar="F[,F...]", help="frequencies [Hz]")
+    dm.add_argument("--amplitudes", type=_numbers("--amplitudes"), required=True,
+                    metavar="V[,V...]", help="the wall's velocity amplitudes [m/s]")
+    dm.add_argument("--set", dest="parameters", type=_parameter, action="append", default=[],
+                    metavar="NAME=VALUE", help="a damper parameter (FMU name), e.g. "
+                    "packing_ratio=0.57")
+    dm.add_argument("--grain-diameter", type=_positive, help="the simulated grains' "
+                    "diameter [m] (coarse-graining; default the powder's)")
+    dm.add_argument("--modulus", type=_positive, default=5e7,
+                    help="Young's modulus of the contacts [Pa] (5e7; overlaps are reported)")
+    dm.add_argument("--cycles", type=_count, default=8, help="measured cycles (8)")
+    dm.add_argument("--warmup", type=int, default=4, help="cycles before measuring (4)")
+    dm.add_argument("--workers", type=_count, default=1, help="local processes (1)")
+    dm.add_argument("--scheduler", metavar="ADDRESS", help="a dask.distributed scheduler")
+    dm.add_argument("--mpi", type=_count, default=1, help="MPI ranks per point (1)")
+    dm.add_argument("--progress", action="store_true", help="a progress bar also when "
+                    "stderr is not a terminal")
+    dm.set_defaults(func=cmd_dem)
+
+
 class _Parser(argparse.ArgumentParser):
     """Usage errors as one line, status 2."""
 
@@ -114,9 +189,12 @@ def main(argv=None) -> int:
     ch.add_argument("--nv", type=_count, default=25, help="number of amplitudes (25)")
     ch.add_argument("--set", dest="parameters", type=_parameter, action="append", default=[],
                     metavar="NAME=VALUE", help="an FMU parameter, e.g. packing_ratio=0.8")
+    _add_dem(sub)
     args = parser.parse_args(argv)
     if args.command == "build":
         return cmd_build(args)
+    if args.command == "dem":
+        return cmd_dem(args)
     return cmd_characterize(args, parser)
 
 

@@ -82,9 +82,9 @@ def _third_party_imports(path: Path) -> set:
 
 
 def test_only_the_damper_tools_that_draw_import_matplotlib():
-    """The figures are the host's (beam_host.plots) and the characterisation
-    command's; no other module of damper_fmu imports matplotlib."""
-    drawing = {"damper_fmu.characterize"}
+    """The figures are the host's (beam_host.plots) and the characterisation and
+    DEM commands'; no other module of damper_fmu imports matplotlib."""
+    drawing = {"damper_fmu.characterize", "damper_fmu.dem_table"}
     offenders = [name for name, path in _modules().items()
                  if name.startswith("damper_fmu") and name not in drawing
                  and "matplotlib" in _third_party_imports(path)]

@@ -1,0 +1,138 @@
+"""The powder by DEM (LAMMPS): one grain against the bouncing bed, the restitution
+of a drop, a resting bed, steady state and the power balance, the statistical
+error, and the dem command's table that resumes.
+
+Tiny systems (one grain, or 11-27 coarse grains) and few cycles keep each run to
+seconds. The tests skip, saying why, where LAMMPS is not installed
+(``pip install -e ".[dem]"``, which .ci/run does).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import pytest
+
+from damper_fmu.model import DamperParameters, evaluate, particle_mass
+
+dem = pytest.importorskip("damper_fmu.dem")
+try:
+    dem.find_lammps()
+except dem.DemError as err:               # pragma: no cover - depends on the machine
+    pytest.skip(f"LAMMPS is not installed: {err}", allow_module_level=True)
+
+G = 9.81
+
+
+def params(**changes) -> DamperParameters:
+    return DamperParameters(**changes)
+
+
+@pytest.mark.parametrize("gamma", [1.5, 2.0, 3.0])
+def test_one_grain_without_a_lid_dissipates_as_the_bouncing_bed(gamma):
+    """Two implementations of one physics: a grain on a vibrated floor (DEM,
+    Hertz contacts) and the bouncing bed's rigid impacts (bed_model = 1) at the
+    same restitution. At e = 0.1 the orbit is periodic (higher e can be chaotic);
+    the contacts' finite duration (~1/400 of a period here) and the restitution's
+    time-step error (below 2 %, next test) bound the difference at 3 %."""
+    from damper_fmu.bed import describing_function
+
+    e, f = 0.1, 50.0
+    p = params(restitution=e, bed_restitution=e, bed_model=1, lid=0,
+               particle_diameter=1e-3)
+    w = 2 * math.pi * f
+    V = gamma * G / w
+    r = dem.run_point(p, f, V, dem.DemSettings(grains=1, cycles=8, warmup=6, lid=False))
+    D = describing_function(p, V, f, steps_per_period=2048, warmup=10, periods=8)
+    eta_bed = -D.real / (particle_mass(p) * w)
+    eta_dem = r.damping / (r.grain_mass * w)
+    assert abs(eta_dem / eta_bed - 1) <= 0.03, \
+        f"Gamma {gamma}: DEM eta {eta_dem:.5f}, bouncing bed {eta_bed:.5f}"
+    assert r.overlap_walls < dem.OVERLAP_LIMIT, f"overlap {r.overlap_walls:.4f} d"
+
+
+@pytest.mark.parametrize("restitution", [0.1, 0.6])
+def test_a_grain_dropped_on_the_floor_rebounds_with_the_restitution_asked(restitution):
+    """LAMMPS's coeff_restitution damping gives e exactly in continuous time; the
+    velocity-Verlet step adds an error of first order in dt (measured: 7 % at 40
+    steps per contact for e = 0.1, 1.3 % at 150, the default)."""
+    p = params(restitution=restitution)
+    for speed in (0.1, 1.0):
+        measured = dem.drop_restitution(p, speed)
+        assert abs(measured / restitution - 1) <= 0.02, \
+            f"e = {restitution} at {speed} m/s: the grain rebounds with {measured:.5f}"
+
+
+def test_a_bed_below_gamma_one_rests_and_dissipates_almost_nothing():
+    """At Γ = 0.58 the bed moves with the walls: m_eff is its mass and c is
+    below 10⁻³ of the paper model's c_eq. What it still dissipates comes from the
+    contacts' elastic vibration, which falls as the modulus rises (about as
+    1/E: 0.24, 0.023 and 0.0031 N·s/m at 5e7, 5e8 and 5e9 Pa at 75 Hz, Γ = 0.48),
+    so the test uses 5e9 Pa."""
+    p = params(packing_ratio=0.4)
+    f, V = 30.0, 0.03
+    r = dem.run_point(p, f, V, dem.DemSettings(grain_diameter=3e-3, modulus=5e9, cycles=3,
+                                               warmup=1))
+    assert r.gamma < 0.8, r.gamma
+    c_paper = evaluate(p, V, f).total
+    assert abs(r.damping) < 1e-3 * c_paper, \
+        f"c = {r.damping:.3g} N s/m at Gamma {r.gamma:.2f}; the paper's c_eq {c_paper:.3g}"
+    mass = r.grains * r.grain_mass
+    assert abs(r.added_mass / mass - 1) < 0.01, \
+        f"m_eff {r.added_mass:.5g} kg, the grains {mass:.5g} kg"
+    assert r.bed_rests, "the bed did not rest"
+
+
+@pytest.fixture(scope="module")
+def bouncing():
+    """27 coarse grains at Γ = 3, 75 Hz: 4 and 16 measured cycles."""
+    p = params(packing_ratio=0.4)
+    f = 75.0
+    V = 3.0 * G / (2 * math.pi * f)
+    return {n: dem.run_point(p, f, V, dem.DemSettings(grain_diameter=3e-3, cycles=n,
+                                                      warmup=4)) for n in (4, 16)}
+
+
+def test_a_vibrated_bed_is_in_steady_state_and_its_power_balances(bouncing):
+    r = bouncing[16]
+    assert r.energy_dissipated > 0, r.energy_dissipated
+    assert abs(r.energy_change) < 0.05 * r.energy_dissipated, \
+        f"the grains' energy changed by {r.energy_change:.3g} J over the cycles, " \
+        f"{r.energy_dissipated:.3g} J dissipated"
+    # c V^2 / 2 from the describing function = the walls' mean power into the grains
+    V = r.velocity_amplitude
+    assert abs(r.damping * V * V / 2 - r.wall_power) <= 0.01 * abs(r.wall_power), \
+        f"c V^2/2 = {r.damping * V * V / 2:.6g} W, wall power {r.wall_power:.6g} W"
+    assert r.damping > 0 and not r.bed_rests, (r.damping, r.bed_rests)
+    assert max(r.overlap_grains, r.overlap_walls) < dem.OVERLAP_LIMIT, \
+        (r.overlap_grains, r.overlap_walls)
+
+
+def test_the_statistical_error_shrinks_with_more_cycles(bouncing):
+    short, long = bouncing[4].std_error, bouncing[16].std_error
+    assert long < short, f"std error {short:.4g} over 4 cycles, {long:.4g} over 16"
+
+
+def test_the_dem_command_writes_a_table_and_resumes(tmp_path):
+    import damper_fmu.__main__ as cli
+
+    common = ["dem", "--out", str(tmp_path), "--set", "packing_ratio=0.4",
+              "--grain-diameter", "4e-3", "--cycles", "2", "--warmup", "1",
+              "--frequencies", "75"]
+    assert cli.main(common + ["--amplitudes", "0.01,0.05"]) == 0
+    with open(tmp_path / "table.csv") as f:
+        first = list(csv.reader(f))
+    assert first[0] == list(dem.TABLE_COLUMNS), first[0]
+    assert len(first) == 3, first
+    assert cli.main(common + ["--amplitudes", "0.01,0.05,0.1"]) == 0
+    with open(tmp_path / "table.csv") as f:
+        second = list(csv.reader(f))
+    assert second[1:3] == first[1:3], "the points done were changed"
+    assert len(second) == 4, second
+    info = json.loads((tmp_path / "dem.json").read_text())
+    assert info["reused"] == 2 and len(info["points"]) == 1, \
+        (info["reused"], len(info["points"]))
+    assert info["engine"].startswith("LAMMPS"), info["engine"]
+    assert (tmp_path / "dem.png").stat().st_size > 0
