@@ -104,16 +104,16 @@ def cmd_dem(args) -> int:
 
     from tqdm import tqdm
 
-    from .dem import DemError, DemSettings, find_lammps
+    from .dem import DemError, DemSettings, check_grains, find_lammps
     from .dem_table import run_table
     from .results import OutputError, check_output_dir
 
     prefix = "python -m damper_fmu dem: error:"
     try:
         params = dict(args.parameters)
-        DamperParameters(**params)
         settings = DemSettings(grain_diameter=args.grain_diameter, modulus=args.modulus,
                                cycles=args.cycles, warmup=args.warmup, mpi=args.mpi)
+        check_grains(DamperParameters(**params), settings)
         check_output_dir(args.out)
         find_lammps()
         show = args.progress or sys.stderr.isatty()

@@ -51,7 +51,7 @@ from pathlib import Path
 from .model import DamperParameters, particle_mass
 
 __all__ = ["DemSettings", "DemPoint", "DemError", "find_lammps", "engine_version",
-           "grain_count", "run_point", "drop_restitution", "input_script", "OVERLAP_LIMIT", "TABLE_COLUMNS"]
+           "grain_count", "check_grains", "run_point", "drop_restitution", "input_script", "OVERLAP_LIMIT", "TABLE_COLUMNS"]
 
 #: The largest overlap allowed, as a fraction of the grain diameter.
 OVERLAP_LIMIT = 0.02
@@ -206,11 +206,17 @@ def hertz_contact_time(diameter: float, density: float, modulus: float, poisson:
     return 2.87 * (m * m / (0.5 * diameter * e_star ** 2 * speed)) ** 0.2
 
 
-def _plan(p: DamperParameters, frequency: float, amplitude: float, s: DemSettings) -> dict:
+def check_grains(p: DamperParameters, s: DemSettings) -> None:
+    """Refuse grains that do not fit the hole (DemError naming the diameter)."""
     d = s.grain_diameter or p.particle_diameter
-    if d >= p.hole_diameter or d >= p.hole_depth:
-        raise DemError(f"grain_diameter = {d!r}: smaller than the hole "
+    if d >= 0.5 * p.hole_diameter or d >= 0.5 * p.hole_depth:
+        raise DemError(f"grain_diameter = {d!r}: below half the hole's diameter and depth "
                        f"({p.hole_diameter!r} x {p.hole_depth!r} m)")
+
+
+def _plan(p: DamperParameters, frequency: float, amplitude: float, s: DemSettings) -> dict:
+    check_grains(p, s)
+    d = s.grain_diameter or p.particle_diameter
     w = 2.0 * math.pi * frequency
     n = s.grains or grain_count(p, d)
     lid = (p.lid == 1) if s.lid is None else s.lid

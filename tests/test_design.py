@@ -256,3 +256,40 @@ def test_on_an_imported_structure_the_hole_goes_to_the_named_location_of_largest
     assert best.design["location_1"] == expected, \
         f"mode {mode}: the hole went to {best.design['location_1']}, |phi| is largest at " \
         f"{expected}"
+
+
+def test_depth_diameter_and_powder_vary_within_their_bounds_and_best_toml_holds_them(
+        tmp_path):
+    from beam_host import cli
+    from damper_fmu.model import DamperParameters, particle_mass
+
+    case = tmp_path / "case.toml"
+    case.write_text('[simulation]\nbackend = "inprocess"\n\n[design]\n'
+                    'packing = [0.2, 0.6]\nshared = true\ndepth = [0.006, 0.014]\n'
+                    'diameter = [0.006, 0.009]\npowders = ["tungsten", "steel"]\n')
+    out = tmp_path / "out"
+    status = cli.main(["design", "--case", str(case), "--modes", "1", "--evaluations", "16",
+                       "--population", "8", "--pick", "lightest", "--out", str(out)])
+    assert status == 0, status
+    with open(out / "pareto.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert rows, "an empty front"
+    for r in rows:
+        for i in range(1, 5):
+            assert 0.006 <= float(r[f"depth_{i}"]) <= 0.014, r
+            assert 0.006 <= float(r[f"diameter_{i}"]) <= 0.009, r
+        assert 0.2 <= float(r["packing"]) <= 0.6 and r["powder"] in ("tungsten", "steel"), r
+    # best.toml is the lightest design, a complete case: its powder mass is pareto.csv's
+    best = load_case(out / "best.toml")
+    lightest = min(rows, key=lambda r: float(r["added_mass"]))
+    assert best.particle_set == lightest["powder"], (best.particle_set, lightest["powder"])
+    mass = sum(particle_mass(DamperParameters(**best.damper_parameters(i)))
+               for i in range(len(best.holes)))
+    assert mass == pytest.approx(float(lightest["added_mass"]), rel=1e-12), \
+        (mass, lightest["added_mass"])
+    assert [h.depth for h in best.holes] == [float(lightest[f"depth_{i}"]) for i in
+                                             range(1, 5)], best.holes
+    # and frf runs it
+    assert cli.main(["frf", "--case", str(out / "best.toml"), "--backend", "inprocess",
+                     "--method", "hb", "--fmin", "5", "--fmax", "20",
+                     "--out", str(tmp_path / "frf")]) == 0
