@@ -121,7 +121,8 @@ def cmd_dem(args) -> int:
         with tqdm(total=total, desc="dem", unit="point", disable=not show) as bar:
             paths = run_table(args.out, params, args.frequencies, args.amplitudes, settings,
                               args.workers, args.scheduler, progress=bar,
-                              command="python -m damper_fmu " + shlex.join(sys.argv[1:]))
+                              command="python -m damper_fmu " + shlex.join(sys.argv[1:]),
+                              warn=lambda text: bar.write(f"warning: {text}", file=sys.stderr))
     except (ParameterError, DemError, OutputError) as err:
         print(f"{prefix} {err}", file=sys.stderr)
         return 2

@@ -51,10 +51,13 @@ from pathlib import Path
 from .model import DamperParameters, particle_mass
 
 __all__ = ["DemSettings", "DemPoint", "DemError", "find_lammps", "engine_version",
-           "grain_count", "check_grains", "run_point", "drop_restitution", "input_script", "OVERLAP_LIMIT", "TABLE_COLUMNS"]
+           "grain_count", "check_grains", "run_point", "drop_restitution", "input_script", "OVERLAP_LIMIT", "STEADY_LIMIT", "TABLE_COLUMNS"]
 
 #: The largest overlap allowed, as a fraction of the grain diameter.
 OVERLAP_LIMIT = 0.02
+#: A steady state: the grains' energy changes by less than this fraction of the
+#: energy dissipated over the measured cycles.
+STEADY_LIMIT = 0.05
 #: table.csv's columns (damper-model.md section 10), then this tool's extras.
 TABLE_COLUMNS = ("frequency", "velocity_amplitude", "gamma", "damping", "added_mass",
                  "energy_per_cycle", "std_error", "bed_rests")
@@ -147,13 +150,29 @@ class DemPoint:
     steps: int = 0
     wall_time: float = 0.0
 
+    def problems(self) -> list:
+        """What makes this point doubtful: overlaps of 2 % of d or more (a modulus too
+        soft), or not a steady state (the grains' energy changed by 5 % or more of
+        the energy dissipated over the measured cycles)."""
+        out = []
+        worst = max(self.overlap_grains, self.overlap_walls)
+        if worst >= OVERLAP_LIMIT:
+            out.append(f"overlap {100 * worst:.1f} % of d >= {100 * OVERLAP_LIMIT:g} %: "
+                       "raise --modulus")
+        if self.energy_dissipated > 0 and \
+                abs(self.energy_change) >= STEADY_LIMIT * self.energy_dissipated:
+            out.append(f"not steady: the energy changed by "
+                       f"{100 * abs(self.energy_change) / self.energy_dissipated:.1f} % of "
+                       "the energy dissipated: more --warmup cycles")
+        return out
+
     def row(self) -> list:
         """table.csv's row."""
         return [self.frequency, self.velocity_amplitude, self.gamma, self.damping,
                 self.added_mass, self.energy_per_cycle, self.std_error, int(self.bed_rests)]
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        return dict(asdict(self), problems=self.problems())
 
 
 def find_lammps() -> Path:

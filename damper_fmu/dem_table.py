@@ -45,7 +45,7 @@ def _point(params: dict, f: float, v: float, settings: DemSettings):
 
 def run_table(out: Path, params: dict, frequencies: list, amplitudes: list,
               settings: DemSettings, workers: int = 1, scheduler: str | None = None,
-              progress=None, command: str = "") -> tuple:
+              progress=None, command: str = "", warn=None) -> tuple:
     """Compute the grid's missing points and write table.csv, dem.json, dem.png.
 
     Parameters
@@ -67,7 +67,13 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list,
         Advanced by one per point.
     command : str
         The command line, written into dem.json.
+    warn : callable, optional
+        Called with one line for each doubtful point (:meth:`DemPoint.problems`);
+        default :func:`warnings.warn`.
     """
+    import warnings
+
+    warn = warn or warnings.warn
     out = Path(out)
     p = DamperParameters(**params)
     done = read_done(out / "table.csv")
@@ -78,6 +84,8 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list,
     details = {}
 
     def record(key, point):
+        for problem in point.problems():
+            warn(f"f = {key[0]:g} Hz, V = {key[1]:g} m/s: {problem}")
         done[key] = point.row()
         details[key] = point.to_dict()
         rows = [done[k] for k in sorted(done)]

@@ -136,3 +136,17 @@ def test_the_dem_command_writes_a_table_and_resumes(tmp_path):
         (info["reused"], len(info["points"]))
     assert info["engine"].startswith("LAMMPS"), info["engine"]
     assert (tmp_path / "dem.png").stat().st_size > 0
+
+
+def test_a_doubtful_point_says_why(bouncing):
+    """Overlaps of 2 % of d or more, or an energy change of 5 % or more of the
+    energy dissipated, are named (the dem command prints them as warnings)."""
+    from dataclasses import replace
+
+    good = bouncing[16]
+    assert good.problems() == [], good.problems()
+    soft = replace(good, overlap_walls=0.031)
+    assert soft.problems() == ["overlap 3.1 % of d >= 2 %: raise --modulus"], soft.problems()
+    drifting = replace(good, energy_change=0.06 * good.energy_dissipated)
+    assert len(drifting.problems()) == 1 and "not steady" in drifting.problems()[0], \
+        drifting.problems()
