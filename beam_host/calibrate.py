@@ -35,7 +35,7 @@ from .errors import DataFileError, InputError, read_csv
 from .harmonic import DampingCurve, harmonic_balance
 from .rig import using
 
-__all__ = ["KNOBS", "DEFAULT_FIT", "Measurement", "MeasurementError", "read_measurement",
+__all__ = ["KNOBS", "DEFAULT_FIT", "TABLE_FIT", "default_fit", "Measurement", "MeasurementError", "read_measurement",
            "Calibration", "calibrate", "write_calibration", "forward"]
 
 
@@ -96,6 +96,14 @@ GRID_STARTS = 3
 #: against +-1.5 % at harmonic balance's default 128).
 BED_STEPS = 512
 DEFAULT_FIT = ("strain_rate_invariant", "damping_scale")
+#: The knobs fitted by default with a describing-function table (bed_model 2).
+TABLE_FIT = ("damping_scale",)
+
+
+def default_fit(case) -> tuple:
+    """The knobs :func:`calibrate` fits when none are named: κ on a table
+    (bed_model 2), else the paper model's I_2D and κ."""
+    return TABLE_FIT if case.damper.get("bed_model", 0) == 2 else DEFAULT_FIT
 
 
 class MeasurementError(DataFileError):
@@ -306,6 +314,10 @@ def check_calibration(case: Case, measurement: Measurement, fit) -> list:
     check_fit_names(fit)
     if "bed_restitution" in fit and case.damper.get("bed_model", 0) != 1:
         raise InputError("fit", "bed_restitution", "only with bed_model = 1")
+    if "strain_rate_invariant" in fit and case.damper.get("bed_model", 0) == 2:
+        raise InputError("fit", ",".join(fit), "with bed_model = 2 (a table) the knobs are "
+                         "damping_scale (kappa on the table) and zeta; "
+                         "strain_rate_invariant is the paper model's")
     if measurement.count <= len(fit):
         raise InputError("measurement", str(measurement.path),
                          f"{measurement.count} values for {len(fit)} knobs: too few")
@@ -328,7 +340,7 @@ def _uncertainty(knobs, x, r, J) -> dict:
     return fitted
 
 
-def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=None,
+def calibrate(case: Case, measurement: Measurement, fit=None, fmu_path=None,
               progress=None, rig=None) -> Calibration:
     """Fit the knobs ``fit`` (names of :data:`KNOBS`) to ``measurement``.
 
@@ -344,9 +356,10 @@ def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=No
         The case whose knobs are fitted (its other values stay).
     measurement : Measurement
         What :func:`read_measurement` read.
-    fit : sequence of str
+    fit : sequence of str, optional
         The knobs: strain_rate_invariant [-], damping_scale [-], zeta [-],
-        bed_restitution [-].
+        bed_restitution [-] (default :func:`default_fit`: damping_scale on a
+        table, else strain_rate_invariant and damping_scale).
     fmu_path : path, optional
         The damper FMU (default: the built one).
     progress : tqdm-like, optional
@@ -354,6 +367,7 @@ def calibrate(case: Case, measurement: Measurement, fit=DEFAULT_FIT, fmu_path=No
     rig : Rig, optional
         The dampers opened once (default: opened for this call).
     """
+    fit = default_fit(case) if fit is None else fit
     knobs = check_calibration(case, measurement, fit)
     start = time.perf_counter()
     lo = np.array([k.to_x(k.lower) for k in knobs])

@@ -75,7 +75,7 @@ amplitude_mode = 0      # 0 envelope, 1 instantaneous
 frequency_source = 0    # 0 the host's frequency, 1 estimated by the FMU
 packing_definition = 0  # 0 packing_ratio is the solid fraction, 1 the bed's fill ratio
 bulk_packing = 0.6      # solid fraction inside the bed
-bed_model = 0           # 0 the paper's dashpot, 1 the bouncing bed
+bed_model = 0           # 0 the paper's dashpot, 1 the bouncing bed, 2 a table (table = FILE)
 bed_restitution = 0.0   # the bed's restitution against bottom and lid (bed_model 1)
 lid = 1                 # 1 the hole is closed at its depth, 0 open top
 
@@ -201,6 +201,8 @@ class Case:
         hole = self.holes[i]
         params = dict(self.particle_sets[self.particle_set])
         params.update(self.damper)
+        if "table" in params:                       # [damper] table: bed_model 2's file
+            params["table_file"] = params.pop("table")
         params.update(packing_ratio=self.hole_packing(i), hole_diameter=hole.diameter,
                       hole_depth=hole.depth)
         return params
@@ -239,7 +241,8 @@ class Case:
 
     def describe(self) -> str:
         """One line naming the powder, the holes, the excitation and the numerics."""
-        bed = ", bouncing bed" if self.damper.get("bed_model", 0) == 1 else ""
+        bed = {1: ", bouncing bed", 2: ", table " + Path(self.damper.get("table", "")).name}\
+            .get(self.damper.get("bed_model", 0), "")
         fill = " (fill ratio)" if self.damper.get("packing_definition", 0) == 1 else ""
         where = f"{self.structure.kind} structure, " if self.imported else ""
         return (f"{where}{self.particle_set}, packing {self.packing_ratio:g}{fill}{bed}, "
@@ -283,7 +286,7 @@ SECTIONS = ("beam", "holes", "particles", "damper", "particle_sets", "damping", 
 OPTIONAL_SECTIONS = ("point_masses", "structure", "measurement", "design")
 DAMPER_SHARED = ("strain_rate_invariant", "damping_scale", "gas_density", "gravity",
                  "coefficient_set", "amplitude_mode", "frequency_source", "packing_definition",
-                 "bulk_packing", "bed_model", "bed_restitution", "lid")
+                 "bulk_packing", "bed_model", "bed_restitution", "lid", "table")
 SET_FIELDS = ("particle_density", "particle_diameter", "restitution", "particle_friction",
               "wall_friction")
 COUPLINGS = ("implicit", "explicit")
@@ -398,6 +401,12 @@ def parse_case(data: dict, base_dir: Path | None = None) -> Case:
     p = data["particles"]
     _no_extra(p, "particles", ("set", "packing_ratio"))
     _no_extra(data["damper"], "damper", DAMPER_SHARED)
+    damper = dict(data["damper"])
+    if "table" in damper:                           # relative to the case file
+        table = damper["table"]
+        if not isinstance(table, str):
+            raise CaseError("damper.table", table, "a describing-function CSV file's path")
+        damper["table"] = str((Path(base_dir or ".") / table).resolve()) if table else ""
     ex = data["excitation"]
     _no_extra(ex, "excitation", ("amplitude", "point"))
     zeta, modes = _parse_damping(data["damping"])
@@ -405,7 +414,7 @@ def parse_case(data: dict, base_dir: Path | None = None) -> Case:
                 particle_set=p.get("set"),
                 packing_ratio=_real(p, "packing_ratio", "particles", lambda x: 0 < x < 1,
                                     "0 < packing_ratio < 1"),
-                damper=dict(data["damper"]),
+                damper=damper,
                 particle_sets=_parse_particle_sets(data["particle_sets"]), zeta=zeta,
                 damping_modes=modes,
                 force_amplitude=_real(ex, "amplitude", "excitation", lambda x: x > 0,
@@ -488,6 +497,23 @@ def _damper_field(case: Case, i: int, name: str) -> str:
     return f"particle_sets.{case.particle_set}.{name}"
 
 
+def _check_table(case: Case) -> None:
+    """bed_model 2 needs a readable, well-formed table ([damper] table)."""
+    if case.damper.get("bed_model") != 2:
+        return
+    from damper_fmu.table import TableError, read_table
+
+    table = case.damper.get("table", "")
+    if not table:
+        raise CaseError("damper.table", table or None, "a describing-function CSV (python -m "
+                        "damper_fmu dem's table.csv, or a measured one) for bed_model = 2: "
+                        "[damper] table = FILE, or --table FILE")
+    try:
+        read_table(table)
+    except TableError as err:
+        raise CaseError("damper.table", table, str(err)) from None
+
+
 def validate(case: Case) -> Case:
     """The checks of every field that :meth:`Case.with_options` can change, and
     of what spans fields (damper parameters per hole)."""
@@ -507,6 +533,7 @@ def validate(case: Case) -> Case:
         raise CaseError("simulation.backend", case.backend, f"one of {', '.join(BACKENDS)}")
     if not (math.isfinite(case.step) and 0 < case.step <= 0.01):
         raise CaseError("simulation.step", case.step, "0 < step <= 0.01 [s]")
+    _check_table(case)
     for i in range(len(case.holes)):
         try:
             DamperParameters(**case.damper_parameters(i))

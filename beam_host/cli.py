@@ -70,10 +70,13 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--step", type=_number("--step", lambda x: 0 < x <= 0.01,
                                           "0 < step <= 0.01 [s]"),
                    help="communication step H [s]")
-    p.add_argument("--bed-model", type=_number("--bed-model", lambda n: n in (0, 1), "0 or 1",
-                                               int),
+    p.add_argument("--bed-model", type=_number("--bed-model", lambda n: n in (0, 1, 2),
+                                               "0, 1 or 2", int),
                    help="0: the paper's dashpot model; 1: the bouncing bed (rests, flies, "
-                   "strikes bottom and lid)")
+                   "strikes bottom and lid); 2: a describing-function table (--table)")
+    p.add_argument("--table", type=Path, metavar="CSV", help="the describing-function "
+                   "table of --bed-model 2 (python -m damper_fmu dem's table.csv, or a "
+                   "measured one)")
     p.add_argument("--fmu", type=Path, help="the damper FMU (default: the built one, built on "
                    "first use)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output directory")
@@ -128,8 +131,13 @@ def effective_case(args):
             raise InputError("--particles", args.particles,
                              f"one of {', '.join(case.particle_sets)}")
         changes["particle_set"] = args.particles
+    damper = dict(case.damper)
     if args.bed_model is not None:
-        changes["damper"] = dict(case.damper, bed_model=args.bed_model)
+        damper["bed_model"] = args.bed_model
+    if args.table is not None:
+        damper["table"] = str(args.table.resolve())
+    if damper != case.damper:
+        changes["damper"] = damper
     return case.with_options(**changes) if changes else case
 
 
@@ -264,15 +272,16 @@ def _fit_names(text: str) -> tuple:
 
 
 def cmd_calibrate(args) -> int:
-    from .calibrate import DEFAULT_FIT, calibrate, check_calibration, read_measurement, \
+    from .calibrate import calibrate, check_calibration, default_fit, read_measurement, \
         write_calibration
     from .rig import Rig
 
     case = effective_case(args)
     measurement = read_measurement(args.measured, case.point_names)
-    check_calibration(case, measurement, args.fit or DEFAULT_FIT)     # before the bar
+    fit = args.fit or default_fit(case)
+    check_calibration(case, measurement, fit)     # before the bar
     with Rig(case.backend, args.fmu) as rig, _bar(args, desc="calibrate", unit="model") as bar:
-        cal = calibrate(case, measurement, args.fit or DEFAULT_FIT, progress=bar, rig=rig)
+        cal = calibrate(case, measurement, fit, progress=bar, rig=rig)
     for name, (value, rel) in cal.fitted.items():
         print(f"{name} = {value:.6g} (relative std {100 * rel:.2g} %)")
     print(f"residual rms {cal.residual_rms:.4g} in log10|H| over {measurement.count} values; "
@@ -451,7 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fit", type=_fit_names, default=None, metavar="NAMES",
                    help="comma list out of strain_rate_invariant, damping_scale, zeta, "
                    "bed_restitution (bed_model = 1 only); default "
-                   "strain_rate_invariant,damping_scale")
+                   "strain_rate_invariant,damping_scale (damping_scale with bed_model 2)")
     p.set_defaults(func=cmd_calibrate)
     p = sub.add_parser("export", help="the built-in beam as a modal model or as FE matrices, "
                        "with a case file that imports it")

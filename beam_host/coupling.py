@@ -15,7 +15,8 @@ generalized-alpha step with the dampers acting on it:
   :class:`CouplingError` if they do not.
 - :class:`Undamped`: no dampers (the empty beam).
 
-A bouncing bed (``bed_model = 1``) is *force-coupled* in every scheme: while
+A bouncing bed (``bed_model = 1``), and a table (``bed_model = 2``, whose force
+has the inertial part -m_eff a_w), is *force-coupled* in every scheme: while
 it rests its force is inertial, -m_p a_w, not a dashpot's -c v, so no
 damping coefficient can carry it; its step force enters the step as a load
 held over it (its damping outputs are diagnostics). Held explicitly this

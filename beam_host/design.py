@@ -12,7 +12,7 @@ A design sets, within the bounds of the case file's ``[design]`` table,
 
 Without a ``[design]`` table every hole's packing varies in 0.1–0.9. The
 prediction uses the case's damper model (``[damper] bed_model``, or
-``--bed-model``).
+``--bed-model``; 2 with a describing-function table, ``--table``).
 
 The objectives, all minimised, are the refined resonance peak |H| of each
 target mode at the excitation point, at the user's force (the damping

@@ -86,7 +86,9 @@ def pareto_figure(path: Path, result: DesignResult, chosen, label: str) -> Path:
     ax.set_ylabel(f"peak |H| at {result.case.excite_name} [(m/s²)/N]")
     ax.grid(which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    model = {0: "paper's model", 1: "bouncing bed"}.get(int(result.case.damper["bed_model"]))
+    from .reading import MODEL_NAMES
+
+    model = MODEL_NAMES[int(result.case.damper["bed_model"])]
     return finish_figure(fig, path, f"Designs at {result.settings.force:g} N ({model}): "
                          f"{len(front)} on the front of {result.evaluations} evaluated")
 

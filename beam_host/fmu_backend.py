@@ -81,7 +81,7 @@ class FmuBank(Closing):
     def _read_masses(self) -> None:
         self.particle_masses = np.array([i.get("particle_mass")[0] for i in self._instances])
         self.rigid_masses = np.array([i.get("rigid_mass")[0] for i in self._instances])
-        self.force_coupled = np.array([int(p.get("bed_model", 0)) == 1 for p in self._params],
+        self.force_coupled = np.array([int(p.get("bed_model", 0)) in (1, 2) for p in self._params],
                                       dtype=bool)
 
     def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:

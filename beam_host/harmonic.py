@@ -62,6 +62,21 @@ class Discretized:
         return steady_state_symbols(2.0 * math.pi * frequency, h, self.rho_inf)
 
 
+def held_force(discretization, f: float) -> tuple:
+    """(step h, weight of a force held over a step) of a stepped sine's
+    ``discretization`` at f [Hz], or (None, 1) without one: a force held from t_n
+    enters the generalized-alpha balance with the weight (1 - alpha_f) e^{i w h} +
+    alpha_f."""
+    if discretization is None:
+        return None, 1.0
+    from .integrator import alpha_parameters
+
+    _, h = period_steps(f, discretization.step, discretization.min_steps)
+    af = alpha_parameters(discretization.rho_inf)[1]
+    wh = 2 * math.pi * f * h
+    return h, (1.0 - af) * complex(math.cos(wh), math.sin(wh)) + af
+
+
 #: The beds' describing-function nodes, D / (m w) by (restitution, lid, gravity,
 #: steps, k_gamma, k_eta), shared by every bed of the process.
 _NODES: dict = {}
@@ -105,15 +120,7 @@ class BedImpedance:
         self.headspace = headspace(params) if params.lid == 1 else math.inf
 
     def _discrete(self, f: float) -> tuple:
-        """(step, weight of a held force) of the discretization at f, or (None, 1)."""
-        if self.discretization is None:
-            return None, 1.0
-        from .integrator import alpha_parameters
-
-        _, h = period_steps(f, self.discretization.step, self.discretization.min_steps)
-        af = alpha_parameters(self.discretization.rho_inf)[1]
-        wh = 2 * math.pi * f * h
-        return h, (1.0 - af) * complex(math.cos(wh), math.sin(wh)) + af
+        return held_force(self.discretization, f)
 
     def _node(self, kg: int, ke) -> complex:
         """D / (m w) at Gamma = 1.1^kg, eta_H = 1.2^ke (ke None: no lid)."""
@@ -177,6 +184,30 @@ class BedImpedance:
         return -d / weight
 
 
+class TableImpedance:
+    """z(V, f) = kappa c(V, f) + i w m_eff(V, f) of a tabulated damper (bed_model 2,
+    :mod:`damper_fmu.table`): the hole's force phasor is -z times its velocity
+    phasor. With ``discretization`` (the stepped sine's seeds) the inertial part
+    is the FMU's own backward difference of the velocity inputs, m (1 - e^{-i w h})
+    / h, and z is divided by the weight of a force held over a step, as a
+    bed's is."""
+
+    def __init__(self, params, discretization=None):
+        from damper_fmu.table import read_table
+
+        self.table = read_table(params.table_file)
+        self.scale = params.damping_scale
+        self.discretization = discretization
+
+    def __call__(self, amplitude: float, f: float) -> complex:
+        c, m, _ = self.table.lookup(amplitude, f)
+        w = 2.0 * math.pi * f
+        h, weight = held_force(self.discretization, f)
+        inertia = 1j * w * m if h is None else m * (1.0 - complex(math.cos(w * h),
+                                                                  -math.sin(w * h))) / h
+        return (self.scale * c + inertia) / weight
+
+
 class DampingCurve(Closing):
     """The impedance z_j(V_j, f) of every hole: the force phasor is -z_j v_j.
 
@@ -220,11 +251,13 @@ class DampingCurve(Closing):
         shared = {}
         self._beds = {}
         for j, p in enumerate(parameter_sets):
-            if int(p.get("bed_model", 0)) == 1:
+            model = int(p.get("bed_model", 0))
+            if model in (1, 2):
                 key = tuple(sorted(p.items()))
                 if key not in shared:
                     shared[key] = BedImpedance(DamperParameters(**p), discretization,
-                                               self.bed_steps)
+                                               self.bed_steps) if model == 1 else \
+                        TableImpedance(DamperParameters(**p), discretization)
                 self._beds[j] = shared[key]
         self.complex = bool(self._beds)
         self._t = 0.0

@@ -46,7 +46,7 @@ class InProcessBank(Closing):
         self.cores = [make_core(p, frequency) for p in self._params]
         self.particle_masses = np.array([c.particle_mass for c in self.cores])
         self.rigid_masses = np.array([c.rigid_mass for c in self.cores])
-        self.force_coupled = np.array([p.bed_model == 1 for p in self._params], dtype=bool)
+        self.force_coupled = np.array([p.bed_model in (1, 2) for p in self._params], dtype=bool)
 
     def reconfigure(self, parameter_sets: list, frequency: float) -> None:
         """New parameters for every damper (the same holes), from their initial state."""

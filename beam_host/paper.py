@@ -41,6 +41,8 @@ FRF_PACKINGS = (0.35, 0.57, 0.70, 0.80, 0.90)      # Figs. 6-8
 P5_PACKINGS = (0.57, 0.80)                           # Fig. 9
 STEEL_PACKINGS = (0.57, 0.80)                        # Fig. 10
 STUDY_KINDS = ("packing", "density", "aspect")
+#: The models the first screen compares (bed_model 0 and 1; a table needs a file).
+HEADLINE_MODELS = (0, 1)
 
 
 def _tag(a: float) -> str:
@@ -188,7 +190,7 @@ class _Plan:
                 else self.tungsten.with_damper(packing_definition=0)
             jobs[f"reading_{kind}"] = (_study_job, (other, kind, values, 1, fmu))
         for excited, point in self.headline_points():
-            for model in MODEL_NAMES:
+            for model in HEADLINE_MODELS:
                 jobs[f"headline_{excited.lower()}_{model}"] = (_frf_job, (
                     self.headline_case(point, model), self.freqs, fmu))
         bed = self.tungsten.with_damper(bed_model=1)
@@ -248,7 +250,7 @@ def _headline_section(plan: _Plan, results: dict, out: Path) -> str:
     for excited, _ in plan.headline_points():
         points = tuple(dict.fromkeys((excited, "P6")))
         rows, verdicts = [], {}
-        for model in MODEL_NAMES:
+        for model in HEADLINE_MODELS:
             res = results[f"headline_{excited.lower()}_{model}"]
             key = f"headline_{excited.lower()}_{'paper' if model == 0 else 'bed'}"
             write_frf(out / key, res)

@@ -42,7 +42,7 @@ __all__ = ["drop_percent", "drop_db", "verdict", "VERDICTS", "MODEL_NAMES",
 #: The verdicts, in the order the report explains them.
 VERDICTS = ("trusted", "outside the bound", "locked bed")
 #: bed_model -> the model's name in the report.
-MODEL_NAMES = {0: "paper's model", 1: "bouncing bed"}
+MODEL_NAMES = {0: "paper's model", 1: "bouncing bed", 2: "DEM table"}
 
 
 def drop_percent(a_f: float, a_p: float) -> float:
@@ -62,7 +62,8 @@ def verdict(bed_model: int, gamma: float, eta_bed: float) -> str:
     Parameters
     ----------
     bed_model : int
-        0 the paper's model, 1 the bouncing bed.
+        0 the paper's model, 1 the bouncing bed, 2 a describing-function table
+        (DEM or measured: the reference itself, always "trusted").
     gamma : float
         Γ = V ω / g at the peak [-].
     eta_bed : float
@@ -76,7 +77,9 @@ def verdict(bed_model: int, gamma: float, eta_bed: float) -> str:
         if gamma < 1.0 or eta_bed == 0.0:
             return "locked bed"
         return "outside the bound" if eta_bed > ETA_PLASTIC_IMPACT else "trusted"
-    raise ValueError(f"bed_model = {bed_model!r}: 0 or 1")
+    if bed_model == 2:          # a DEM or measured table is the reference itself
+        return "trusted"
+    raise ValueError(f"bed_model = {bed_model!r}: 0, 1 or 2")
 
 
 def verdict_sentence(bed_model: int, verdicts) -> str:

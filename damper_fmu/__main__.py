@@ -51,7 +51,7 @@ def cmd_build(args) -> int:
     out = args.out if args.out is not None else default_fmu_path().parent
     try:
         check_output_dir(out)
-        path = build(out)
+        path = build(out, table=args.table)
     except (BuildError, OutputError, OSError) as err:
         print(f"python -m damper_fmu build: error: {err}", file=sys.stderr)
         return 2
@@ -176,6 +176,9 @@ def main(argv=None) -> int:
     bd = sub.add_parser("build", help="build the FMU and print its path")
     bd.add_argument("--out", type=Path, help="directory for ParticleDamper.fmu (default: "
                     "dist/ in a checkout, else the per-user cache)")
+    bd.add_argument("--table", type=Path, metavar="CSV", help="embed a describing-function "
+                    "table (python -m damper_fmu dem's table.csv, or a measured one) for "
+                    "bed_model = 2")
     ch = sub.add_parser("characterize", help="drive the FMU over a V x f grid")
     ch.add_argument("--fmu", type=Path, help="the FMU (default: the built one, built on "
                     "first use)")

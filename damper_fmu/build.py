@@ -41,7 +41,8 @@ MODEL_NAME = "ParticleDamper"
 RUNTIME_PACKAGE = "nopd_particle_damper"
 SLAVE_MODULE = "nopd_particle_damper_slave"
 #: The standard-library-only modules shipped in the FMU.
-RUNTIME_MODULES = ("__init__.py", "model.py", "bed.py", "dynamics.py", "interface.py")
+RUNTIME_MODULES = ("__init__.py", "model.py", "bed.py", "dynamics.py", "interface.py",
+                   "table.py")
 TRAMPOLINE = PACKAGE / "native" / "trampoline.c"
 EXPORT_LIB = "libnopd_pythonfmu.so"
 #: The file inside the FMU naming what it was built from (see :func:`build_id`).
@@ -268,18 +269,29 @@ def _stage_binaries(stage: Path, pythonfmu, portable: bool) -> None:
         shutil.copy2(windows, stage / "binaries" / "win64" / f"{MODEL_NAME}.dll")
 
 
-def build(out_dir: Path, portable: bool = True) -> Path:
+def build(out_dir: Path, portable: bool = True, table: Path | None = None) -> Path:
     """Build the FMU into ``out_dir``; return its path.
 
     ``portable=False`` ships pythonfmu's export library itself as the binary
     (what a build without a C compiler gives; the benchmarks compare it).
+    ``table`` (a describing-function CSV, checked here) is embedded as
+    resources/table.csv, the table of ``bed_model = 2`` when ``table_file`` is
+    empty.
 
     Raises
     ------
     BuildError
-        If it cannot be built (no pythonfmu, a failing compiler, not Linux).
+        If it cannot be built (no pythonfmu, a failing compiler, not Linux, a
+        malformed table).
     """
     pythonfmu = _pythonfmu()
+    if table is not None:
+        from .table import TableError, read_table
+
+        try:
+            read_table(table)
+        except TableError as err:
+            raise BuildError(f"--table: {err}") from None
     if not sys.platform.startswith("linux"):
         raise BuildError(f"building on {sys.platform} is not supported; Linux only")
     out_dir = Path(out_dir)
@@ -289,6 +301,8 @@ def build(out_dir: Path, portable: bool = True) -> Path:
         stage = Path(tmp) / "fmu"
         resources = stage / "resources"
         stage_resources(resources)
+        if table is not None:
+            shutil.copy2(table, resources / "table.csv")
         xml = model_description(resources)
         _stage_binaries(stage, pythonfmu, portable)
         (stage / "documentation").mkdir()

@@ -17,7 +17,7 @@ from .model import ETA_FREE_MASS, DamperParameters, eta_bed, evaluate, headspace
     static_forces
 
 __all__ = ["StepRejected", "AmplitudeEstimator", "FrequencyEstimator", "DamperOutputs",
-           "DamperCore", "BedCore", "make_core", "OUTPUT_NAMES"]
+           "DamperCore", "BedCore", "TableCore", "make_core", "OUTPUT_NAMES"]
 
 
 class StepRejected(ValueError):
@@ -353,6 +353,68 @@ class BedCore(_Core):
         return self._bed
 
 
-def make_core(params: DamperParameters, frequency: float = 10.0):
-    """The core of ``params.bed_model``: :class:`DamperCore` (0) or :class:`BedCore` (1)."""
-    return BedCore(params, frequency) if params.bed_model == 1 else DamperCore(params, frequency)
+class TableCore(_Core):
+    """One hole with a describing-function table (bed_model 2, ``damper_fmu.table``).
+
+    F = -kappa c(V, f) v - m_eff(V, f) a_w, with V and f from the estimators and
+    the wall's acceleration a_w from the last two velocity inputs (as the
+    bouncing bed). c and m_eff are the table's, interpolated in (log V, f) and
+    clamped outside it (one warning). The damping outputs are kappa c, split
+    bottom/wall by Janssen's epsilon as c_eq is; ``power`` is -F v and
+    ``energy`` its integral.
+    """
+
+    def __init__(self, params: DamperParameters, frequency: float = 10.0, table=None):
+        super().__init__(params, frequency)
+        if table is None:
+            from .table import read_table
+
+            table = read_table(params.table_file)
+        self.table = table
+        self._previous = None
+
+    def _compute(self, t, h, velocity, frequency, start_velocity=None):
+        p = self.params
+        f, f_token, amp, a_token = self._inputs(t, h, velocity, frequency)
+        c, m_eff, clamped = self.table.lookup(amp, f)
+        c *= p.damping_scale
+        if start_velocity is not None:
+            accel = (velocity - start_velocity) / h
+        elif self._previous is None:
+            accel = 0.0
+        else:
+            accel = (velocity - self._previous[0]) / self._previous[1]
+        force = -c * velocity - m_eff * accel
+        share = 1.0 / (1.0 + self.epsilon)
+        power = -force * velocity
+        energy = self._energy + power * h
+        outputs = DamperOutputs(
+            share * force, (1.0 - share) * force, force, share * c, (1.0 - share) * c, c, c,
+            0.0, amp, f, power, energy, 0.0, 0.0, 0.0 if clamped else 1.0,
+            eta_bed(c, self.particle_mass, f))
+
+        def commit():
+            self._commit_estimators(f_token, a_token)
+            self._previous = (velocity, h)
+            self._energy = energy
+            self.outputs = outputs
+            if clamped:
+                tab = self.table
+                self._warn_once("clamp", f"V = {amp:.4g} m/s, f = {f:.4g} Hz at t = {t!r} s "
+                                f"is outside the table {tab.source} (V "
+                                f"{tab.amplitudes[0]:g}..{tab.amplitudes[-1]:g} m/s, f "
+                                f"{tab.frequencies[0]:g}..{tab.frequencies[-1]:g} Hz): its "
+                                "edge's values are used")
+
+        return outputs, commit
+
+
+def make_core(params: DamperParameters, frequency: float = 10.0, table=None):
+    """The core of ``params.bed_model``: :class:`DamperCore` (0), :class:`BedCore` (1)
+    or :class:`TableCore` (2; ``table`` a :class:`damper_fmu.table.DescribingTable`,
+    default read from ``params.table_file``)."""
+    if params.bed_model == 1:
+        return BedCore(params, frequency)
+    if params.bed_model == 2:
+        return TableCore(params, frequency, table)
+    return DamperCore(params, frequency)

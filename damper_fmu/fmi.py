@@ -131,11 +131,13 @@ class FmuInstance(Closing):
             raise FmuError(f"{self.name}: the FMU has no variable {name!r}") from None
 
     def set(self, **values) -> None:
-        """Set variables by name (Integer or Real, as the FMU declares them)."""
+        """Set variables by name (Integer, String or Real, as the FMU declares them)."""
         for name, value in values.items():
             vr, kind = self._lookup(name)
             if kind == "Integer":
                 self.slave.setInteger([vr], [int(value)])
+            elif kind == "String":
+                self.slave.setString([vr], [str(value)])
             else:
                 self.slave.setReal([vr], [float(value)])
 
@@ -146,6 +148,9 @@ class FmuInstance(Closing):
             vr, kind = self._lookup(name)
             if kind == "Integer":
                 out.append(self.slave.getInteger([vr])[0])
+            elif kind == "String":
+                value = self.slave.getString([vr])[0]
+                out.append(value.decode() if isinstance(value, bytes) else value)
             else:
                 out.append(self.slave.getReal([vr])[0])
         return out

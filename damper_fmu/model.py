@@ -80,10 +80,12 @@ class _Info(NamedTuple):
     switch: bool = False         # an Integer 0/1 switch (else a Real)
     minimum: float | None = None  # the model description's min / max (inclusive:
     maximum: float | None = None  # FMI has no open bound; ``ok`` is the exact rule)
+    string: bool = False         # a String parameter
 
 
-def _switch(description: str, name: str) -> _Info:
-    return _Info("", description, f"{name} in {{0, 1}}", lambda x: x in (0, 1), True, 0, 1)
+def _switch(description: str, name: str, values: tuple = (0, 1)) -> _Info:
+    return _Info("", description, f"{name} in {{{', '.join(map(str, values))}}}",
+                 lambda x: x in values, True, min(values), max(values))
 
 
 def _real(unit: str, description: str, name: str, lo: float | None = None,
@@ -153,16 +155,25 @@ PARAMETER_INFO = {
                           0.3, 0.74),
     "bed_model": _switch(
         "Bed model: 0 = the paper's dashpot c_eq, 1 = a rigid bed under gravity that rests, "
-        "flies and strikes the bottom or the lid", "bed_model"),
+        "flies and strikes the bottom or the lid, 2 = a describing-function table (DEM or "
+        "measured)", "bed_model", (0, 1, 2)),
     "bed_restitution": _real(
         "1", "Restitution e_b of the bed against the bottom or the lid (bed_model 1)",
         "bed_restitution", 0.0, 1.0, open_hi=True),
     "lid": _switch("Lid: 1 = the hole is closed at its depth h, 0 = open top", "lid"),
+    "table_file": _Info("", "The describing-function table of bed_model 2 (CSV: frequency, "
+                        "velocity_amplitude, damping, added_mass); empty: the table embedded "
+                        "in the FMU", "a file path, or empty", lambda x: isinstance(x, str),
+                        string=True),
 }
 
 
 def _check(name: str, value: object):
     info = PARAMETER_INFO[name]
+    if info.string:
+        if not isinstance(value, str):
+            raise ParameterError(name, value, info.allowed + " (a string)")
+        return value
     if info.switch:
         if isinstance(value, bool) or not isinstance(value, int) or not info.ok(value):
             raise ParameterError(name, value, info.allowed)
@@ -211,6 +222,7 @@ class DamperParameters:
     bed_model: int = 0
     bed_restitution: float = 0.0
     lid: int = 1
+    table_file: str = ""
 
     def __post_init__(self):
         for name in PARAMETER_INFO:
@@ -227,8 +239,13 @@ class DamperParameters:
 
     @classmethod
     def switches(cls) -> tuple:
-        """The Integer parameters (0/1 switches)."""
+        """The Integer parameters (switches)."""
         return tuple(n for n, info in PARAMETER_INFO.items() if info.switch)
+
+    @classmethod
+    def strings(cls) -> tuple:
+        """The String parameters."""
+        return tuple(n for n, info in PARAMETER_INFO.items() if info.string)
 
     def warnings(self) -> list:
         """Messages for values that are legal but doubtful."""
@@ -326,8 +343,8 @@ def particle_mass(p: DamperParameters) -> float:
 
 def rigid_mass(p: DamperParameters) -> float:
     """The mass the host adds rigidly at the hole [kg]: m_p with the paper's model
-    (the powder moves with the structure), 0 with the bouncing bed (its inertia is
-    inside the damper)."""
+    (the powder moves with the structure), 0 with the bouncing bed and the table
+    (their inertia is inside the damper's force)."""
     return particle_mass(p) if p.bed_model == 0 else 0.0
 
 

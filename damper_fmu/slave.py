@@ -9,7 +9,7 @@ so that it cannot collide with other FMUs' modules or the host's.
 """
 
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, \
-    Integer, Real
+    Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
 try:  # imported as damper_fmu.slave
@@ -17,12 +17,17 @@ try:  # imported as damper_fmu.slave
     from .dynamics import StepRejected, make_core
     from .interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, SWITCHES
     from .model import DamperParameters
+    from .table import TableError, read_table
 except ImportError:  # the FMU's top-level slave module
     from nopd_particle_damper import __version__
     from nopd_particle_damper.dynamics import StepRejected, make_core
     from nopd_particle_damper.interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, \
         SWITCHES
     from nopd_particle_damper.model import DamperParameters
+    from nopd_particle_damper.table import TableError, read_table
+
+#: The table embedded by ``python -m damper_fmu build --table`` (in resources/).
+EMBEDDED_TABLE = "table.csv"
 
 
 class ParticleDamper(Fmi2Slave):
@@ -40,7 +45,8 @@ class ParticleDamper(Fmi2Slave):
         defaults = DamperParameters()
         for name in DamperParameters.names():
             setattr(self, name, getattr(defaults, name))
-            kind = Integer if name in SWITCHES else Real
+            kind = String if name in DamperParameters.strings() else \
+                Integer if name in SWITCHES else Real
             self.register_variable(kind(
                 name, causality=Fmi2Causality.parameter,
                 variability=Fmi2Variability.fixed, description=PARAMETERS[name][1]))
@@ -71,9 +77,27 @@ class ParticleDamper(Fmi2Slave):
             self.log(str(err), Fmi2Status.error)
             self._survive_double_release()
             raise
-        self._core = make_core(params, self.frequency)
+        try:
+            table = self._table(params) if params.bed_model == 2 else None
+        except TableError as err:
+            self.log(str(err), Fmi2Status.error)
+            self._survive_double_release()
+            raise
+        self._core = make_core(params, self.frequency, table)
         for message in params.warnings():
             self.log(message, Fmi2Status.warning)
+
+    def _table(self, params):
+        """bed_model 2's table: ``table_file``, else the one embedded in resources/."""
+        if params.table_file:
+            return read_table(params.table_file)
+        import os
+
+        embedded = os.path.join(str(getattr(self, "resources", "") or ""), EMBEDDED_TABLE)
+        if not os.path.isfile(embedded):
+            raise TableError("bed_model = 2 needs a table: set table_file, or build the FMU "
+                             "with python -m damper_fmu build --table CSV")
+        return read_table(embedded)
 
     def _survive_double_release(self):
         """Work around pythonfmu 0.7.0 releasing its objects twice after a fatal.

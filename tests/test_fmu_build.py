@@ -63,6 +63,7 @@ def test_every_spec_variable_has_causality_variability_unit_description(fmu):
     expected = {}
     expected.update({n: ("parameter", "fixed", u, "Real") for n, u in PARAMETER_UNITS.items()})
     expected.update({n: ("parameter", "fixed", None, "Integer") for n in SWITCHES})
+    expected["table_file"] = ("parameter", "fixed", None, "String")
     expected.update({n: ("input", "continuous", u, "Real") for n, u in INPUT_UNITS.items()})
     expected.update({n: ("output", "continuous", u, "Real") for n, u in OUTPUT_UNITS.items()})
     expected.update({n: ("calculatedParameter", "fixed", u, "Real")
@@ -86,6 +87,9 @@ def test_start_values_are_the_spec_defaults(fmu):
     v = _variables(md)
     defaults = DamperParameters()
     for name in DamperParameters.names():
+        if name in DamperParameters.strings():
+            assert (v[name].start or "") == getattr(defaults, name), name
+            continue
         assert float(v[name].start) == float(getattr(defaults, name)), name
     assert float(v["velocity"].start) == 0.0
     assert float(v["frequency"].start) == 10.0

@@ -18,12 +18,15 @@ OUT_OF_RANGE = {
     "strain_rate_invariant": 0.0, "hole_diameter": -0.01, "hole_depth": 0.0,
     "gas_density": -1.0, "gravity": 0.0, "coefficient_set": 2, "amplitude_mode": -1,
     "frequency_source": 7, "damping_scale": 120.0, "packing_definition": 3,
-    "bulk_packing": 0.8, "bed_model": 2, "bed_restitution": 1.0, "lid": -1,
+    "bulk_packing": 0.8, "bed_model": 3, "bed_restitution": 1.0, "lid": -1,
 }
 
 
 def test_every_parameter_is_covered():
-    assert set(OUT_OF_RANGE) == set(PARAMETER_INFO)
+    """Every numeric parameter; the String table_file has no range (a bad file fails
+    bed_model 2's initialisation, tests/test_table.py)."""
+    numeric = set(PARAMETER_INFO) - set(DamperParameters.strings())
+    assert set(OUT_OF_RANGE) == numeric, set(OUT_OF_RANGE) ^ numeric
 
 
 @pytest.mark.parametrize("name,value", sorted(OUT_OF_RANGE.items()))

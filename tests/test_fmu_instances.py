@@ -72,7 +72,8 @@ def test_reset_returns_every_variable_to_its_start_value(fmu):
         initial = fresh.get(*names)
     finally:
         fresh.close()
-    starts = {v.name: float(v.start) for v in md.modelVariables if v.start is not None}
+    starts = {v.name: (v.start if v.type == "String" else float(v.start))
+              for v in md.modelVariables if v.start is not None}
     for name, value in zip(names, initial):
         if name in starts:
             assert value == starts[name], f"{name}: {value} vs start {starts[name]}"

@@ -158,9 +158,10 @@ BAD_VALUES = {
     "damping_scale": [0.0, -1.0, 100.5],
     "packing_definition": [2, 1.0],
     "bulk_packing": [0.29, 0.75],
-    "bed_model": [-1, 2],
+    "bed_model": [-1, 3],
     "bed_restitution": [-0.1, 1.0],
     "lid": [2],
+    "table_file": [3, None],
 }
 
 
