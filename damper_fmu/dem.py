@@ -48,7 +48,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .model import DamperParameters, particle_mass
+from .model import DamperParameters
 
 __all__ = ["DemSettings", "DemPoint", "DemError", "find_lammps", "engine_version",
            "grain_count", "check_grains", "run_point", "drop_restitution", "input_script", "OVERLAP_LIMIT", "STEADY_LIMIT", "TABLE_COLUMNS"]
@@ -250,7 +250,7 @@ def _plan(p: DamperParameters, frequency: float, amplitude: float, s: DemSetting
 def input_script(p: DamperParameters, frequency: float, amplitude: float, s: DemSettings,
                  plan: dict) -> str:
     """The LAMMPS input of one point (the files it writes are in its working folder)."""
-    d, n, dt, per_cycle = plan["d"], plan["n"], plan["dt"], plan["per_cycle"]
+    d, n, dt = plan["d"], plan["n"], plan["dt"]
     R, h, g = 0.5 * p.hole_diameter, p.hole_depth, p.gravity
     mass = p.particle_density * math.pi * d ** 3 / 6.0
     # pour from a column tall enough for the grains at a solid fraction of 0.15

@@ -22,7 +22,7 @@ from beam_host.case import Hole, default_case, load_case
 from beam_host.design import DesignSettings, DesignSpace, evaluate_design, parse_design, \
     run_design
 from beam_host.design_report import write_design
-from beam_host.optimise import Archive, Evaluation, Real, non_dominated, search
+from beam_host.optimise import Evaluation, Real, non_dominated, search
 from beam_host.parallel import Jobs
 from beam_host.rig import Rig
 from beam_host.structure import assemble

@@ -120,14 +120,30 @@ def test_win64_binary_is_shipped_as_pythonfmu_ships_it(fmu_path):
             "binaries/win64/ParticleDamper.dll is not pythonfmu's win64 library"
 
 
+@pytest.fixture(scope="module")
+def table_fmu(tmp_path_factory):
+    """The FMU with a describing-function table embedded (bed_model 2)."""
+    from damper_fmu.build import build
+
+    folder = tmp_path_factory.mktemp("portable_table")
+    rows = ["frequency,velocity_amplitude,damping,added_mass"]
+    rows += [f"{f},{v},{0.2 + 3 * v},{0.006 / (1 + v)}" for f in (10.0, 50.0)
+             for v in (0.001, 0.01, 0.1)]
+    (folder / "table.csv").write_text("\n".join(rows) + "\n")
+    return build(folder / "fmu", table=folder / "table.csv")
+
+
+@pytest.mark.parametrize("model", ["paper", "table"])
 @pytest.mark.parametrize("info", OTHERS, ids=[i["name"] for i in OTHERS])
-def test_fmpy_under_another_python_with_the_build_hidden(info, fmu_path):
+def test_fmpy_under_another_python_with_the_build_hidden(info, model, fmu_path, request):
     if NO_HIDE:
         pytest.skip(NO_HIDE)
     python = other_pythons.venv_python(info)
     if not other_pythons.has_fmpy(python):
         pytest.skip(f"no fmpy for {info['exe']}: run python tests/other_pythons.py --prepare")
-    driver = [HERE / "native" / "fmpy_driver.py", fmu_path, STEPS, STEP, AMPLITUDE, FREQUENCY]
+    fmu = fmu_path if model == "paper" else request.getfixturevalue("table_fmu")
+    driver = [HERE / "native" / "fmpy_driver.py", fmu, STEPS, STEP, AMPLITUDE, FREQUENCY] \
+        + ([] if model == "paper" else [2])
     here = _run([sys.executable, *driver])
     assert here.returncode == 0, here.stderr
     there = _run(other_pythons.hidden([python, *driver]))
@@ -136,6 +152,9 @@ def test_fmpy_under_another_python_with_the_build_hidden(info, fmu_path):
     assert b["python"][:2] == info["version"], f"ran under {b['python']}, not {info['name']}"
     assert b["rows"] == a["rows"], f"{info['name']}: outputs differ from the build's"
     assert not [m for s, m in b["log"] if s >= 3], b["log"]
+    if model == "table":          # the embedded table's c (0.203..0.5 N s/m) was used
+        damping = float(b["rows"][-1][1])
+        assert 0.203 <= damping <= 0.5, f"damping {damping}: not the embedded table's"
 
 
 @pytest.mark.parametrize("info", OTHERS, ids=[i["name"] for i in OTHERS])

@@ -1,6 +1,6 @@
 """Drive the damper FMU through fmpy in whatever interpreter runs this file.
 
-    python fmpy_driver.py FMU STEPS STEP VELOCITY FREQUENCY
+    python fmpy_driver.py FMU STEPS STEP VELOCITY FREQUENCY [BED_MODEL]
 
 Standard library and fmpy only (it runs under other CPythons that do not have
 this project): prints one JSON object with the interpreter's version, the
@@ -20,7 +20,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, 
 OUTPUTS = ["force", "damping", "velocity_amplitude", "power", "energy"]
 
 
-def main(path, steps, h, amplitude, frequency):
+def main(path, steps, h, amplitude, frequency, bed_model=None):
     log = []
 
     def logger(env, name, status, category, message):
@@ -41,6 +41,8 @@ def main(path, steps, h, amplitude, frequency):
         slave.setupExperiment(startTime=0.0)
         slave.enterInitializationMode()
         slave.setReal([vr["frequency"]], [frequency])
+        if bed_model is not None:
+            slave.setInteger([vr["bed_model"]], [bed_model])
         slave.exitInitializationMode()
         for n in range(steps):
             t = n * h
@@ -57,4 +59,4 @@ def main(path, steps, h, amplitude, frequency):
 
 if __name__ == "__main__":
     main(sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]),
-         float(sys.argv[5]))
+         float(sys.argv[5]), int(sys.argv[6]) if len(sys.argv) > 6 else None)
