@@ -304,8 +304,9 @@ def lightest_mass(case: Case, space: DesignSpace) -> float:
 
 def check_design(case: Case, space: DesignSpace, settings: DesignSettings) -> None:
     """Refuse, before any work, what cannot be designed: a target mode the case
-    has not, a force <= 0, an excitation point that is not a measurement point,
-    a mass budget below the lightest design (each an InputError naming it)."""
+    has not, a force <= 0, a table (bed_model 2) with anything but locations
+    varied, an excitation point that is not a measurement point, a mass budget
+    below the lightest design (each an InputError naming it)."""
     modes = settings.modes
     if not modes or any(isinstance(k, bool) or not isinstance(k, int) or k < 1
                         for k in modes) or len(set(modes)) != len(modes):
@@ -314,6 +315,13 @@ def check_design(case: Case, space: DesignSpace, settings: DesignSettings) -> No
         raise InputError("modes", ",".join(map(str, modes)), "mode numbers 1..6")
     if not (math.isfinite(settings.force) and settings.force > 0):
         raise InputError("force", settings.force, "> 0 [N]")
+    if int(case.damper["bed_model"]) == 2:
+        fixed = [k for k in ("packing", "headspace", "depth", "diameter", "powders")
+                 if getattr(space, k) is not None]
+        if fixed:
+            raise InputError("design", ", ".join(fixed), "not with bed_model = 2: a table is "
+                             "one hole's describing function at its size, packing and powder; "
+                             "vary the locations only ([design] locations = [...])")
     if case.excite_name not in case.point_names:
         raise InputError("excitation.point", case.excite_point, "a measurement point (the "
                          "peaks are read at the excitation point)")

@@ -69,6 +69,8 @@ def _inputs(tmp: Path, fmu_path: Path) -> dict:
     (tmp / "measured_value.csv").write_text("force,frequency,P6\n1,10,1\n1,11,x\n1,12,1\n")
     (tmp / "measured_few.csv").write_text("force,frequency,P6\n1,10,1\n1,11,2\n")
     (tmp / "measured_ok.csv").write_text("force,frequency,P6\n1,10,1\n1,11,2\n1,12,3\n")
+    (tmp / "table_ok.csv").write_text("frequency,velocity_amplitude,damping,added_mass\n"
+                                      "10,0.1,1,0.001\n10,1,2,0.001\n")
     for name, table in DESIGN_TABLES.items():
         (tmp / f"design_{name}.toml").write_text(f"[design]\n{table}\n")
     return {"fmu": fmu_path}
@@ -196,6 +198,8 @@ CASES = [
     ("design-pick-x", ["design", "--pick", "best", *FAST], "--pick = 'best'"),
     ("design-evaluations-0", ["design", "--evaluations", "0", *FAST], "--evaluations = 0"),
     ("design-out-proc", ["design", *FAST, "--out", "/proc/x"], "cannot be written"),
+    ("design-packing-with-a-table", ["design", "--bed-model", "2", "--table",
+                                     "{tmp}/table_ok.csv", *FAST], "not with bed_model = 2"),
     # calibrate
     ("calibrate-missing-file", ["calibrate", "--measured", "{tmp}/nothere.csv", *FAST],
      "nothere.csv"),
