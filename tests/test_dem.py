@@ -150,3 +150,24 @@ def test_a_doubtful_point_says_why(bouncing):
     drifting = replace(good, energy_change=0.06 * good.energy_dissipated)
     assert len(drifting.problems()) == 1 and "not steady" in drifting.problems()[0], \
         drifting.problems()
+
+
+def test_the_points_on_a_dask_cluster_and_on_two_processes_equal_the_serial_ones(tmp_path):
+    """Every point is an independent LAMMPS run: the table is the same wherever the
+    points run (serial, --workers 2, --scheduler)."""
+    import damper_fmu.__main__ as cli
+
+    distributed = pytest.importorskip("dask.distributed")
+    common = ["dem", "--set", "packing_ratio=0.4", "--grain-diameter", "4e-3", "--cycles",
+              "2", "--warmup", "1", "--frequencies", "75", "--amplitudes", "0.02,0.08"]
+    assert cli.main(common + ["--out", str(tmp_path / "serial")]) == 0
+    assert cli.main(common + ["--out", str(tmp_path / "pool"), "--workers", "2"]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        assert cli.main(common + ["--out", str(tmp_path / "dask"), "--scheduler",
+                                  cluster.scheduler_address]) == 0
+    tables = {name: (tmp_path / name / "table.csv").read_text()
+              for name in ("serial", "pool", "dask")}
+    assert tables["pool"] == tables["serial"], "the 2-process table differs from the serial"
+    assert tables["dask"] == tables["serial"], "the Dask table differs from the serial"
+    assert len(tables["serial"].splitlines()) == 3, tables["serial"]
