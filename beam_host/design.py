@@ -104,8 +104,6 @@ class DesignSpace:
         changes = {}
         if self.powders is not None:
             changes["particle_set"] = design["powder"]
-        phi = case.damper["bulk_packing"]
-        fill = case.damper["packing_definition"] == 1
         for i, h in enumerate(case.holes):
             if self.depth is not None:
                 h = replace(h, depth=design[f"depth_{i + 1}"])
@@ -117,8 +115,8 @@ class DesignSpace:
             if self.packing is not None:
                 h = replace(h, packing_ratio=self._value(design, "packing", i))
             if self.headspace is not None:
-                free = 1.0 - self._value(design, "headspace", i) / h.depth
-                h = replace(h, packing_ratio=free if fill else phi * free)
+                h = replace(h, packing_ratio=packing_for_headspace(
+                    case, self._value(design, "headspace", i), h.depth))
             holes.append(h)
         return case.with_options(holes=tuple(holes), **changes)
 
@@ -270,6 +268,14 @@ def design_space(path) -> dict | None:
     return read_toml(path).get("design")
 
 
+def packing_for_headspace(case: Case, headspace: float, depth: float) -> float:
+    """The packing ratio that leaves ``headspace`` [m] above the bed in a hole of
+    ``depth`` [m]: the fill 1 - s/h, times φ_b where the packing is a solid
+    fraction (damper-model.md section 9)."""
+    free = 1.0 - headspace / depth
+    return free if case.damper["packing_definition"] == 1 else case.damper["bulk_packing"] * free
+
+
 # ---------------------------------------------------------------------------
 # Mass and validity
 # ---------------------------------------------------------------------------
@@ -286,16 +292,13 @@ def lightest_mass(case: Case, space: DesignSpace) -> float:
     is each bound's light end and the lightest powder, in every hole."""
     powders = space.powders or (case.particle_set,)
     lightest = min(powders, key=lambda s: case.particle_sets[s]["particle_density"])
-    phi = case.damper["bulk_packing"]
-    fill = case.damper["packing_definition"] == 1
     total = 0.0
     for i, h in enumerate(case.holes):
         depth = space.depth[0] if space.depth else h.depth
         d = space.diameter[0] if space.diameter else h.diameter
         packing = space.packing[0] if space.packing else case.hole_packing(i)
         if space.headspace:
-            free = 1.0 - space.headspace[1] / depth
-            packing = free if fill else phi * free
+            packing = packing_for_headspace(case, space.headspace[1], depth)
         params = dict(case.damper_parameters(i), **case.particle_sets[lightest],
                       packing_ratio=packing, hole_depth=depth, hole_diameter=d)
         total += particle_mass(DamperParameters(**params))
