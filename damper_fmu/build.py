@@ -24,6 +24,7 @@ import hashlib
 import html
 import os
 import shutil
+import struct
 import subprocess
 import sys
 import sysconfig
@@ -227,6 +228,29 @@ def _build_interpreter() -> tuple:
     return str(lib), home
 
 
+def symbol_address(library: Path, name: str) -> int:
+    """The address (relative to the load base) of the function ``name`` in the
+    ELF64 little-endian ``library``'s symbol table, hidden symbols included;
+    0 if it has none (stripped, or no such function)."""
+    data = Path(library).read_bytes()
+    if data[:4] != b"\x7fELF" or data[4] != 2 or data[5] != 1:
+        return 0
+    shoff, = struct.unpack_from("<Q", data, 0x28)
+    shentsize, shnum = struct.unpack_from("<HH", data, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", data, shoff + i * shentsize)
+                for i in range(shnum)]
+    for _, kind, _, _, offset, size, link, _, _, entsize in sections:
+        if kind != 2 or entsize != 24:            # SHT_SYMTAB, Elf64_Sym
+            continue
+        strings = sections[link][4]
+        for at in range(offset, offset + size, entsize):
+            where, info, _, shndx, value, _ = struct.unpack_from("<IBBHQQ", data, at)
+            end = data.index(b"\0", strings + where)
+            if info & 0xF == 2 and shndx != 0 and data[strings + where:end] == name.encode():
+                return value                          # STT_FUNC, defined
+    return 0
+
+
 def build_binaries(linux64: Path, export_library: Path) -> str | None:
     """The trampoline as ParticleDamper.so and the export library beside it.
 
@@ -242,10 +266,12 @@ def build_binaries(linux64: Path, export_library: Path) -> str | None:
     if patchelf:        # a soname of its own: never mistaken for another FMU's copy
         _run([patchelf, "--set-soname", EXPORT_LIB, str(exported)])
     lib, home = _build_interpreter()
+    # the exit-time reset the trampoline makes first (trampoline.c, "The exit")
+    finalize = symbol_address(exported, "finalizePythonInterpreter")
     _run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o",
           str(linux64 / f"{MODEL_NAME}.so"), str(TRAMPOLINE), "-ldl", "-lpthread",
           "-Wl,--as-needed", f'-DNOPD_BUILD_LIBPYTHON="{lib}"', f'-DNOPD_BUILD_HOME="{home}"',
-          f'-DNOPD_EXPORT_LIB="{EXPORT_LIB}"'])
+          f'-DNOPD_EXPORT_LIB="{EXPORT_LIB}"', f"-DNOPD_FINALIZE_OFFSET={finalize:#x}"])
     return None
 
 

@@ -157,6 +157,41 @@ def test_fmpy_under_another_python_with_the_build_hidden(info, model, fmu_path, 
         assert 0.203 <= damping <= 0.5, f"damping {damping}: not the embedded table's"
 
 
+def _heap_errors(report: str) -> list:
+    """valgrind's reports of an access to freed or unowned memory, or a bad
+    free (one string each), that pass through the FMU's binaries: the
+    trampoline or pythonfmu's export library. (CPython's own reads of
+    uninitialised bytes, which valgrind also reports, are not heap errors.)"""
+    blocks = re.split(r"\n==\d+== \n", report)
+    return [b for b in blocks if re.search(r"^==\d+== (Invalid|Mismatched)", b, re.M)
+            and ("ParticleDamper.so" in b or "libnopd_pythonfmu.so" in b)]
+
+
+@pytest.mark.parametrize("importer_kind", ["fmpy", "C"])
+def test_the_importer_exits_without_a_heap_error(importer_kind, fmu_path, importer, unpacked):
+    """pythonfmu 0.7.0 resets its interpreter state after that state's static
+    destructor ran (at exit): a write into freed memory that now and then
+    aborted the importer at exit. The trampoline resets it first; valgrind
+    must see no invalid access through the FMU's binaries, at exit or before."""
+    valgrind = shutil.which("valgrind")
+    if valgrind is None:
+        pytest.skip("valgrind is not installed")
+    steps = 20
+    if importer_kind == "fmpy":
+        cmd = [sys.executable, HERE / "native" / "fmpy_driver.py", fmu_path, steps, STEP,
+               AMPLITUDE, FREQUENCY]
+    else:
+        cmd = importer_cmd(importer, unpacked)
+        cmd[4] = steps
+    done = _run(["env", "PYTHONMALLOC=malloc", valgrind, "--error-limit=no",
+                 "--num-callers=40", *cmd])
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "ERROR SUMMARY" in done.stderr, done.stderr[-3000:]
+    errors = _heap_errors(done.stderr)
+    assert not errors, f"{importer_kind} importer: {len(errors)} heap error(s) in the FMU's " \
+        f"binaries, the first:\n{errors[0]}"
+
+
 @pytest.mark.parametrize("info", OTHERS, ids=[i["name"] for i in OTHERS])
 def test_c_importer_in_env_i_with_another_python_on_path(info, importer, unpacked,
                                                          reference):

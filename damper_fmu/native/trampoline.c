@@ -25,6 +25,23 @@
  * Compiled by damper_fmu/build.py with
  *   NOPD_BUILD_LIBPYTHON, NOPD_BUILD_HOME  the build interpreter ("" if none)
  *   NOPD_EXPORT_LIB                        the export library's file name
+ *   NOPD_FINALIZE_OFFSET                   the address of the export library's
+ *                                          finalizePythonInterpreter (0: none)
+ *
+ * The exit of the importer. pythonfmu 0.7.0 keeps its interpreter state in
+ * a static std::shared_ptr and resets it again in a destructor function,
+ * finalizePythonInterpreter. At exit() the C++ static destructors run first
+ * (they are exit handlers) and the destructor functions after them (_dl_fini),
+ * so that reset reads and decrements a freed control block: a write into the
+ * heap after free, which valgrind shows in every importer that instantiated the
+ * FMU and which now and then aborts the process ("corrupted double-linked
+ * list"). The export library is never unloaded (its C++ unique symbols make it
+ * NODELETE), so this trampoline pins itself too and, from an exit handler
+ * registered after the export library's static destructors (so it runs before
+ * them), calls finalizePythonInterpreter first: the later static destructor
+ * and the second reset then find an empty pointer. Unloading the FMU keeps
+ * both libraries, and the interpreter the export library started, until exit:
+ * a reloaded FMU uses them again.
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -48,6 +65,9 @@
 #endif
 #ifndef NOPD_EXPORT_LIB
 #define NOPD_EXPORT_LIB "libnopd_pythonfmu.so"
+#endif
+#ifndef NOPD_FINALIZE_OFFSET
+#define NOPD_FINALIZE_OFFSET 0
 #endif
 
 #define EXPORT __attribute__((visibility("default")))
@@ -311,6 +331,16 @@ static int g_state;           /* 0 not tried, 1 ready, -1 failed */
 static void *g_export;        /* the export library */
 static char g_error[sizeof g_tried + 2 * NOPD_PATH];
 
+/* At exit, before the export library's static destructors (see the top). */
+static void nopd_at_exit(void)
+{
+    struct link_map *map = NULL;
+    if (NOPD_FINALIZE_OFFSET == 0 || g_export == NULL
+            || dlinfo(g_export, RTLD_DI_LINKMAP, &map) != 0 || map == NULL)
+        return;
+    ((void (*)(void))(map->l_addr + (ElfW(Addr))NOPD_FINALIZE_OFFSET))();
+}
+
 static int load(void)
 {
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL) {
@@ -349,6 +379,9 @@ static int load(void)
         snprintf(g_error, sizeof g_error, "ParticleDamper FMU: %s has no fmi2Instantiate", path);
         return -1;
     }
+    /* pinned, so that the exit handler below runs at exit only, never at an unload */
+    if (dlopen(self.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE) != NULL)
+        atexit(nopd_at_exit);
     return 1;
 }
 
@@ -404,9 +437,3 @@ EXPORT void fmi2FreeInstance(fmi2Component c)
     EXPORT fmi2Status name params { return p_##name ? p_##name args : fmi2Error; }
 NOPD_FORWARDED(NOPD_DEFINE)
 
-/* Unloading the FMU unloads the export library with it (which finalises the
- * interpreter it started, as pythonfmu does); a libpython stays loaded. */
-__attribute__((destructor)) static void nopd_unload(void)
-{
-    if (g_export != NULL) dlclose(g_export);
-}
