@@ -463,11 +463,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "strain_rate_invariant,damping_scale (damping_scale with bed_model 2)")
     p.set_defaults(func=cmd_calibrate)
     p = sub.add_parser("export", help="the built-in beam as a modal model or as FE matrices, "
-                       "with a case file that imports it")
+                       "with a case file that imports it; or the structure as an FMU")
     _common(p)
-    p.add_argument("--kind", type=_choice("--kind", ("modal", "matrices")), required=True,
-                   help="modal (frequencies, damping ratios, shapes.csv) | matrices (M.mtx, "
-                   "K.mtx, locations.csv)")
+    p.add_argument("--kind", type=_choice("--kind", ("modal", "matrices", "fmu")),
+                   required=True, help="modal (frequencies, damping ratios, shapes.csv) | "
+                   "matrices (M.mtx, K.mtx, locations.csv) | fmu (Structure.fmu, FMI 2.0 "
+                   "co-simulation, any structure)")
     p.set_defaults(func=cmd_export)
     p = sub.add_parser("run", help="the paper's cases into --out with report.md")
     _common(p)

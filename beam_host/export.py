@@ -18,6 +18,9 @@ two modes.
 
 Each writes ``case.toml``, the case with ``[structure]`` naming the files
 (relative paths): ``--case DIR/case.toml`` gives the built-in results back.
+
+``--kind fmu`` writes ``Structure.fmu`` for any case's structure (built-in or
+imported): :mod:`beam_host.structure_fmu`.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from .structure import assemble
 
 __all__ = ["EXPORT_KINDS", "export_structure", "beam_locations"]
 
-EXPORT_KINDS = ("modal", "matrices")
+EXPORT_KINDS = ("modal", "matrices", "fmu")
 
 
 def beam_locations(case) -> tuple:
@@ -111,6 +114,10 @@ def _write_mtx(path: Path, A: np.ndarray) -> Path:
 
 def export_structure(case, kind: str, out) -> list:
     """Write the case's built-in beam as ``kind`` into ``out`` (module docstring)."""
+    if kind == "fmu":
+        from .structure_fmu import build_structure_fmu
+
+        return [build_structure_fmu(case, out)]
     if case.imported:
         raise InputError("export", case.structure.kind, "only the built-in beam is exported")
     if kind not in EXPORT_KINDS:

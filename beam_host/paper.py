@@ -29,8 +29,9 @@ from .case import Case
 from .free import compute_free, write_free
 from .peaks import BAND
 from .plots import finish_figure
-from .reading import MODEL_NAMES, accelerance_peak_ratio, drop_db, drop_percent, verdict, \
-    validity_at_peak, verdict_sentence, zeta_from_peaks
+from .dem_tables import SHIPPED, matching_table
+from .reading import MODEL_NAMES, accelerance_peak_ratio, dem_support, drop_db, drop_percent, \
+    outside_table, verdict, validity_at_peak, verdict_sentence, zeta_from_peaks
 from .frf import compute_frf, sweep_frequencies, write_frf
 from .studies import DEFAULT_VALUES, run_study, write_study
 
@@ -41,8 +42,11 @@ FRF_PACKINGS = (0.35, 0.57, 0.70, 0.80, 0.90)      # Figs. 6-8
 P5_PACKINGS = (0.57, 0.80)                           # Fig. 9
 STEEL_PACKINGS = (0.57, 0.80)                        # Fig. 10
 STUDY_KINDS = ("packing", "density", "aspect")
-#: The models the first screen compares (bed_model 0 and 1; a table needs a file).
+#: The models the first screen always compares (bed_model 0 and 1); the DEM
+#: table (2) joins them when the case names one or a shipped table fits it.
 HEADLINE_MODELS = (0, 1)
+#: bed_model -> the folder-name part of its headline files.
+MODEL_KEYS = {0: "paper", 1: "bed", 2: "dem"}
 
 
 def _tag(a: float) -> str:
@@ -144,6 +148,12 @@ class _Plan:
     freqs: np.ndarray
     duration: float
     quick: bool
+    table: str = ""        # bed_model 2's table ("" none): the case's, else a shipped one
+
+    @property
+    def models(self) -> tuple:
+        """The first screen's models: 0 and 1, and 2 when there is a table."""
+        return HEADLINE_MODELS + ((2,) if self.table else ())
 
     @classmethod
     def of(cls, case: Case, quick: bool) -> "_Plan":
@@ -159,10 +169,11 @@ class _Plan:
             sets += [_FrfSet("steel", "P6", a, case.with_options(
                 particle_set="steel", packing_ratio=a, excite_point=6))
                 for a in STEEL_PACKINGS]
+        table = tungsten.damper.get("table") or matching_table(tungsten) or ""
         return cls(tungsten, tuple(sets), tungsten.with_options(packing_ratio=0.4),
                    np.arange(10.0, 14.01, 1.0) if quick else np.arange(9.0, 15.01, 0.5),
                    sweep_frequencies(1.0, 450.0, 10.0 if quick else 1.0),
-                   1.1 if quick else 2.0, quick)
+                   1.1 if quick else 2.0, quick, str(table))
 
     def headline_points(self) -> tuple:
         """(name, number) of the excitation points of the first screen: the tip and P5."""
@@ -170,8 +181,11 @@ class _Plan:
 
     def headline_case(self, point: int, bed_model: int) -> Case:
         """The user's case (tungsten unless another set was asked for) excited at
-        ``point`` under ``bed_model``."""
-        return self.tungsten.with_options(excite_point=point).with_damper(bed_model=bed_model)
+        ``point`` under ``bed_model`` (2: the plan's table)."""
+        case = self.tungsten.with_options(excite_point=point)
+        if bed_model == 2:
+            return case.with_damper(bed_model=2, table=self.table)
+        return case.with_damper(bed_model=bed_model)
 
     def jobs(self, fmu) -> dict:
         """name -> (function, arguments) of every independent job."""
@@ -190,7 +204,7 @@ class _Plan:
                 else self.tungsten.with_damper(packing_definition=0)
             jobs[f"reading_{kind}"] = (_study_job, (other, kind, values, 1, fmu))
         for excited, point in self.headline_points():
-            for model in HEADLINE_MODELS:
+            for model in self.models:
                 jobs[f"headline_{excited.lower()}_{model}"] = (_frf_job, (
                     self.headline_case(point, model), self.freqs, fmu))
         bed = self.tungsten.with_damper(bed_model=1)
@@ -234,6 +248,33 @@ def headline_rows(result, bed_model: int, points) -> list:
     return rows
 
 
+def _shown(path: str) -> str:
+    """A table's path as the report shows it: relative to the checkout if inside it."""
+    try:
+        return str(Path(path).resolve().relative_to(Path(__file__).resolve().parents[1]))
+    except ValueError:
+        return str(path)
+
+
+def _headline_figure(path: Path, results_of: dict, point: int, title: str) -> Path:
+    """|H| at the excited point: empty, and loaded under each model, one figure."""
+    from .plots import pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    first = next(iter(results_of.values()))
+    ax.semilogy(first.frequency, np.abs(first.H_empty[:, point - 1]), color="0.5", lw=1,
+                label="empty (holes, no powder)")
+    for model, res in results_of.items():
+        ax.semilogy(res.frequency, np.abs(res.H_loaded[:, point - 1]), lw=1,
+                    color={0: "C3", 1: "C0", 2: "C2"}[model], label=MODEL_NAMES[model])
+    ax.set_xlabel("frequency [Hz]")
+    ax.set_ylabel("|H| [(m/s²)/N]")
+    ax.grid(which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return finish_figure(fig, path, title)
+
+
 def _headline_section(plan: _Plan, results: dict, out: Path) -> str:
     """The first screen: per excitation, how much each resonance drops under each
     model, and which to trust."""
@@ -247,20 +288,31 @@ def _headline_section(plan: _Plan, results: dict, out: Path) -> str:
             "below): *trusted*; *outside the bound* (the paper's model above η_bed = 0.5, "
             "more than any dashpot on a free mass can absorb; the bed above 4/π); *locked "
             "bed* (Γ < 1, or no headspace: a real bed moves with the wall).", ""]
-    for excited, _ in plan.headline_points():
+    if plan.table:
+        text += [f"The DEM table: `{_shown(plan.table)}`"
+                 + (" (shipped with the tool for this hole and powder)"
+                    if Path(plan.table).is_relative_to(SHIPPED) else "") + ".", ""]
+    else:
+        text += ["No DEM table fits this case's holes and powder, so only the two closed forms "
+                 "are compared. Make one with `python -m damper_fmu dem` (docs/validation.md, "
+                 "“The powder by DEM”) and name it as `[damper] table`.", ""]
+    for excited, number in plan.headline_points():
         points = tuple(dict.fromkeys((excited, "P6")))
-        rows, verdicts = [], {}
-        for model in HEADLINE_MODELS:
+        rows, verdicts, results_of = [], {}, {}
+        for model in plan.models:
             res = results[f"headline_{excited.lower()}_{model}"]
-            key = f"headline_{excited.lower()}_{'paper' if model == 0 else 'bed'}"
-            write_frf(out / key, res)
+            write_frf(out / f"headline_{excited.lower()}_{MODEL_KEYS[model]}", res)
             got = headline_rows(res, model, points)
             rows += got
             verdicts[model] = [r["verdict"] for r in got]
-        rows.sort(key=lambda r: (r["mode"], points.index(r["point"]), r["model"] !=
-                                 MODEL_NAMES[0]))
+            results_of[model] = res
+        order = [MODEL_NAMES[m] for m in plan.models]
+        rows.sort(key=lambda r: (r["mode"], points.index(r["point"]), order.index(r["model"])))
         write_csv(out / f"headline_{excited.lower()}.csv", list(HEADLINE_KEYS),
                   [[r[k] for k in HEADLINE_KEYS] for r in rows])
+        figure = _headline_figure(out / f"headline_{excited.lower()}.png", results_of,
+                                  number, f"Excited at {excited}: the FRF at {excited} under "
+                                  "each model")
         text += [f"### Excited at {excited}", "",
                  "| " + " | ".join(HEADLINE_COLUMNS) + " |",
                  "|" + "---|" * len(HEADLINE_COLUMNS)]
@@ -271,9 +323,19 @@ def _headline_section(plan: _Plan, results: dict, out: Path) -> str:
                         f"{r['drop_db']:.2f} | {r['gamma']:.3f} | {r['eta_bed']:.3f} | "
                         f"{r['verdict']} |")
         text += [""] + [verdict_sentence(model, v) for model, v in verdicts.items()]
-        text += ["", f"*Data: [headline_{excited.lower()}.csv](headline_{excited.lower()}.csv); "
-                 f"FRFs: [paper's model](headline_{excited.lower()}_paper/frf.csv), "
-                 f"[bouncing bed](headline_{excited.lower()}_bed/frf.csv).*", ""]
+        if 2 in plan.models:
+            from damper_fmu.table import read_table
+
+            grid = read_table(plan.table)
+            text += ["", dem_support(rows)]
+            beyond = outside_table(rows, grid.frequencies, grid.amplitudes,
+                                   plan.tungsten.damper.get("gravity", 9.81))
+            text += ["", beyond] if beyond else []
+        frfs = ", ".join(f"[{MODEL_NAMES[m]}](headline_{excited.lower()}_{MODEL_KEYS[m]}/frf.csv)"
+                         for m in plan.models)
+        text += ["", f"![{excited}]({figure.name})", "",
+                 f"*Data: [headline_{excited.lower()}.csv](headline_{excited.lower()}.csv); "
+                 f"FRFs: {frfs}.*", ""]
     return "\n".join(text)
 
 

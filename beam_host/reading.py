@@ -37,7 +37,7 @@ from damper_fmu.bed import acceleration_ratio, inertia_ratio
 from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, DamperParameters, evaluate
 
 __all__ = ["drop_percent", "drop_db", "verdict", "VERDICTS", "MODEL_NAMES",
-           "verdict_sentence", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak"]
+           "verdict_sentence", "DEM_AGREEMENT_DB", "dem_support", "outside_table", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak"]
 
 #: The verdicts, in the order the report explains them.
 VERDICTS = ("trusted", "outside the bound", "locked bed")
@@ -87,7 +87,11 @@ def verdict_sentence(bed_model: int, verdicts) -> str:
     verdicts = list(verdicts)
     n, trusted = len(verdicts), verdicts.count("trusted")
     locked, outside = verdicts.count("locked bed"), verdicts.count("outside the bound")
-    name = MODEL_NAMES[bed_model].capitalize()
+    name = MODEL_NAMES[bed_model][0].upper() + MODEL_NAMES[bed_model][1:]
+    if bed_model == 2:
+        return (f"{name}: the reference at all {n} peaks, a many-body DEM of this hole's "
+                "powder (coarse-grained; its error is the table's statistical error plus the "
+                "coarse-graining's, docs/validation.md).")
     if bed_model == 0:
         tail = ("; where it is not trusted it claims more damping than the powder's inertia "
                 "allows (η_bed > 0.5) or damping where a real bed rests (Γ < 1): calibrate "
@@ -135,3 +139,56 @@ def validity_at_peak(case, row: dict) -> dict:
                 clamped=ev.collision_clamped or ev.friction_clamped,
                 gamma=acceleration_ratio(V, f, p.gravity), eta_bed=inertia_ratio(p, V, f),
                 valid=ev.in_validity)
+
+
+#: Within this many dB of the DEM table's loaded peak, a closed form agrees with
+#: the DEM: about the spread of a coarse-grained table (grain size, modulus).
+DEM_AGREEMENT_DB = 3.0
+
+
+def dem_support(rows) -> str:
+    """Which closed form the DEM table supports, from the first screen's rows
+    (dicts with ``mode``, ``point``, ``model`` (a :data:`MODEL_NAMES` value) and
+    ``a_p``): per peak, a model agrees when its loaded peak is within
+    :data:`DEM_AGREEMENT_DB` of the DEM table's. The DEM supports the model
+    that agrees at the most peaks (on a tie, the one whose worst peak is
+    nearer). One sentence."""
+    dem = {(r["mode"], r["point"]): r["a_p"] for r in rows if r["model"] == MODEL_NAMES[2]}
+    if not dem:
+        return ""
+    parts, agrees, worst_of = [], {}, {}
+    for model in (0, 1):
+        name = MODEL_NAMES[model]
+        gaps = [20.0 * math.log10(r["a_p"] / dem[(r["mode"], r["point"])]) for r in rows
+                if r["model"] == name and (r["mode"], r["point"]) in dem]
+        if not gaps:
+            continue
+        agrees[model] = sum(abs(g) <= DEM_AGREEMENT_DB for g in gaps)
+        worst = worst_of[model] = max(gaps, key=abs)
+        parts.append(f"the {name} agrees at {agrees[model]} of {len(gaps)} peaks (within "
+                     f"{DEM_AGREEMENT_DB:g} dB; its worst peak {worst:+.1f} dB from the DEM's)")
+    ranked = sorted(agrees, key=lambda m: (-agrees[m], abs(worst_of[m])))
+    verdict_text = (f"the DEM supports the {MODEL_NAMES[ranked[0]]}"
+                    if ranked and agrees[ranked[0]] > 0 else "the DEM supports neither closed form")
+    return "Against the DEM table: " + "; ".join(parts) + f". So {verdict_text}."
+
+
+def outside_table(rows, frequencies, amplitudes, gravity: float = 9.81) -> str:
+    """A sentence on the DEM table's peaks that lie outside its grid (where c and
+    m_eff are clamped to its edge), from the first screen's rows (``mode``,
+    ``point``, ``model``, ``frequency_loaded`` [Hz], ``gamma``); "" if none.
+    V at a peak is Γ g / ω."""
+    lo_f, hi_f, lo_v, hi_v = min(frequencies), max(frequencies), min(amplitudes), max(amplitudes)
+    out = []
+    for r in rows:
+        if r["model"] != MODEL_NAMES[2]:
+            continue
+        f = r["frequency_loaded"]
+        v = r["gamma"] * gravity / (2.0 * math.pi * f)
+        if not (lo_f <= f <= hi_f and lo_v <= v <= hi_v):
+            out.append(f"mode {r['mode']} at {r['point']} ({f:.0f} Hz, V = {v:.3g} m/s)")
+    if not out:
+        return ""
+    return (f"Outside the DEM table's grid ({lo_f:g}–{hi_f:g} Hz, {lo_v:g}–{hi_v:g} m/s), "
+            "where its c and m_eff are held at the nearest edge: " + ", ".join(out)
+            + ". Those peaks are an extrapolation; extend the table there to trust them.")

@@ -1,8 +1,11 @@
 """The wall time of one DEM point (LAMMPS, one rank): the default hole, tungsten at
-packing 0.4, coarse grains, for the given frequency and velocity amplitude.
+packing 0.4, coarse grains, for the given frequency and velocity amplitude. The
+defaults are the resolution of the tables shipped for the default rig
+(beam_host/data/dem/), at their slowest frequency.
 
-    python benchmarks/dem.py [--frequency 75] [--amplitude 0.1] [--grain-diameter 2e-3]
-                             [--modulus 5e7] [--cycles 8] [--warmup 4]
+    python benchmarks/dem.py [--frequency 11] [--amplitude 1] [--packing 0.4]
+                             [--grain-diameter 2.5e-3] [--modulus 2e9]
+                             [--steps-per-contact 40] [--cycles 8] [--warmup 4]
 """
 
 from __future__ import annotations
@@ -16,16 +19,18 @@ def main(argv=None) -> int:
     from damper_fmu.model import DamperParameters
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frequency", type=float, default=75.0)
-    ap.add_argument("--amplitude", type=float, default=0.1)
+    ap.add_argument("--frequency", type=float, default=11.0)
+    ap.add_argument("--amplitude", type=float, default=1.0)
     ap.add_argument("--packing", type=float, default=0.4)
-    ap.add_argument("--grain-diameter", type=float, default=2e-3)
-    ap.add_argument("--modulus", type=float, default=5e7)
+    ap.add_argument("--grain-diameter", type=float, default=2.5e-3)
+    ap.add_argument("--modulus", type=float, default=2e9)
+    ap.add_argument("--steps-per-contact", type=int, default=40)
     ap.add_argument("--cycles", type=int, default=8)
     ap.add_argument("--warmup", type=int, default=4)
     args = ap.parse_args(argv)
     settings = DemSettings(grain_diameter=args.grain_diameter, modulus=args.modulus,
-                           cycles=args.cycles, warmup=args.warmup)
+                           cycles=args.cycles, warmup=args.warmup,
+                           steps_per_contact=args.steps_per_contact)
     start = time.perf_counter()
     r = run_point(DamperParameters(packing_ratio=args.packing), args.frequency,
                   args.amplitude, settings)

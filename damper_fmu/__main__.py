@@ -112,7 +112,8 @@ def cmd_dem(args) -> int:
     try:
         params = dict(args.parameters)
         settings = DemSettings(grain_diameter=args.grain_diameter, modulus=args.modulus,
-                               cycles=args.cycles, warmup=args.warmup, mpi=args.mpi)
+                               cycles=args.cycles, warmup=args.warmup, mpi=args.mpi,
+                               steps_per_contact=args.steps_per_contact)
         check_grains(DamperParameters(**params), settings)
         check_output_dir(args.out)
         find_lammps()
@@ -121,7 +122,7 @@ def cmd_dem(args) -> int:
         with tqdm(total=total, desc="dem", unit="point", disable=not show) as bar:
             paths = run_table(args.out, params, args.frequencies, args.amplitudes, settings,
                               args.workers, args.scheduler, progress=bar,
-                              command="python -m damper_fmu " + shlex.join(sys.argv[1:]),
+                              command="python -m damper_fmu " + shlex.join(args.argv),
                               warn=lambda text: bar.write(f"warning: {text}", file=sys.stderr))
     except (ParameterError, DemError, OutputError) as err:
         print(f"{prefix} {err}", file=sys.stderr)
@@ -151,6 +152,8 @@ def _add_dem(sub) -> None:
                     "diameter [m] (coarse-graining; default the powder's)")
     dm.add_argument("--modulus", type=_positive, default=5e7,
                     help="Young's modulus of the contacts [Pa] (5e7; overlaps are reported)")
+    dm.add_argument("--steps-per-contact", type=_count, default=150,
+                    help="time steps per Hertzian impact (150; at least 10)")
     dm.add_argument("--cycles", type=_count, default=8, help="measured cycles (8)")
     dm.add_argument("--warmup", type=int, default=4, help="cycles before measuring (4)")
     dm.add_argument("--workers", type=_count, default=1, help="local processes (1)")
@@ -198,6 +201,7 @@ def main(argv=None) -> int:
     if args.command == "build":
         return cmd_build(args)
     if args.command == "dem":
+        args.argv = list(sys.argv[1:] if argv is None else argv)
         return cmd_dem(args)
     return cmd_characterize(args, parser)
 

@@ -251,8 +251,10 @@ def symbol_address(library: Path, name: str) -> int:
     return 0
 
 
-def build_binaries(linux64: Path, export_library: Path) -> str | None:
-    """The trampoline as ParticleDamper.so and the export library beside it.
+def build_binaries(linux64: Path, export_library: Path, model: str = MODEL_NAME,
+                   export_lib: str = EXPORT_LIB) -> str | None:
+    """The trampoline as ``<model>.so`` and the export library beside it, as
+    ``export_lib`` (its file name and soname).
 
     Returns None on success, else the reason the trampoline could not be
     compiled (the caller then ships the plain export library).
@@ -260,22 +262,26 @@ def build_binaries(linux64: Path, export_library: Path) -> str | None:
     cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc")
     if not cc:
         return "no C compiler (cc/gcc) found"
-    exported = linux64 / EXPORT_LIB
+    exported = linux64 / export_lib
     shutil.copy2(export_library, exported)
     patchelf = _patchelf()
     if patchelf:        # a soname of its own: never mistaken for another FMU's copy
-        _run([patchelf, "--set-soname", EXPORT_LIB, str(exported)])
+        _run([patchelf, "--set-soname", export_lib, str(exported)])
     lib, home = _build_interpreter()
     # the exit-time reset the trampoline makes first (trampoline.c, "The exit")
     finalize = symbol_address(exported, "finalizePythonInterpreter")
     _run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o",
-          str(linux64 / f"{MODEL_NAME}.so"), str(TRAMPOLINE), "-ldl", "-lpthread",
+          str(linux64 / f"{model}.so"), str(TRAMPOLINE), "-ldl", "-lpthread",
           "-Wl,--as-needed", f'-DNOPD_BUILD_LIBPYTHON="{lib}"', f'-DNOPD_BUILD_HOME="{home}"',
-          f'-DNOPD_EXPORT_LIB="{EXPORT_LIB}"', f"-DNOPD_FINALIZE_OFFSET={finalize:#x}"])
+          f'-DNOPD_MODEL="{model}"', f'-DNOPD_EXPORT_LIB="{export_lib}"',
+          f"-DNOPD_FINALIZE_OFFSET={finalize:#x}"])
     return None
 
 
-def _stage_binaries(stage: Path, pythonfmu, portable: bool) -> None:
+def stage_binaries(stage: Path, pythonfmu, portable: bool, model: str = MODEL_NAME,
+                   export_lib: str = EXPORT_LIB) -> None:
+    """binaries/ of an FMU of pythonfmu's export library: the trampoline and the
+    library (``portable``), else the library itself; and pythonfmu's win64 one."""
     shipped = pythonfmu.root / "resources" / "binaries"
     linux = shipped / "linux64" / "libpythonfmu-export.so"
     if not linux.exists():
@@ -283,16 +289,17 @@ def _stage_binaries(stage: Path, pythonfmu, portable: bool) -> None:
                          f"({linux} is missing)")
     linux64 = stage / "binaries" / "linux64"
     linux64.mkdir(parents=True)
-    skipped = build_binaries(linux64, linux) if portable else "asked for (portable=False)"
+    skipped = build_binaries(linux64, linux, model, export_lib) if portable \
+        else "asked for (portable=False)"
     if skipped:
-        shutil.copy2(linux, linux64 / f"{MODEL_NAME}.so")
+        shutil.copy2(linux, linux64 / f"{model}.so")
         print(f"warning: built the plain pythonfmu FMU: {skipped}. It runs in Python "
               "FMI importers (fmpy) only; C/C++ importers need the build interpreter's "
               "libpython in LD_PRELOAD.", file=sys.stderr)
     windows = shipped / "win64" / "pythonfmu-export.dll"
     if windows.exists():
         (stage / "binaries" / "win64").mkdir()
-        shutil.copy2(windows, stage / "binaries" / "win64" / f"{MODEL_NAME}.dll")
+        shutil.copy2(windows, stage / "binaries" / "win64" / f"{model}.dll")
 
 
 def build(out_dir: Path, portable: bool = True, table: Path | None = None) -> Path:
@@ -330,16 +337,22 @@ def build(out_dir: Path, portable: bool = True, table: Path | None = None) -> Pa
         if table is not None:
             shutil.copy2(table, resources / "table.csv")
         xml = model_description(resources)
-        _stage_binaries(stage, pythonfmu, portable)
+        stage_binaries(stage, pythonfmu, portable)
         (stage / "documentation").mkdir()
         (stage / "documentation" / "index.html").write_text(documentation())
-        (stage / "modelDescription.xml").write_bytes(
-            parseString(tostring(xml, "UTF-8")).toprettyxml(encoding="UTF-8"))
-        from .results import atomic_path
+        return write_fmu(stage, xml, target)
 
-        with atomic_path(target) as partial, \
-                zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
-            for f in sorted(stage.rglob("*")):
-                if f.is_file() and "__pycache__" not in f.parts:
-                    zf.write(f, f.relative_to(stage).as_posix())
+
+def write_fmu(stage: Path, xml: Element, target: Path) -> Path:
+    """Write ``xml`` as the staged FMU's modelDescription.xml and zip ``stage``
+    into ``target`` atomically (no __pycache__); return ``target``."""
+    from .results import atomic_path
+
+    (stage / "modelDescription.xml").write_bytes(
+        parseString(tostring(xml, "UTF-8")).toprettyxml(encoding="UTF-8"))
+    with atomic_path(target) as partial, \
+            zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+        for f in sorted(stage.rglob("*")):
+            if f.is_file() and "__pycache__" not in f.parts:
+                zf.write(f, f.relative_to(stage).as_posix())
     return target

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -152,9 +153,14 @@ class DemPoint:
 
     def problems(self) -> list:
         """What makes this point doubtful: overlaps of 2 % of d or more (a modulus too
-        soft), or not a steady state (the grains' energy changed by 5 % or more of
-        the energy dissipated over the measured cycles)."""
+        soft), not a steady state (the grains' energy changed by 5 % or more of
+        the energy dissipated over the measured cycles), or a poured bed above the
+        hole's depth (the lid pressed it down: not the packing asked)."""
         out = []
+        if self.headspace < 0.0:
+            out.append(f"the poured bed stood {-1e3 * self.headspace:.2f} mm above the hole's "
+                       "depth and the lid pressed it down: use a smaller --grain-diameter or a "
+                       "lower packing_ratio")
         worst = max(self.overlap_grains, self.overlap_walls)
         if worst >= OVERLAP_LIMIT:
             out.append(f"overlap {100 * worst:.1f} % of d >= {100 * OVERLAP_LIMIT:g} %: "
@@ -370,6 +376,22 @@ def _run_engine(script: str, folder: Path, s: DemSettings) -> str:
     return log
 
 
+def _overfull(folder: Path, p: DamperParameters, plan: dict) -> DemError | None:
+    """The reason a failed run failed, if its poured bed did not fit under the lid."""
+    log = folder / "log.lammps"
+    found = re.search(r"POURED zmax=([-+0-9.eE]+) ", log.read_text()) if log.exists() else None
+    if found is None or not plan["lid"]:
+        return None
+    d, top = plan["d"], float(found.group(1)) + 0.5 * plan["d"]
+    if top <= p.hole_depth:
+        return None
+    return DemError(f"the poured bed of {plan['n']} grains of {1e3 * d:g} mm reaches "
+                    f"{1e3 * top:.2f} mm, above the hole's depth {1e3 * p.hole_depth:g} mm: "
+                    f"at packing_ratio = {p.packing_ratio!r} they do not fit under the lid "
+                    "(coarse grains pack looser in a narrow hole); use a smaller "
+                    "--grain-diameter, or a lower packing_ratio")
+
+
 def run_point(p: DamperParameters, frequency: float, amplitude: float,
               settings: DemSettings | None = None, keep: Path | None = None) -> DemPoint:
     """One DEM point: the describing function of the hole's powder at the wall's
@@ -398,7 +420,10 @@ def run_point(p: DamperParameters, frequency: float, amplitude: float,
     with tempfile.TemporaryDirectory(prefix="dem-") as tmp:
         folder = Path(keep) if keep is not None else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
-        _run_engine(input_script(p, frequency, amplitude, s, plan), folder, s)
+        try:
+            _run_engine(input_script(p, frequency, amplitude, s, plan), folder, s)
+        except DemError as err:
+            raise _overfull(folder, p, plan) or err from None
         cycles, ends = _table(folder / "cycles.txt"), _table(folder / "ends.txt")
         overlaps = _table(folder / "overlaps.txt")
         bed = [float(line.split()[3]) for line in

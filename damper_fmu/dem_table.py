@@ -14,29 +14,60 @@ written at the end.
 from __future__ import annotations
 
 import csv
+import json
 import math
 from dataclasses import asdict, replace
 from pathlib import Path
 
-from .dem import TABLE_COLUMNS, DemSettings, engine_version, run_point
+from .dem import TABLE_COLUMNS, DemError, DemSettings, engine_version, run_point
 from .model import DamperParameters, particle_mass
 from .results import write_csv, write_json
 
 __all__ = ["read_done", "run_table", "dem_figure"]
 
 
-def read_done(path: Path) -> dict:
-    """The points already in a table.csv: (frequency, amplitude) -> row (floats)."""
+#: The header lines of a table.csv that say how it was made ("# key: value").
+_MADE_BY, _SETUP = "made by", "setup"
+
+
+def _header(command: str, p: DamperParameters, settings: DemSettings) -> list:
+    """table.csv's comment lines: the command, and the setup its points share
+    (the MPI ranks aside: they change how a point runs, not what it is)."""
+    setup = dict(parameters=asdict(p),
+                 settings={k: v for k, v in asdict(settings).items() if k != "mpi"})
+    return [f"{_MADE_BY}: {command or '(the Python API)'}",
+            f"engine: {engine_version()}",
+            f"{_SETUP}: {json.dumps(setup, sort_keys=True)}"]
+
+
+def read_done(path: Path) -> tuple:
+    """The points already in a table.csv: ({(frequency, amplitude): row}, setup),
+    with setup the parameters and settings its header records (None if none)."""
     path = Path(path)
     if not path.exists():
-        return {}
+        return {}, None
+    setup = None
     with open(path, newline="") as f:
-        reader = csv.reader(f)
-        header = next(reader, None)
-        if header is None or tuple(header[:len(TABLE_COLUMNS)]) != TABLE_COLUMNS:
-            return {}
-        return {(float(r[0]), float(r[1])): [float(x) for x in r[:-1]] + [int(float(r[-1]))]
-                for r in reader if r}
+        lines = [line for line in f]
+    for line in lines:
+        if line.startswith(f"# {_SETUP}: "):
+            setup = json.loads(line[len(f"# {_SETUP}: "):])
+    reader = csv.reader(line for line in lines if not line.startswith("#"))
+    header = next(reader, None)
+    if header is None or tuple(header[:len(TABLE_COLUMNS)]) != TABLE_COLUMNS:
+        return {}, setup
+    return {(float(r[0]), float(r[1])): [float(x) for x in r[:-1]] + [int(float(r[-1]))]
+            for r in reader if r}, setup
+
+
+def _check_setup(path: Path, found, wanted: dict) -> None:
+    """A rerun adds points only to a table of the same hole, powder and settings."""
+    if found is None or found == wanted:
+        return
+    differ = sorted(f"{group}.{k}" for group in wanted for k in wanted[group]
+                    if found.get(group, {}).get(k) != wanted[group][k])
+    raise DemError(f"{path} was made with other {', '.join(differ) or 'settings'} "
+                   f"than asked now; give another --out, or the same settings")
 
 
 def _point(params: dict, f: float, v: float, settings: DemSettings):
@@ -76,7 +107,9 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list,
     warn = warn or warnings.warn
     out = Path(out)
     p = DamperParameters(**params)
-    done = read_done(out / "table.csv")
+    done, setup = read_done(out / "table.csv")
+    comments = _header(command, p, settings)
+    _check_setup(out / "table.csv", setup, json.loads(comments[-1].split(": ", 1)[1]))
     grid = [(float(f), float(v)) for f in frequencies for v in amplitudes]
     todo = [g for g in grid if g not in done]
     if progress is not None:
@@ -89,7 +122,7 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list,
         done[key] = point.row()
         details[key] = point.to_dict()
         rows = [done[k] for k in sorted(done)]
-        write_csv(out / "table.csv", list(TABLE_COLUMNS), rows)
+        write_csv(out / "table.csv", list(TABLE_COLUMNS), rows, comments)
         if progress is not None:
             progress.update(1)
 

@@ -91,9 +91,12 @@ def atomic_path(path: Path):
         raise
 
 
-def write_csv(path: Path, header: list, rows) -> Path:
-    """CSV with a header row; floats written with full precision (repr)."""
+def write_csv(path: Path, header: list, rows, comments=()) -> Path:
+    """CSV with a header row; floats written with full precision (repr).
+    ``comments`` come first, each line as ``# text``."""
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
+        for line in comments:
+            fh.write(f"# {line}\n")
         writer = csv.writer(fh)
         writer.writerow(header)
         for row in rows:

@@ -12,6 +12,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
+import shlex
 
 import pytest
 
@@ -122,15 +124,26 @@ def test_the_dem_command_writes_a_table_and_resumes(tmp_path):
               "--grain-diameter", "4e-3", "--cycles", "2", "--warmup", "1",
               "--frequencies", "75"]
     assert cli.main(common + ["--amplitudes", "0.01,0.05"]) == 0
-    with open(tmp_path / "table.csv") as f:
-        first = list(csv.reader(f))
+    text = (tmp_path / "table.csv").read_text()
+    made_by = text.splitlines()[0]
+    assert made_by == "# made by: python -m damper_fmu " + shlex.join(
+        common + ["--amplitudes", "0.01,0.05"]), made_by
+    first = list(csv.reader(line for line in text.splitlines() if not line.startswith("#")))
     assert first[0] == list(dem.TABLE_COLUMNS), first[0]
     assert len(first) == 3, first
     assert cli.main(common + ["--amplitudes", "0.01,0.05,0.1"]) == 0
     with open(tmp_path / "table.csv") as f:
-        second = list(csv.reader(f))
+        second = list(csv.reader(line for line in f if not line.startswith("#")))
     assert second[1:3] == first[1:3], "the points done were changed"
     assert len(second) == 4, second
+    # the table is read by the FMU's reader, header comments and all
+    from damper_fmu.table import read_table
+    assert read_table(tmp_path / "table.csv").amplitudes == (0.01, 0.05, 0.1)
+    # more points with other settings would mix two setups in one table: refused
+    before = (tmp_path / "table.csv").read_text()
+    assert cli.main(common[:-2] + ["--modulus", "1e8", "--frequencies", "75",
+                                   "--amplitudes", "0.2"]) == 2
+    assert (tmp_path / "table.csv").read_text() == before, "a refused run changed the table"
     info = json.loads((tmp_path / "dem.json").read_text())
     assert info["reused"] == 2 and len(info["points"]) == 1, \
         (info["reused"], len(info["points"]))
@@ -147,6 +160,10 @@ def test_a_doubtful_point_says_why(bouncing):
     assert good.problems() == [], good.problems()
     soft = replace(good, overlap_walls=0.031)
     assert soft.problems() == ["overlap 3.1 % of d >= 2 %: raise --modulus"], soft.problems()
+    pressed = replace(good, headspace=-3e-4)
+    assert pressed.problems() == [
+        "the poured bed stood 0.30 mm above the hole's depth and the lid pressed it down: use "
+        "a smaller --grain-diameter or a lower packing_ratio"], pressed.problems()
     drifting = replace(good, energy_change=0.06 * good.energy_dissipated)
     assert len(drifting.problems()) == 1 and "not steady" in drifting.problems()[0], \
         drifting.problems()
@@ -166,8 +183,30 @@ def test_the_points_on_a_dask_cluster_and_on_two_processes_equal_the_serial_ones
                                   dashboard_address=None) as cluster:
         assert cli.main(common + ["--out", str(tmp_path / "dask"), "--scheduler",
                                   cluster.scheduler_address]) == 0
-    tables = {name: (tmp_path / name / "table.csv").read_text()
+    # all but the "# made by" line, which names each run's own command
+    tables = {name: [line for line in (tmp_path / name / "table.csv").read_text().splitlines()
+                     if not line.startswith("# made by")]
               for name in ("serial", "pool", "dask")}
     assert tables["pool"] == tables["serial"], "the 2-process table differs from the serial"
     assert tables["dask"] == tables["serial"], "the Dask table differs from the serial"
-    assert len(tables["serial"].splitlines()) == 3, tables["serial"]
+    assert len([r for r in tables["serial"] if not r.startswith("#")]) == 3, tables["serial"]
+
+
+def test_grains_that_do_not_fit_under_the_lid_are_named(tmp_path, capsys):
+    """Coarse grains pack looser in a narrow hole: at a high packing the poured
+    bed can stand above the hole's depth, and the lid would cut through it. The
+    error says so, with the bed's height, instead of LAMMPS's "Lost atoms"."""
+    import damper_fmu.__main__ as cli
+
+    code = cli.main(["dem", "--out", str(tmp_path / "t"), "--set", "packing_ratio=0.57",
+                     "--grain-diameter", "4e-3", "--modulus", "2e9", "--cycles", "2",
+                     "--warmup", "1", "--frequencies", "75", "--amplitudes", "0.1"])
+    assert code == 2, code
+    said = capsys.readouterr().err.strip()
+    assert re.fullmatch(r"python -m damper_fmu dem: error: the poured bed of 16 grains of 4 mm "
+                        r"reaches (\d+\.\d+) mm, above the hole's depth 12 mm: at "
+                        r"packing_ratio = 0.57 they do not fit under the lid .*", said), said
+    top = float(re.search(r"reaches (\S+) mm", said).group(1))
+    # 16 spheres of 4 mm, 0.57 of the hole's volume: above 12 mm at any bulk fraction < 0.57
+    assert 12.0 < top < 12.0 * 0.57 / 0.30, f"the bed's top {top} mm"
+    assert not (tmp_path / "t" / "table.csv").exists(), "a table from a failed point"

@@ -217,3 +217,73 @@ def test_damping_vs_amplitude_refuses_a_band_edge_for_the_next_mode():
     x = np.exp(-0.02 * t) * np.cos(2 * math.pi * 12 * t)
     with pytest.raises(ValueError, match="next mode"):
         bh.damping_vs_amplitude(t, x, 12.0, 10.0)
+
+
+def test_the_dem_support_sentence_follows_the_loaded_peaks():
+    """A closed form agrees with the DEM table at a peak when its loaded peak is
+    within DEM_AGREEMENT_DB of the table's; the sentence names the model that
+    agrees at the most peaks, or neither."""
+    from beam_host.reading import DEM_AGREEMENT_DB, MODEL_NAMES, dem_support
+
+    def rows(paper, bed):
+        out = []
+        for mode, dem in ((1, 100.0), (2, 10.0)):
+            out += [dict(mode=mode, point="P6", model=MODEL_NAMES[2], a_p=dem),
+                    dict(mode=mode, point="P6", model=MODEL_NAMES[0], a_p=dem * paper[mode - 1]),
+                    dict(mode=mode, point="P6", model=MODEL_NAMES[1], a_p=dem * bed[mode - 1])]
+        return out
+
+    inside = 10 ** (0.99 * DEM_AGREEMENT_DB / 20)     # just within the band
+    outside = 10 ** (1.01 * DEM_AGREEMENT_DB / 20)    # just beyond it
+    text = dem_support(rows(paper=(1 / 30, 1 / 20), bed=(inside, 1 / inside)))
+    assert text.endswith("So the DEM supports the bouncing bed."), text
+    assert "paper's model agrees at 0 of 2" in text and "bouncing bed agrees at 2 of 2" \
+        in text, text
+    assert "-29.5 dB" in text, f"the worst gap, 20 log10(1/30) dB: {text}"
+    text = dem_support(rows(paper=(outside, 1 / outside), bed=(1 / outside, 30)))
+    assert text.endswith("So the DEM supports neither closed form."), text
+    # a tie at 1 of 2: the nearer worst peak wins (30x against 2x)
+    text = dem_support(rows(paper=(1.0, 1 / 30), bed=(2.0, 1.0)))
+    assert text.endswith("So the DEM supports the bouncing bed."), text
+    assert dem_support([dict(mode=1, point="P6", model=MODEL_NAMES[0], a_p=1.0)]) == "", \
+        "no DEM rows: no sentence"
+
+
+def test_a_shipped_dem_table_fits_the_default_rig_and_only_its_powder():
+    """The shipped tables' headers record their setup; a table fits a case when
+    every hole's powder and hole equal it (packing included)."""
+    from beam_host.case import default_case
+    from beam_host.dem_tables import matching_table, shipped_tables, table_setup
+    from damper_fmu.table import read_table
+
+    tables = shipped_tables()
+    assert "default-rig-p0.40" in {t.parent.name for t in tables}, tables
+    for path in tables:
+        setup = table_setup(path)
+        assert setup is not None, f"{path}: no '# setup:' header"
+        assert path.read_text().startswith("# made by: python -m damper_fmu dem "), path
+        grid = read_table(path)
+        assert grid.frequencies[0] <= 11.0 and grid.frequencies[-1] >= 80.0, grid.frequencies
+    case = default_case()
+    assert matching_table(case).parent.name == "default-rig-p0.40", matching_table(case)
+    assert matching_table(case.with_options(packing_ratio=0.5)) is None, "no table at 0.5"
+    assert matching_table(case.with_options(particle_set="steel")) is None, "tungsten only"
+
+
+def test_peaks_outside_the_dem_tables_grid_are_named():
+    """V at a peak is Γ g / ω; a peak beyond the grid in f or V is listed, the
+    others (and the closed forms' rows) are not."""
+    from beam_host.reading import MODEL_NAMES, outside_table
+
+    g, dem = 9.81, MODEL_NAMES[2]
+    inside = dict(mode=1, point="P6", model=dem, frequency_loaded=12.0,
+                  gamma=0.5 * 2 * math.pi * 12.0 / g)               # V = 0.5 m/s
+    high_f = dict(inside, mode=3, frequency_loaded=211.0, gamma=2 * math.pi * 211.0 / g)
+    fast = dict(inside, mode=2, gamma=7.0 * 2 * math.pi * 12.0 / g)  # V = 7 m/s
+    other = dict(high_f, model=MODEL_NAMES[1])
+    text = outside_table([inside, high_f, fast, other], (11.0, 80.0), (0.003, 5.0), g)
+    assert "mode 3 at P6 (211 Hz, V = 1 m/s)" in text, text
+    assert "mode 2 at P6 (12 Hz, V = 7 m/s)" in text, text
+    assert "mode 1" not in text and text.count("mode ") == 2, text
+    assert outside_table([inside, other], (11.0, 80.0), (0.003, 5.0), g) == "", \
+        "every DEM peak inside the grid: no sentence"

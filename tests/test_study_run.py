@@ -111,9 +111,10 @@ def test_run_quick_writes_a_complete_report(tmp_path, fmu_path, monkeypatch, cap
     report = (tmp_path / "report.md").read_text()
     links = re.findall(r"\]\(([^)]+)\)", report)
     images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", report)
-    # free 0.4, 0.8 (each decay and damping against amplitude); FRFs: 5 at P6, 2 at P5,
-    # 2 steel; the cosim check; 3 studies; the bed map
-    assert len(images) == 2 * 2 + 9 + 1 + 3 + 1, f"{len(images)} figures"
+    # the first screen's three-model FRFs at P6 and P5; free 0.4, 0.8 (each decay and
+    # damping against amplitude); FRFs: 5 at P6, 2 at P5, 2 steel; the cosim check;
+    # 3 studies; the bed map
+    assert len(images) == 2 + 2 * 2 + 9 + 1 + 3 + 1, f"{len(images)} figures"
     assert sum(image.endswith("/decay.png") for image in images) == 2, images
     for link in links:
         assert (tmp_path / link).is_file(), f"report links a missing file {link}"
@@ -164,10 +165,16 @@ def check_first_screen(report: str, folder) -> None:
 
     for excited in ("P6", "P5"):
         rows = _table_after(report, f"### Excited at {excited}")
-        assert {r[2] for r in rows} == {"paper's model", "bouncing bed"}, rows
+        # the default rig has a shipped DEM table: all three models
+        assert {r[2] for r in rows} == {"paper's model", "bouncing bed", "DEM table"}, rows
         assert {int(r[0]) for r in rows} >= {1, 2, 3}, "modes 1-3 in the first table"
         peaks = {}
-        for model, name in (("paper's model", "paper"), ("bouncing bed", "bed")):
+        section = report[report.index(f"### Excited at {excited}"):]
+        assert "Against the DEM table:" in section.split("###")[1], \
+            "no sentence on which model the DEM supports"
+        assert (folder / f"headline_{excited.lower()}.png").stat().st_size > 0
+        for model, name in (("paper's model", "paper"), ("bouncing bed", "bed"),
+                            ("DEM table", "dem")):
             summary = json.loads((folder / f"headline_{excited.lower()}_{name}" /
                                   "summary.json").read_text())
             assert summary["peaks_refined"], "the first table's peaks are the refined ones"
@@ -186,7 +193,9 @@ def check_first_screen(report: str, folder) -> None:
             assert percent == pytest.approx(100 * (1 - pk["a_p"] / pk["a_f"]), abs=0.006), r
             assert db == pytest.approx(20 * math.log10(pk["a_f"] / pk["a_p"]), abs=0.006), r
             # the verdict follows from the same row's Gamma and eta_bed
-            if model == "paper's model":
+            if model == "DEM table":
+                want = "trusted"
+            elif model == "paper's model":
                 want = "locked bed" if gamma < 1 else \
                     ("outside the bound" if eta > 0.5 else "trusted")
             else:

@@ -1,6 +1,7 @@
 /*
- * The ParticleDamper FMU's binary (Linux): find a CPython at run time, then
- * forward every fmi2 call to pythonfmu's export library.
+ * A pythonfmu FMU's binary (Linux; the ParticleDamper and the Structure FMU):
+ * find a CPython at run time, then forward every fmi2 call to pythonfmu's
+ * export library.
  *
  * pythonfmu's export library (shipped beside this file as NOPD_EXPORT_LIB)
  * uses only CPython's stable functions but leaves them unresolved: it works
@@ -24,6 +25,7 @@
  *
  * Compiled by damper_fmu/build.py with
  *   NOPD_BUILD_LIBPYTHON, NOPD_BUILD_HOME  the build interpreter ("" if none)
+ *   NOPD_MODEL                             the model's name, for the messages
  *   NOPD_EXPORT_LIB                        the export library's file name
  *   NOPD_FINALIZE_OFFSET                   the address of the export library's
  *                                          finalizePythonInterpreter (0: none)
@@ -62,6 +64,9 @@
 #endif
 #ifndef NOPD_BUILD_HOME
 #define NOPD_BUILD_HOME ""
+#endif
+#ifndef NOPD_MODEL
+#define NOPD_MODEL "ParticleDamper"
 #endif
 #ifndef NOPD_EXPORT_LIB
 #define NOPD_EXPORT_LIB "libnopd_pythonfmu.so"
@@ -350,7 +355,7 @@ static int load(void)
                  dladdr(sym, &info) && info.dli_fname ? info.dli_fname : "CPython");
     } else if (!find_python()) {
         snprintf(g_error, sizeof g_error,
-                 "ParticleDamper FMU: no CPython >= 3.9 with a shared libpython found. Tried: "
+                 NOPD_MODEL " FMU: no CPython >= 3.9 with a shared libpython found. Tried: "
                  "%sinstall one, or set NOPD_PYTHON to a libpython or a python executable",
                  g_tried);
         return -1;
@@ -358,7 +363,7 @@ static int load(void)
     Dl_info self;
     char path[NOPD_PATH];
     if (!dladdr((void *)&load, &self) || self.dli_fname == NULL) {
-        snprintf(g_error, sizeof g_error, "ParticleDamper FMU: cannot locate its own binary");
+        snprintf(g_error, sizeof g_error, NOPD_MODEL " FMU: cannot locate its own binary");
         return -1;
     }
     snprintf(path, sizeof path, "%s", self.dli_fname);
@@ -367,7 +372,7 @@ static int load(void)
              "%s", NOPD_EXPORT_LIB);
     g_export = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (g_export == NULL) {
-        snprintf(g_error, sizeof g_error, "ParticleDamper FMU: cannot load %s with %s: %s",
+        snprintf(g_error, sizeof g_error, NOPD_MODEL " FMU: cannot load %s with %s: %s",
                  path, g_python, dlerror());
         return -1;
     }
@@ -376,7 +381,7 @@ static int load(void)
     *(void **)&p_fmi2Instantiate = dlsym(g_export, "fmi2Instantiate");
     *(void **)&p_fmi2FreeInstance = dlsym(g_export, "fmi2FreeInstance");
     if (p_fmi2Instantiate == NULL || p_fmi2FreeInstance == NULL) {
-        snprintf(g_error, sizeof g_error, "ParticleDamper FMU: %s has no fmi2Instantiate", path);
+        snprintf(g_error, sizeof g_error, NOPD_MODEL " FMU: %s has no fmi2Instantiate", path);
         return -1;
     }
     /* pinned, so that the exit handler below runs at exit only, never at an unload */
@@ -422,7 +427,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
     }
     if (logging) {
         char message[NOPD_PATH + 64];
-        snprintf(message, sizeof message, "ParticleDamper FMU: using Python %s", g_python);
+        snprintf(message, sizeof message, NOPD_MODEL " FMU: using Python %s", g_python);
         log_to(f, name, fmi2OK, message);
     }
     return p_fmi2Instantiate(name, type, guid, resources, f, visible, logging);

@@ -1,0 +1,150 @@
+"""Structure.fmu alone (host-and-cosim.md section 8): the reduced empty beam,
+stepped exactly with its inputs held, against closed forms and the host.
+
+- a free decay of one mode is the damped oscillator's closed form, to round-off;
+- under the internal sine the steady state is the host's harmonic response of
+  the same structure (full FE model, not reduced) to 1e-6, with and without
+  rigid masses at the holes;
+- the result does not depend on the step size (inputs held constant).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from beam_host.case import default_case
+from beam_host.modal_step import expm
+from beam_host.structure import assemble
+from damper_fmu.fmi import ExtractedFmu, FmuInstance
+
+EPS = np.finfo(float).eps
+#: A damping ratio large enough that the transient dies within a few seconds.
+ZETA = 0.05
+
+
+@pytest.fixture(scope="module")
+def case():
+    return default_case().with_options(zeta=ZETA)
+
+
+@pytest.fixture(scope="module")
+def structure_fmu(case, tmp_path_factory):
+    from beam_host.structure_fmu import build_structure_fmu
+
+    return build_structure_fmu(case, tmp_path_factory.mktemp("structure"))
+
+
+@pytest.fixture(scope="module")
+def unpacked(structure_fmu):
+    with ExtractedFmu(structure_fmu) as fmu:
+        yield fmu
+
+
+def _run(unpacked, steps: int, h: float, outputs, **parameters) -> np.ndarray:
+    """(steps + 1, outputs) from t = 0 by steps of h."""
+    with FmuInstance(unpacked, "structure") as fmu:
+        fmu.initialize(**parameters)
+        rows = [fmu.get(*outputs)]
+        for n in range(steps):
+            fmu.step(n * h, h)
+            rows.append(fmu.get(*outputs))
+    return np.array(rows)
+
+
+def test_the_pure_python_exponential_is_scipys():
+    import scipy.linalg
+
+    rng = np.random.default_rng(3)
+    for n, scale in ((6, 0.2), (30, 40.0)):
+        A = rng.standard_normal((n, n)) * scale
+        want = scipy.linalg.expm(A)
+        got = np.array(expm(A.tolist()))
+        # scaling and squaring: relative error ~ n eps x the number of squarings
+        squarings = max(0, math.ceil(math.log2(np.abs(A).sum(axis=0).max() / 5.37)))
+        np.testing.assert_allclose(got, want, rtol=0, atol=50 * n * EPS * (1 + squarings)
+                                   * np.abs(want).max(), err_msg=f"exp of a {n}x{n}")
+
+
+def test_a_free_decay_of_mode_1_is_the_damped_oscillators(unpacked, case):
+    """q1(0) = 0, q1'(0) = v0 and nothing else: q1'(t) = v0 e^(-ζωt) (cos ω_d t
+    - ζ/sqrt(1-ζ²) sin ω_d t), and v_H = φ_H1 q1' at each hole (Rayleigh
+    damping is diagonal in the modes, so mode 1 stays alone)."""
+    import json
+    import zipfile
+
+    with zipfile.ZipFile(unpacked.path) as zf:
+        data = json.loads(zf.read("resources/structure.json"))
+    w = math.sqrt(data["omega2"][0])
+    zeta = data["damping"][0][0] / (2 * w)
+    assert zeta == pytest.approx(ZETA, rel=1e-9), "mode 1's damping ratio is the case's"
+    v0, h, steps = 0.7, 2e-3, 400
+    holes = [f"v_{n}" for n in data["hole_names"]]
+    got = _run(unpacked, steps, h, holes, initial_mode=1, initial_modal_velocity=v0)
+    t = h * np.arange(steps + 1)
+    wd = w * math.sqrt(1 - zeta * zeta)
+    qd = v0 * np.exp(-zeta * w * t) * (np.cos(wd * t) - zeta / math.sqrt(1 - zeta * zeta)
+                                       * np.sin(wd * t))
+    want = np.outer(qd, [row[0] for row in data["holes"]])
+    # exact stepping: round-off per step (the transition's error, ~r eps) accumulates
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * steps * np.abs(want).max(),
+                               err_msg="the free decay of mode 1")
+
+
+def _steady_amplitude(unpacked, f: float, names, periods: int, per_period: int,
+                      **parameters) -> np.ndarray:
+    """The complex amplitude (first Fourier coefficient) of each output over the
+    last whole period of a run of ``periods`` periods under the internal sine."""
+    h = 1.0 / (f * per_period)
+    rows = _run(unpacked, periods * per_period, h, names, excitation_amplitude=1.0,
+                excitation_frequency=f, **parameters)
+    last = rows[-per_period:]
+    n = np.arange(len(rows) - per_period, len(rows))
+    phase = np.exp(-2j * math.pi * n / per_period)
+    # a sin(wt) + b cos(wt) -> complex amplitude X with x = Im(X e^{iwt})
+    return 2 * (last * phase[:, None]).mean(axis=0) * 1j
+
+
+@pytest.mark.parametrize("masses", [False, True], ids=["empty", "rigid masses"])
+def test_the_steady_state_under_the_internal_sine_is_the_hosts_harmonic_response(
+        unpacked, case, masses):
+    points = [f"a_{p}" for p in case.point_names]
+    hole_mass = 0.0064 if masses else 0.0
+    st = assemble(case, "loaded", [hole_mass] * len(case.holes))
+    p_e = st.force_vector(case.excite_point)
+    parameters = {f"rigid_mass_H{i + 1}": hole_mass for i in range(len(case.holes))}
+    for f in (9.0, 30.0, 120.0):
+        w = 2 * math.pi * f
+        u = np.linalg.solve(st.K - w * w * st.M + 1j * w * st.C0, p_e)
+        want = -w * w * (st.points.T @ u)          # a = -w^2 u, force A sin(wt), A = 1 N
+        # the slowest mode decays as e^(-ζ ω_1 t): 16 / (ζ ω_1) leaves e^-16 ~ 1e-7
+        periods = math.ceil(16 / (ZETA * 2 * math.pi * 12.0) * f)
+        got = _steady_amplitude(unpacked, f, points, periods, 8, **parameters)
+        # the reduction's receptance tolerance (1e-9) and the transient left (~1e-7)
+        np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6 * np.abs(want).max(),
+                                   err_msg=f"steady state at {f} Hz, masses {hole_mass} kg")
+
+
+def test_the_response_does_not_depend_on_the_step_size(unpacked, case):
+    """With the inputs held (here: none, the internal sine), steps of h and h/4
+    give the same outputs at the common times, to round-off."""
+    import json
+    import zipfile
+
+    with zipfile.ZipFile(unpacked.path) as zf:
+        w2 = json.loads(zf.read("resources/structure.json"))["omega2"]
+    names = [f"a_{p}" for p in case.point_names] + ["v_H1", "v_H4"]
+    common = dict(excitation_amplitude=1.0, excitation_frequency=23.0)
+    steps = 50
+    coarse = _run(unpacked, steps, 4e-3, names, **common)
+    fine = _run(unpacked, 4 * steps, 1e-3, names, **common)[::4]
+    # round-off only: eps of the balanced state per step (two roundings: the step and
+    # the output), raised in q'' by the force-stiffness cancellation of the stiffest
+    # basis vector, omega_max / omega_1 against a mode-1 response
+    kappa = math.sqrt(w2[-1] / w2[0])
+    for j, name in enumerate(names):
+        bound = 2 * 4 * steps * EPS * kappa * np.abs(coarse[:, j]).max()
+        np.testing.assert_allclose(fine[:, j], coarse[:, j], rtol=0, atol=bound,
+                                   err_msg=f"{name}: steps of 4 ms against steps of 1 ms")
