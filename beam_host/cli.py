@@ -294,6 +294,11 @@ def cmd_export(args) -> int:
     from .export import export_structure
 
     case = effective_case(args)
+    if args.kind == "ssp":
+        from .ssp import write_ssp
+
+        print(f"wrote {write_ssp(case, args.out, args.frequency, args.stop_time)}")
+        return 0
     print("wrote " + ", ".join(map(str, export_structure(case, args.kind, args.out))))
     return 0
 
@@ -465,10 +470,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("export", help="the built-in beam as a modal model or as FE matrices, "
                        "with a case file that imports it; or the structure as an FMU")
     _common(p)
-    p.add_argument("--kind", type=_choice("--kind", ("modal", "matrices", "fmu")),
+    p.add_argument("--kind", type=_choice("--kind", ("modal", "matrices", "fmu", "ssp")),
                    required=True, help="modal (frequencies, damping ratios, shapes.csv) | "
                    "matrices (M.mtx, K.mtx, locations.csv) | fmu (Structure.fmu, FMI 2.0 "
-                   "co-simulation, any structure)")
+                   "co-simulation, any structure) | ssp (--out FILE.ssp: the structure and "
+                   "one damper per hole, connected)")
+    p.add_argument("--frequency", type=_number("--frequency", lambda x: x > 0, "> 0 [Hz]"),
+                   default=11.5, help="ssp: the excitation's frequency [Hz] (11.5)")
+    p.add_argument("--stop-time", type=_number("--stop-time", lambda x: x > 0, "> 0 [s]"),
+                   default=2.0, help="ssp: the default experiment's stop time [s] (2)")
     p.set_defaults(func=cmd_export)
     p = sub.add_parser("run", help="the paper's cases into --out with report.md")
     _common(p)

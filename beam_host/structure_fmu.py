@@ -36,7 +36,7 @@ EXPORT_LIB = "libnopd_structure_pythonfmu.so"
 DEFAULT_FMAX = 450.0
 HERE = Path(__file__).resolve().parent
 UNITS = {"F_": "N", "v_": "m/s", "a_": "m/s2", "rigid_mass_": "kg",
-         "excitation_amplitude": "N", "excitation_frequency": "Hz"}
+         "excitation_amplitude": "N", "excitation_frequency": "Hz", "frequency": "Hz"}
 
 
 def hole_names(case) -> list:

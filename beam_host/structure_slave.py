@@ -78,6 +78,10 @@ class Structure(Fmi2Slave):
                     f"{kind}_{where}", causality=Fmi2Causality.output,
                     variability=Fmi2Variability.continuous, description=text.format(where),
                     getter=lambda k=kind, i=i: self._out[k][i]))
+        self.register_variable(Real(
+            "frequency", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+            description="The internal sine's frequency, excitation_frequency, for the "
+            "dampers' frequency inputs [Hz]", getter=lambda: self.excitation_frequency))
         self._model = None
 
     def _forces(self):
@@ -103,12 +107,23 @@ class Structure(Fmi2Slave):
             problems.append(f"initial_mode = {self.initial_mode!r}: 0..{len(d['omega2'])}")
         if problems:
             self.log("; ".join(problems), Fmi2Status.error)
+            self._survive_double_release()
             raise ValueError("; ".join(problems))
         self._model = ModalModel(d["omega2"], d["damping"], d["holes"], d["points"],
                                  d["excitation"], masses)
         if self.initial_mode:
             self._model.qd[self.initial_mode - 1] = float(self.initial_modal_velocity)
         self._outputs(0.0)
+
+    def _survive_double_release(self):
+        """pythonfmu 0.7.0 releases the class, this instance and the log queue when
+        an exception escapes and again in fmi2FreeInstance, which would crash the
+        importer: one extra, unowned reference to each makes the second release
+        harmless (as damper_fmu/slave.py does; docs/damper-model.md)."""
+        import ctypes
+
+        for obj in (type(self), self, self.log_queue):
+            ctypes.pythonapi.Py_IncRef(ctypes.py_object(obj))
 
     def do_step(self, current_time, step_size):
         self._model.step(current_time, step_size, self._forces(), self.F_excitation,

@@ -113,7 +113,7 @@ def cmd_dem(args) -> int:
         params = dict(args.parameters)
         settings = DemSettings(grain_diameter=args.grain_diameter, modulus=args.modulus,
                                cycles=args.cycles, warmup=args.warmup, mpi=args.mpi,
-                               steps_per_contact=args.steps_per_contact)
+                               steps_per_contact=args.steps_per_contact, fill=args.fill)
         check_grains(DamperParameters(**params), settings)
         check_output_dir(args.out)
         find_lammps()
@@ -152,6 +152,10 @@ def _add_dem(sub) -> None:
                     "diameter [m] (coarse-graining; default the powder's)")
     dm.add_argument("--modulus", type=_positive, default=5e7,
                     help="Young's modulus of the contacts [Pa] (5e7; overlaps are reported)")
+    dm.add_argument("--fill", choices=("mass", "height"), default="mass",
+                    help="mass: the powder's mass of grains (default); height: as many "
+                    "poured, those above the real powder's bed height removed, the forces "
+                    "scaled by the mass removed (coarse grains that do not fit)")
     dm.add_argument("--steps-per-contact", type=_count, default=150,
                     help="time steps per Hertzian impact (150; at least 10)")
     dm.add_argument("--cycles", type=_count, default=8, help="measured cycles (8)")

@@ -49,7 +49,7 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from .model import DamperParameters
+from .model import DamperParameters, bed_height
 
 __all__ = ["DemSettings", "DemPoint", "DemError", "find_lammps", "engine_version",
            "grain_count", "check_grains", "run_point", "drop_restitution", "input_script", "OVERLAP_LIMIT", "STEADY_LIMIT", "TABLE_COLUMNS"]
@@ -62,6 +62,10 @@ STEADY_LIMIT = 0.05
 #: table.csv's columns (damper-model.md section 10), then this tool's extras.
 TABLE_COLUMNS = ("frequency", "velocity_amplitude", "gamma", "damping", "added_mass",
                  "energy_per_cycle", "std_error", "bed_rests")
+
+
+#: How coarse grains fill the hole (DemSettings.fill).
+FILLS = ("mass", "height")
 
 
 class DemError(RuntimeError):
@@ -96,6 +100,12 @@ class DemSettings:
         Close the hole at its depth; None: as the parameters' ``lid`` says.
     grains : int, optional
         The number of grains, instead of the packing's (a test's single grain).
+    fill : str
+        "mass" keeps the powder's mass (the packing's grain count); "height"
+        pours as many, then removes the grains above the real powder's bed
+        height (:func:`damper_fmu.model.bed_height`) and scales the forces by
+        the mass removed (``DemPoint.mass_scale``): for coarse grains that
+        pack too loosely to fit, or to keep the real headspace.
     """
 
     grain_diameter: float | None = None
@@ -108,6 +118,7 @@ class DemSettings:
     mpi: int = 1
     lid: bool | None = None
     grains: int | None = None
+    fill: str = "mass"
 
     def __post_init__(self):
         checks = [("grain_diameter", self.grain_diameter is None or self.grain_diameter > 0,
@@ -117,7 +128,8 @@ class DemSettings:
                   ("warmup", self.warmup >= 0, "an integer >= 0"),
                   ("steps_per_contact", self.steps_per_contact >= 10, "an integer >= 10"),
                   ("mpi", self.mpi >= 1, "an integer >= 1"),
-                  ("grains", self.grains is None or self.grains >= 1, "an integer >= 1")]
+                  ("grains", self.grains is None or self.grains >= 1, "an integer >= 1"),
+                  ("fill", self.fill in FILLS, " or ".join(map(repr, FILLS)))]
         for name, ok, allowed in checks:
             if not ok:
                 raise DemError(f"{name} = {getattr(self, name)!r}: {allowed}")
@@ -150,6 +162,7 @@ class DemPoint:
     time_step: float = 0.0
     steps: int = 0
     wall_time: float = 0.0
+    mass_scale: float = 1.0      # the powder's mass over the simulated grains' (fill "height")
 
     def problems(self) -> list:
         """What makes this point doubtful: overlaps of 2 % of d or more (a modulus too
@@ -258,7 +271,6 @@ def input_script(p: DamperParameters, frequency: float, amplitude: float, s: Dem
     """The LAMMPS input of one point (the files it writes are in its working folder)."""
     d, n, dt = plan["d"], plan["n"], plan["dt"]
     R, h, g = 0.5 * p.hole_diameter, p.hole_depth, p.gravity
-    mass = p.particle_density * math.pi * d ** 3 / 6.0
     # pour from a column tall enough for the grains at a solid fraction of 0.15
     column = max(h, n * math.pi * d ** 3 / 6.0 / (0.15 * math.pi * (R - d) ** 2)) + 2 * d
     contact = (f"hertz/material {s.modulus!r} {{e}} {s.poisson!r} "
@@ -269,6 +281,11 @@ def input_script(p: DamperParameters, frequency: float, amplitude: float, s: Dem
     settle_steps = math.ceil(settle / dt)
     lid = (f"fix lid all wall/gran granular {walls} zplane NULL {h!r}\n"
            if plan["lid"] else "")
+    trim = ""
+    if s.fill == "height":           # down to the real powder's bed, then settle again
+        cut = bed_height(p) - 0.5 * d
+        trim = (f"region above block INF INF INF INF {cut!r} INF units box\n"
+                f"delete_atoms region above\nrun {max(1, settle_steps // 4)}\n")
     lines = f"""\
 # One DEM point of damper_fmu.dem: {n} grains, f = {frequency!r} Hz, V = {amplitude!r} m/s
 units si
@@ -303,13 +320,12 @@ thermo {max(1, settle_steps // 10)}
 thermo_modify lost error
 run {settle_steps}
 print "POURED zmax=$(c_zmax:%.12g) ke=$(c_ke:%.12g)"
-write_dump all custom bed.txt id x y z modify format float %.12g
+{trim}write_dump all custom bed.txt id x y z modify format float %.12g
 {lid}"""
-    return lines + _vibrate_script(p, amplitude, s, plan, n * mass)
+    return lines + _vibrate_script(p, amplitude, s, plan)
 
 
-def _vibrate_script(p: DamperParameters, amplitude: float, s: DemSettings, plan: dict,
-                    total_mass: float) -> str:
+def _vibrate_script(p: DamperParameters, amplitude: float, s: DemSettings, plan: dict) -> str:
     """The input's second part: the wall's motion as body forces, the measurement."""
     d, per_cycle, h, R = plan["d"], plan["per_cycle"], p.hole_depth, 0.5 * p.hole_diameter
     return f"""\
@@ -322,7 +338,7 @@ variable fb atom -mass*(v_g+v_aw)
 unfix body
 fix body all addforce 0.0 0.0 v_fb
 compute fsum all reduce sum fz
-variable mtot equal {total_mass!r}
+variable mtot equal mass(all)
 variable fw equal c_fsum+v_mtot*(v_g+v_aw)
 variable fs equal -v_fw
 variable fc equal v_fs*cos(v_w*time)
@@ -438,17 +454,19 @@ def _condense(p, frequency, amplitude, s, plan, cycles, ends, overlaps, bed, wal
     ``ends`` the cycle ends (step, KE, Σ m z, Σ m v_z)."""
     import numpy as np
 
-    w, V, d, n = plan["w"], amplitude, plan["d"], plan["n"]
+    w, V, d = plan["w"], amplitude, plan["d"]
+    n = len(bed)                                        # the grains kept (fill "height")
+    scale = plan["n"] / n                               # the powder's mass over theirs
     period = 1.0 / frequency
     c = np.array([row[1] for row in cycles]), np.array([row[2] for row in cycles])
-    F1 = 2.0 * (c[0] - 1j * c[1])                       # per cycle
+    F1 = 2.0 * scale * (c[0] - 1j * c[1])               # per cycle, for the powder's mass
     D = F1 / (-1j * V)
     damping, added = -D.real, -D.imag / w
-    power = np.array([row[3] for row in cycles])
+    power = scale * np.array([row[3] for row in cycles])
     grain_mass = p.particle_density * math.pi * d ** 3 / 6.0
     total = n * grain_mass
     # mechanical energy at the cycle ends (phase 0: v_w = 0, the same wall position)
-    energy = [row[1] + p.gravity * row[2] for row in ends]
+    energy = [scale * (row[1] + p.gravity * row[2]) for row in ends]
     # the energy just before the measurement: the first end is a cycle in
     change = energy[-1] - energy[0] if len(energy) > 1 else 0.0
     work = float(power[1:].sum() * period) if len(energy) > 1 else float(power.sum() * period)
@@ -472,7 +490,7 @@ def _condense(p, frequency, amplitude, s, plan, cycles, ends, overlaps, bed, wal
         overlap_walls=max(0.0, float(walls.max())) / d,
         wall_power=float(power.mean()), energy_change=change, energy_dissipated=dissipated,
         cycle_damping=[float(x) for x in damping], time_step=plan["dt"],
-        steps=(s.warmup + s.cycles) * plan["per_cycle"], wall_time=wall)
+        steps=(s.warmup + s.cycles) * plan["per_cycle"], wall_time=wall, mass_scale=scale)
 
 
 def drop_restitution(p: DamperParameters, speed: float,

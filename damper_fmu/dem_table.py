@@ -6,9 +6,10 @@ The points run over local processes (``workers``) or a Dask cluster
 (``scheduler``), and each finished point is added to ``table.csv`` at once
 (the file is rewritten atomically). An interrupted run therefore keeps the
 points already done, and a rerun skips them. ``dem.json`` (settings, engine
-version, bed geometry, overlaps, energy balance, wall times) and ``dem.png``
-(η = c/(m_p ω) against Γ, beside the paper's model and the bouncing bed) are
-written at the end.
+version, and per point the bed geometry, overlaps, energy balance, wall time)
+is rewritten with each point too, and keeps the points of earlier runs;
+``dem.png`` (η = c/(m_p ω) against Γ, beside the paper's model and the
+bouncing bed) is written at the end.
 """
 
 from __future__ import annotations
@@ -70,6 +71,18 @@ def _check_setup(path: Path, found, wanted: dict) -> None:
                    f"than asked now; give another --out, or the same settings")
 
 
+def _previous_details(path: Path, done: dict) -> dict:
+    """The details (dem.json's points) of the points already in the table."""
+    if not path.exists():
+        return {}
+    try:
+        points = json.loads(path.read_text()).get("points", [])
+    except (OSError, ValueError):
+        return {}
+    return {key: d for d in points
+            if (key := (float(d["frequency"]), float(d["velocity_amplitude"]))) in done}
+
+
 def _point(params: dict, f: float, v: float, settings: DemSettings):
     return run_point(DamperParameters(**params), f, v, settings)
 
@@ -114,7 +127,14 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list,
     todo = [g for g in grid if g not in done]
     if progress is not None:
         progress.update(len(grid) - len(todo))
-    details = {}
+    details = _previous_details(out / "dem.json", done)
+
+    def write_info() -> Path:
+        info = dict(command=command, engine=engine_version(), parameters=asdict(p),
+                    settings=asdict(settings), powder_mass=particle_mass(p),
+                    points=[details[k] for k in sorted(details)],
+                    reused=len(grid) - len(todo))
+        return write_json(out / "dem.json", info)
 
     def record(key, point):
         for problem in point.problems():
@@ -123,16 +143,13 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list,
         details[key] = point.to_dict()
         rows = [done[k] for k in sorted(done)]
         write_csv(out / "table.csv", list(TABLE_COLUMNS), rows, comments)
+        write_info()                  # each point's details kept, as its row is
         if progress is not None:
             progress.update(1)
 
     for key, point in _map(params, todo, settings, workers, scheduler):
         record(key, point)
-    info = dict(command=command, engine=engine_version(), parameters=asdict(p),
-                settings=asdict(settings), powder_mass=particle_mass(p),
-                points=[details[k] for k in sorted(details)],
-                reused=len(grid) - len(todo))
-    paths = [out / "table.csv", write_json(out / "dem.json", info)]
+    paths = [out / "table.csv", write_info()]
     paths.append(dem_figure(out / "dem.png", p, [done[k] for k in sorted(done)]))
     return paths
 

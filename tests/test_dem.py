@@ -145,8 +145,10 @@ def test_the_dem_command_writes_a_table_and_resumes(tmp_path):
                                    "--amplitudes", "0.2"]) == 2
     assert (tmp_path / "table.csv").read_text() == before, "a refused run changed the table"
     info = json.loads((tmp_path / "dem.json").read_text())
-    assert info["reused"] == 2 and len(info["points"]) == 1, \
+    # every point's details, the two of the first run kept
+    assert info["reused"] == 2 and len(info["points"]) == 3, \
         (info["reused"], len(info["points"]))
+    assert [d["velocity_amplitude"] for d in info["points"]] == [0.01, 0.05, 0.1]
     assert info["engine"].startswith("LAMMPS"), info["engine"]
     assert (tmp_path / "dem.png").stat().st_size > 0
 
@@ -210,3 +212,26 @@ def test_grains_that_do_not_fit_under_the_lid_are_named(tmp_path, capsys):
     # 16 spheres of 4 mm, 0.57 of the hole's volume: above 12 mm at any bulk fraction < 0.57
     assert 12.0 < top < 12.0 * 0.57 / 0.30, f"the bed's top {top} mm"
     assert not (tmp_path / "t" / "table.csv").exists(), "a table from a failed point"
+
+
+def test_fill_height_keeps_the_real_bed_and_scales_the_forces_by_the_mass():
+    """--fill height: the grains that do not fit are poured, those above the real
+    powder's bed height removed; the describing function is the powder's (scaled
+    by the mass removed), so c V^2/2 still equals the walls' power, scaled alike."""
+    from damper_fmu.model import bed_height
+
+    p = DamperParameters(packing_ratio=0.57)
+    s = dem.DemSettings(grain_diameter=4e-3, modulus=2e9, cycles=2, warmup=1,
+                        steps_per_contact=40, fill="height")
+    r = dem.run_point(p, 75.0, 0.1, s)
+    poured = dem.grain_count(p, 4e-3)
+    assert 1 <= r.grains < poured, (r.grains, poured)
+    assert r.mass_scale == poured / r.grains, (r.mass_scale, poured, r.grains)
+    # the trimmed bed: no grain centre above the real bed's height minus d/2 at the cut
+    assert r.bed_height <= bed_height(p) + 1e-9, (r.bed_height, bed_height(p))
+    assert r.headspace > 0 and not r.problems(), (r.headspace, r.problems())
+    V = r.velocity_amplitude
+    assert abs(r.damping * V * V / 2 - r.wall_power) <= 0.01 * abs(r.wall_power), \
+        f"c V^2/2 = {r.damping * V * V / 2:.6g} W, wall power {r.wall_power:.6g} W"
+    with pytest.raises(dem.DemError, match="fill = 'volume'"):
+        dem.DemSettings(fill="volume")

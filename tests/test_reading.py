@@ -257,7 +257,7 @@ def test_a_shipped_dem_table_fits_the_default_rig_and_only_its_powder():
     from damper_fmu.table import read_table
 
     tables = shipped_tables()
-    assert "default-rig-p0.40" in {t.parent.name for t in tables}, tables
+    assert {t.parent.name for t in tables} >= {"default-rig-p0.40", "default-rig-p0.57"}, tables
     for path in tables:
         setup = table_setup(path)
         assert setup is not None, f"{path}: no '# setup:' header"
@@ -266,6 +266,8 @@ def test_a_shipped_dem_table_fits_the_default_rig_and_only_its_powder():
         assert grid.frequencies[0] <= 11.0 and grid.frequencies[-1] >= 80.0, grid.frequencies
     case = default_case()
     assert matching_table(case).parent.name == "default-rig-p0.40", matching_table(case)
+    assert matching_table(case.with_options(packing_ratio=0.57)).parent.name == \
+        "default-rig-p0.57"
     assert matching_table(case.with_options(packing_ratio=0.5)) is None, "no table at 0.5"
     assert matching_table(case.with_options(particle_set="steel")) is None, "tungsten only"
 

@@ -148,3 +148,35 @@ def test_the_response_does_not_depend_on_the_step_size(unpacked, case):
         bound = 2 * 4 * steps * EPS * kappa * np.abs(coarse[:, j]).max()
         np.testing.assert_allclose(fine[:, j], coarse[:, j], rtol=0, atol=bound,
                                    err_msg=f"{name}: steps of 4 ms against steps of 1 ms")
+
+
+def test_a_value_out_of_range_is_an_error_not_a_crash(structure_fmu):
+    """rigid_mass_H1 = -1 kg (below the model description's min = 0): fmi2Error
+    from exitInitializationMode with a message naming it, and the importer (a
+    separate fmpy process) frees the instance and exits cleanly."""
+    import subprocess
+    import sys
+
+    script = f"""
+from damper_fmu.fmi import ExtractedFmu, FmuInstance, FmuError
+with ExtractedFmu({str(structure_fmu)!r}) as u:
+    for attempt in range(30):
+        with FmuInstance(u, "s") as f:
+            try:
+                f.initialize(rigid_mass_H1=-1.0)
+            except FmuError as err:
+                print("ERROR", err)
+print("EXITED")
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    errors = [line for line in done.stdout.splitlines() if line.startswith("ERROR")]
+    assert len(errors) == 30 and "rigid_mass_H1 = -1.0: >= 0 [kg]" in errors[0], done.stdout
+    assert done.stdout.rstrip().endswith("EXITED"), done.stdout
+    import zipfile
+    with zipfile.ZipFile(structure_fmu) as zf:
+        xml = zf.read("modelDescription.xml").decode()
+    import re
+    block = re.search(r'name="rigid_mass_H1".*?</ScalarVariable>', xml, re.S).group(0)
+    assert 'min="0.0"' in block, block

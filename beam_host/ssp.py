@@ -1,0 +1,140 @@
+"""``python -m beam_host export --kind ssp``: the whole rig as an SSP 1.0 system.
+
+The archive holds ``SystemStructure.ssd`` and, in ``resources/``, the case's
+``Structure.fmu`` (:mod:`beam_host.structure_fmu`) and the damper FMU (one
+file; with the case's table embedded under ``bed_model = 2``). Components:
+``structure`` and ``damper_<hole>`` for each hole. Connections
+(host-and-cosim.md section 8): ``structure.v_<hole>`` → ``damper_<hole>.velocity``,
+``damper_<hole>.force`` → ``structure.F_<hole>`` and ``structure.frequency``
+→ ``damper_<hole>.frequency``. Each component's parameters are bound inline
+in one parameter set named :data:`PARAMETER_SET`: Ecos applies a set only when
+named (``ecos simulate --path rig.ssp --parameterSet rig``); libcosim and
+OMSimulator apply the bindings as they are. The structure carries the
+excitation (``excitation_amplitude`` = the case's force, at the chosen
+frequency) and, under the paper's model (``bed_model = 0``), each hole's
+powder mass rigidly (``rigid_mass_<hole>``), as the host's loaded structure
+does. The default experiment: 0 to ``stop_time``.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.dom.minidom import parseString
+from xml.etree.ElementTree import Element, SubElement, tostring
+
+from damper_fmu.model import DamperParameters, particle_mass
+from damper_fmu.results import atomic_path
+
+from .errors import InputError
+from .structure_fmu import build_structure_fmu, hole_names
+
+__all__ = ["PARAMETER_SET", "write_ssp", "rig_parameters"]
+
+#: The name of the one parameter set every component's bindings carry.
+PARAMETER_SET = "rig"
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+
+
+def _damper(case, i: int) -> DamperParameters:
+    names = set(DamperParameters.names())
+    return DamperParameters(**{k: v for k, v in case.damper_parameters(i).items()
+                               if k in names})
+
+
+def rig_parameters(case, frequency: float) -> dict:
+    """component -> {parameter: value} of the rig's SSP (module docstring)."""
+    holes = hole_names(case)
+    dampers = [_damper(case, i) for i in range(len(holes))]
+    structure = {"excitation_amplitude": float(case.force_amplitude),
+                 "excitation_frequency": float(frequency)}
+    for hole, p in zip(holes, dampers):
+        structure[f"rigid_mass_{hole}"] = particle_mass(p) if p.bed_model == 0 else 0.0
+    out = {"structure": structure}
+    for hole, p in zip(holes, dampers):
+        values = {n: getattr(p, n) for n in DamperParameters.names()}
+        values["table_file"] = ""             # bed_model 2: the FMU's embedded table
+        out[f"damper_{hole}"] = values
+    return out
+
+
+def _typed(value) -> tuple:
+    if isinstance(value, str):
+        return "String", value
+    if isinstance(value, int) and not isinstance(value, bool):
+        return "Integer", str(value)
+    return "Real", repr(float(value))
+
+
+def _component(elements, name: str, source: str, connectors, parameters: dict) -> None:
+    comp = SubElement(elements, "ssd:Component", name=name, source=source, type=FMU_TYPE)
+    conns = SubElement(comp, "ssd:Connectors")
+    for cname, kind in connectors:
+        SubElement(SubElement(conns, "ssd:Connector", name=cname, kind=kind), "ssc:Real")
+    for pname, value in parameters.items():
+        kind, _ = _typed(value)
+        SubElement(SubElement(conns, "ssd:Connector", name=pname, kind="parameter"),
+                   f"ssc:{kind}")
+    bindings = SubElement(SubElement(comp, "ssd:ParameterBindings"), "ssd:ParameterBinding")
+    pset = SubElement(SubElement(bindings, "ssd:ParameterValues"), "ssv:ParameterSet",
+                      version="1.0", name=PARAMETER_SET)
+    params = SubElement(pset, "ssv:Parameters")
+    for pname, value in parameters.items():
+        kind, text = _typed(value)
+        SubElement(SubElement(params, "ssv:Parameter", name=pname), f"ssv:{kind}", value=text)
+
+
+def system_description(case, frequency: float, stop_time: float) -> Element:
+    """SystemStructure.ssd of the rig (module docstring)."""
+    holes = hole_names(case)
+    root = Element("ssd:SystemStructureDescription", {f"xmlns:{k}": v for k, v in NS.items()},
+                   version="1.0", name="nopd_rig")
+    system = SubElement(root, "ssd:System", name="rig")
+    elements = SubElement(system, "ssd:Elements")
+    values = rig_parameters(case, frequency)
+    points = list(case.point_names)
+    _component(elements, "structure", "resources/Structure.fmu",
+               [(f"F_{h}", "input") for h in holes] + [("F_excitation", "input")]
+               + [(f"v_{h}", "output") for h in holes] + [(f"a_{p}", "output") for p in points]
+               + [("frequency", "output")], values["structure"])
+    for h in holes:
+        _component(elements, f"damper_{h}", "resources/ParticleDamper.fmu",
+                   [("velocity", "input"), ("frequency", "input"), ("force", "output")],
+                   values[f"damper_{h}"])
+    connections = SubElement(system, "ssd:Connections")
+    for h in holes:
+        for start, sc, end, ec in (("structure", f"v_{h}", f"damper_{h}", "velocity"),
+                                   (f"damper_{h}", "force", "structure", f"F_{h}"),
+                                   ("structure", "frequency", f"damper_{h}", "frequency")):
+            SubElement(connections, "ssd:Connection", startElement=start, startConnector=sc,
+                       endElement=end, endConnector=ec)
+    SubElement(root, "ssd:DefaultExperiment", startTime="0.0", stopTime=repr(float(stop_time)))
+    return root
+
+
+def write_ssp(case, out, frequency: float = 11.5, stop_time: float = 2.0) -> Path:
+    """Write the rig of ``case`` as the SSP archive ``out`` (a ``.ssp`` file)."""
+    from damper_fmu.build import build
+    from damper_fmu.fmu_file import ensure_fmu
+
+    out = Path(out)
+    if out.suffix != ".ssp":
+        raise InputError("--out", str(out), "a file name ending in .ssp")
+    if not (frequency > 0 and stop_time > 0):
+        raise InputError("--frequency/--stop-time", (frequency, stop_time), "both > 0")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    table = case.damper.get("table") if case.damper.get("bed_model", 0) == 2 else None
+    with tempfile.TemporaryDirectory(prefix="nopd_ssp_") as tmp:
+        structure = build_structure_fmu(case, Path(tmp) / "structure")
+        damper = build(Path(tmp) / "damper", table=Path(table)) if table else ensure_fmu()
+        xml = parseString(tostring(system_description(case, frequency, stop_time), "UTF-8"))
+        with atomic_path(out) as partial, \
+                zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
+            zf.writestr("SystemStructure.ssd", xml.toprettyxml(encoding="UTF-8"))
+            zf.write(structure, "resources/Structure.fmu")
+            zf.write(damper, "resources/ParticleDamper.fmu")
+    return out
