@@ -4,7 +4,10 @@ Ecos runs it from env -i and gives, step for step, what a Jacobi loop over the
 same FMUs in fmpy gives (Ecos's fixed-step algorithm: step every component,
 then pass every output on).
 
-Not yet here (issue 19): libcosim and the toolbox container, the host's own
+libcosim (through libcosimpy) and ecospy (Ecos's Python API, the set named)
+run the same archive, its bindings applied, and end where the same loop ends.
+
+Not yet here (issue 19): the toolbox container, the host's own
 co-simulation with the exact modal step as the reference, and the bouncing
 bed's steady amplitude.
 """
@@ -12,8 +15,13 @@ bed's steady amplitude.
 from __future__ import annotations
 
 import csv
+import io
+import json
+import math
 import subprocess
+import sys
 import tempfile
+import textwrap
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -138,3 +146,83 @@ def test_ecos_runs_the_ssp_from_env_i_like_a_jacobi_loop_in_fmpy(rig, tmp_path):
             # Ecos's CSV rounds to 6 decimals; the FMUs' arithmetic is the same
             assert abs(got - expected) <= PRINTED + 1e-9 * abs(expected), \
                 f"step {n}, {c}.{v}: Ecos {got}, fmpy {expected!r}"
+
+
+LIBCOSIM_SSP = textwrap.dedent("""
+    import json, sys
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    ex = CosimExecution.from_ssp_file(sys.argv[1], step_size=int(sys.argv[2]))
+    observer = CosimObserver.create_last_value()
+    ex.add_observer(observer=observer)
+    index = {s.name.decode(): s.index for s in ex.slave_infos()}
+    refs = {name: {v.name.decode(): v.reference for v in ex.slave_variables(i)}
+            for name, i in index.items()}
+    ex.simulate_until(target_time=int(sys.argv[3]))
+    wanted = json.loads(sys.argv[4])
+    print("RESULT", json.dumps([observer.last_real_values(index[c], [refs[c][v]])[0]
+                                for c, v in wanted]))
+""")
+
+
+def test_libcosim_runs_the_ssp_like_a_jacobi_loop_in_fmpy(rig):
+    pytest.importorskip("libcosimpy", reason="libcosimpy is not installed (test extras)")
+    outputs = [("structure", "a_P6"), ("structure", "v_H1"), ("damper_H1", "force"),
+               ("structure", "rigid_mass_H1"), ("structure", "excitation_amplitude")]
+    step_ns = round(STEP * 1e9)
+    done = subprocess.run([sys.executable, "-c", LIBCOSIM_SSP, str(rig), str(step_ns),
+                           str(STEPS * step_ns), json.dumps(outputs)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
+    assert len(lines) == 1, done.stdout[-3000:]
+    got = json.loads(lines[0][len("RESULT "):])
+    want = _jacobi(rig, outputs)[-1]
+    comps, _ = _system(rig)
+    assert got[3:] == [comps["structure"][1]["rigid_mass_H1"], 1.0], \
+        f"libcosim did not apply the bindings: {got[3:]}"
+    bound = _roundoff_bound(rig)
+    for (c, v), a, b in zip(outputs[:3], got, want):
+        assert abs(a - b) <= bound * abs(b), f"{c}.{v}: libcosim {a!r}, fmpy loop {b!r}"
+
+
+def _roundoff_bound(rig) -> float:
+    """Relative: a master's own round-off in h or t (libcosim's integer nanoseconds,
+    Ecos's accumulated time), raised by the stiffest basis vector (omega_max /
+    omega_1) over the steps."""
+    with zipfile.ZipFile(rig) as zf, \
+            zipfile.ZipFile(io.BytesIO(zf.read("resources/Structure.fmu"))) as inner:
+        w2 = json.loads(inner.read("resources/structure.json"))["omega2"]
+    return STEPS * math.sqrt(w2[-1] / w2[0]) * 2.2e-16
+
+
+ECOSPY_SSP = textwrap.dedent("""
+    import json, sys
+    from ecospy import EcosSimulation
+    sim = EcosSimulation(step_size=float(sys.argv[2]), ssp_path=sys.argv[1])
+    sim.init(parameter_set=sys.argv[4])
+    sim.step(int(sys.argv[3]))
+    wanted = json.loads(sys.argv[5])
+    print("RESULT", json.dumps([sim.get_real(f"{c}::{v}") for c, v in wanted]))
+    sim.terminate()
+    sim.free()
+""")
+
+
+def test_ecospy_runs_the_ssp_with_the_named_set_like_a_jacobi_loop(rig):
+    pytest.importorskip("ecospy", reason="ecospy is not installed (test extras)")
+    outputs = [("structure", "a_P6"), ("structure", "v_H1"), ("damper_H1", "force"),
+               ("structure", "rigid_mass_H1")]
+    done = subprocess.run([sys.executable, "-c", ECOSPY_SSP, str(rig), repr(STEP), str(STEPS),
+                           PARAMETER_SET, json.dumps(outputs)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
+    assert len(lines) == 1, done.stdout[-3000:]
+    got = json.loads(lines[0][len("RESULT "):])
+    want = _jacobi(rig, outputs)[-1]
+    assert got[3] == _system(rig)[0]["structure"][1]["rigid_mass_H1"], \
+        f"ecospy did not apply the set {PARAMETER_SET!r}: {got[3]}"
+    bound = _roundoff_bound(rig)
+    for (c, v), a, b in zip(outputs[:3], got, want):
+        assert abs(a - b) <= bound * abs(b), f"{c}.{v}: ecospy {a!r}, fmpy loop {b!r}"

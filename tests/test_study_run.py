@@ -229,9 +229,16 @@ def test_interrupted_run_leaves_no_report_and_no_truncated_file(tmp_path, fmu_pa
     while not list(tmp_path.rglob("*.csv")) and proc.poll() is None \
             and time.monotonic() < deadline:
         time.sleep(0.02)
-    proc.send_signal(signal.SIGINT)
+    # Python drops a KeyboardInterrupt raised inside a __del__ or a ctypes callback
+    # (an FMU's logger), so a single Ctrl-C can be lost: press it until the run stops
+    while proc.poll() is None and time.monotonic() < deadline:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=0.5)
+        except subprocess.TimeoutExpired:
+            pass
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode != 0, "the run finished before it was interrupted"
+    assert proc.returncode != 0, f"the run finished before it was interrupted: {err[-2000:]}"
     assert "interrupted" in err, err[-2000:]
     assert not (tmp_path / "report.md").exists(), "a report after an interrupted run"
     assert not list(tmp_path.rglob("*.partial")), "temporary files left"
