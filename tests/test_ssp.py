@@ -165,18 +165,23 @@ LIBCOSIM_SSP = textwrap.dedent("""
 """)
 
 
+def _result(script: str, *args) -> list:
+    """Run ``script`` in a fresh interpreter (a master of its own, apart from this
+    process's fmpy) and return the JSON list it prints after "RESULT "."""
+    done = subprocess.run([sys.executable, "-c", script, *map(str, args)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
+    assert len(lines) == 1, done.stdout[-3000:]
+    return json.loads(lines[0][len("RESULT "):])
+
+
 def test_libcosim_runs_the_ssp_like_a_jacobi_loop_in_fmpy(rig):
     pytest.importorskip("libcosimpy", reason="libcosimpy is not installed (test extras)")
     outputs = [("structure", "a_P6"), ("structure", "v_H1"), ("damper_H1", "force"),
                ("structure", "rigid_mass_H1"), ("structure", "excitation_amplitude")]
     step_ns = round(STEP * 1e9)
-    done = subprocess.run([sys.executable, "-c", LIBCOSIM_SSP, str(rig), str(step_ns),
-                           str(STEPS * step_ns), json.dumps(outputs)],
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-3000:]
-    lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
-    assert len(lines) == 1, done.stdout[-3000:]
-    got = json.loads(lines[0][len("RESULT "):])
+    got = _result(LIBCOSIM_SSP, rig, step_ns, STEPS * step_ns, json.dumps(outputs))
     want = _jacobi(rig, outputs)[-1]
     comps, _ = _system(rig)
     assert got[3:] == [comps["structure"][1]["rigid_mass_H1"], 1.0], \
@@ -213,13 +218,7 @@ def test_ecospy_runs_the_ssp_with_the_named_set_like_a_jacobi_loop(rig):
     pytest.importorskip("ecospy", reason="ecospy is not installed (test extras)")
     outputs = [("structure", "a_P6"), ("structure", "v_H1"), ("damper_H1", "force"),
                ("structure", "rigid_mass_H1")]
-    done = subprocess.run([sys.executable, "-c", ECOSPY_SSP, str(rig), repr(STEP), str(STEPS),
-                           PARAMETER_SET, json.dumps(outputs)],
-                          capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stderr[-3000:]
-    lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
-    assert len(lines) == 1, done.stdout[-3000:]
-    got = json.loads(lines[0][len("RESULT "):])
+    got = _result(ECOSPY_SSP, rig, repr(STEP), STEPS, PARAMETER_SET, json.dumps(outputs))
     want = _jacobi(rig, outputs)[-1]
     assert got[3] == _system(rig)[0]["structure"][1]["rigid_mass_H1"], \
         f"ecospy did not apply the set {PARAMETER_SET!r}: {got[3]}"

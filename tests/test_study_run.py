@@ -219,12 +219,22 @@ def check_peak_shift_trend(report: str) -> None:
         f"peak / f_n {ratio} does not grow with zeta {zeta}"
 
 
+def _as_from_a_terminal() -> None:
+    """The child's Ctrl-C as a shell gives it: SIGINT handled by default and not
+    blocked. A test worker's own state (after the native libraries other tests
+    loaded into it) is inherited through exec otherwise: an ignored or blocked
+    SIGINT stays so, and the run never hears the test's Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 def test_interrupted_run_leaves_no_report_and_no_truncated_file(tmp_path, fmu_path):
     """Interrupted while it writes its files: the files written are whole, none is
     half-written, and there is no report."""
     proc = subprocess.Popen([sys.executable, "-m", "beam_host", "run", "--quick", "--fmu",
                              str(fmu_path), "--out", str(tmp_path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_as_from_a_terminal)
     deadline = time.monotonic() + 600
     while not list(tmp_path.rglob("*.csv")) and proc.poll() is None \
             and time.monotonic() < deadline:
@@ -238,7 +248,10 @@ def test_interrupted_run_leaves_no_report_and_no_truncated_file(tmp_path, fmu_pa
         except subprocess.TimeoutExpired:
             pass
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode != 0, f"the run finished before it was interrupted: {err[-2000:]}"
+    mine = [line.strip() for line in open("/proc/self/status")
+            if line.startswith(("SigBlk", "SigIgn"))]
+    assert proc.returncode != 0, \
+        f"the run finished before it was interrupted (the test's {mine}): {err[-2000:]}"
     assert "interrupted" in err, err[-2000:]
     assert not (tmp_path / "report.md").exists(), "a report after an interrupted run"
     assert not list(tmp_path.rglob("*.partial")), "temporary files left"
