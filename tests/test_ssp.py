@@ -87,6 +87,18 @@ def test_the_ssp_holds_the_rig(rig):
     assert comps["damper_H1"][1]["packing_ratio"] == case.packing_ratio
 
 
+#: What the masters' tests compare: the tip, a hole, a damper, two parameters.
+OUTPUTS = [("structure", "a_P6"), ("structure", "v_H1"), ("damper_H1", "force"),
+           ("damper_H4", "velocity"), ("structure", "rigid_mass_H1"),
+           ("structure", "excitation_amplitude")]
+
+
+@pytest.fixture(scope="module")
+def loop(rig) -> list:
+    """The Jacobi loop's rows of OUTPUTS (t = 0, h, ..., STEPS h), once per module."""
+    return _jacobi(rig, OUTPUTS)
+
+
 def _jacobi(ssp: Path, outputs) -> list:
     """The SSP's system in fmpy: initialise with the bindings, pass the outputs on,
     then per step: step every component, pass every output on."""
@@ -120,7 +132,7 @@ def _jacobi(ssp: Path, outputs) -> list:
     return rows
 
 
-def test_ecos_runs_the_ssp_from_env_i_like_a_jacobi_loop_in_fmpy(rig, tmp_path):
+def test_ecos_runs_the_ssp_from_env_i_like_a_jacobi_loop_in_fmpy(rig, loop, tmp_path):
     pytest.importorskip("ecospy", reason="ecospy is not installed (test extras)")
     ecos = ecos_binary(tmp_path)
     work = tmp_path / "run"
@@ -135,13 +147,11 @@ def test_ecos_runs_the_ssp_from_env_i_like_a_jacobi_loop_in_fmpy(rig, tmp_path):
     col = {h.split("[")[0]: i for i, h in enumerate(table[0])}
     data = table[1:]
     assert len(data) == STEPS + 1, f"{len(data)} rows"
-    outputs = [("structure", "a_P6"), ("structure", "v_H1"), ("damper_H1", "force"),
-               ("damper_H4", "velocity"), ("structure", "rigid_mass_H2")]
-    want = _jacobi(rig, outputs)
+    want = loop
     assert max(abs(r[0]) for r in want) > 1.0, "the excitation did not act"
     assert max(abs(r[2]) for r in want) > 1e-3, "the dampers did not act"
     for n, (row, ref) in enumerate(zip(data, want)):
-        for (c, v), expected in zip(outputs, ref):
+        for (c, v), expected in zip(OUTPUTS, ref):
             got = float(row[col[f"{c}::{v}"]])
             # Ecos's CSV rounds to 6 decimals; the FMUs' arithmetic is the same
             assert abs(got - expected) <= PRINTED + 1e-9 * abs(expected), \
@@ -176,18 +186,17 @@ def _result(script: str, *args) -> list:
     return json.loads(lines[0][len("RESULT "):])
 
 
-def test_libcosim_runs_the_ssp_like_a_jacobi_loop_in_fmpy(rig):
+def test_libcosim_runs_the_ssp_like_a_jacobi_loop_in_fmpy(rig, loop):
     pytest.importorskip("libcosimpy", reason="libcosimpy is not installed (test extras)")
-    outputs = [("structure", "a_P6"), ("structure", "v_H1"), ("damper_H1", "force"),
-               ("structure", "rigid_mass_H1"), ("structure", "excitation_amplitude")]
     step_ns = round(STEP * 1e9)
-    got = _result(LIBCOSIM_SSP, rig, step_ns, STEPS * step_ns, json.dumps(outputs))
-    want = _jacobi(rig, outputs)[-1]
+    got = _result(LIBCOSIM_SSP, rig, step_ns, STEPS * step_ns, json.dumps(OUTPUTS))
+    want = loop[-1]
     comps, _ = _system(rig)
-    assert got[3:] == [comps["structure"][1]["rigid_mass_H1"], 1.0], \
-        f"libcosim did not apply the bindings: {got[3:]}"
+    assert got[4:] == [comps["structure"][1]["rigid_mass_H1"], 1.0], \
+        f"libcosim did not apply the bindings: {got[4:]}"
     bound = _roundoff_bound(rig)
-    for (c, v), a, b in zip(outputs[:3], got, want):
+    # outputs only: which step's value an input holds at the end is the master's choice
+    for (c, v), a, b in zip(OUTPUTS[:3], got, want):
         assert abs(a - b) <= bound * abs(b), f"{c}.{v}: libcosim {a!r}, fmpy loop {b!r}"
 
 
@@ -214,14 +223,12 @@ ECOSPY_SSP = textwrap.dedent("""
 """)
 
 
-def test_ecospy_runs_the_ssp_with_the_named_set_like_a_jacobi_loop(rig):
+def test_ecospy_runs_the_ssp_with_the_named_set_like_a_jacobi_loop(rig, loop):
     pytest.importorskip("ecospy", reason="ecospy is not installed (test extras)")
-    outputs = [("structure", "a_P6"), ("structure", "v_H1"), ("damper_H1", "force"),
-               ("structure", "rigid_mass_H1")]
-    got = _result(ECOSPY_SSP, rig, repr(STEP), STEPS, PARAMETER_SET, json.dumps(outputs))
-    want = _jacobi(rig, outputs)[-1]
-    assert got[3] == _system(rig)[0]["structure"][1]["rigid_mass_H1"], \
-        f"ecospy did not apply the set {PARAMETER_SET!r}: {got[3]}"
+    got = _result(ECOSPY_SSP, rig, repr(STEP), STEPS, PARAMETER_SET, json.dumps(OUTPUTS))
+    want = loop[-1]
+    assert got[4:] == [_system(rig)[0]["structure"][1]["rigid_mass_H1"], 1.0], \
+        f"ecospy did not apply the set {PARAMETER_SET!r}: {got[4:]}"
     bound = _roundoff_bound(rig)
-    for (c, v), a, b in zip(outputs[:3], got, want):
+    for (c, v), a, b in zip(OUTPUTS[:3], got, want):          # outputs, as above
         assert abs(a - b) <= bound * abs(b), f"{c}.{v}: ecospy {a!r}, fmpy loop {b!r}"

@@ -96,7 +96,9 @@ def test_a_free_decay_of_mode_1_is_the_damped_oscillators(unpacked, case):
 def _steady_amplitude(unpacked, f: float, names, periods: int, per_period: int,
                       **parameters) -> np.ndarray:
     """The complex amplitude (first Fourier coefficient) of each output over the
-    last whole period of a run of ``periods`` periods under the internal sine."""
+    last whole period of a run of ``periods`` periods under the internal sine
+    (exact from 4 samples a period: the steady state of a linear structure
+    under a sine is that sine alone)."""
     h = 1.0 / (f * per_period)
     rows = _run(unpacked, periods * per_period, h, names, excitation_amplitude=1.0,
                 excitation_frequency=f, **parameters)
@@ -121,7 +123,7 @@ def test_the_steady_state_under_the_internal_sine_is_the_hosts_harmonic_response
         want = -w * w * (st.points.T @ u)          # a = -w^2 u, force A sin(wt), A = 1 N
         # the slowest mode decays as e^(-ζ ω_1 t): 16 / (ζ ω_1) leaves e^-16 ~ 1e-7
         periods = math.ceil(16 / (ZETA * 2 * math.pi * 12.0) * f)
-        got = _steady_amplitude(unpacked, f, points, periods, 8, **parameters)
+        got = _steady_amplitude(unpacked, f, points, periods, 4, **parameters)
         # the reduction's receptance tolerance (1e-9) and the transient left (~1e-7)
         np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6 * np.abs(want).max(),
                                    err_msg=f"steady state at {f} Hz, masses {hole_mass} kg")
