@@ -9,7 +9,6 @@ the table's. The DEM settings (coarse grains, modulus) are the table's own.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -31,13 +30,9 @@ def shipped_tables() -> list:
 def table_setup(path: Path) -> dict | None:
     """The ``# setup:`` header of a DEM table (parameters and settings), None if
     it has none (a measured table, or one made before the header existed)."""
-    with open(path) as f:
-        for line in f:
-            if not line.startswith("#"):
-                return None
-            if line.startswith("# setup: "):
-                return json.loads(line[len("# setup: "):])
-    return None
+    from damper_fmu.dem_table import read_done
+
+    return read_done(path)[1]
 
 
 def _same(a, b) -> bool:

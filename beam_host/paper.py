@@ -296,6 +296,11 @@ def _headline_section(plan: _Plan, results: dict, out: Path) -> str:
         text += ["No DEM table fits this case's holes and powder, so only the two closed forms "
                  "are compared. Make one with `python -m damper_fmu dem` (docs/validation.md, "
                  "“The powder by DEM”) and name it as `[damper] table`.", ""]
+    grid = None
+    if plan.table:
+        from damper_fmu.table import read_table
+
+        grid = read_table(plan.table)
     for excited, number in plan.headline_points():
         points = tuple(dict.fromkeys((excited, "P6")))
         rows, verdicts, results_of = [], {}, {}
@@ -323,10 +328,7 @@ def _headline_section(plan: _Plan, results: dict, out: Path) -> str:
                         f"{r['drop_db']:.2f} | {r['gamma']:.3f} | {r['eta_bed']:.3f} | "
                         f"{r['verdict']} |")
         text += [""] + [verdict_sentence(model, v) for model, v in verdicts.items()]
-        if 2 in plan.models:
-            from damper_fmu.table import read_table
-
-            grid = read_table(plan.table)
+        if grid is not None:
             text += ["", dem_support(rows)]
             beyond = outside_table(rows, grid.frequencies, grid.amplitudes,
                                    plan.tungsten.damper.get("gravity", 9.81))
