@@ -26,7 +26,8 @@ _WHERE = {
     "harmonic_balance": "harmonic", "Rig": "rig", "stepped_sine": "stepped",
     "Structure": "structure", "assemble": "structure", "run_study": "studies",
     "write_study": "studies", "DesignSettings": "design", "parse_design": "design",
-    "run_design": "design", "write_design": "design_report",
+    "run_design": "design", "write_design": "design_report", "transient": "transient",
+    "Transient": "transient", "ssp_check": "ssp_check", "write_ssp": "ssp",
 }
 
 
@@ -56,4 +57,5 @@ __all__ = ["Case", "CaseError", "InputError", "default_case", "load_case", "Stru
            "sweep_frequencies", "write_frf", "free_vibration", "decay_fit", "compute_free",
            "write_free", "damping_vs_amplitude", "run_study", "write_study",
            "read_measurement", "calibrate", "write_calibration", "DesignSettings",
-           "parse_design", "run_design", "write_design"]
+           "parse_design", "run_design", "write_design", "transient", "Transient",
+           "ssp_check", "write_ssp"]

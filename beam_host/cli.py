@@ -19,6 +19,7 @@ import warnings
 from pathlib import Path
 
 from .case import BACKENDS, COUPLINGS, case_to_toml, load_case
+from .transient import EXACT_COUPLINGS, INTEGRATORS
 from .errors import InputError
 
 __all__ = ["main", "build_parser", "effective_case"]
@@ -58,15 +59,15 @@ def _number(flag: str, ok, allowed: str, kind=float):
 _POSITIVE_HZ = "> 0 [Hz]"
 
 
-def _common(p: argparse.ArgumentParser) -> None:
+def _common(p: argparse.ArgumentParser, couplings=COUPLINGS) -> None:
     p.add_argument("--case", type=Path, help="case file (TOML, merged over the paper's rig; "
                    "it needs to hold only what it changes)")
     p.add_argument("--particles", help="particle set: tungsten | steel (or one of the case's)")
     p.add_argument("--packing", type=_number("--packing", lambda x: 0 < x < 1,
                                              "0 < packing < 1"), help="packing ratio, 0 < A < 1")
     p.add_argument("--backend", type=_choice("--backend", BACKENDS), help="fmu | inprocess")
-    p.add_argument("--coupling", type=_choice("--coupling", COUPLINGS),
-                   help="implicit | explicit")
+    p.add_argument("--coupling", type=_choice("--coupling", couplings),
+                   help=" | ".join(couplings))
     p.add_argument("--step", type=_number("--step", lambda x: 0 < x <= 0.01,
                                           "0 < step <= 0.01 [s]"),
                    help="communication step H [s]")
@@ -102,12 +103,25 @@ FLAGS = {"duration": "--duration", "values": "--values", "point": "--point",
          "particle_set": "--particles", "out": "--out", "modes": "--modes",
          "kind": "study", "method": "--method", "force": "--force",
          "mass_budget": "--mass-budget", "evaluations": "--evaluations", "pick": "--pick",
-         "seed": "--seed", "population": "--population"}
+         "seed": "--seed", "population": "--population", "masters": "--masters",
+         "stop_time": "--stop-time", "ssp": "ssp", "integrator": "--integrator",
+         "coupling": "--coupling", "frequency": "--frequency"}
 
 #: Commands that write files into --out (checked before any work).
-WRITERS = ("free", "frf", "study", "calibrate", "export", "run", "design")
+WRITERS = ("free", "frf", "study", "calibrate", "export", "run", "design", "transient")
 #: Commands that open a :class:`beam_host.rig.Rig` before any work (it checks --fmu).
-OPENS_A_RIG = ("modes", "free", "frf", "study", "calibrate", "design")
+OPENS_A_RIG = ("modes", "free", "frf", "study", "calibrate", "design", "transient")
+
+
+#: Commands that step the damper FMU (export only with --kind ssp, which ships it).
+USES_THE_FMU = ("modes", "free", "frf", "study", "calibrate", "design", "run", "transient")
+
+
+def _needs_default_fmu(args) -> bool:
+    """Whether the command runs the default damper FMU (so builds it on first use)."""
+    if getattr(args, "fmu", None) is not None or getattr(args, "backend", None) == "inprocess":
+        return False
+    return args.command in USES_THE_FMU or (args.command == "export" and args.kind == "ssp")
 
 
 def _parallel(p: argparse.ArgumentParser) -> None:
@@ -297,10 +311,59 @@ def cmd_export(args) -> int:
     if args.kind == "ssp":
         from .ssp import write_ssp
 
-        print(f"wrote {write_ssp(case, args.out, args.frequency, args.stop_time)}")
+        print(f"wrote {write_ssp(case, args.out, args.frequency, args.stop_time, args.fmu)}")
         return 0
     print("wrote " + ", ".join(map(str, export_structure(case, args.kind, args.out))))
     return 0
+
+
+def cmd_transient(args) -> int:
+    from .rig import Rig
+    from .structure_fmu import hole_names
+    from .transient import transient
+    from .transient_report import write_transient
+
+    coupling = args.coupling
+    if coupling == "jacobi" or args.integrator == "exact-modal":
+        args.coupling = None                 # the exact step's couplings are not the case's
+    case = effective_case(args)
+    if args.integrator == "exact-modal":
+        coupling = coupling or "jacobi"
+    with Rig(case.backend, args.fmu) as rig:
+        run = transient(case, args.frequency, args.stop_time, None, args.integrator,
+                        coupling, rig=rig)
+    print(f"{len(run.time) - 1} steps of {run.step:g} s ({run.integrator}, {run.coupling})")
+    print("wrote " + ", ".join(map(str, write_transient(args.out, run, hole_names(case)))))
+    return 0
+
+
+def _masters(text: str) -> tuple:
+    from .ssp_check import MASTERS
+
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    bad = [n for n in names if n not in MASTERS]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(f"--masters = {text!r}: a comma list out of "
+                                         f"{', '.join(MASTERS)}")
+    return names
+
+
+def cmd_ssp_check(args) -> int:
+    from .ssp_check import MASTERS, TOLERANCE, ssp_check
+
+    check = ssp_check(args.ssp, args.step, args.stop_time, args.masters or MASTERS)
+    print(f"{args.ssp}: {len(check.time)} steps of {check.step:g} s; the host's exact modal "
+          "step with the masters' Jacobi coupling is the reference")
+    print(f"{'master':<10} {'deviation':>10} {'time [s]':>9}  result (allowed: "
+          f"{TOLERANCE:g} of each output's largest value; ecos: its 6 printed decimals besides)")
+    for run in check.runs:
+        if run.values is None:
+            why = f"skipped: {run.skipped}" if run.failed is None else f"FAILED: {run.failed}"
+            print(f"{run.master:<10} {'':>10} {run.seconds:>9.1f}  {why}")
+            continue
+        print(f"{run.master:<10} {check.deviation(run):>10.2e} {run.seconds:>9.1f}  "
+              f"{'same' if check.same(run) else 'DIFFERENT'}")
+    return 0 if check.passed() else 1
 
 
 def cmd_run(args) -> int:
@@ -480,6 +543,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--stop-time", type=_number("--stop-time", lambda x: x > 0, "> 0 [s]"),
                    default=2.0, help="ssp: the default experiment's stop time [s] (2)")
     p.set_defaults(func=cmd_export)
+    p = sub.add_parser("transient", help="the loaded rig from rest under the sine: a time "
+                       "history, with the host's integrator or the structure FMU's exact step")
+    _common(p, COUPLINGS + ("jacobi",))
+    p.add_argument("--frequency", type=_number("--frequency", lambda x: x > 0, _POSITIVE_HZ),
+                   default=11.5, help="excitation frequency [Hz] (11.5)")
+    p.add_argument("--stop-time", type=_number("--stop-time", lambda x: 0 < x <= 100,
+                                               "0 < stop time <= 100 [s]"),
+                   default=2.0, help="[s] (2)")
+    p.add_argument("--integrator", type=_choice("--integrator", INTEGRATORS),
+                   default="generalized-alpha", help="generalized-alpha (the full FE model) | "
+                   "exact-modal (Structure.fmu's model: exact for the held forces)")
+    p.set_defaults(func=cmd_transient)
+    p = sub.add_parser("ssp-check", help="run an SSP of export --kind ssp in every FMI master "
+                       "installed and compare each with the host's co-simulation")
+    p.add_argument("ssp", type=Path, help="the archive (export --kind ssp --out FILE.ssp)")
+    p.add_argument("--step", type=_number("--step", lambda x: 0 < x <= 0.01,
+                                          "0 < step <= 0.01 [s]"),
+                   default=1e-4, help="communication step [s] (1e-4)")
+    p.add_argument("--stop-time", type=_number("--stop-time", lambda x: x > 0, "> 0 [s]"),
+                   default=None, help="[s] (default: the archive's default experiment)")
+    p.add_argument("--masters", type=_masters, default=None, metavar="NAMES",
+                   help="comma list out of ecos, ecospy, libcosim, container (default: all)")
+    p.set_defaults(func=cmd_ssp_check)
     p = sub.add_parser("run", help="the paper's cases into --out with report.md")
     _common(p)
     p.add_argument("--quick", action="store_true",
@@ -503,7 +589,7 @@ def _warnings_as_lines():
 def main(argv=None) -> int:
     from threadpoolctl import threadpool_limits
 
-    from damper_fmu.fmu_file import FmuError, check_fmu
+    from damper_fmu.fmu_file import FmuError, check_fmu, ensure_fmu
     from damper_fmu.model import ParameterError
     from damper_fmu.results import OutputError, check_output_dir
 
@@ -521,6 +607,8 @@ def main(argv=None) -> int:
                 check_output_dir(args.out)
             if getattr(args, "fmu", None) is not None and args.command not in OPENS_A_RIG:
                 check_fmu(args.fmu)
+            if _needs_default_fmu(args):
+                ensure_fmu()                  # the explicit first-use build (never a library's)
             return args.func(args)
     except InputError as err:
         flag = FLAGS.get(err.name)

@@ -34,7 +34,8 @@ def open_bank(backend: str, parameter_sets: list, frequency: float,
               fmu_path=None) -> DamperBank:
     """A damper bank for ``backend`` ("fmu" or "inprocess"); close it after use.
 
-    With ``fmu`` the FMU is ``fmu_path``, or the default one (built if missing).
+    With ``fmu`` the FMU is ``fmu_path``, or the default one (``python -m damper_fmu
+    build`` makes it; a library call never builds it).
 
     Parameters
     ----------
@@ -52,11 +53,11 @@ def open_bank(backend: str, parameter_sets: list, frequency: float,
 
         return InProcessBank(parameter_sets, frequency)
     if backend == "fmu":
-        from damper_fmu.fmu_file import ensure_fmu
+        from damper_fmu.fmu_file import locate_fmu
 
         from .fmu_backend import FmuBank
 
-        return FmuBank(ensure_fmu(fmu_path), parameter_sets, frequency)
+        return FmuBank(locate_fmu(fmu_path), parameter_sets, frequency)
     raise ValueError(f"backend {backend!r}: one of {', '.join(BACKENDS)}")
 
 

@@ -28,6 +28,7 @@ the squarings 7 digits (measured: exp(4Gh) against exp(Gh)⁴ differs by
 from __future__ import annotations
 
 import math
+from operator import mul
 
 __all__ = ["ModalModel", "expm", "solve", "matmul"]
 
@@ -117,6 +118,11 @@ class ModalModel:
         φ_e, the excitation point's [1/√kg].
     masses : sequence of float (holes,)
         The rigid masses at the holes [kg].
+
+    The state is kept balanced, x = (ω_k q_k, q̇_k), and every output is one
+    row of numbers times (x, F_h, F_e): a step costs one product of the
+    transition's 2r rows with the (2r + holes + 3)-vector, done by
+    ``sum(map(mul, row, x))`` (the fastest product pure Python has).
     """
 
     def __init__(self, omega2, damping, holes, points, excitation, masses):
@@ -124,6 +130,7 @@ class ModalModel:
         r = self.r
         Mp = [[(1.0 if i == j else 0.0) + sum(m * h[i] * h[j] for m, h in zip(masses, holes))
                for j in range(r)] for i in range(r)]
+        self.masses = [float(m) for m in masses]
         # M'^-1 [Λ, Z, Φ_hᵀ, φ_e]: one solve
         rhs = [[(omega2[i] if i == j else 0.0) for j in range(r)] + list(damping[i])
                + [h[i] for h in holes] + [excitation[i]] for i in range(r)]
@@ -131,14 +138,36 @@ class ModalModel:
         self.stiff = [row[:r] for row in X]
         self.damp = [row[r:2 * r] for row in X]
         self.inputs = [row[2 * r:] for row in X]     # (r, holes + 1)
+        self.omega2 = list(omega2)
         self.holes, self.points = [list(h) for h in holes], [list(p) for p in points]
-        self.q = [0.0] * r
-        self.qd = [0.0] * r
         #: the balancing: x = D z, D = (ω_k for q, 1 for the rest)
-        self._scale = [math.sqrt(w2) if w2 > 0.0 else 1.0 for w2 in omega2]
+        self.scale = [math.sqrt(w2) if w2 > 0.0 else 1.0 for w2 in omega2]
+        self.x = [0.0] * (2 * r)
+        # q̈ = inputs (F_h, F_e) - stiff q - damp q̇, as rows over (x, F_h, F_e)
+        self._qdd = [[-self.stiff[i][j] / self.scale[j] for j in range(r)]
+                     + [-v for v in self.damp[i]] + list(self.inputs[i]) for i in range(r)]
+        self._acc = [[sum(p[k] * self._qdd[k][j] for k in range(r))
+                      for j in range(len(self._qdd[0]))] for p in self.points]
+        self._vel = [list(h) for h in self.holes]
         self._steps = {}
+        #: transitions computed at export for these masses: (h, ω) -> 2r rows
+        self.shipped = {}
 
-    def _generator(self, omega: float):
+    @property
+    def q(self) -> list:
+        """The modal displacements [√kg·m]."""
+        return [v / d for v, d in zip(self.x[:self.r], self.scale)]
+
+    @property
+    def qd(self) -> list:
+        """The modal velocities [√kg·m/s]."""
+        return self.x[self.r:]
+
+    def set_modal_velocity(self, k: int, value: float) -> None:
+        """q̇_k = ``value`` (0-based k), the rest of the state unchanged."""
+        self.x[self.r + k] = float(value)
+
+    def generator(self, omega: float):
         """G of the module docstring (state q, q̇, F_h, F_e, s, c)."""
         r, nh = self.r, self.nh
         n = 2 * r + nh + 3
@@ -156,15 +185,37 @@ class ModalModel:
         G[s][c], G[c][s] = omega, -omega
         return G
 
+    def balanced_generator(self, omega: float):
+        """D G D⁻¹, D = (ω_k for q, 1 for the rest): G in the balanced coordinates."""
+        G = self.generator(omega)
+        D = self.scale + [1.0] * (len(G) - self.r)
+        return [[G[i][j] * D[i] / D[j] for j in range(len(G))] for i in range(len(G))]
+
+    def ship(self, transitions, masses) -> None:
+        """Use the transitions an export computed (``structure.json``'s list of
+        {"h", "omega", "masses", "rows"}) whose masses are ``masses``: the
+        pure-Python exponential then runs only for other steps, frequencies or
+        masses (it takes a minute for a state of 400)."""
+        for t in transitions:
+            if list(t["masses"]) == list(masses) and len(t["rows"]) == 2 * self.r:
+                self.shipped[(float(f"{t['h']:.12g}"), float(t["omega"]))] = t["rows"]
+
     def transition(self, h: float, omega: float):
-        """exp(D G D⁻¹ h), the step in the balanced coordinates, cached per (h, ω)."""
+        """The first 2r rows of exp(D G D⁻¹ h), the step in the balanced
+        coordinates, as tuples; cached per (h, ω), h to 12 significant digits.
+
+        A master that keeps time in integers (libcosim: nanoseconds) passes
+        step sizes a few ulps apart (1e-4, 9.999999999999996e-05, ...); each
+        would cost a new exponential (seconds in pure Python). Rounding h to
+        12 digits changes it by at most 5e-13 of itself, a phase error of
+        5e-13 ω h per step: round-off beside the step's own."""
+        h = float(f"{h:.12g}")
         key = (h, omega)
+        if key not in self._steps and key in self.shipped:
+            self._steps[key] = [tuple(row) for row in self.shipped[key]]
         if key not in self._steps:
-            G = self._generator(omega)
-            n = len(G)
-            D = self._scale + [1.0] * (n - self.r)
-            self._steps[key] = expm([[G[i][j] * D[i] / D[j] * h for j in range(n)]
-                                     for i in range(n)])
+            E = expm([[g * h for g in row] for row in self.balanced_generator(omega)])
+            self._steps[key] = [tuple(row) for row in E[:2 * self.r]]
         return self._steps[key]
 
     def step(self, t: float, h: float, forces, excitation: float, amplitude: float,
@@ -172,22 +223,29 @@ class ModalModel:
         """Advance from t to t + h with the hole forces ``forces`` [N] and the
         excitation force ``excitation`` [N] held, plus A sin(2πf t) [N]."""
         w = 2.0 * math.pi * frequency
-        x = [d * q for d, q in zip(self._scale, self.q)] + self.qd + list(forces) \
-            + [excitation, amplitude * math.sin(w * t), amplitude * math.cos(w * t)]
-        E = self.transition(h, w)
-        new = [sum(a * b for a, b in zip(row, x)) for row in E[:2 * self.r]]
-        self.q = [v / d for v, d in zip(new[:self.r], self._scale)]
-        self.qd = new[self.r:]
+        x = self.x + list(forces) + [excitation, amplitude * math.sin(w * t),
+                                     amplitude * math.cos(w * t)]
+        self.x = [sum(map(mul, row, x)) for row in self.transition(h, w)]
 
     def acceleration(self, forces, excitation_total: float) -> list:
         """q̈ for the present state and forces (the excitation's total value)."""
-        f = list(forces) + [excitation_total]
-        return [sum(a * b for a, b in zip(self.inputs[i], f))
-                - sum(a * b for a, b in zip(self.stiff[i], self.q))
-                - sum(a * b for a, b in zip(self.damp[i], self.qd)) for i in range(self.r)]
+        x = self.x + list(forces) + [excitation_total]
+        return [sum(map(mul, row, x)) for row in self._qdd]
 
     def hole_velocities(self) -> list:
-        return [sum(a * b for a, b in zip(h, self.qd)) for h in self.holes]
+        """Φ_h q̇ [m/s]."""
+        qd = self.x[self.r:]
+        return [sum(map(mul, row, qd)) for row in self._vel]
 
-    def point_accelerations(self, qdd) -> list:
-        return [sum(a * b for a, b in zip(p, qdd)) for p in self.points]
+    def point_accelerations(self, forces, excitation_total: float) -> list:
+        """Φ_p q̈ [m/s²] for the present state and forces."""
+        x = self.x + list(forces) + [excitation_total]
+        return [sum(map(mul, row, x)) for row in self._acc]
+
+    def energy(self) -> float:
+        """The stored energy ½ q̇ᵀ M' q̇ + ½ qᵀ Λ q [J], M' = I + Φ_hᵀ diag(m) Φ_h."""
+        r, qd = self.r, self.x[self.r:]
+        kinetic = sum(v * v for v in qd) + sum(
+            m * v * v for m, v in zip(self.masses, self.hole_velocities()))
+        strain = sum(v * v for v, w2 in zip(self.x[:r], self.omega2) if w2 > 0.0)
+        return 0.5 * (kinetic + strain)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 
 from damper_fmu.closing import Closing
-from damper_fmu.fmu_file import FmuBlob, ensure_fmu
+from damper_fmu.fmu_file import FmuBlob, locate_fmu
 
 __all__ = ["Jobs", "default_workers"]
 
@@ -50,12 +50,12 @@ class Jobs(Closing):
     def fmu(self, path):
         """What to give the jobs for the FMU: a path locally, bytes on a cluster.
 
-        The FMU is found (the default one built if missing) here, once, so
-        that parallel jobs never race to build it.
+        The FMU is found here, once (never built: the command line does it
+        first, :func:`damper_fmu.fmu_file.ensure_fmu`).
         """
         if isinstance(path, FmuBlob):
             return path
-        resolved = ensure_fmu(path)
+        resolved = locate_fmu(path)
         return resolved if self.scheduler is None else FmuBlob.from_path(resolved)
 
     def map(self, fn, jobs: list, progress=None, sizes=None) -> list:

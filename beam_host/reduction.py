@@ -82,9 +82,10 @@ def _ritz(V: np.ndarray, K, M) -> tuple:
     return W @ X, w2
 
 
-def _receptance(T, w2, dofs, freqs) -> np.ndarray:
-    """T_d diag(1 / (w2 - w^2 (1 - 0.02 i))) T_d^T at the location DOFs."""
-    Td = T[dofs]
+def _receptance(T, w2, at, freqs) -> np.ndarray:
+    """T_d diag(1 / (w2 - w^2 (1 - 0.02 i))) T_d^T at the location DOFs (``at`` an
+    index array) or along the load vectors (``at`` an (n, m) array)."""
+    Td = at.T @ T if at.ndim == 2 else T[at]
     out = []
     for f in freqs:
         w = 2 * math.pi * f
@@ -92,8 +93,14 @@ def _receptance(T, w2, dofs, freqs) -> np.ndarray:
     return np.array(out)
 
 
-def reduce(K, M, dofs, fmax: float, tol: float = REDUCTION_TOL) -> Reduced:
-    """Reduce sparse (K, M) for forces and responses at ``dofs`` below ``fmax`` [Hz]."""
+def reduce(K, M, dofs, fmax: float, tol: float = REDUCTION_TOL, loads=None) -> Reduced:
+    """Reduce sparse (K, M) for forces and responses at ``dofs`` below ``fmax`` [Hz].
+
+    With ``loads`` (n, m), the forces and responses are along those vectors only
+    (e.g. the attachment vectors of the holes, points and excitation): the
+    static correction starts from K^-1 loads instead of a unit load at every
+    DOF they touch, and the receptance is checked along them. ``dofs`` is then
+    ignored."""
     K = scipy.sparse.csc_matrix(K)
     M = scipy.sparse.csc_matrix(M)
     n = K.shape[0]
@@ -106,8 +113,12 @@ def reduce(K, M, dofs, fmax: float, tol: float = REDUCTION_TOL) -> Reduced:
         w2, phi = w2[keep], vecs[:, keep]
     else:
         w2, phi = _modes_below(K, M, lu, (2 * math.pi * cutoff) ** 2, n)
-    B = np.zeros((n, len(dofs)))
-    B[dofs, np.arange(len(dofs))] = 1.0
+    if loads is None:
+        B = np.zeros((n, len(dofs)))
+        B[dofs, np.arange(len(dofs))] = 1.0
+        at = dofs
+    else:
+        B = at = np.asarray(loads, dtype=float)
     block = lu.solve(B)
     V = phi
     test = fmax * np.array([0.25, 0.5, 0.75, 1.0])
@@ -120,7 +131,7 @@ def reduce(K, M, dofs, fmax: float, tol: float = REDUCTION_TOL) -> Reduced:
         T, r_w2 = _ritz(V, K, M)
         V = T
         blocks += 1
-        now = _receptance(T, r_w2, dofs, test)
+        now = _receptance(T, r_w2, at, test)
         if last is not None:
             change = float(np.max(np.abs(now - last)) / np.max(np.abs(now)))
             if change < tol:

@@ -51,9 +51,9 @@ class Rig(Closing):
         self.owner = None
         self._curves = {}
         if backend == "fmu":
-            from damper_fmu.fmu_file import ensure_fmu
+            from damper_fmu.fmu_file import locate_fmu
 
-            self.fmu_path = ensure_fmu(fmu_path)
+            self.fmu_path = locate_fmu(fmu_path)     # never built here: the CLI does it
 
     def bank(self, parameter_sets: list, frequency: float, owner=None):
         """The rig's bank with ``parameter_sets`` (FMU parameters, one dict per

@@ -18,6 +18,7 @@ does. The default experiment: 0 to ``stop_time``.
 
 from __future__ import annotations
 
+import math
 import tempfile
 import zipfile
 from pathlib import Path
@@ -116,21 +117,52 @@ def system_description(case, frequency: float, stop_time: float) -> Element:
     return root
 
 
-def write_ssp(case, out, frequency: float = 11.5, stop_time: float = 2.0) -> Path:
-    """Write the rig of ``case`` as the SSP archive ``out`` (a ``.ssp`` file)."""
-    from damper_fmu.build import build
-    from damper_fmu.fmu_file import ensure_fmu
+def write_ssp(case, out, frequency: float = 11.5, stop_time: float = 2.0,
+              fmu_path=None) -> Path:
+    """Write the rig of ``case`` as the SSP archive ``out`` (module docstring).
+
+    Parameters
+    ----------
+    case : Case
+        The structure, its holes and their powder.
+    out : path
+        The archive, a file name ending in ``.ssp``.
+    frequency : float
+        The excitation's frequency, the structure's internal sine [Hz].
+    stop_time : float
+        The default experiment's stop time [s].
+        (The structure's step is prepared for the case's ``step``: a master
+        at that step starts at once; at another it computes exp(G h) first.)
+    fmu_path : path, optional
+        The damper FMU to put in the archive (default: the built one, checked;
+        ``python -m damper_fmu build`` makes it). Under ``bed_model = 2`` a
+        damper FMU with the case's table embedded is built instead.
+    """
+    from damper_fmu.build import BuildError, build
+    from damper_fmu.fmu_file import FmuError, locate_fmu
 
     out = Path(out)
     if out.suffix != ".ssp":
-        raise InputError("--out", str(out), "a file name ending in .ssp")
-    if not (frequency > 0 and stop_time > 0):
-        raise InputError("--frequency/--stop-time", (frequency, stop_time), "both > 0")
-    out.parent.mkdir(parents=True, exist_ok=True)
+        raise InputError("out", str(out), "a file name ending in .ssp")
+    for name, value in (("frequency", frequency), ("stop_time", stop_time)):
+        if not (math.isfinite(value) and value > 0):
+            raise InputError(name, value, "> 0")
     table = case.damper.get("table") if case.damper.get("bed_model", 0) == 2 else None
+    damper = None if table else locate_fmu(fmu_path)
+    out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="nopd_ssp_") as tmp:
-        structure = build_structure_fmu(case, Path(tmp) / "structure")
-        damper = build(Path(tmp) / "damper", table=Path(table)) if table else ensure_fmu()
+        values = rig_parameters(case, frequency)["structure"]
+        masses = [values[f"rigid_mass_{h}"] for h in hole_names(case)]
+        # exp(G h) at the case's step, shipped: a master at that step skips the
+        # FMU's pure-Python exponential (a minute for a 50-hole plate)
+        structure = build_structure_fmu(case, Path(tmp) / "structure",
+                                        prepared=[(case.step, frequency, masses)])
+        if table:
+            try:
+                damper = build(Path(tmp) / "damper", table=Path(table))
+            except BuildError as err:
+                raise FmuError(f"cannot build the damper FMU with table {table}: {err}") \
+                    from None
         xml = parseString(tostring(system_description(case, frequency, stop_time), "UTF-8"))
         with atomic_path(out) as partial, \
                 zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:

@@ -35,8 +35,8 @@ EXPORT_LIB = "libnopd_structure_pythonfmu.so"
 #: The highest frequency of interest [Hz] when the case names none (run's sweep).
 DEFAULT_FMAX = 450.0
 HERE = Path(__file__).resolve().parent
-UNITS = {"F_": "N", "v_": "m/s", "a_": "m/s2", "rigid_mass_": "kg",
-         "excitation_amplitude": "N", "excitation_frequency": "Hz", "frequency": "Hz"}
+UNITS = {"F_": "N", "v_": "m/s", "a_": "m/s2", "rigid_mass_": "kg", "excitation_amplitude": "N",
+         "excitation_frequency": "Hz", "frequency": "Hz", "energy": "J"}
 
 
 def hole_names(case) -> list:
@@ -50,8 +50,7 @@ def modal_data(case, fmax: float | None = None) -> dict:
     fmax = float(fmax or getattr(case.structure, "fmax", None) or DEFAULT_FMAX)
     excitation = st.force_vector(case.excite_point)
     P = np.column_stack([st.holes, st.points, excitation])
-    dofs = np.flatnonzero(np.any(P != 0.0, axis=1))
-    red = reduce(st.K, st.M, dofs, fmax)
+    red = reduce(st.K, st.M, (), fmax, loads=P)
     T = red.basis
     Z = T.T @ (st.C0 @ T)
     return {"omega2": red.omega2.tolist(), "damping": (0.5 * (Z + Z.T)).tolist(),
@@ -107,9 +106,35 @@ def _model_description(resources: Path):
     return root
 
 
-def build_structure_fmu(case, out_dir, fmax: float | None = None) -> Path:
-    """Write ``out_dir/Structure.fmu`` for ``case``'s structure; return its path."""
+def shipped_transitions(data: dict, prepared) -> list:
+    """exp(G h) (the first 2r rows, balanced) for each (h [s], frequency [Hz], rigid
+    masses [kg]) of ``prepared``, by scipy, as ``structure.json`` ships them: the
+    FMU then skips its pure-Python exponential for those (:meth:`ModalModel.ship`)."""
+    import math
+
+    import scipy.linalg
+
+    from .modal_step import ModalModel
+
+    out = []
+    for h, frequency, masses in prepared:
+        m = ModalModel(data["omega2"], data["damping"], data["holes"], data["points"],
+                       data["excitation"], [float(x) for x in masses])
+        omega = 2.0 * math.pi * float(frequency)          # as ModalModel.step computes it
+        G = np.array(m.balanced_generator(omega))
+        rows = scipy.linalg.expm(G * float(f"{h:.12g}"))[:2 * m.r]
+        out.append({"h": float(h), "omega": omega, "masses": [float(x) for x in masses],
+                    "rows": rows.tolist()})
+    return out
+
+
+def build_structure_fmu(case, out_dir, fmax: float | None = None, prepared=()) -> Path:
+    """Write ``out_dir/Structure.fmu`` for ``case``'s structure; return its path.
+    ``prepared``: (step [s], frequency [Hz], rigid masses [kg]) the FMU ships its
+    step for (:func:`shipped_transitions`)."""
     data = modal_data(case, fmax)
+    if prepared:
+        data["transitions"] = shipped_transitions(data, prepared)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     target = out_dir / f"{MODEL}.fmu"
@@ -117,5 +142,5 @@ def build_structure_fmu(case, out_dir, fmax: float | None = None) -> Path:
         stage = Path(tmp) / "fmu"
         _stage(stage / "resources", data)
         xml = _model_description(stage / "resources")
-        stage_binaries(stage, _pythonfmu(), True, MODEL, EXPORT_LIB)
+        stage_binaries(stage, _pythonfmu(), True, MODEL, EXPORT_LIB, xml)
         return write_fmu(stage, xml, target)

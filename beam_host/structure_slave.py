@@ -8,7 +8,8 @@ fmu``; the variables follow from it: inputs ``F_<hole>`` and
 parameters ``excitation_amplitude`` [N], ``excitation_frequency`` [Hz] and
 ``rigid_mass_<hole>`` [kg], and an initial condition: a free decay of basis
 vector ``initial_mode`` (1-based; 0 at rest) at modal velocity
-``initial_modal_velocity`` [√kg·m/s]. Standard library only. Inside the FMU
+``initial_modal_velocity`` [√kg·m/s]; the output ``energy`` [J] is the energy
+stored (for the energy balance of tests/test_structure_fmu.py). Standard library only. Inside the FMU
 this file is the top-level module ``nopd_structure_slave`` and the model is
 ``nopd_structure_modal``.
 """
@@ -68,7 +69,8 @@ class Structure(Fmi2Slave):
             self.register_variable(Real(
                 name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
                 description=f"Force on the structure at {where}, along the hole axis [N]"))
-        self._out = {"v": [0.0] * len(self._holes), "a": [0.0] * len(self._points)}
+        self._out = {"v": [0.0] * len(self._holes), "a": [0.0] * len(self._points),
+                     "energy": 0.0}
         for kind, names, text in (("v", self._holes, "Velocity of the structure at {}, along "
                                    "the hole axis [m/s]"),
                                   ("a", self._points, "Acceleration of the structure at {} "
@@ -78,6 +80,10 @@ class Structure(Fmi2Slave):
                     f"{kind}_{where}", causality=Fmi2Causality.output,
                     variability=Fmi2Variability.continuous, description=text.format(where),
                     getter=lambda k=kind, i=i: self._out[k][i]))
+        self.register_variable(Real(
+            "energy", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+            description="Energy stored in the structure, kinetic (rigid masses included) "
+            "plus strain [J]", getter=lambda: self._out["energy"]))
         self.register_variable(Real(
             "frequency", causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
             description="The internal sine's frequency, excitation_frequency, for the "
@@ -92,9 +98,10 @@ class Structure(Fmi2Slave):
             2.0 * math.pi * self.excitation_frequency * t)
 
     def _outputs(self, t: float) -> None:
-        qdd = self._model.acceleration(self._forces(), self._excitation(t))
-        self._out = {"v": self._model.hole_velocities(),
-                     "a": self._model.point_accelerations(qdd)}
+        model = self._model
+        self._out = {"v": model.hole_velocities(),
+                     "a": model.point_accelerations(self._forces(), self._excitation(t)),
+                     "energy": model.energy()}
 
     def exit_initialization_mode(self):
         d = self._data
@@ -111,8 +118,9 @@ class Structure(Fmi2Slave):
             raise ValueError("; ".join(problems))
         self._model = ModalModel(d["omega2"], d["damping"], d["holes"], d["points"],
                                  d["excitation"], masses)
+        self._model.ship(d.get("transitions", []), masses)
         if self.initial_mode:
-            self._model.qd[self.initial_mode - 1] = float(self.initial_modal_velocity)
+            self._model.set_modal_velocity(self.initial_mode - 1, self.initial_modal_velocity)
         self._outputs(0.0)
 
     def _survive_double_release(self):

@@ -39,6 +39,9 @@ def main(argv=None) -> int:
     from beam_host.optimise import non_dominated
     from beam_host.parallel import Jobs
     from beam_host.rig import Rig
+    from damper_fmu.fmu_file import ensure_fmu
+
+    ensure_fmu()                    # the default FMU, built on first use
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)

@@ -46,6 +46,9 @@ def main(argv=None) -> int:
     from beam_host.case import default_case
     from beam_host.frf import compute_frf, sweep_frequencies
     from beam_host.rig import Rig
+    from damper_fmu.fmu_file import ensure_fmu
+
+    ensure_fmu()                    # the default FMU, built on first use
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20000)

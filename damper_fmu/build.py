@@ -21,6 +21,7 @@ runs in Python importers (fmpy) only.
 from __future__ import annotations
 
 import hashlib
+import math
 import html
 import os
 import shutil
@@ -251,10 +252,38 @@ def symbol_address(library: Path, name: str) -> int:
     return 0
 
 
+def bounds_header(root: Element) -> str:
+    """The C header of the trampoline's ranges (trampoline.c, "The ranges"): the
+    min/max of every parameter and input of the model description ``root``."""
+    tables = {"Real": [], "Integer": []}
+    for sv in root.find("ModelVariables"):
+        if sv.get("causality") not in ("parameter", "input"):
+            continue
+        for kind, rows in tables.items():
+            typed = sv.find(kind)
+            if typed is None or (typed.get("min") is None and typed.get("max") is None):
+                continue
+            lo = float(typed.get("min", "-inf"))
+            hi = float(typed.get("max", "inf"))
+            c = [("-__builtin_inf()" if math.isinf(v) and v < 0 else "__builtin_inf()"
+                  if math.isinf(v) else repr(v)) for v in (lo, hi)]
+            rows.append(f'    {{{sv.get("valueReference")}u, {c[0]}, {c[1]}, '
+                        f'"{sv.get("name")}"}},')
+    # no #include: the header comes before trampoline.c's _GNU_SOURCE
+    out = ["#define NOPD_HAVE_BOUNDS 1",
+           "typedef struct { unsigned int vr; double lo, hi; const char *name; } nopd_bound;"]
+    for kind, name in (("Real", "real"), ("Integer", "integer")):
+        rows = tables[kind] or ['    {0u, 0.0, 0.0, 0},']
+        out += [f"static const nopd_bound nopd_{name}_bounds[] = {{", *rows, "};",
+                f"#define NOPD_N_{name.upper()} {len(tables[kind])}"]
+    return "\n".join(out) + "\n"
+
+
 def build_binaries(linux64: Path, export_library: Path, model: str = MODEL_NAME,
-                   export_lib: str = EXPORT_LIB) -> str | None:
+                   export_lib: str = EXPORT_LIB, xml: Element | None = None) -> str | None:
     """The trampoline as ``<model>.so`` and the export library beside it, as
-    ``export_lib`` (its file name and soname).
+    ``export_lib`` (its file name and soname); with ``xml`` (the model
+    description) the trampoline enforces its min/max (:func:`bounds_header`).
 
     Returns None on success, else the reason the trampoline could not be
     compiled (the caller then ships the plain export library).
@@ -270,18 +299,25 @@ def build_binaries(linux64: Path, export_library: Path, model: str = MODEL_NAME,
     lib, home = _build_interpreter()
     # the exit-time reset the trampoline makes first (trampoline.c, "The exit")
     finalize = symbol_address(exported, "finalizePythonInterpreter")
-    _run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-o",
-          str(linux64 / f"{model}.so"), str(TRAMPOLINE), "-ldl", "-lpthread",
-          "-Wl,--as-needed", f'-DNOPD_BUILD_LIBPYTHON="{lib}"', f'-DNOPD_BUILD_HOME="{home}"',
-          f'-DNOPD_MODEL="{model}"', f'-DNOPD_EXPORT_LIB="{export_lib}"',
-          f"-DNOPD_FINALIZE_OFFSET={finalize:#x}"])
+    with tempfile.TemporaryDirectory(prefix="nopd_bounds_") as tmp:
+        extra = []
+        if xml is not None:
+            header = Path(tmp) / "bounds.h"
+            header.write_text(bounds_header(xml))
+            extra = ["-include", str(header)]
+        _run([cc, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", *extra, "-o",
+              str(linux64 / f"{model}.so"), str(TRAMPOLINE), "-ldl", "-lpthread",
+              "-Wl,--as-needed", f'-DNOPD_BUILD_LIBPYTHON="{lib}"',
+              f'-DNOPD_BUILD_HOME="{home}"', f'-DNOPD_MODEL="{model}"',
+              f'-DNOPD_EXPORT_LIB="{export_lib}"', f"-DNOPD_FINALIZE_OFFSET={finalize:#x}"])
     return None
 
 
 def stage_binaries(stage: Path, pythonfmu, portable: bool, model: str = MODEL_NAME,
-                   export_lib: str = EXPORT_LIB) -> None:
-    """binaries/ of an FMU of pythonfmu's export library: the trampoline and the
-    library (``portable``), else the library itself; and pythonfmu's win64 one."""
+                   export_lib: str = EXPORT_LIB, xml: Element | None = None) -> None:
+    """binaries/ of an FMU of pythonfmu's export library: the trampoline (enforcing
+    ``xml``'s min/max) and the library (``portable``), else the library itself;
+    and pythonfmu's win64 one."""
     shipped = pythonfmu.root / "resources" / "binaries"
     linux = shipped / "linux64" / "libpythonfmu-export.so"
     if not linux.exists():
@@ -289,7 +325,7 @@ def stage_binaries(stage: Path, pythonfmu, portable: bool, model: str = MODEL_NA
                          f"({linux} is missing)")
     linux64 = stage / "binaries" / "linux64"
     linux64.mkdir(parents=True)
-    skipped = build_binaries(linux64, linux, model, export_lib) if portable \
+    skipped = build_binaries(linux64, linux, model, export_lib, xml) if portable \
         else "asked for (portable=False)"
     if skipped:
         shutil.copy2(linux, linux64 / f"{model}.so")
@@ -337,7 +373,7 @@ def build(out_dir: Path, portable: bool = True, table: Path | None = None) -> Pa
         if table is not None:
             shutil.copy2(table, resources / "table.csv")
         xml = model_description(resources)
-        stage_binaries(stage, pythonfmu, portable)
+        stage_binaries(stage, pythonfmu, portable, xml=xml)
         (stage / "documentation").mkdir()
         (stage / "documentation" / "index.html").write_text(documentation())
         return write_fmu(stage, xml, target)

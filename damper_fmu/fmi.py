@@ -168,8 +168,8 @@ class FmuInstance(Closing):
         """
         self.slave.setupExperiment(startTime=start)
         self.slave.enterInitializationMode()
-        self.set(**values)
         try:
+            self.set(**values)          # fmi2Error for a value outside its min/max
             self.slave.exitInitializationMode()
         except FMICallException:
             raise FmuError(f"{self.name}: {self.first_error()}") from None

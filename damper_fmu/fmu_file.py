@@ -19,7 +19,7 @@ from xml.etree import ElementTree
 from . import __version__
 
 __all__ = ["FmuError", "FMU_NAME", "checkout_root", "default_fmu_path", "check_fmu",
-           "ensure_fmu", "FmuBlob"]
+           "locate_fmu", "ensure_fmu", "FmuBlob"]
 
 FMU_NAME = "ParticleDamper.fmu"
 
@@ -108,9 +108,37 @@ def built_from(path) -> str | None:
         return None
 
 
+def locate_fmu(path=None) -> Path:
+    """The FMU at ``path`` (checked), of an :class:`FmuBlob`, or the default one;
+    never builds (library calls use this: the FMU is built by ``python -m
+    damper_fmu build`` or by a command's first use, :func:`ensure_fmu`).
+
+    Raises
+    ------
+    FmuError
+        If a given file is not an FMU, or the default one is missing or was
+        built from other sources than these.
+    """
+    if isinstance(path, FmuBlob):
+        return path.path()
+    if path is not None:
+        return check_fmu(path)
+    from .build import build_id
+
+    target = default_fmu_path()
+    if not target.is_file():
+        raise FmuError(f"the damper FMU is not built ({target}): run python -m damper_fmu "
+                       "build, or give the FMU's path")
+    if built_from(target) != build_id():
+        raise FmuError(f"the damper FMU {target} was built from other sources than these: run "
+                       "python -m damper_fmu build again, or give the FMU's path")
+    return target
+
+
 def ensure_fmu(path=None) -> Path:
     """The FMU at ``path`` (checked), of an :class:`FmuBlob`, or the default one,
-    built when it is missing or was built from other sources than these.
+    built when it is missing or was built from other sources than these: the
+    command line's explicit first-use step (library calls use :func:`locate_fmu`).
 
     Raises
     ------

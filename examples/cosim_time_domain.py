@@ -22,6 +22,9 @@ import numpy as np
 
 import beam_host as bh
 from beam_host.stepped import min_steps, steady_state_seeds
+from damper_fmu.fmu_file import ensure_fmu
+
+ensure_fmu()   # the damper FMU, built on first use (library calls never build it)
 
 case = bh.default_case()
 f, F0, periods = 11.5, case.force_amplitude, 20

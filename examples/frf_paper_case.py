@@ -12,6 +12,9 @@ points), and the frequency falls from 12.09 to about 11.9 Hz.
 """
 
 import beam_host as bh
+from damper_fmu.fmu_file import ensure_fmu
+
+ensure_fmu()   # the damper FMU, built on first use (library calls never build it)
 
 case = bh.default_case()
 frf = bh.compute_frf(case, bh.sweep_frequencies(1.0, 450.0, 1.0), "hb")

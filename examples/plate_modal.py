@@ -29,6 +29,9 @@ from pathlib import Path
 import numpy as np
 
 import beam_host as bh
+from damper_fmu.fmu_file import ensure_fmu
+
+ensure_fmu()   # the damper FMU, built on first use (library calls never build it)
 
 PLATE = dict(a=1.2, b=0.8, t=0.02, E=70e9, nu=0.33, rho=2700.0)
 HOLES = [((i + 0.5) * 0.2, (j + 0.5) * 0.2) for j in range(4) for i in range(6)]

@@ -35,6 +35,21 @@ def fmu_path(tmp_path_factory) -> Path:
     return path
 
 
+@pytest.fixture(scope="session", autouse=True)
+def default_fmu(tmp_path_factory):
+    """The default FMU (dist/ParticleDamper.fmu) built once, before any test: library
+    calls never build it (only the command line's first use does), and the tests call
+    the library without an FMU path. Under a lock shared by the xdist workers."""
+    from damper_fmu.fmu_file import ensure_fmu
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent
+    with open(base / "default-fmu.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        return ensure_fmu()
+
+
 @pytest.fixture(scope="session")
 def fmu(fmu_path):
     """The built FMU extracted once (:class:`damper_fmu.fmi.ExtractedFmu`)."""

@@ -35,7 +35,16 @@ def test_parameter_out_of_range_fails_exit_initialization(fmu, name, value):
     try:
         inst.slave.setupExperiment(startTime=0.0)
         inst.slave.enterInitializationMode()
-        inst.set(**{name: value})
+        lo, hi = PARAMETER_INFO[name].minimum, PARAMETER_INFO[name].maximum
+        outside = (lo is not None and value < lo) or (hi is not None and value > hi)
+        if outside:
+            # outside the model description's min/max: fmi2Error at once (the
+            # trampoline), and the value is passed on all the same
+            with pytest.raises(FMICallException) as info:
+                inst.set(**{name: value})
+            assert "status 3" in str(info.value), str(info.value)
+        else:
+            inst.set(**{name: value})
         with pytest.raises(FMICallException) as info:
             inst.slave.exitInitializationMode()
         assert "status 4" in str(info.value) or "fatal" in str(info.value).lower()
@@ -152,3 +161,30 @@ def test_eta_bed_above_one_half_warns_once_with_the_paper_s_model(fmu):
         fm.set(velocity=1e-6, frequency=12.0)          # eta 0.03: no warning
         fm.step(0.0, 1e-3)
         assert not [w for w in fm.messages(WARNING) if "eta_bed" in w], fm.messages(WARNING)
+
+
+@pytest.mark.parametrize("name,value", [("packing_ratio", 1.25), ("bed_model", 3)])
+def test_fmpy_simulate_with_a_value_outside_min_max_gets_fmi2error(fmu_path, name, value):
+    """fmpy's simulate_fmu sets the start value; the FMU (its trampoline, from the
+    model description's min/max) answers fmi2Error, status 3, logging the name,
+    value and range; fmpy raises and the importer exits cleanly."""
+    import subprocess
+    import sys
+
+    script = f"""
+from fmpy import simulate_fmu
+lines = []
+try:
+    simulate_fmu({str(fmu_path)!r}, stop_time=0.01, step_size=1e-3,
+                 start_values={{{name!r}: {value!r}}}, logger=lambda *a: lines.append(a[-1]))
+except Exception as err:
+    print("RAISED", err)
+print("LOG", [x.decode() if isinstance(x, bytes) else x for x in lines])
+print("EXITED")
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "failed with status 3 (error)" in done.stdout, done.stdout
+    assert f"{name} = {value}: outside its range" in done.stdout, done.stdout
+    assert done.stdout.rstrip().endswith("EXITED"), done.stdout

@@ -105,7 +105,11 @@ def test_free_after_fatal_does_not_crash_the_importer(fmu_path, tmp_path):
             inst = FmuInstance(fmu)
             inst.slave.setupExperiment(startTime=0.0)
             inst.slave.enterInitializationMode()
-            inst.set(packing_ratio=2.0)
+            try:                        # above its max: fmi2Error, the value passed on
+                inst.set(packing_ratio=2.0)
+                raise SystemExit("fmi2SetReal accepted packing_ratio = 2 (max 1)")
+            except Exception as err:
+                assert "status 3" in str(err), err
             try:
                 inst.slave.exitInitializationMode()
                 raise SystemExit("exitInitializationMode accepted packing_ratio = 2")

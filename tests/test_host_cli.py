@@ -137,7 +137,8 @@ def test_fmu_rejection_names_the_hole_variable_and_range(fmu_path):
     with pytest.raises(DamperError) as info:
         FmuBank(fmu_path, [default_case().damper_parameters(0), params], 12.0)
     text = str(info.value)
-    assert "hole2" in text and "restitution = 1.7" in text and "<= 1" in text, text
+    # the FMU's binary refuses it at fmi2SetReal, by the model description's min/max
+    assert "hole2" in text and "restitution = 1.7" in text and "[0, 1]" in text, text
 
 
 def test_explicit_instability_ends_the_command_without_files(tmp_path):
@@ -186,3 +187,29 @@ def test_a_corrupt_fmu_file_exits_2_with_one_line(tmp_path):
         assert done.returncode == 2 and len(lines) == 1, done.stderr
         assert str(bad) in lines[0] and "not an FMU" in lines[0], lines[0]
         assert not (tmp_path / "out").exists(), "results written"
+
+
+@pytest.mark.parametrize("integrator", ["exact-modal", "generalized-alpha"])
+def test_transient_writes_the_apis_time_history(tmp_path, integrator):
+    import numpy as np
+
+    from beam_host.transient import transient
+
+    done = run("transient", "--backend", "inprocess", "--integrator", integrator,
+               "--stop-time", "0.03", "--out", tmp_path)
+    assert done.returncode == 0, done.stderr
+    with open(tmp_path / "transient.csv") as fh:
+        rows = [r for r in csv.reader(fh) if not r[0].startswith("#")]
+    holes = [f"H{k}" for k in range(1, 5)]
+    forces = [f"F_{h}" for h in holes] if integrator == "exact-modal" else []
+    assert rows[0] == ["time"] + [f"a_{p}" for p in POINTS] + [f"v_{h}" for h in holes] \
+        + forces, rows[0]
+    got = np.array(rows[1:], dtype=float)
+    api = transient(default_case().with_options(backend="inprocess"), 11.5, 0.03,
+                    integrator=integrator)
+    want = np.column_stack([api.time, api.acceleration, api.hole_velocity]
+                           + ([api.damper_force] if forces else []))
+    # the same computation, written with repr: equal
+    np.testing.assert_array_equal(got, want, err_msg="transient.csv against the API's run")
+    assert np.max(np.abs(got[:, 6])) > 0.1, "the tip did not move"
+    assert_figure(tmp_path / "transient.png", min_size=(600, 250))

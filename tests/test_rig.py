@@ -48,3 +48,28 @@ def test_an_hb_frf_opens_the_fmu_once_too(tmp_path, fmu_path, counted):
     assert status == 0
     assert (counted["check_fmu"], counted["extract"], counted["instantiate"]) == (1, 1, 4), \
         counted
+
+
+def test_a_library_call_never_builds_the_fmu(monkeypatch, tmp_path):
+    """Without the default FMU a library call says how to build it and builds
+    nothing; only the command line's first use (ensure_fmu) builds."""
+    import damper_fmu.build
+    from beam_host.case import default_case
+    from beam_host.rig import Rig
+    from beam_host.ssp import write_ssp
+    from damper_fmu.fmu_file import FmuError
+
+    missing = tmp_path / "dist" / "ParticleDamper.fmu"
+    monkeypatch.setattr(damper_fmu.fmu_file, "default_fmu_path", lambda: missing)
+
+    def no_build(*args, **kwargs):
+        raise AssertionError("a library call built the FMU")
+
+    monkeypatch.setattr(damper_fmu.build, "build", no_build)
+    for call in (lambda: Rig("fmu"),
+                 lambda: write_ssp(default_case(), tmp_path / "rig.ssp")):
+        with pytest.raises(FmuError) as err:
+            call()
+        assert "python -m damper_fmu build" in str(err.value) and str(missing) in str(err.value), \
+            str(err.value)
+    assert not missing.exists() and not (tmp_path / "rig.ssp").exists()

@@ -154,8 +154,9 @@ def test_the_response_does_not_depend_on_the_step_size(unpacked, case):
 
 def test_a_value_out_of_range_is_an_error_not_a_crash(structure_fmu):
     """rigid_mass_H1 = -1 kg (below the model description's min = 0): fmi2Error
-    from exitInitializationMode with a message naming it, and the importer (a
-    separate fmpy process) frees the instance and exits cleanly."""
+    from fmi2SetReal with a message naming it, its value and the range, and the
+    importer (a separate fmpy process) frees the instance and exits cleanly, 30
+    times over."""
     import subprocess
     import sys
 
@@ -174,7 +175,8 @@ print("EXITED")
                           timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     errors = [line for line in done.stdout.splitlines() if line.startswith("ERROR")]
-    assert len(errors) == 30 and "rigid_mass_H1 = -1.0: >= 0 [kg]" in errors[0], done.stdout
+    assert len(errors) == 30 and "rigid_mass_H1 = -1: outside its range [0, inf]" in errors[0], \
+        done.stdout
     assert done.stdout.rstrip().endswith("EXITED"), done.stdout
     import zipfile
     with zipfile.ZipFile(structure_fmu) as zf:
@@ -182,3 +184,116 @@ print("EXITED")
     import re
     block = re.search(r'name="rigid_mass_H1".*?</ScalarVariable>', xml, re.S).group(0)
     assert 'min="0.0"' in block, block
+
+
+def test_the_energy_stored_changes_by_the_work_in_less_the_damping_loss(unpacked, case):
+    """Per step, with every input held (rigid masses at the holes, a random force
+    at each hole and at the excitation point, new each step):
+
+        E(t+h) - E(t) = W - D,  W = sum_j F_j (u_j(t+h) - u_j(t)),
+                                D = integral over the step of q'^T Z q',
+
+    E being the FMU's ``energy`` output. Independently of the FMU's stepping,
+    the state follows from scipy: z' = A z + B f in the balanced coordinates
+    z = (w q, q'), so z(t+h) = z_s + e^(A h) (z(t) - z_s) about the static
+    state z_s; W is exact for forces held; D is w^T L w, w = z(t) - z_s, with
+    A^T L + L A = e^(A^T h) Q e^(A h) - Q (the static state has q' = 0)."""
+    import json
+    import zipfile
+
+    import scipy.linalg
+
+    from beam_host.modal_step import ModalModel
+
+    with zipfile.ZipFile(unpacked.path) as zf:
+        data = json.loads(zf.read("resources/structure.json"))
+    holes, r = data["hole_names"], len(data["omega2"])
+    masses = [0.0064, 0.003, 0.0, 0.0064][:len(holes)]
+    m = ModalModel(data["omega2"], data["damping"], data["holes"], data["points"],
+                   data["excitation"], masses)
+    h, steps = 2e-3, 60
+    rng = np.random.default_rng(7)
+    forces = rng.uniform(-1.0, 1.0, (steps, len(holes) + 1))
+    G = np.array(m.balanced_generator(0.0))
+    A, B = G[:2 * r, :2 * r], G[:2 * r, 2 * r:2 * r + len(holes) + 1]
+    Q = np.zeros((2 * r, 2 * r))
+    Q[r:, r:] = np.array(data["damping"])
+    eAh = scipy.linalg.expm(A * h)
+    L = scipy.linalg.solve_continuous_lyapunov(A.T, eAh.T @ Q @ eAh - Q)
+    # the displacements at the holes and the excitation point: phi . q, q = z[:r] / w
+    U = np.vstack([np.array(data["holes"]), np.array(data["excitation"])]) / np.array(m.scale)
+    names = [f"F_{n}" for n in holes] + ["F_excitation"]
+    z, rows = np.zeros(2 * r), []
+    with FmuInstance(unpacked, "structure") as fmu:
+        fmu.initialize(**{f"rigid_mass_{n}": v for n, v in zip(holes, masses)})
+        E = fmu.get("energy")[0]
+        for n in range(steps):
+            f = forces[n]
+            fmu.set(**dict(zip(names, f)))
+            fmu.step(n * h, h)
+            E1 = fmu.get("energy")[0]
+            z_static = -np.linalg.solve(A, B @ f)
+            z1 = z_static + eAh @ (z - z_static)
+            W = float(f @ (U @ z1[:r] - U @ z[:r]))
+            D = float((z - z_static) @ L @ (z - z_static))
+            rows.append((E1 - E, W, D, max(E1, E, abs(W), D)))
+            z, E = z1, E1
+    dE, W, D, size = np.array(rows).T
+    # round-off, raised by the exponential's condition: scaling and squaring gives
+    # exp(G h) to about eps ||G h||_1 of its entries (Higham 2005; ||G h|| ~ 6e5
+    # here, from the stiff basis vectors' Rayleigh damping), the FMU's Pade and
+    # scipy's alike; a state entry sums n = 2r + holes + 3 of them, and the
+    # energies are quadratic in it
+    n = G.shape[0]
+    bound = 2 * n * EPS * np.abs(G * h).sum(axis=0).max() * size
+    np.testing.assert_array_less(np.abs(dE - (W - D)), bound,
+                                 err_msg="E(t+h) - E(t) against W - D, step by step")
+    assert np.min(D / bound) > 100, "the damping loss is far above the round-off: it counts"
+
+
+def test_fmpy_validates_it_and_the_toolbox_checks_it(structure_fmu):
+    import shutil
+    import stat
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(structure_fmu)) == [], validate_fmu(str(structure_fmu))
+    exe = shutil.which("fmutool") or str(Path(sys.executable).parent / "fmutool")
+    done = subprocess.run([exe, "-input", str(structure_fmu), "-check"], capture_output=True,
+                          text=True, timeout=300)
+    text = done.stdout + done.stderr
+    assert done.returncode == 0 and "compliant with FMI-2.0" in text, text
+    assert "No semantic error" in text and \
+        "ERROR" not in text.upper().replace("NO SEMANTIC ERROR", ""), text
+    mode = stat.S_IMODE(structure_fmu.stat().st_mode)
+    import os
+    umask = os.umask(0)
+    os.umask(umask)
+    assert mode == 0o666 & ~umask, f"Structure.fmu has mode {oct(mode)} under umask {oct(umask)}"
+
+
+def test_fmpy_simulate_with_a_value_below_its_min_fails_cleanly(structure_fmu):
+    """fmpy's own simulate_fmu, given rigid_mass_H1 = -1 kg (min 0 in the model
+    description): the FMU answers fmi2Error (status 3) to fmi2SetReal, fmpy
+    raises, the importer lives."""
+    import subprocess
+    import sys
+
+    script = f"""
+from fmpy import simulate_fmu
+try:
+    simulate_fmu({str(structure_fmu)!r}, stop_time=0.01, step_size=1e-3,
+                 start_values={{"rigid_mass_H1": -1.0}})
+except Exception as err:
+    print("RAISED", type(err).__name__, err)
+print("EXITED")
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "RAISED" in done.stdout and "fmi2SetReal failed with status 3 (error)" in \
+        done.stdout, done.stdout + done.stderr
+    assert done.stdout.rstrip().endswith("EXITED"), done.stdout

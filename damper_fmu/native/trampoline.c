@@ -29,6 +29,15 @@
  *   NOPD_EXPORT_LIB                        the export library's file name
  *   NOPD_FINALIZE_OFFSET                   the address of the export library's
  *                                          finalizePythonInterpreter (0: none)
+ * and a header (-include) that defines NOPD_HAVE_BOUNDS and the model
+ * description's min/max of every settable Real and Integer (see "ranges").
+ *
+ * The ranges. An importer that sets a value outside the min/max of the
+ * model description gets fmi2Error from fmi2SetReal or fmi2SetInteger, with
+ * an error-level log message naming the variable, its value and the range.
+ * The value is still passed on, so that the model's own check in
+ * fmi2ExitInitializationMode fails as it always did (damper-model.md: for an
+ * importer that carries on regardless), never silently with the old value.
  *
  * The exit of the importer. pythonfmu 0.7.0 keeps its interpreter state in
  * a static std::shared_ptr and resets it again in a destructor function,
@@ -291,7 +300,80 @@ static int find_python(void)
     return 0;
 }
 
+/* ---- ranges ---- */
+#ifndef NOPD_HAVE_BOUNDS
+typedef struct { fmi2ValueReference vr; double lo, hi; const char *name; } nopd_bound;
+static const nopd_bound nopd_real_bounds[1] = {{0, 0.0, 0.0, NULL}};
+static const nopd_bound nopd_integer_bounds[1] = {{0, 0.0, 0.0, NULL}};
+#define NOPD_N_REAL 0
+#define NOPD_N_INTEGER 0
+#endif
+
+static const nopd_bound *bound_of(const nopd_bound *table, size_t n, fmi2ValueReference vr)
+{
+    for (size_t i = 0; i < n; ++i)
+        if (table[i].vr == vr) return &table[i];
+    return NULL;
+}
+
+/* Each live instance's callbacks and name, for the range messages. */
+typedef struct { fmi2Component c; const fmi2CallbackFunctions *f; char name[128]; } nopd_instance;
+#define NOPD_INSTANCES 1024
+static nopd_instance g_instances[NOPD_INSTANCES];
+static pthread_mutex_t g_instances_lock = PTHREAD_MUTEX_INITIALIZER;
+
+static void remember(fmi2Component c, const fmi2CallbackFunctions *f, fmi2String name)
+{
+    pthread_mutex_lock(&g_instances_lock);
+    for (size_t i = 0; i < NOPD_INSTANCES; ++i) {
+        if (g_instances[i].c == NULL) {
+            g_instances[i].c = c;
+            g_instances[i].f = f;
+            snprintf(g_instances[i].name, sizeof g_instances[i].name, "%s", name ? name : "");
+            break;
+        }
+    }
+    pthread_mutex_unlock(&g_instances_lock);
+}
+
+static void forget(fmi2Component c)
+{
+    pthread_mutex_lock(&g_instances_lock);
+    for (size_t i = 0; i < NOPD_INSTANCES; ++i)
+        if (g_instances[i].c == c) g_instances[i].c = NULL;
+    pthread_mutex_unlock(&g_instances_lock);
+}
+
+static void log_for(fmi2Component c, fmi2Status status, const char *message);
+
+/* fmi2OK, or fmi2Error (logged) if a value is outside its min/max or not a number. */
+static fmi2Status check_range(fmi2Component c, const nopd_bound *table, size_t n_table,
+                              const fmi2ValueReference v[], size_t n, const double x[],
+                              int integer)
+{
+    fmi2Status status = fmi2OK;
+    for (size_t i = 0; i < n && n_table > 0; ++i) {
+        const nopd_bound *b = bound_of(table, n_table, v[i]);
+        if (b == NULL || (x[i] >= b->lo && x[i] <= b->hi)) continue;
+        char message[512];
+        if (integer)
+            snprintf(message, sizeof message, NOPD_MODEL " FMU: %s = %.0f: outside its range "
+                     "[%.0f, %.0f] (the model description's min and max)", b->name, x[i],
+                     b->lo, b->hi);
+        else
+            snprintf(message, sizeof message, NOPD_MODEL " FMU: %s = %.17g: outside its range "
+                     "[%.17g, %.17g] (the model description's min and max)", b->name, x[i],
+                     b->lo, b->hi);
+        log_for(c, fmi2Error, message);
+        status = fmi2Error;
+    }
+    return status;
+}
+
 /* ---- forwarding ---- */
+#define NOPD_CHECKED(X) \
+    X(fmi2SetReal, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Real x[]), (c, v, n, x)) \
+    X(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Integer x[]), (c, v, n, x))
 #define NOPD_FORWARDED(X) \
     X(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean a, size_t n, const fmi2String b[]), (c, a, n, b)) \
     X(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean a, fmi2Real b, fmi2Real d, fmi2Boolean e, fmi2Real f), (c, a, b, d, e, f)) \
@@ -303,8 +385,6 @@ static int find_python(void)
     X(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference v[], size_t n, fmi2Integer x[]), (c, v, n, x)) \
     X(fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference v[], size_t n, fmi2Boolean x[]), (c, v, n, x)) \
     X(fmi2GetString, (fmi2Component c, const fmi2ValueReference v[], size_t n, fmi2String x[]), (c, v, n, x)) \
-    X(fmi2SetReal, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Real x[]), (c, v, n, x)) \
-    X(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Integer x[]), (c, v, n, x)) \
     X(fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Boolean x[]), (c, v, n, x)) \
     X(fmi2SetString, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2String x[]), (c, v, n, x)) \
     X(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s)) \
@@ -326,6 +406,7 @@ static int find_python(void)
 
 #define NOPD_POINTER(name, params, args) static fmi2Status (*p_##name) params;
 NOPD_FORWARDED(NOPD_POINTER)
+NOPD_CHECKED(NOPD_POINTER)
 static fmi2Component (*p_fmi2Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String,
                                           const fmi2CallbackFunctions *, fmi2Boolean,
                                           fmi2Boolean);
@@ -378,6 +459,7 @@ static int load(void)
     }
 #define NOPD_LOOKUP(name, params, args) *(void **)&p_##name = dlsym(g_export, #name);
     NOPD_FORWARDED(NOPD_LOOKUP)
+    NOPD_CHECKED(NOPD_LOOKUP)
     *(void **)&p_fmi2Instantiate = dlsym(g_export, "fmi2Instantiate");
     *(void **)&p_fmi2FreeInstance = dlsym(g_export, "fmi2FreeInstance");
     if (p_fmi2Instantiate == NULL || p_fmi2FreeInstance == NULL) {
@@ -430,12 +512,58 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
         snprintf(message, sizeof message, NOPD_MODEL " FMU: using Python %s", g_python);
         log_to(f, name, fmi2OK, message);
     }
-    return p_fmi2Instantiate(name, type, guid, resources, f, visible, logging);
+    fmi2Component c = p_fmi2Instantiate(name, type, guid, resources, f, visible, logging);
+    if (c != NULL) remember(c, f, name);
+    return c;
 }
 
 EXPORT void fmi2FreeInstance(fmi2Component c)
 {
-    if (c != NULL && p_fmi2FreeInstance != NULL) p_fmi2FreeInstance(c);
+    if (c == NULL) return;
+    forget(c);
+    if (p_fmi2FreeInstance != NULL) p_fmi2FreeInstance(c);
+}
+
+static void log_for(fmi2Component c, fmi2Status status, const char *message)
+{
+    const fmi2CallbackFunctions *f = NULL;
+    char name[128] = "";
+    pthread_mutex_lock(&g_instances_lock);
+    for (size_t i = 0; i < NOPD_INSTANCES; ++i) {
+        if (g_instances[i].c == c) {
+            f = g_instances[i].f;
+            snprintf(name, sizeof name, "%s", g_instances[i].name);
+            break;
+        }
+    }
+    pthread_mutex_unlock(&g_instances_lock);
+    log_to(f, name, status, message);
+}
+
+EXPORT fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference v[], size_t n,
+                              const fmi2Real x[])
+{
+    if (p_fmi2SetReal == NULL) return fmi2Error;
+    fmi2Status range = check_range(c, nopd_real_bounds, NOPD_N_REAL, v, n, x, 0);
+    fmi2Status set = p_fmi2SetReal(c, v, n, x);      /* passed on: see "The ranges" */
+    return set > range ? set : range;
+}
+
+EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference v[], size_t n,
+                                 const fmi2Integer x[])
+{
+    if (p_fmi2SetInteger == NULL) return fmi2Error;
+    fmi2Status range = fmi2OK;
+    if (NOPD_N_INTEGER > 0) {
+        for (size_t i = 0; i < n; ++i) {
+            double value = (double)x[i];
+            if (check_range(c, nopd_integer_bounds, NOPD_N_INTEGER, &v[i], 1, &value, 1)
+                    != fmi2OK)
+                range = fmi2Error;
+        }
+    }
+    fmi2Status set = p_fmi2SetInteger(c, v, n, x);
+    return set > range ? set : range;
 }
 
 #define NOPD_DEFINE(name, params, args) \
