@@ -16,16 +16,16 @@ layer over these same functions. See ``docs/api.md`` for a tour.
 #: (PEP 562), so that a command loads only what it runs (``frf`` needs neither
 #: scipy.signal nor scipy.stats, which ``free`` loads: a second less at every start).
 _WHERE = {
-    "calibrate": "calibrate", "read_measurement": "calibrate", "write_calibration": "calibrate",
+    "calibrate": "calibrate", "read_measurement": "calibrate", "write_calibration": "calibration_report",
     "Case": "case", "default_case": "case", "load_case": "case", "Master": "cosim",
     "hole_parameters": "dampers", "open_bank": "dampers", "particle_masses": "dampers",
     "CaseError": "errors", "InputError": "errors", "compute_free": "free",
     "damping_vs_amplitude": "free", "decay_fit": "free", "free_vibration": "free",
-    "write_free": "free", "FrfResult": "frf", "compute_frf": "frf",
-    "sweep_frequencies": "frf", "write_frf": "frf", "DampingCurve": "harmonic",
+    "write_free": "free_report", "FrfResult": "frf", "compute_frf": "frf",
+    "sweep_frequencies": "frf", "write_frf": "frf_report", "DampingCurve": "harmonic",
     "harmonic_balance": "harmonic", "Rig": "rig", "stepped_sine": "stepped",
     "Structure": "structure", "assemble": "structure", "run_study": "studies",
-    "write_study": "studies", "DesignSettings": "design", "parse_design": "design",
+    "write_study": "study_report", "DesignSettings": "design", "parse_design": "design",
     "run_design": "design", "write_design": "design_report", "transient": "transient",
     "Transient": "transient", "ssp_check": "ssp_check", "write_ssp": "ssp",
 }

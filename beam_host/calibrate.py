@@ -27,16 +27,14 @@ from pathlib import Path
 import numpy as np
 import scipy.optimize
 
-from damper_fmu.results import write_csv, write_json
-
-from .case import Case, case_to_toml
+from .case import Case
 from .dampers import hole_parameters
 from .errors import DataFileError, InputError, read_csv
 from .harmonic import DampingCurve, harmonic_balance
 from .rig import using
 
 __all__ = ["KNOBS", "DEFAULT_FIT", "TABLE_FIT", "default_fit", "Measurement", "MeasurementError", "read_measurement",
-           "Calibration", "calibrate", "write_calibration", "forward"]
+           "Calibration", "calibrate", "forward"]
 
 
 @dataclass(frozen=True)
@@ -235,8 +233,11 @@ class Calibration:
     model: list
     message: str = ""
     searches: list = field(default_factory=list)
-    #: the damper FMU the fit ran (None: the built one); the figure's curves use it too
+    #: the damper FMU the fit ran (None: the built one)
     fmu_path: object = None
+    #: the fitted model on a fine grid over each level's measured bands: per level a
+    #: list of (grid [Hz], {point: |H| [(m/s²)/N]}) per band (what the figure draws)
+    curves: list = field(default_factory=list)
 
 
 def _residuals(case, measurement, curve, knobs, x) -> tuple:
@@ -400,6 +401,7 @@ def calibrate(case: Case, measurement: Measurement, fit=None, fmu_path=None,
             searches.append((x0, res))
         best = min((s[1] for s in searches), key=lambda res: res.cost)
         r, fitted_case, model = _residuals(case, measurement, curve, knobs, best.x)
+        curves = _curves(fitted_case, measurement, curve)    # the curve is at the fit now
     rms = lambda v: float(np.sqrt(np.mean(v * v)))  # noqa: E731
     named = lambda x: {k.name: k.from_x(float(xi)) for k, xi in zip(knobs, x)}  # noqa: E731
     return Calibration(_uncertainty(knobs, best.x, r, best.jac), rms(r), bool(best.status > 0),
@@ -407,7 +409,7 @@ def calibrate(case: Case, measurement: Measurement, fit=None, fmu_path=None,
                        model, best.message,
                        searches=[{"start": named(x0), "end": named(res.x),
                                   "residual_rms": rms(res.fun)} for x0, res in searches],
-                       fmu_path=opened.fmu_path)
+                       fmu_path=opened.fmu_path, curves=curves)
 
 
 def _bands(freqs: np.ndarray) -> list:
@@ -420,92 +422,20 @@ def _bands(freqs: np.ndarray) -> list:
     return np.split(freqs, cuts)
 
 
-def _curves(cal: Calibration, points: int = 120) -> list:
-    """The fitted model on a fine grid over each level's measured bands: per level a
-    list of (grid, {point: |H|}) per band, each band swept upward from its start."""
+def _curves(case: Case, measurement: Measurement, curve, points: int = 120) -> list:
+    """The fitted model (``case``, ``curve`` configured for it) on a fine grid over
+    each level's measured bands: per level a list of (grid, {point: |H|}) per band,
+    each band swept upward from its start."""
     from .structure import assemble
 
-    case = cal.case
     out = []
-    with DampingCurve(case.backend, hole_parameters(case), cal.fmu_path,
-                      bed_steps=BED_STEPS) as curve:
-        loaded = assemble(case, "loaded", curve.rigid_masses)
-        index = {name: i for i, name in enumerate(loaded.point_names)}
-        for lv in cal.measurement.levels:
-            bands = []
-            for band in _bands(lv.frequency):
-                grid = np.linspace(band[0], band[-1], points)
-                res = harmonic_balance(loaded, grid, case.excite_point, lv.force, curve)
-                bands.append((grid, {p: np.abs(res.H[:, index[p]])
-                                     for p in cal.measurement.points}))
-            out.append(bands)
+    loaded = assemble(case, "loaded", curve.rigid_masses)
+    index = {name: i for i, name in enumerate(loaded.point_names)}
+    for lv in measurement.levels:
+        bands = []
+        for band in _bands(lv.frequency):
+            grid = np.linspace(band[0], band[-1], points)
+            res = harmonic_balance(loaded, grid, case.excite_point, lv.force, curve)
+            bands.append((grid, {p: np.abs(res.H[:, index[p]]) for p in measurement.points}))
+        out.append(bands)
     return out
-
-
-def _figure(path: Path, cal: Calibration) -> Path:
-    from .plots import pyplot
-
-    plt = pyplot()
-    levels = cal.measurement.levels
-    curves = _curves(cal)
-    columns = max(len(c) for c in curves)
-    fig, axes = plt.subplots(len(levels), columns, figsize=(5 * columns, 3.6 * len(levels)),
-                             squeeze=False)
-    for row, (lv, bands) in enumerate(zip(levels, curves)):
-        for col, (grid, fitted) in enumerate(bands):
-            ax = axes[row, col]
-            inside = (lv.frequency >= grid[0]) & (lv.frequency <= grid[-1])
-            for k, p in enumerate(cal.measurement.points):
-                ax.semilogy(grid, fitted[p], "-", color=f"C{k}", lw=1, label=f"{p} fitted")
-                ax.semilogy(lv.frequency[inside], lv.magnitude[p][inside], "o", color=f"C{k}",
-                            ms=2.5, label=f"{p} measured")
-            ax.set_title(f"force {lv.force:g} N, {grid[0]:g}–{grid[-1]:g} Hz", fontsize=10)
-            ax.set_xlabel("frequency [Hz]")
-            ax.set_ylabel("|H| [(m/s²)/N]")
-            ax.grid(which="both", alpha=0.3)
-        for col in range(len(bands), columns):
-            axes[row, col].axis("off")
-    axes[0, 0].legend(fontsize=7, ncol=2)
-    knobs = ", ".join(f"{n} = {v:.4g} (±{100 * s:.1f} %)" for n, (v, s) in cal.fitted.items())
-    from .plots import finish_figure
-
-    return finish_figure(fig, path, f"Calibration: {knobs}; residual rms "
-                         f"{cal.residual_rms:.4f} in log10|H|", title_size=10)
-
-
-def write_calibration(out: Path, cal: Calibration) -> list:
-    """calibration.json, calibrated.toml, calibration.csv, calibration.png in ``out``.
-
-    Parameters
-    ----------
-    out : path
-        The folder; made if missing.
-    cal : Calibration
-        What :func:`calibrate` returned.
-    """
-    from damper_fmu.results import atomic_path
-
-    out = Path(out)
-    rows = []
-    for lv, mod in zip(cal.measurement.levels, cal.model):
-        for i, f in enumerate(lv.frequency):
-            for p in cal.measurement.points:
-                if np.isfinite(lv.magnitude[p][i]):
-                    rows.append([lv.force, f, p, lv.magnitude[p][i], mod[p][i]])
-    summary = {"fitted": {n: {"value": v, "relative_std": s} for n, (v, s) in
-                          cal.fitted.items()},
-               "residual_rms": cal.residual_rms, "rows": len(rows),
-               "force_levels": [lv.force for lv in cal.measurement.levels],
-               "converged": cal.converged, "evaluations": cal.evaluations,
-               "seconds": cal.seconds, "message": cal.message,
-               "searches": cal.searches,
-               "measured": str(cal.measurement.path), "case": cal.case.describe()}
-    paths = [write_json(out / "calibration.json", summary)]
-    toml = out / "calibrated.toml"
-    with atomic_path(toml) as tmp:
-        tmp.write_text(case_to_toml(cal.case))
-    paths.append(toml)
-    paths.append(write_csv(out / "calibration.csv",
-                           ["force", "frequency", "point", "measured", "fitted"], rows))
-    paths.append(_figure(out / "calibration.png", cal))
-    return paths

@@ -194,7 +194,8 @@ def cmd_modes(args) -> int:
 
 
 def cmd_free(args) -> int:
-    from .free import compute_free, write_free
+    from .free import compute_free
+    from .free_report import write_free
     from .rig import Rig
 
     case = effective_case(args)
@@ -208,7 +209,8 @@ def cmd_free(args) -> int:
 
 
 def cmd_frf(args) -> int:
-    from .frf import check_frf, compute_frf, sweep_frequencies, write_frf
+    from .frf import check_frf, compute_frf, sweep_frequencies
+    from .frf_report import write_frf
     from .rig import Rig
 
     case = effective_case(args)
@@ -259,7 +261,8 @@ def _values(text: str) -> list:
 
 def cmd_study(args) -> int:
     from .rig import Rig
-    from .studies import DEFAULT_VALUES, check_study, run_study, write_study
+    from .studies import DEFAULT_VALUES, check_study, run_study
+    from .study_report import write_study
 
     case = effective_case(args)
     point = len(case.point_names) if args.point is None else \
@@ -286,8 +289,8 @@ def _fit_names(text: str) -> tuple:
 
 
 def cmd_calibrate(args) -> int:
-    from .calibrate import calibrate, check_calibration, default_fit, read_measurement, \
-        write_calibration
+    from .calibrate import calibrate, check_calibration, default_fit, read_measurement
+    from .calibration_report import write_calibration
     from .rig import Rig
 
     case = effective_case(args)

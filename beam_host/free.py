@@ -16,13 +16,10 @@ from __future__ import annotations
 import contextlib
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import scipy.linalg
 import scipy.signal
-
-from damper_fmu.results import write_csv, write_json
 
 from .case import Case
 from .cosim import Master
@@ -34,7 +31,7 @@ from .structure import assemble
 __all__ = ["TIP_DEFLECTION", "FreeVibration", "free_vibration", "decay_fit",
            "damping_vs_amplitude", "min_duration", "check_duration", "MIN_DECAY_CYCLES",
            "first_two_frequencies",
-           "loaded_first_frequency", "compute_free", "write_free"]
+           "loaded_first_frequency", "compute_free"]
 
 #: Free vibration starts from the static deflection giving this at the excitation point [m].
 TIP_DEFLECTION = 0.005
@@ -359,35 +356,3 @@ def compute_free(case: Case, duration: float, fmu_path=None, rig=None) -> tuple:
         "case": case.describe(),
     }
     return empty, loaded, summary
-
-
-def write_free(out: Path, case: Case, empty: FreeVibration, loaded: FreeVibration,
-               summary: dict) -> list:
-    """The files of ``free``: free.csv, free_empty.csv, free.png, decay.png,
-    summary.json.
-
-    Parameters
-    ----------
-    out : path
-        The folder; made if missing.
-    case : Case
-        The case the records are of (for the titles).
-    empty, loaded : FreeVibration
-        The records of :func:`compute_free`.
-    summary : dict
-        Its summary (f1 [Hz], zeta [-], energies [J]).
-    """
-    from .plots import decay_figure, free_vibration_figure
-
-    out = Path(out)
-    header = ["time", *loaded.point_names]
-    paths = [write_csv(out / "free_empty.csv", header,
-                       np.column_stack([empty.time, empty.acceleration])),
-             write_csv(out / "free.csv", header,
-                       np.column_stack([loaded.time, loaded.acceleration]))]
-    paths.append(free_vibration_figure(
-        out / "free.png", empty, loaded,
-        f"Free vibration from {1000 * TIP_DEFLECTION:g} mm tip deflection ({case.describe()})"))
-    paths.append(decay_figure(out / "decay.png", summary))
-    paths.append(write_json(out / "summary.json", summary))
-    return paths

@@ -1,4 +1,4 @@
-"""The FRF command's computation and files, for both methods.
+"""The FRF command's computation, for both methods (its files: :mod:`beam_host.frf_report`).
 
 ``cosim``: stepped sine in the time domain through the co-simulation master;
 ``hb``: harmonic balance in the frequency domain (``harmonic``). Both give
@@ -20,11 +20,8 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
-
-from damper_fmu.results import write_csv, write_json
 
 from .case import Case
 from .dampers import hole_parameters
@@ -37,7 +34,7 @@ from .stepped import DWELLS, Seeds, SteppedSine, min_steps, stepped_sine, \
     steady_state_seeds
 from .structure import assemble
 
-__all__ = ["FrfResult", "compute_frf", "check_frf", "write_frf", "sweep_frequencies",
+__all__ = ["FrfResult", "compute_frf", "check_frf", "sweep_frequencies",
            "frf_columns", "METHODS", "DWELLS"]
 
 METHODS = ("cosim", "hb")
@@ -383,30 +380,3 @@ def _compute_frf(case: Case, freqs, method: str, progress, jobs, dwell: str, ref
     notes["peaks_refined"] = bool(refine and len(freqs) > 1)
     return FrfResult(method, case, freqs, H_e, H_l, float(masses.sum()), peaks,
                      empty.point_names, notes)
-
-
-def write_frf(out: Path, result: FrfResult) -> list:
-    """frf.csv, frf.png, summary.json in ``out``; returns their paths.
-
-    Parameters
-    ----------
-    out : path
-        The folder [-]; made if missing.
-    result : FrfResult
-        What :func:`compute_frf` returned.
-    """
-    from .plots import frf_figure
-
-    out, point_names = Path(out), result.point_names
-    mag_e, mag_l = np.abs(result.H_empty), np.abs(result.H_loaded)
-    paths = [write_csv(out / "frf.csv", frf_columns(point_names),
-                       np.column_stack([result.frequency, mag_e, mag_l]))]
-    how = "harmonic balance" if result.method == "hb" else "stepped sine (co-simulation)"
-    paths.append(frf_figure(out / "frf.png", result.frequency, mag_e, mag_l, point_names,
-                            f"Inertance by {how}: {result.case.describe()}", result.peaks))
-    summary = {"method": result.method, "particle_mass": result.total_particle_mass,
-               "excite": result.case.excite_point, "peaks": result.peaks,
-               "case": result.case.describe()}
-    summary.update(result.notes)
-    paths.append(write_json(out / "summary.json", summary))
-    return paths

@@ -26,14 +26,17 @@ from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PAC
 from damper_fmu.results import atomic_path, write_csv, write_json
 
 from .case import Case
-from .free import compute_free, write_free
+from .free import compute_free
+from .free_report import write_free
 from .peaks import BAND
 from .plots import finish_figure
 from .dem_tables import SHIPPED, matching_table
 from .reading import MODEL_NAMES, accelerance_peak_ratio, dem_support, drop_db, drop_percent, \
     outside_table, verdict, validity_at_peak, verdict_sentence, zeta_from_peaks
-from .frf import compute_frf, sweep_frequencies, write_frf
-from .studies import DEFAULT_VALUES, run_study, write_study
+from .frf import compute_frf, sweep_frequencies
+from .frf_report import write_frf
+from .studies import DEFAULT_VALUES, run_study
+from .study_report import write_study
 
 __all__ = ["run_paper", "FREE_PACKINGS", "FRF_PACKINGS", "P5_PACKINGS", "STEEL_PACKINGS"]
 

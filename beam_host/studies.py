@@ -13,11 +13,8 @@ import contextlib
 import math
 import warnings
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
-
-from damper_fmu.results import write_csv
 
 from .case import Case
 from .errors import CaseError, InputError
@@ -28,7 +25,7 @@ from .rig import using
 from .structure import assemble
 
 __all__ = ["STUDIES", "DEFAULT_VALUES", "STUDY_COLUMNS", "study_case", "mode_peaks",
-           "loaded_peak", "check_study", "run_study", "write_study"]
+           "loaded_peak", "check_study", "run_study"]
 
 #: study.csv's columns (interfaces contract).
 STUDY_COLUMNS = ["value", "mode", "point", "particle_mass", "a_f", "a_p", "delta_a",
@@ -242,54 +239,3 @@ def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
             skipped.append(warning)
             warnings.warn(warning)
     return rows, skipped
-
-
-def write_study(out: Path, kind: str, rows: list, case: Case) -> list:
-    """study.csv and study.png in ``out``; returns their paths.
-
-    Parameters
-    ----------
-    out : path
-        The folder; made if missing.
-    kind : str
-        The study's kind (for the figure's labels).
-    rows : list of dict
-        :func:`run_study`'s rows (a_f, a_p in (m/s²)/N, masses in kg).
-    case : Case
-        The case studied (for the title).
-    """
-    out = Path(out)
-    paths = [write_csv(out / "study.csv", STUDY_COLUMNS,
-                       [[r[c] for c in STUDY_COLUMNS] for r in rows])]
-    what = {"packing": "packing ratio", "density": "particle density at packing 0.9",
-            "aspect": "hole D/h at constant volume, packing and particle mass"}[kind]
-    paths.append(study_figure(out / "study.png", kind, rows,
-                              f"Study of the {what}: peaks at {_label(rows[0]['point'])} "
-                              f"({case.particle_set}, harmonic balance)"))
-    return paths
-
-
-def _label(point) -> str:
-    return point if isinstance(point, str) else f"P{point}"
-
-
-def study_figure(path, kind: str, rows: list, title: str):
-    from .plots import finish_figure, pyplot
-
-    plt = pyplot()
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for mode in sorted({r["mode"] for r in rows}):
-        sel = [r for r in rows if r["mode"] == mode]
-        x = [r["value"] for r in sel]
-        line, = ax1.semilogy(x, [r["a_p"] for r in sel], "o-", label=f"mode {mode}: a_p")
-        ax1.semilogy(x, [r["a_f"] for r in sel], ":", color=line.get_color(),
-                     label=f"mode {mode}: a_f (no powder)")
-        ax2.plot(x, [20 * math.log10(r["a_f"] / r["a_p"]) for r in sel], "o-",
-                 label=f"mode {mode}")
-    ax1.set_ylabel("peak |H| [(m/s²)/N]")
-    ax2.set_ylabel("peak drop 20 log10(a_f / a_p) [dB]")
-    for ax in (ax1, ax2):
-        ax.set_xlabel(LABELS[kind])
-        ax.grid(which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    return finish_figure(fig, path, title)

@@ -1,0 +1,47 @@
+"""The files of ``python -m beam_host free``: free.csv, free_empty.csv, free.png,
+decay.png and summary.json (the computation is :mod:`beam_host.free`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from damper_fmu.results import write_csv, write_json
+
+from .case import Case
+from .free import TIP_DEFLECTION, FreeVibration
+
+__all__ = ["write_free"]
+
+
+def write_free(out: Path, case: Case, empty: FreeVibration, loaded: FreeVibration,
+               summary: dict) -> list:
+    """The files of ``free``: free.csv, free_empty.csv, free.png, decay.png,
+    summary.json.
+
+    Parameters
+    ----------
+    out : path
+        The folder; made if missing.
+    case : Case
+        The case the records are of (for the titles).
+    empty, loaded : FreeVibration
+        The records of :func:`compute_free`.
+    summary : dict
+        Its summary (f1 [Hz], zeta [-], energies [J]).
+    """
+    from .plots import decay_figure, free_vibration_figure
+
+    out = Path(out)
+    header = ["time", *loaded.point_names]
+    paths = [write_csv(out / "free_empty.csv", header,
+                       np.column_stack([empty.time, empty.acceleration])),
+             write_csv(out / "free.csv", header,
+                       np.column_stack([loaded.time, loaded.acceleration]))]
+    paths.append(free_vibration_figure(
+        out / "free.png", empty, loaded,
+        f"Free vibration from {1000 * TIP_DEFLECTION:g} mm tip deflection ({case.describe()})"))
+    paths.append(decay_figure(out / "decay.png", summary))
+    paths.append(write_json(out / "summary.json", summary))
+    return paths
