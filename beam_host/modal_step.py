@@ -144,24 +144,14 @@ class ModalModel:
         self.scale = [math.sqrt(w2) if w2 > 0.0 else 1.0 for w2 in omega2]
         self.x = [0.0] * (2 * r)
         # q̈ = inputs (F_h, F_e) - stiff q - damp q̇, as rows over (x, F_h, F_e)
-        self._qdd = [[-self.stiff[i][j] / self.scale[j] for j in range(r)]
-                     + [-v for v in self.damp[i]] + list(self.inputs[i]) for i in range(r)]
-        self._acc = [[sum(p[k] * self._qdd[k][j] for k in range(r))
-                      for j in range(len(self._qdd[0]))] for p in self.points]
-        self._vel = [list(h) for h in self.holes]
+        qdd = [[-self.stiff[i][j] / self.scale[j] for j in range(r)]
+               + [-v for v in self.damp[i]] + list(self.inputs[i]) for i in range(r)]
+        #: a_p = Φ_p q̈ as rows over (x, F_h, F_e total) [m/s²]
+        self.acceleration_rows = [[sum(p[k] * qdd[k][j] for k in range(r))
+                                   for j in range(len(qdd[0]))] for p in self.points]
         self._steps = {}
         #: transitions computed at export for these masses: (h, ω) -> 2r rows
         self.shipped = {}
-
-    @property
-    def q(self) -> list:
-        """The modal displacements [√kg·m]."""
-        return [v / d for v, d in zip(self.x[:self.r], self.scale)]
-
-    @property
-    def qd(self) -> list:
-        """The modal velocities [√kg·m/s]."""
-        return self.x[self.r:]
 
     def set_modal_velocity(self, k: int, value: float) -> None:
         """q̇_k = ``value`` (0-based k), the rest of the state unchanged."""
@@ -227,20 +217,15 @@ class ModalModel:
                                      amplitude * math.cos(w * t)]
         self.x = [sum(map(mul, row, x)) for row in self.transition(h, w)]
 
-    def acceleration(self, forces, excitation_total: float) -> list:
-        """q̈ for the present state and forces (the excitation's total value)."""
-        x = self.x + list(forces) + [excitation_total]
-        return [sum(map(mul, row, x)) for row in self._qdd]
-
     def hole_velocities(self) -> list:
         """Φ_h q̇ [m/s]."""
         qd = self.x[self.r:]
-        return [sum(map(mul, row, qd)) for row in self._vel]
+        return [sum(map(mul, row, qd)) for row in self.holes]
 
     def point_accelerations(self, forces, excitation_total: float) -> list:
         """Φ_p q̈ [m/s²] for the present state and forces."""
         x = self.x + list(forces) + [excitation_total]
-        return [sum(map(mul, row, x)) for row in self._acc]
+        return [sum(map(mul, row, x)) for row in self.acceleration_rows]
 
     def energy(self) -> float:
         """The stored energy ½ q̇ᵀ M' q̇ + ½ qᵀ Λ q [J], M' = I + Φ_hᵀ diag(m) Φ_h."""

@@ -89,14 +89,14 @@ def _component(elements, name: str, source: str, connectors, parameters: dict) -
         SubElement(SubElement(params, "ssv:Parameter", name=pname), f"ssv:{kind}", value=text)
 
 
-def system_description(case, frequency: float, stop_time: float) -> Element:
-    """SystemStructure.ssd of the rig (module docstring)."""
+def system_description(case, values: dict, stop_time: float) -> Element:
+    """SystemStructure.ssd of the rig (module docstring); ``values`` its
+    :func:`rig_parameters`."""
     holes = hole_names(case)
     root = Element("ssd:SystemStructureDescription", {f"xmlns:{k}": v for k, v in NS.items()},
                    version="1.0", name="nopd_rig")
     system = SubElement(root, "ssd:System", name="rig")
     elements = SubElement(system, "ssd:Elements")
-    values = rig_parameters(case, frequency)
     points = list(case.point_names)
     _component(elements, "structure", "resources/Structure.fmu",
                [(f"F_{h}", "input") for h in holes] + [("F_excitation", "input")]
@@ -151,8 +151,8 @@ def write_ssp(case, out, frequency: float = 11.5, stop_time: float = 2.0,
     damper = None if table else locate_fmu(fmu_path)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="nopd_ssp_") as tmp:
-        values = rig_parameters(case, frequency)["structure"]
-        masses = [values[f"rigid_mass_{h}"] for h in hole_names(case)]
+        values = rig_parameters(case, frequency)
+        masses = [values["structure"][f"rigid_mass_{h}"] for h in hole_names(case)]
         # exp(G h) at the case's step, shipped: a master at that step skips the
         # FMU's pure-Python exponential (a minute for a 50-hole plate)
         structure = build_structure_fmu(case, Path(tmp) / "structure",
@@ -163,7 +163,7 @@ def write_ssp(case, out, frequency: float = 11.5, stop_time: float = 2.0,
             except BuildError as err:
                 raise FmuError(f"cannot build the damper FMU with table {table}: {err}") \
                     from None
-        xml = parseString(tostring(system_description(case, frequency, stop_time), "UTF-8"))
+        xml = parseString(tostring(system_description(case, values, stop_time), "UTF-8"))
         with atomic_path(out) as partial, \
                 zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as zf:
             zf.writestr("SystemStructure.ssd", xml.toprettyxml(encoding="UTF-8"))

@@ -130,7 +130,7 @@ class SspCheck:
         """max over outputs of max_t |run - host| / max_t |host| (NaN if skipped)."""
         if run.values is None:
             return math.nan
-        scale = np.max(np.abs(self.reference), axis=0)
+        scale = np.maximum(np.max(np.abs(self.reference), axis=0), np.finfo(float).tiny)
         return float(np.max(np.max(np.abs(run.values - self.reference), axis=0) / scale))
 
     def allowed(self, run: MasterRun) -> np.ndarray:

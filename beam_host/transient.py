@@ -91,7 +91,7 @@ class ExactModal:
         self.r = m.r
         self.x = np.zeros(2 * m.r)
         self._vel = np.array(m.holes)
-        self._acc = np.array(m._acc)
+        self._acc = np.array(m.acceleration_rows)
         self._steps = {}
 
     def transition(self, h: float, omega: float) -> np.ndarray:
