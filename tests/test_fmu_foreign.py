@@ -2,8 +2,6 @@
 
 import csv
 import json
-import shutil
-import stat
 import subprocess
 import sys
 import textwrap
@@ -12,6 +10,7 @@ from pathlib import Path
 import pytest
 
 import other_pythons
+from beam_host.ssp_check import ecos_binary
 from damper_fmu.dynamics import OUTPUT_NAMES
 from fmi_helpers import instance
 
@@ -19,19 +18,6 @@ from fmi_helpers import instance
 ACTIONS = [(0.0, 0.3, 30.0), (0.004, -0.5, 30.0), (0.011, 0.2, 45.0), (0.019, -0.6, 45.0),
            (0.027, 0.45, 20.0)]
 STEP, STEPS = 1e-3, 40
-
-
-def ecos_binary(tmp_path: Path) -> Path:
-    """Ecos's command-line master from the ecospy wheel, made executable."""
-    import ecospy
-
-    src = Path(ecospy.__file__).parent / "binaries"
-    dst = tmp_path / "ecos-bin"
-    dst.mkdir()
-    for name in ("ecos", "libecosc.so", "proxyfmu"):
-        shutil.copy2(src / name, dst / name)
-        (dst / name).chmod((dst / name).stat().st_mode | stat.S_IXUSR)
-    return dst / "ecos"
 
 
 def scenario_xml() -> str:
