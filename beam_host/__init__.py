@@ -24,6 +24,7 @@ _WHERE = {
     "write_free": "free_report", "FrfResult": "frf", "compute_frf": "frf",
     "sweep_frequencies": "frf", "write_frf": "frf_report", "DampingCurve": "harmonic",
     "harmonic_balance": "harmonic", "Rig": "rig", "stepped_sine": "stepped",
+    "Protocol": "stepped",
     "Structure": "structure", "assemble": "structure", "run_study": "studies",
     "write_study": "study_report", "DesignSettings": "design", "parse_design": "design",
     "run_design": "design", "write_design": "design_report", "transient": "transient",
@@ -53,7 +54,7 @@ def __dir__():
 
 __all__ = ["Case", "CaseError", "InputError", "default_case", "load_case", "Structure", "Rig",
            "assemble", "hole_parameters", "open_bank", "particle_masses", "Master",
-           "DampingCurve", "harmonic_balance", "stepped_sine", "FrfResult", "compute_frf",
+           "DampingCurve", "harmonic_balance", "stepped_sine", "Protocol", "FrfResult", "compute_frf",
            "sweep_frequencies", "write_frf", "free_vibration", "decay_fit", "compute_free",
            "write_free", "damping_vs_amplitude", "run_study", "write_study",
            "read_measurement", "calibrate", "write_calibration", "DesignSettings",

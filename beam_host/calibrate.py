@@ -52,13 +52,13 @@ class Knob:
     def get(self, case: Case) -> float:
         if self.name == "zeta":
             return case.zeta
-        return float(case.damper_parameters(0)[self.name]) if case.holes else \
-            float(case.damper.get(self.name, 0.0))
+        return float(getattr(case.dampers[0], self.name)) if case.holes else \
+            float(case.damper[self.name])
 
     def set(self, case: Case, value: float) -> Case:
         if self.name == "zeta":
             return case.with_options(zeta=value)
-        return case.with_damper(**{self.name: value})
+        return case.with_options(**{self.name: value})
 
     def to_x(self, value: float) -> float:
         return math.log(value) if self.log else value
@@ -101,7 +101,7 @@ TABLE_FIT = ("damping_scale",)
 def default_fit(case) -> tuple:
     """The knobs :func:`calibrate` fits when none are named: κ on a table
     (bed_model 2), else the paper model's I_2D and κ."""
-    return TABLE_FIT if case.damper.get("bed_model", 0) == 2 else DEFAULT_FIT
+    return TABLE_FIT if case.bed_model == 2 else DEFAULT_FIT
 
 
 class MeasurementError(DataFileError):
@@ -313,9 +313,9 @@ def check_calibration(case: Case, measurement: Measurement, fit) -> list:
     :class:`InputError` naming ``fit`` or ``measurement`` (the CLI's --fit and
     --measured); :func:`calibrate` calls it first."""
     check_fit_names(fit)
-    if "bed_restitution" in fit and case.damper.get("bed_model", 0) != 1:
+    if "bed_restitution" in fit and case.bed_model != 1:
         raise InputError("fit", "bed_restitution", "only with bed_model = 1")
-    if "strain_rate_invariant" in fit and case.damper.get("bed_model", 0) == 2:
+    if "strain_rate_invariant" in fit and case.bed_model == 2:
         raise InputError("fit", ",".join(fit), "with bed_model = 2 (a table) the knobs are "
                          "damping_scale (kappa on the table) and zeta; "
                          "strain_rate_invariant is the paper model's")

@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 
-from damper_fmu.model import DamperParameters, ParameterError
+from damper_fmu.model import PARAMETER_INFO, DamperParameters, ParameterError
 
 from .errors import CaseError, DataFileError, InputError, no_extra as _no_extra
 
@@ -27,7 +28,7 @@ MEASUREMENT_POINTS = 6
 #: Their names, as the result files' columns use them.
 POINT_NAMES = tuple(f"P{i}" for i in range(1, MEASUREMENT_POINTS + 1))
 
-DEFAULT_CASE_TOML = """\
+DEFAULT_CASE_TOML_TEMPLATE = """\
 # The paper's rig (Lei & Wu, section 3). Lengths m, masses kg, SI throughout.
 [beam]
 length = 1.0            # clamped at x = 0
@@ -42,49 +43,31 @@ elements = 40           # Euler-Bernoulli Hermite elements
 # packing_ratio (it then overrides [particles]' for that hole).
 [[holes]]
 position = 0.92
-diameter = 0.010
-depth = 0.012
+diameter = {hole_diameter:.3f}
+depth = {hole_depth:.3f}
 
 [[holes]]
 position = 0.94
-diameter = 0.010
-depth = 0.012
+diameter = {hole_diameter:.3f}
+depth = {hole_depth:.3f}
 
 [[holes]]
 position = 0.96
-diameter = 0.010
-depth = 0.012
+diameter = {hole_diameter:.3f}
+depth = {hole_depth:.3f}
 
 [[holes]]
 position = 0.98
-diameter = 0.010
-depth = 0.012
+diameter = {hole_diameter:.3f}
+depth = {hole_depth:.3f}
 
 [particles]
 set = "tungsten"        # tungsten | steel (see [particle_sets])
-packing_ratio = 0.4
+packing_ratio = {packing_ratio}
 
-# Damper parameters shared by every hole (FMU parameter names).
-[damper]
-strain_rate_invariant = 100.0
-damping_scale = 1.0     # kappa: multiplies the collision and friction damping (calibration)
-gas_density = 1.204
-gravity = 9.81
-coefficient_set = 0     # 0 as printed, 1 consistent
-amplitude_mode = 0      # 0 envelope, 1 instantaneous
-frequency_source = 0    # 0 the host's frequency, 1 estimated by the FMU
-packing_definition = 0  # 0 packing_ratio is the solid fraction, 1 the bed's fill ratio
-bulk_packing = 0.6      # solid fraction inside the bed
-bed_model = 0           # 0 the paper's dashpot, 1 the bouncing bed, 2 a table (table = FILE)
-bed_restitution = 0.0   # the bed's restitution against bottom and lid (bed_model 1)
-lid = 1                 # 1 the hole is closed at its depth, 0 open top
-
+{damper_section}
 [particle_sets.tungsten]
-particle_density = 17000.0
-particle_diameter = 3e-4
-restitution = 0.6
-particle_friction = 0.3
-wall_friction = 0.2
+{tungsten}
 
 [particle_sets.steel]            # the paper: the diameter "increased from 0.3 mm to 1 mm"
 particle_density = 7858.0
@@ -105,7 +88,7 @@ point = 6
 
 [simulation]
 step = 1e-4             # communication step [s] of time-domain runs
-coupling = "implicit"   # implicit | explicit
+coupling = "implicit"   # implicit | explicit | monolithic (the reference: backend inprocess)
 backend = "fmu"         # fmu | inprocess
 rho_inf = 0.9           # generalized-alpha high-frequency radius; 1 = Newmark average acceleration
 
@@ -159,7 +142,9 @@ class PointMass:
 
 @dataclass(frozen=True)
 class Case:
-    """A validated case. ``damper_parameters(i)`` gives hole i's FMU parameters."""
+    """A validated case. ``dampers[i]`` is hole i's :class:`DamperParameters`, built
+    and checked once by :func:`validate`; ``damper`` is the [damper] table, every
+    shared key present (a missing one is the parameter table's default)."""
 
     beam: Beam
     holes: tuple
@@ -196,13 +181,30 @@ class Case:
         return [self.beam.length * i / MEASUREMENT_POINTS
                 for i in range(1, MEASUREMENT_POINTS + 1)]
 
+    @cached_property
+    def dampers(self) -> tuple:
+        """Each hole's :class:`DamperParameters`, built once per case (:func:`validate`
+        builds and checks them; a copy made by ``dataclasses.replace`` builds its own)."""
+        return tuple(DamperParameters(**self._hole_parameters(i))
+                     for i in range(len(self.holes)))
+
+    @property
+    def bed_model(self) -> int:
+        """The bed model of every hole: 0 the paper's dashpot, 1 the bouncing bed, 2 a
+        describing-function table."""
+        return self.damper["bed_model"]
+
     def damper_parameters(self, i: int) -> dict:
-        """FMU parameters of hole i (a dict of FMU variable names)."""
+        """Hole i's FMU parameters, a dict of FMU variable names (``dampers[i]`` as
+        the FMU's ``fmi2SetReal``/``SetInteger``/``SetString`` take it)."""
+        return asdict(self.dampers[i])
+
+    def _hole_parameters(self, i: int) -> dict:
+        """Hole i's FMU parameters from the case's fields (unchecked)."""
         hole = self.holes[i]
         params = dict(self.particle_sets[self.particle_set])
         params.update(self.damper)
-        if "table" in params:                       # [damper] table: bed_model 2's file
-            params["table_file"] = params.pop("table")
+        params["table_file"] = params.pop("table", "")       # [damper] table
         params.update(packing_ratio=self.hole_packing(i), hole_diameter=hole.diameter,
                       hole_depth=hole.depth)
         return params
@@ -213,45 +215,48 @@ class Case:
         return self.packing_ratio if own is None else own
 
     def with_options(self, **changes) -> "Case":
-        """A copy with fields changed, validated again.
+        """A copy with fields changed, validated again: the one way a case changes.
 
         The keywords are the Case's field names: ``particle_set`` (the powder's
         name, e.g. ``"steel"``), ``packing_ratio``, ``holes`` (a tuple of
         :class:`Hole`), ``force_amplitude`` [N], ``excite_point``, ``step``
-        [s], ``backend``, ``coupling``, ``damper`` (a dict of FMU parameter
-        names), ``particle_sets``, ``zeta``, ... (docs/api.md lists them).
+        [s], ``backend``, ``coupling``, ``particle_sets``, ``zeta``, ...
+        (docs/api.md lists them), and the [damper] table's keys
+        (``bed_model``, ``damping_scale``, ``table``, ...), which change that
+        table and every hole's :attr:`dampers`.
 
         Raises
         ------
         InputError
-            Naming a keyword that is not a field, with the allowed ones.
+            Naming a keyword that is neither a field nor a [damper] key, with the
+            allowed ones.
         CaseError
             Naming a field whose new value is not allowed.
         """
         from dataclasses import fields
 
         known = [f.name for f in fields(self)]
+        shared = {k: changes.pop(k) for k in list(changes) if k in DAMPER_SHARED}
         for name in changes:
             if name not in known:
                 hint = " (the powder is particle_set)" if name in ("particles", "powder") \
                     else ""
                 raise InputError(name, changes[name], f"not a Case field{hint}; one of "
-                                 f"{', '.join(known)}")
+                                 f"{', '.join(known)}, or a [damper] key "
+                                 f"({', '.join(DAMPER_SHARED)})")
+        if shared:
+            changes["damper"] = dict(changes.get("damper", self.damper), **shared)
         return validate(replace(self, **changes))
 
     def describe(self) -> str:
         """One line naming the powder, the holes, the excitation and the numerics."""
-        bed = {1: ", bouncing bed", 2: ", table " + Path(self.damper.get("table", "")).name}\
-            .get(self.damper.get("bed_model", 0), "")
-        fill = " (fill ratio)" if self.damper.get("packing_definition", 0) == 1 else ""
+        bed = {1: ", bouncing bed", 2: ", table " + Path(self.damper["table"]).name}\
+            .get(self.bed_model, "")
+        fill = " (fill ratio)" if self.damper["packing_definition"] == 1 else ""
         where = f"{self.structure.kind} structure, " if self.imported else ""
         return (f"{where}{self.particle_set}, packing {self.packing_ratio:g}{fill}{bed}, "
                 f"{len(self.holes)} holes, excited at {self.excite_name}, "
                 f"{self.backend}/{self.coupling}, h={self.step:g} s")
-
-    def with_damper(self, **changes) -> "Case":
-        """A copy with [damper] keys changed (validated again)."""
-        return self.with_options(damper=dict(self.damper, **changes))
 
 
 # ---------------------------------------------------------------------------
@@ -289,7 +294,45 @@ DAMPER_SHARED = ("strain_rate_invariant", "damping_scale", "gas_density", "gravi
                  "bulk_packing", "bed_model", "bed_restitution", "lid", "table")
 SET_FIELDS = ("particle_density", "particle_diameter", "restitution", "particle_friction",
               "wall_friction")
-COUPLINGS = ("implicit", "explicit")
+#: implicit and explicit couple the dampers step by step; monolithic is the reference
+#: (the dampers iterated inside each step, in-process only)
+COUPLINGS = ("implicit", "explicit", "monolithic")
+#: The packing ratio's range, as the damper's parameter table states it
+_PACKING = PARAMETER_INFO["packing_ratio"]
+def _toml_value(value) -> str:
+    return f'"{value}"' if isinstance(value, str) else repr(value)
+
+
+def _default_lines(names) -> str:
+    """``key = default   # description`` for each of ``names``: the default and the
+    words from the damper's parameter table (:data:`damper_fmu.model.PARAMETER_INFO`),
+    so that the case file and the FMU's model description state them once."""
+    defaults = DamperParameters()
+    lines = []
+    for name in names:
+        field_name = "table_file" if name == "table" else name
+        info = PARAMETER_INFO[field_name]
+        unit = f" [{info.unit}]" if info.unit not in ("", "1") else ""
+        words = ("bed_model 2's describing-function CSV (python -m damper_fmu dem's "
+                 "table.csv), relative to this file" if name == "table" else info.description)
+        lines.append(f"{name} = {_toml_value(getattr(defaults, field_name))}"
+                     f"    # {words}{unit}")
+    return "\n".join(lines)
+
+
+def _default_toml() -> str:
+    defaults = DamperParameters()
+    damper = ("# Damper parameters shared by every hole (FMU parameter names).\n[damper]\n"
+              + _default_lines(DAMPER_SHARED) + "\n")
+    return DEFAULT_CASE_TOML_TEMPLATE.format(
+        packing_ratio=defaults.packing_ratio, hole_diameter=defaults.hole_diameter,
+        hole_depth=defaults.hole_depth, damper_section=damper,
+        tungsten=_default_lines(SET_FIELDS))
+
+
+#: The paper's rig as a case file: the beam and its holes as printed, every damper
+#: default generated from :class:`damper_fmu.model.DamperParameters`.
+DEFAULT_CASE_TOML = _default_toml()
 BACKENDS = ("fmu", "inprocess")
 POSITIVE = "> 0"
 
@@ -337,7 +380,7 @@ def _hole_packing(h, where: str) -> float | None:
     """A hole's own packing_ratio (optional; it overrides [particles]' for that hole)."""
     if not isinstance(h, dict) or "packing_ratio" not in h:
         return None
-    return _real(h, "packing_ratio", where, lambda x: 0 < x < 1, "0 < packing_ratio < 1")
+    return _real(h, "packing_ratio", where, _PACKING.ok, _PACKING.allowed)
 
 
 def _parse_point_masses(items, beam: Beam) -> tuple:
@@ -400,9 +443,8 @@ def parse_case(data: dict, base_dir: Path | None = None) -> Case:
     structure, point_names = _parse_structure(data, Path(base_dir or "."))
     p = data["particles"]
     _no_extra(p, "particles", ("set", "packing_ratio"))
-    _no_extra(data["damper"], "damper", DAMPER_SHARED)
-    damper = dict(data["damper"])
-    if "table" in damper:                           # relative to the case file
+    damper = _shared_damper(data["damper"])
+    if "table" in data["damper"]:                   # relative to the case file
         table = damper["table"]
         if not isinstance(table, str):
             raise CaseError("damper.table", table, "a describing-function CSV file's path")
@@ -412,8 +454,8 @@ def parse_case(data: dict, base_dir: Path | None = None) -> Case:
     zeta, modes = _parse_damping(data["damping"])
     case = Case(beam=beam, holes=_parse_holes(data["holes"], beam, structure is not None),
                 particle_set=p.get("set"),
-                packing_ratio=_real(p, "packing_ratio", "particles", lambda x: 0 < x < 1,
-                                    "0 < packing_ratio < 1"),
+                packing_ratio=_real(p, "packing_ratio", "particles", _PACKING.ok,
+                                    _PACKING.allowed),
                 damper=damper,
                 particle_sets=_parse_particle_sets(data["particle_sets"]), zeta=zeta,
                 damping_modes=modes,
@@ -492,6 +534,8 @@ def _damper_field(case: Case, i: int, name: str) -> str:
              "hole_depth": f"holes[{i}].depth"}
     if name in fixed:
         return fixed[name]
+    if name == "table_file":
+        return "damper.table"
     if name in DAMPER_SHARED:
         return f"damper.{name}"
     return f"particle_sets.{case.particle_set}.{name}"
@@ -499,11 +543,11 @@ def _damper_field(case: Case, i: int, name: str) -> str:
 
 def _check_table(case: Case) -> None:
     """bed_model 2 needs a readable, well-formed table ([damper] table)."""
-    if case.damper.get("bed_model") != 2:
+    if case.bed_model != 2:
         return
     from damper_fmu.table import TableError, read_table
 
-    table = case.damper.get("table", "")
+    table = case.damper["table"]
     if not table:
         raise CaseError("damper.table", table or None, "a describing-function CSV (python -m "
                         "damper_fmu dem's table.csv, or a measured one) for bed_model = 2: "
@@ -520,28 +564,44 @@ def validate(case: Case) -> Case:
     if case.particle_set not in case.particle_sets:
         raise CaseError("particles.set", case.particle_set,
                         f"one of {', '.join(case.particle_sets)}")
-    if not 0 < case.packing_ratio < 1:
-        raise CaseError("particles.packing_ratio", case.packing_ratio, "0 < packing_ratio < 1")
+    if not _PACKING.ok(case.packing_ratio):
+        raise CaseError("particles.packing_ratio", case.packing_ratio, _PACKING.allowed)
     for i, h in enumerate(case.holes):
-        if h.packing_ratio is not None and not 0 < h.packing_ratio < 1:
-            raise CaseError(f"holes[{i}].packing_ratio", h.packing_ratio,
-                            "0 < packing_ratio < 1")
+        if h.packing_ratio is not None and not _PACKING.ok(h.packing_ratio):
+            raise CaseError(f"holes[{i}].packing_ratio", h.packing_ratio, _PACKING.allowed)
     case = _check_locations(case)
     if case.coupling not in COUPLINGS:
         raise CaseError("simulation.coupling", case.coupling, f"one of {', '.join(COUPLINGS)}")
     if case.backend not in BACKENDS:
         raise CaseError("simulation.backend", case.backend, f"one of {', '.join(BACKENDS)}")
+    if case.coupling == "monolithic" and case.backend != "inprocess":
+        raise CaseError("simulation.coupling", case.coupling, "implicit or explicit with "
+                        f"backend {case.backend!r} (monolithic needs backend 'inprocess')")
     if not (math.isfinite(case.step) and 0 < case.step <= 0.01):
         raise CaseError("simulation.step", case.step, "0 < step <= 0.01 [s]")
+    case = replace(case, damper=_shared_damper(case.damper))
     _check_table(case)
+    dampers = []
     for i in range(len(case.holes)):
         try:
-            DamperParameters(**case.damper_parameters(i))
+            dampers.append(DamperParameters(**case._hole_parameters(i)))
         except ParameterError as err:
             raise CaseError(_damper_field(case, i, err.name), err.value, err.allowed) from None
         except TypeError as err:
             raise CaseError("damper", case.damper, str(err)) from None
+    case.__dict__["dampers"] = tuple(dampers)       # the cached property, checked
     return case
+
+
+def _shared_damper(damper: dict) -> dict:
+    """The [damper] table with every shared key: a missing one is
+    :class:`DamperParameters`' default (the case's ``table`` is its ``table_file``)."""
+    if not isinstance(damper, dict):
+        raise CaseError("damper", damper, "a table of FMU parameters")
+    _no_extra(damper, "damper", DAMPER_SHARED)
+    defaults = DamperParameters()
+    return {name: damper.get(name, getattr(defaults, "table_file" if name == "table" else name))
+            for name in DAMPER_SHARED}
 
 
 # ---------------------------------------------------------------------------

@@ -19,7 +19,7 @@ import warnings
 from pathlib import Path
 
 from .case import BACKENDS, COUPLINGS, case_to_toml, load_case
-from .transient import EXACT_COUPLINGS, INTEGRATORS
+from .transient import INTEGRATORS
 from .errors import InputError
 
 __all__ = ["main", "build_parser", "effective_case"]

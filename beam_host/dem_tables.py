@@ -46,11 +46,7 @@ def matching_table(case) -> Path | None:
     (a :class:`beam_host.case.Case`), None if there is none."""
     from dataclasses import asdict
 
-    from damper_fmu.model import DamperParameters
-
-    names = set(DamperParameters.names())
-    holes = [asdict(DamperParameters(**{k: v for k, v in case.damper_parameters(i).items()
-                                         if k in names})) for i in range(len(case.holes))]
+    holes = [asdict(p) for p in case.dampers]
     for path in shipped_tables():
         setup = table_setup(path)
         if setup is None:

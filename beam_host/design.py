@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.model import RANDOM_CLOSE_PACKING, DamperParameters, particle_mass
+from damper_fmu.model import RANDOM_CLOSE_PACKING, particle_mass
 
 from .case import Case, case_to_toml
 from .errors import CaseError, InputError, no_extra
@@ -124,7 +124,7 @@ class DesignSpace:
         """The design values that describe ``case`` itself (the reference layout)."""
         out = {}
         for i, h in enumerate(case.holes):
-            p = DamperParameters(**case.damper_parameters(i))
+            p = case.dampers[i]
             if self.packing is not None:
                 out["packing" if self.shared else f"packing_{i + 1}"] = case.hole_packing(i)
             if self.headspace is not None:
@@ -282,8 +282,7 @@ def packing_for_headspace(case: Case, headspace: float, depth: float) -> float:
 
 def added_mass(case: Case) -> float:
     """Σ m_p [kg], the powder of every hole (eq 21)."""
-    return float(sum(particle_mass(DamperParameters(**case.damper_parameters(i)))
-                     for i in range(len(case.holes))))
+    return float(sum(particle_mass(p) for p in case.dampers))
 
 
 def lightest_mass(case: Case, space: DesignSpace) -> float:
@@ -299,9 +298,9 @@ def lightest_mass(case: Case, space: DesignSpace) -> float:
         packing = space.packing[0] if space.packing else case.hole_packing(i)
         if space.headspace:
             packing = packing_for_headspace(case, space.headspace[1], depth)
-        params = dict(case.damper_parameters(i), **case.particle_sets[lightest],
-                      packing_ratio=packing, hole_depth=depth, hole_diameter=d)
-        total += particle_mass(DamperParameters(**params))
+        total += particle_mass(replace(case.dampers[i], **case.particle_sets[lightest],
+                                       packing_ratio=packing, hole_depth=depth,
+                                       hole_diameter=d))
     return total
 
 
@@ -318,7 +317,7 @@ def check_design(case: Case, space: DesignSpace, settings: DesignSettings) -> No
         raise InputError("modes", ",".join(map(str, modes)), "mode numbers 1..6")
     if not (math.isfinite(settings.force) and settings.force > 0):
         raise InputError("force", settings.force, "> 0 [N]")
-    if int(case.damper["bed_model"]) == 2:
+    if case.bed_model == 2:
         fixed = [k for k in ("packing", "headspace", "depth", "diameter", "powders")
                  if getattr(space, k) is not None]
         if fixed:
@@ -381,7 +380,7 @@ def evaluate_case(case: Case, settings: DesignSettings, rig, design: dict | None
     loaded = assemble(case, "loaded", curve.rigid_masses)
     fl = assemble(case, "loaded", curve.particle_masses).natural_frequencies(max(modes) + 1)[0]
     point = case.point_names.index(case.excite_name) + 1
-    bed_model = int(case.damper["bed_model"])
+    bed_model = case.bed_model
     peaks, extra = [], dict(frequency=[], gamma=[], eta_bed=[], verdict=[])
     for k in modes:
         f, a, speeds = loaded_peak(loaded, curve, case.excite_point, settings.force, point,

@@ -88,7 +88,7 @@ def pareto_figure(path: Path, result: DesignResult, chosen, label: str) -> Path:
     ax.legend(fontsize=7)
     from .reading import MODEL_NAMES
 
-    model = MODEL_NAMES[int(result.case.damper["bed_model"])]
+    model = MODEL_NAMES[result.case.bed_model]
     return finish_figure(fig, path, f"Designs at {result.settings.force:g} N ({model}): "
                          f"{len(front)} on the front of {result.evaluations} evaluated")
 
@@ -124,7 +124,7 @@ def write_design(out: Path, result: DesignResult, how: str = "knee") -> list:
     s = result.settings
     paths.append(write_json(out / "design.json", dict(
         settings=dict(modes=list(s.modes), force=s.force, mass_budget=s.mass_budget,
-                      sweep_points=s.sweep_points, bed_model=int(result.case.damper["bed_model"]),
+                      sweep_points=s.sweep_points, bed_model=result.case.bed_model,
                       excitation_point=result.case.excite_name, space=result.space.to_table(),
                       variables=result.space.names),
         seed=result.seed, population=result.population,

@@ -11,6 +11,7 @@ import numpy as np
 
 from damper_fmu.closing import Closing
 from damper_fmu.fmi import ExtractedFmu, FmuError, FmuInstance
+from damper_fmu.model import DamperParameters
 
 from .bank import STEP_OUTPUTS, DamperError
 
@@ -81,8 +82,9 @@ class FmuBank(Closing):
     def _read_masses(self) -> None:
         self.particle_masses = np.array([i.get("particle_mass")[0] for i in self._instances])
         self.rigid_masses = np.array([i.get("rigid_mass")[0] for i in self._instances])
-        self.force_coupled = np.array([int(p.get("bed_model", 0)) in (1, 2) for p in self._params],
-                                      dtype=bool)
+        bed = DamperParameters.bed_model                    # the default
+        self.force_coupled = np.array([int(p.get("bed_model", bed)) in (1, 2)
+                                       for p in self._params], dtype=bool)
 
     def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
         """One doStep of every instance: set velocity and frequency, step, read."""

@@ -256,9 +256,9 @@ def first_two_frequencies(case: Case, masses=None) -> dict:
     "empty" and the "loaded" structure (the powder riding, as a resting bed
     does); the particle masses [kg] by the damper model unless given."""
     if masses is None:
-        from damper_fmu.model import DamperParameters, particle_mass
+        from damper_fmu.model import particle_mass
 
-        masses = np.array([particle_mass(DamperParameters(**p)) for p in hole_parameters(case)])
+        masses = np.array([particle_mass(p) for p in case.dampers])
     out = {}
     for config, m in (("empty", None), ("loaded", masses)):
         fn = (assemble(case, config, m) if m is not None else assemble(case, config)) \

@@ -30,7 +30,7 @@ from .harmonic import Discretized, harmonic_balance
 from .integrator import period_steps
 from .peaks import refined_peaks, resonance_peaks
 from .rig import using
-from .stepped import DWELLS, Seeds, SteppedSine, min_steps, stepped_sine, \
+from .stepped import DWELLS, Protocol, Seeds, SteppedSine, min_steps, stepped_sine, \
     steady_state_seeds
 from .structure import assemble
 
@@ -120,7 +120,7 @@ def _sweep_piece(case: Case, configuration: str, freqs, seeds, dwell: str, fmu_p
         rig = None
     elif rig is None:
         rig = process_rig(case.backend, fmu_path)
-    return stepped_sine(case, configuration, freqs, dwell=dwell, seeds=seeds, rig=rig)
+    return stepped_sine(case, configuration, freqs, Protocol(dwell), seeds=seeds, rig=rig)
 
 
 def _join(parts: list) -> SteppedSine:
@@ -224,9 +224,9 @@ def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, rig) -> 
         seeds = Seeds(np.array(freqs), np.array([p[0] for p in parts]),
                       np.array([p[1] for p in parts]), np.array([p[2] for p in parts]),
                       np.array([p[3] for p in parts]), [u for p in parts for u in p[4]])
-        run = stepped_sine(case, "loaded", freqs, dwell="seeded", seeds=seeds, rig=rig)
+        run = stepped_sine(case, "loaded", freqs, Protocol("seeded"), seeds=seeds, rig=rig)
     else:
-        run = stepped_sine(case, "loaded", freqs, dwell="continue", rig=rig)
+        run = stepped_sine(case, "loaded", freqs, Protocol("continue"), rig=rig)
     return dict(zip(freqs, np.abs(run.H)))
 
 
@@ -266,7 +266,6 @@ def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, rig) -> list
     """At every reported loaded peak: the hole that moves most, its velocity
     amplitude V, Gamma = V w / g and eta_bed = c / (m_p w) (spec section 9)."""
     from damper_fmu.bed import acceleration_ratio, inertia_ratio
-    from damper_fmu.model import DamperParameters
 
     params = hole_parameters(case)
     speeds = {}
@@ -281,7 +280,7 @@ def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, rig) -> list
     for r in rows:
         f = r["frequency_loaded"]
         j = int(np.argmax(speeds[f]))
-        p = DamperParameters(**params[j])
+        p = case.dampers[j]
         V = float(speeds[f][j])
         out.append(dict(mode=r["mode"], point=r["point"], frequency=f, hole=j + 1,
                         velocity_amplitude=V, gamma=acceleration_ratio(V, f, p.gravity),

@@ -135,13 +135,13 @@ class BedImpedance:
         """D / (m w) of a canonical bed (headspace 1 mm, fill 1/2): every bed with the
         same restitution, lid and gravity shares the node, bit for bit, whichever
         hole asked for it first."""
-        from dataclasses import asdict
+        from dataclasses import replace
 
         from damper_fmu.bed import describing_function, rigid_describing_function
-        from damper_fmu.model import DamperParameters, particle_mass
+        from damper_fmu.model import particle_mass
 
-        p = DamperParameters(**dict(asdict(self.params), packing_definition=1,
-                                    packing_ratio=0.5, hole_depth=2 * _CANONICAL_HEADSPACE))
+        p = replace(self.params, packing_definition=1, packing_ratio=0.5,
+                    hole_depth=2 * _CANONICAL_HEADSPACE)
         g, mass = p.gravity, particle_mass(p)
         # a frequency at which the headspace is eta_H g / w^2 (any, without a lid)
         w = 2 * math.pi if ke is None else \
@@ -251,7 +251,7 @@ class DampingCurve(Closing):
         shared = {}
         self._beds = {}
         for j, p in enumerate(parameter_sets):
-            model = int(p.get("bed_model", 0))
+            model = int(p.get("bed_model", DamperParameters.bed_model))
             if model in (1, 2):
                 key = tuple(sorted(p.items()))
                 if key not in shared:

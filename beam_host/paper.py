@@ -21,8 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from damper_fmu.bed import inertia_ratio
-from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING, \
-    DamperParameters
+from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING
 from damper_fmu.results import atomic_path, write_csv, write_json
 
 from .case import Case
@@ -120,8 +119,7 @@ def _bed_map_job(case: Case, frequency: float):
 
     rows = []
     for packing in MAP_PACKINGS:
-        p = DamperParameters(**dict(case.with_options(packing_ratio=packing)
-                                    .with_damper(bed_model=1).damper_parameters(0)))
+        p = case.with_options(packing_ratio=packing).with_options(bed_model=1).dampers[0]
         etas = [inertia_ratio(p, g * p.gravity / (2 * math.pi * frequency), frequency)
                 for g in MAP_GAMMAS]
         rows.append((packing, headspace(p), etas))
@@ -172,7 +170,7 @@ class _Plan:
             sets += [_FrfSet("steel", "P6", a, case.with_options(
                 particle_set="steel", packing_ratio=a, excite_point=6))
                 for a in STEEL_PACKINGS]
-        table = tungsten.damper.get("table") or matching_table(tungsten) or ""
+        table = tungsten.damper["table"] or matching_table(tungsten) or ""
         return cls(tungsten, tuple(sets), tungsten.with_options(packing_ratio=0.4),
                    np.arange(10.0, 14.01, 1.0) if quick else np.arange(9.0, 15.01, 0.5),
                    sweep_frequencies(1.0, 450.0, 10.0 if quick else 1.0),
@@ -187,8 +185,8 @@ class _Plan:
         ``point`` under ``bed_model`` (2: the plan's table)."""
         case = self.tungsten.with_options(excite_point=point)
         if bed_model == 2:
-            return case.with_damper(bed_model=2, table=self.table)
-        return case.with_damper(bed_model=bed_model)
+            return case.with_options(bed_model=2, table=self.table)
+        return case.with_options(bed_model=bed_model)
 
     def jobs(self, fmu) -> dict:
         """name -> (function, arguments) of every independent job."""
@@ -197,20 +195,20 @@ class _Plan:
                 for a in FREE_PACKINGS}
         jobs.update({s.key: (_frf_job, (s.case, self.freqs, fmu)) for s in self.frf_sets})
         jobs["cosim_check"] = (_check_job, (self.check_case, self.check_freqs, fmu))
-        fill = self.tungsten.with_damper(packing_definition=1)
+        fill = self.tungsten.with_options(packing_definition=1)
         for kind in STUDY_KINDS:
             values = DEFAULT_VALUES[kind][1::2] if self.quick else DEFAULT_VALUES[kind]
             jobs[f"study_{kind}"] = (_study_job, (self.tungsten, kind, values,
                                                   2 if self.quick else 3, fmu))
             # the same finding under the other reading of the packing ratio (mode 1)
-            other = fill if self.tungsten.damper.get("packing_definition", 0) == 0 \
-                else self.tungsten.with_damper(packing_definition=0)
+            other = fill if self.tungsten.damper["packing_definition"] == 0 \
+                else self.tungsten.with_options(packing_definition=0)
             jobs[f"reading_{kind}"] = (_study_job, (other, kind, values, 1, fmu))
         for excited, point in self.headline_points():
             for model in self.models:
                 jobs[f"headline_{excited.lower()}_{model}"] = (_frf_job, (
                     self.headline_case(point, model), self.freqs, fmu))
-        bed = self.tungsten.with_damper(bed_model=1)
+        bed = self.tungsten.with_options(bed_model=1)
         jobs["bed_packing"] = (_study_job, (bed, "packing", DEFAULT_VALUES["packing"], 1, fmu))
         jobs["bed_map"] = (_bed_map_job, (self.tungsten, 12.0))
         return jobs
@@ -334,7 +332,7 @@ def _headline_section(plan: _Plan, results: dict, out: Path) -> str:
         if grid is not None:
             text += ["", dem_support(rows)]
             beyond = outside_table(rows, grid.frequencies, grid.amplitudes,
-                                   plan.tungsten.damper.get("gravity", 9.81))
+                                   plan.tungsten.damper["gravity"])
             text += ["", beyond] if beyond else []
         frfs = ", ".join(f"[{MODEL_NAMES[m]}](headline_{excited.lower()}_{MODEL_KEYS[m]}/frf.csv)"
                          for m in plan.models)
@@ -600,7 +598,7 @@ def _findings_section(plan: _Plan, results: dict, out: Path) -> str:
                 for r in peaks]
     holes = ", ".join(sorted({f"{v['hole']} (x = {plan.tungsten.holes[v['hole'] - 1].position:g}"
                               " m)" for v in validity}))
-    solid = plan.tungsten.damper.get("packing_definition", 0) == 0
+    solid = plan.tungsten.damper["packing_definition"] == 0
     text += ["", f"Where the model leaves its validity (the hole that moves most, hole "
              f"{holes}, at the loaded mode-1 peak of each packing ratio; series accurate to "
              "~5 % for x ≤ 1; η_bed = c/(m_p ω) at most 0.5 for any dashpot on a free mass "
@@ -619,7 +617,7 @@ def _findings_section(plan: _Plan, results: dict, out: Path) -> str:
 
 def _readings_section(plan: _Plan, results: dict, out: Path) -> str:
     """The four findings under both readings of the packing ratio, side by side."""
-    fill_default = plan.tungsten.damper.get("packing_definition", 0) == 1
+    fill_default = plan.tungsten.damper["packing_definition"] == 1
     main = findings({k: results[f"study_{k}"][0] for k in STUDY_KINDS})
     other = findings({k: results[f"reading_{k}"][0] for k in STUDY_KINDS})
     solid, fill = (other, main) if fill_default else (main, other)
@@ -631,7 +629,7 @@ def _readings_section(plan: _Plan, results: dict, out: Path) -> str:
             "values up to 0.9, above random close packing. Read as the solid fraction of the "
             "hole (packing_definition = 0, the paper's equations as printed) or as the fill "
             "ratio of a bed at bulk packing φ_b = "
-            f"{plan.tungsten.damper.get('bulk_packing', 0.6):g} (packing_definition = 1), mode 1 "
+            f"{plan.tungsten.damper['bulk_packing']:g} (packing_definition = 1), mode 1 "
             "at P6:", "",
             "| finding | solid fraction: model | reproduced? | fill ratio: model | reproduced? |",
             "|---|---|---|---|---|"]
@@ -657,7 +655,7 @@ def _bed_section(plan: _Plan, results: dict, out: Path) -> str:
             "bed_model = 1 treats the powder as one rigid body under gravity that rests on the "
             "bottom, lifts off when the wall's downward acceleration exceeds g, flies, and "
             "strikes the bottom or the lid (here plastic, e_b = "
-            f"{plan.tungsten.damper.get('bed_restitution', 0.0):g}). Its dissipation is bounded "
+            f"{plan.tungsten.damper['bed_restitution']:g}). Its dissipation is bounded "
             "by the bed's inertia. Mode 1 at P6, the packing study under both models:", "",
             "| packing | headspace [mm] | a_p paper | Δa paper | a_p bed | Δa bed | Γ at the bed's "
             "peak | η_bed bed |", "|---|---|---|---|---|---|---|---|"]
@@ -665,10 +663,10 @@ def _bed_section(plan: _Plan, results: dict, out: Path) -> str:
         b = bed.get(r["value"])
         if b is None:
             continue
-        case = plan.tungsten.with_options(packing_ratio=r["value"]).with_damper(bed_model=1)
+        case = plan.tungsten.with_options(packing_ratio=r["value"]).with_options(bed_model=1)
         v = validity_at_peak(case, b)
         from damper_fmu.model import headspace
-        hs = headspace(DamperParameters(**case.damper_parameters(0)))
+        hs = headspace(case.dampers[0])
         text.append(f"| {r['value']:g} | {1000 * hs:.2f} | {r['a_p']:.2f} | {r['delta_a']:.1f} | "
                     f"{b['a_p']:.2f} | {b['delta_a']:.1f} | {v['gamma']:.1f} | "
                     f"{_against_bounds(v['eta_bed'])} |")

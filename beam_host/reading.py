@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from damper_fmu.bed import acceleration_ratio, inertia_ratio
-from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, DamperParameters, evaluate
+from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, evaluate
 
 __all__ = ["drop_percent", "drop_db", "verdict", "VERDICTS", "MODEL_NAMES",
            "verdict_sentence", "DEM_AGREEMENT_DB", "dem_support", "outside_table", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak"]
@@ -133,7 +133,7 @@ def validity_at_peak(case, row: dict) -> dict:
     for the hole that moves most there (the row's ``hole_speeds``)."""
     j = int(np.argmax(row["hole_speeds"]))
     V, f = row["hole_speeds"][j], row["frequency_loaded"]
-    p = DamperParameters(**case.damper_parameters(j))
+    p = case.dampers[j]
     ev = evaluate(p, V, f)
     return dict(hole=j + 1, V=V, x_c=ev.series_x_collision, x_f=ev.series_x_friction,
                 clamped=ev.collision_clamped or ev.friction_clamped,

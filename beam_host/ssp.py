@@ -41,16 +41,10 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 
 
-def _damper(case, i: int) -> DamperParameters:
-    names = set(DamperParameters.names())
-    return DamperParameters(**{k: v for k, v in case.damper_parameters(i).items()
-                               if k in names})
-
-
 def rig_parameters(case, frequency: float) -> dict:
     """component -> {parameter: value} of the rig's SSP (module docstring)."""
     holes = hole_names(case)
-    dampers = [_damper(case, i) for i in range(len(holes))]
+    dampers = case.dampers
     structure = {"excitation_amplitude": float(case.force_amplitude),
                  "excitation_frequency": float(frequency)}
     for hole, p in zip(holes, dampers):
@@ -147,7 +141,7 @@ def write_ssp(case, out, frequency: float = 11.5, stop_time: float = 2.0,
     for name, value in (("frequency", frequency), ("stop_time", stop_time)):
         if not (math.isfinite(value) and value > 0):
             raise InputError(name, value, "> 0")
-    table = case.damper.get("table") if case.damper.get("bed_model", 0) == 2 else None
+    table = case.damper["table"] if case.bed_model == 2 else None
     damper = None if table else locate_fmu(fmu_path)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="nopd_ssp_") as tmp:

@@ -56,10 +56,68 @@ from .integrator import period_steps, steady_state_symbols
 from .rig import using
 from .structure import assemble
 
-__all__ = ["SteppedSine", "Seeds", "steady_state_seeds", "stepped_sine", "periodic_state",
-           "DWELLS", "min_steps"]
+__all__ = ["SteppedSine", "Seeds", "Protocol", "steady_state_seeds", "stepped_sine",
+           "periodic_state", "DWELLS", "min_steps"]
 
 DWELLS = ("seeded", "continue")
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """How a stepped sine dwells and measures at each frequency, checked once.
+
+    Parameters
+    ----------
+    dwell : str
+        "continue" (the rig's protocol) or "seeded" (module docstring).
+    tol : float
+        Settling tolerance between periods, relative to the largest amplitude
+        [-], 0 < tol < 1 (with bouncing beds at least :data:`BED_TOL`).
+    min_periods, max_periods : int
+        Periods dwelt at least and at most [-], 1 <= min_periods <= max_periods.
+    measure_periods : int
+        Whole periods the amplitudes are averaged over [-], >= 1 (with beds at
+        least :data:`BED_MEASURE`).
+    min_steps_per_period : int, optional
+        The fewest time steps per period [-], >= 8 (default 512 empty, 128 loaded).
+
+    Raises
+    ------
+    InputError
+        Naming the field, its value and what is allowed.
+    """
+
+    dwell: str = "continue"
+    tol: float = 1e-3
+    min_periods: int = 3
+    max_periods: int = 2000
+    measure_periods: int = 2
+    min_steps_per_period: int | None = None
+
+    def __post_init__(self):
+        from .errors import InputError
+
+        if self.dwell not in DWELLS:
+            raise InputError("dwell", self.dwell, f"one of {', '.join(DWELLS)}")
+        if isinstance(self.tol, bool) or not isinstance(self.tol, (int, float)) \
+                or not 0 < self.tol < 1:
+            raise InputError("tol", self.tol, "0 < tol < 1")
+        counts = (("min_periods", 1), ("max_periods", max(1, _whole(self.min_periods))),
+                  ("measure_periods", 1))
+        for name, lowest in counts:
+            value = getattr(self, name)
+            if _whole(value) is None or value < lowest:
+                raise InputError(name, value, f"a whole number >= {lowest}"
+                                 + (" (min_periods)" if name == "max_periods" else ""))
+        if self.min_steps_per_period is not None and (
+                _whole(self.min_steps_per_period) is None or self.min_steps_per_period < 8):
+            raise InputError("min_steps_per_period", self.min_steps_per_period,
+                             "a whole number >= 8, or None (512 empty, 128 loaded)")
+
+
+def _whole(value):
+    """``value`` if it is an int (not a bool), else None."""
+    return value if isinstance(value, int) and not isinstance(value, bool) else None
 
 
 @dataclass
@@ -148,8 +206,8 @@ def periodic_state(structure, h: float, load, amplitude: float, frequency: float
 
 
 def steady_state_seeds(case: Case, configuration: str, frequencies,
-                       backend: str | None = None, fmu_path=None, excite: int | None = None,
-                       min_steps_per_period: int | None = None, rig=None) -> Seeds:
+                       min_steps_per_period: int | None = None, rig=None,
+                       fmu_path=None) -> Seeds:
     """The stepped sine's periodic steady states, by harmonic balance on its time stepping.
 
     The structure is solved with the symbols of the generalized-alpha scheme
@@ -161,11 +219,11 @@ def steady_state_seeds(case: Case, configuration: str, frequencies,
     """
     from .harmonic import Discretized, harmonic_balance
 
-    excite = excite or case.excite_point
+    excite = case.excite_point
     freqs = np.asarray(frequencies, dtype=float)
     disc = Discretized(case.step, min_steps(configuration, min_steps_per_period), case.rho_inf)
     if configuration == "loaded":
-        with using(rig, backend or case.backend, fmu_path) as r:
+        with using(rig, case.backend, fmu_path) as r:
             curve = r.damping_curve(hole_parameters(case), disc)
             structure = assemble(case, "loaded", curve.rigid_masses)
             res = harmonic_balance(structure, freqs, excite, case.force_amplitude, curve,
@@ -314,59 +372,54 @@ def _measure(sw: _Sweep, f: float, N: int, h: float, origin: float, periods: int
     return total / periods / (-1j * sw.F0), V / -1j
 
 
-def stepped_sine(case: Case, configuration: str, frequencies, backend: str | None = None,
-                 coupling: str | None = None, fmu_path=None, excite: int | None = None,
-                 tol: float = 1e-3, min_periods: int = 3, max_periods: int = 2000,
-                 measure_periods: int = 2, min_steps_per_period: int | None = None,
-                 progress=None, dwell: str = "continue",
-                 seeds: Seeds | None = None, rig=None) -> SteppedSine:
-    """Stepped-sine forced response of the "empty" or "loaded" beam, measured over
-    ``measure_periods`` whole periods once it has settled; how it gets there is
-    ``dwell`` (module docstring: "continue", the rig's protocol, or "seeded",
-    each frequency on its predicted steady state, independent of the others).
-    Unsettled frequencies are listed in ``unsettled``, rejected and unstable
-    seeds in ``seed_rejected`` and ``seed_unstable``.
+def stepped_sine(case: Case, configuration: str, frequencies, protocol: Protocol | None = None,
+                 *, seeds: Seeds | None = None, rig=None, fmu_path=None,
+                 progress=None) -> SteppedSine:
+    """Stepped-sine forced response of the "empty" or "loaded" structure, measured
+    over ``protocol.measure_periods`` whole periods once it has settled; how it
+    gets there is ``protocol.dwell`` (module docstring: "continue", the rig's
+    protocol, or "seeded", each frequency on its predicted steady state,
+    independent of the others). Unsettled frequencies are listed in
+    ``unsettled``, rejected and unstable seeds in ``seed_rejected`` and
+    ``seed_unstable``.
 
     Parameters
     ----------
     case : Case
-        The structure, holes, powder and numerics (step [s], coupling).
+        The structure, holes, powder, excitation (point, force [N]) and numerics
+        (step [s], coupling, backend): change them with ``case.with_options``.
     configuration : str
         "empty" or "loaded".
     frequencies : array (k,)
         Excitation frequencies [Hz].
-    backend, coupling : str, optional
-        Override the case's ("fmu" | "inprocess"; "implicit" | "explicit").
-    fmu_path : path, optional
-        The damper FMU (default: the built one).
-    excite : int, optional
-        Excitation point, 1-based (default: the case's).
-    tol : float
-        Settling tolerance between periods, relative to the largest amplitude [-].
-    min_periods, max_periods, measure_periods : int
-        Periods dwelt at least, at most, and measured [-].
-    min_steps_per_period : int, optional
-        The fewest time steps per period [-] (default 512 empty, 128 loaded).
-    progress : tqdm-like, optional
-        Advanced by one per frequency.
-    dwell : str
-        "continue" or "seeded" (below).
+    protocol : Protocol, optional
+        The dwell and its tolerances (default ``Protocol()``: the rig's
+        "continue").
     seeds : Seeds, optional
-        The predicted steady states for ``dwell="seeded"``.
+        The predicted steady states for ``dwell="seeded"`` (default: computed).
     rig : Rig, optional
         The dampers opened once (:class:`beam_host.rig.Rig`; default: opened
         for this call).
+    fmu_path : path, optional
+        The damper FMU when no ``rig`` is given (default: the built one).
+    progress : tqdm-like, optional
+        Advanced by one per frequency.
     """
-    if dwell not in DWELLS:
-        raise ValueError(f"dwell {dwell!r}: one of {', '.join(DWELLS)}")
-    excite = excite or case.excite_point
+    from .errors import InputError
+
+    protocol = Protocol() if protocol is None else protocol
+    if not isinstance(protocol, Protocol):
+        raise InputError("protocol", protocol, "a beam_host.Protocol")
+    if configuration not in ("empty", "loaded"):
+        raise InputError("configuration", configuration, "empty or loaded")
+    dwell = protocol.dwell
     freqs = np.asarray(frequencies, dtype=float)
-    fewest = min_steps(configuration, min_steps_per_period)
+    fewest = min_steps(configuration, protocol.min_steps_per_period)
     loaded = configuration == "loaded"
-    with (using(rig, backend or case.backend, fmu_path) if loaded
+    with (using(rig, case.backend, fmu_path) if loaded
           else contextlib.nullcontext(rig)) as r:
         if dwell == "seeded" and seeds is None:
-            seeds = steady_state_seeds(case, configuration, freqs, excite=excite,
+            seeds = steady_state_seeds(case, configuration, freqs,
                                        min_steps_per_period=fewest, rig=r)
         if seeds is not None and not np.array_equal(seeds.frequency, freqs):
             raise ValueError("the seeds are for other frequencies than the sweep's")
@@ -377,12 +430,14 @@ def stepped_sine(case: Case, configuration: str, frequencies, backend: str | Non
             masses = bank.particle_masses.copy()
         structure = assemble(case, configuration,
                              bank.rigid_masses if bank is not None else masses)
-        master = Master(structure, bank, coupling or case.coupling, rho_inf=case.rho_inf)
+        master = Master(structure, bank, case.coupling, rho_inf=case.rho_inf)
         master.track_energy = False          # no energy balance is reported here
-        sw = _Sweep(master, structure, bank, structure.force_vector(excite),
-                    case.force_amplitude, tol, min_periods, max_periods, case.rho_inf)
+        sw = _Sweep(master, structure, bank, structure.force_vector(case.excite_point),
+                    case.force_amplitude, protocol.tol, protocol.min_periods,
+                    protocol.max_periods, case.rho_inf)
+        measure_periods = protocol.measure_periods
         if sw.beds:
-            sw.tol = max(tol, BED_TOL)
+            sw.tol = max(protocol.tol, BED_TOL)
             measure_periods = max(measure_periods, BED_MEASURE)
         return _sweep(sw, freqs, case.step, fewest, dwell, seeds, measure_periods, masses,
                       progress)

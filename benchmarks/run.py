@@ -51,7 +51,7 @@ from beam_host.dampers import hole_parameters, open_bank       # noqa: E402
 from beam_host.frf import compute_frf, sweep_frequencies       # noqa: E402
 from beam_host.harmonic import DampingCurve, harmonic_balance  # noqa: E402
 from beam_host.parallel import Jobs                            # noqa: E402
-from beam_host.stepped import stepped_sine                     # noqa: E402
+from beam_host.stepped import Protocol, stepped_sine           # noqa: E402
 from beam_host.structure import assemble                       # noqa: E402
 from damper_fmu.fmu_file import ensure_fmu                     # noqa: E402
 
@@ -103,9 +103,9 @@ def _timed(fn, *args, **kwargs):
 def time_vs_frequency_domain(case, fmu, quick) -> list:
     """(b) the same sweep three ways, and the full harmonic-balance FRF."""
     freqs = np.arange(9.0, 15.01, 1.0 if quick else 0.5)
-    td, t_td = _timed(stepped_sine, case, "loaded", freqs, fmu_path=fmu, dwell="continue")
-    seeded, t_seeded = _timed(stepped_sine, case, "loaded", freqs, fmu_path=fmu,
-                              dwell="seeded")
+    td, t_td = _timed(stepped_sine, case, "loaded", freqs, Protocol("continue"), fmu_path=fmu)
+    seeded, t_seeded = _timed(stepped_sine, case, "loaded", freqs, Protocol("seeded"),
+                              fmu_path=fmu)
     start = time.perf_counter()
     with DampingCurve("fmu", hole_parameters(case), fmu) as curve:
         hb = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
@@ -198,7 +198,7 @@ def portable_vs_plain(case, dur) -> list:
 def bed_model(case, fmu, dur) -> list:
     """(f) per-step cost of the bed (resting at 0.05 N and 30 Hz; impacting at 1 N
     and 11.8 Hz) and its harmonic-balance sweep, each beside the paper's model."""
-    bed = case.with_damper(bed_model=1)
+    bed = case.with_options(bed_model=1)
     steps = int(round(dur / 1e-4))
     rows = []
     for what, amplitude, f in (("resting, 0.05 N at 30 Hz", 0.05, 30.0),
@@ -233,7 +233,7 @@ def calibration(case, fmu) -> list:
     from beam_host.calibrate import COARSE_FREQUENCIES, Level, Measurement, calibrate, forward
 
     freqs = np.concatenate([np.linspace(11.3, 12.3, 20), np.linspace(73.5, 75.0, 20)])
-    truth = case.with_damper(strain_rate_invariant=30.0, damping_scale=0.15)
+    truth = case.with_options(strain_rate_invariant=30.0, damping_scale=0.15)
     levels = [Level(F, np.arange(len(freqs)) + 2, freqs, {}) for F in (0.2, 2.0)]
     data = Measurement("synthetic", ("P4", "P6"), levels)
     with DampingCurve("fmu", hole_parameters(truth), fmu) as curve:

@@ -72,7 +72,7 @@ def main(argv=None) -> int:
         with Rig("fmu", fmu_path) as rig:
             for _ in range(args.repeat):
                 times = []
-                for c in (case, case.with_damper(bed_model=2, table=str(table))):
+                for c in (case, case.with_options(bed_model=2, table=str(table))):
                     start = time.perf_counter()
                     compute_frf(c, freqs, "hb", rig=rig)
                     times.append(time.perf_counter() - start)

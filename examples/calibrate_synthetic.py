@@ -26,7 +26,7 @@ from beam_host.harmonic import harmonic_balance
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else tempfile.mkdtemp()) / "calibration"
 case = bh.default_case().with_options(backend="inprocess", force_amplitude=0.5)
-truth = case.with_damper(damping_scale=0.3)
+truth = case.with_options(damping_scale=0.3)
 freqs = np.linspace(10.5, 13.5, 24)
 with bh.DampingCurve("inprocess", bh.hole_parameters(truth)) as curve:
     structure = bh.assemble(truth, "loaded", curve.rigid_masses)

@@ -18,7 +18,7 @@ from damper_fmu.model import DamperParameters, particle_mass
 
 @pytest.fixture(scope="module")
 def case():
-    return bh.default_case().with_options(backend="inprocess").with_damper(bed_model=1)
+    return bh.default_case().with_options(backend="inprocess").with_options(bed_model=1)
 
 
 def forced(case, coupling, h, duration, amplitude, f):
@@ -108,7 +108,7 @@ def test_harmonic_balance_with_the_describing_function_matches_the_stepped_sine(
     """Near the first two peaks |H| at the tip by harmonic balance (the bed's
     describing function) within 10 % of the stepped sine's (docs/validation.md:
     within 5.1 % and 7.5 % over five frequencies each)."""
-    td = bh.stepped_sine(case, "loaded", freqs, dwell="seeded", max_periods=400)
+    td = bh.stepped_sine(case, "loaded", freqs, bh.Protocol("seeded", max_periods=400))
     hb = bh.compute_frf(case, freqs, "hb", refine=False)
     assert not td.unsettled, td.unsettled
     np.testing.assert_allclose(np.abs(hb.H_loaded[:, 5]), np.abs(td.H[:, 5]), rtol=bound,
@@ -175,7 +175,7 @@ def test_an_unstable_seed_is_rejected_though_it_is_periodic():
     for name, (c, X) in solutions.items():
         seeds = Seeds(np.array([f]), X[None, :], np.array([s_v]), np.array([s_a]),
                       c[None, :], [])
-        r = bh.stepped_sine(case, "loaded", [f], dwell="seeded", seeds=seeds)
+        r = bh.stepped_sine(case, "loaded", [f], bh.Protocol("seeded"), seeds=seeds)
         if name == "middle":
             assert r.seed_unstable == [f] and r.seed_rejected == [f], (r.seed_unstable, name)
             assert abs(r.H[0, 5]) == pytest.approx(heights["damped"], rel=1e-2), \

@@ -65,7 +65,7 @@ def test_recovers_known_knobs_through_the_fmu_and_the_toml_reproduces_the_fit(tm
     # deviations 1.5 % (I_2D) and 0.3 % (kappa), so 5 % is over 3 sigma
     truth = {"strain_rate_invariant": 30.0, "damping_scale": 0.15}
     base = bh.default_case()
-    data = synthetic(base.with_damper(**truth), around_modes_1_and_2(50), (0.2, 2.0))
+    data = synthetic(base.with_options(**truth), around_modes_1_and_2(50), (0.2, 2.0))
     write_measurement(tmp_path / "measured.csv", data)
     done = beam_host("calibrate", "--measured", tmp_path / "measured.csv", "--fmu", fmu_path,
                      "--out", tmp_path / "out")
@@ -109,7 +109,7 @@ def test_a_bouncing_bed_fitted_as_a_dashpot_leaves_a_residual_far_above_the_nois
     # the data: bed_model = 1 (rests below Gamma = 1, flies above); the model fitted:
     # the paper's dashpot. No (I_2D, kappa) makes a dashpot a bouncing bed.
     base = bh.default_case().with_options(backend="inprocess")
-    data = synthetic(base.with_damper(bed_model=1), around_modes_1_and_2(6), (0.2, 2.0),
+    data = synthetic(base.with_options(bed_model=1), around_modes_1_and_2(6), (0.2, 2.0),
                      points=("P4", "P6"))
     cal = calibrate(base, data)
     assert cal.residual_rms > 5 * NOISE_LOG10, \
@@ -119,9 +119,9 @@ def test_a_bouncing_bed_fitted_as_a_dashpot_leaves_a_residual_far_above_the_nois
 def test_fits_the_beds_restitution_with_bed_model_1():
     # mode 1 at 0.1 and 1 N: Gamma from below 1 to about 3, where the bed's
     # describing function is regular (at larger Gamma it turns chaotic and rough)
-    base = bh.default_case().with_options(backend="inprocess").with_damper(bed_model=1)
+    base = bh.default_case().with_options(backend="inprocess").with_options(bed_model=1)
     true_e = 0.45
-    data = synthetic(base.with_damper(bed_restitution=true_e), np.linspace(11.0, 12.6, 6),
+    data = synthetic(base.with_options(bed_restitution=true_e), np.linspace(11.0, 12.6, 6),
                      (0.1, 1.0), bed_steps=512)
     cal = calibrate(base, data, fit=("bed_restitution",))
     value, rel = cal.fitted["bed_restitution"]

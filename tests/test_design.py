@@ -75,7 +75,7 @@ def _gap_objective(headspace: float) -> float:
     from damper_fmu.bed import describing_function
     from damper_fmu.model import DamperParameters, particle_mass
 
-    p0 = one_hole().with_damper(bed_model=1, bed_restitution=0.0).damper_parameters(0)
+    p0 = one_hole().with_options(bed_model=1, bed_restitution=0.0).damper_parameters(0)
     packing = p0["bulk_packing"] * (1.0 - headspace / p0["hole_depth"])
     p = DamperParameters(**dict(p0, packing_ratio=packing))
     w = 2 * math.pi * GAP_FREQUENCY

@@ -6,7 +6,7 @@ import pytest
 from beam_host.case import default_case
 from beam_host.dampers import hole_parameters
 from beam_host.harmonic import DampingCurve, continuous, harmonic_balance
-from beam_host.stepped import stepped_sine
+from beam_host.stepped import Protocol, stepped_sine
 from beam_host.structure import assemble
 from damper_fmu.model import DamperParameters, evaluate
 from reference import condition, direct_inertance
@@ -81,7 +81,7 @@ def test_hb_and_cosim_peaks_agree_on_the_loaded_beam(packing):
     with DampingCurve("inprocess", hole_parameters(case)) as curve:
         hb = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
                               curve=curve)
-    td = stepped_sine(case, "loaded", freqs, dwell="seeded")
+    td = stepped_sine(case, "loaded", freqs, Protocol("seeded"))
     assert not hb.unconverged and not td.unsettled, (hb.unconverged, td.unsettled)
     windows = [(6.0, 40.0), (40.0, 85.0)]
     for point in range(6):

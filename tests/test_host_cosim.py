@@ -75,7 +75,7 @@ def test_default_step_loaded_tip_frf_peak_within_half_percent_of_reference():
     freqs = [11.8, 12.0, 12.2]          # around the loaded peak (12.0 Hz on a 0.2 Hz grid)
     peaks = {}
     for coupling in ("implicit", "monolithic"):
-        r = stepped_sine(case, "loaded", freqs, backend="inprocess", coupling=coupling)
+        r = stepped_sine(case.with_options(backend="inprocess", coupling=coupling), "loaded", freqs)
         peaks[coupling] = np.max(np.abs(r.H[:, 5]))
         assert not r.unsettled, f"{coupling}: unsettled at {r.unsettled}"
     assert peaks["implicit"] == pytest.approx(peaks["monolithic"], rel=5e-3), peaks

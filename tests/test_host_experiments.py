@@ -99,7 +99,7 @@ def test_empty_stepped_sine_matches_the_direct_solve():
     grid = np.arange(2.0, 121.0, 3.0)
     # the exact resonances too, where the peak heights are compared
     freqs = np.sort(np.concatenate([grid, fn]))
-    r = stepped_sine(case, "empty", freqs, excite=6)
+    r = stepped_sine(case.with_options(excite_point=6), "empty", freqs)
     direct = direct_inertance(structure, freqs, 6)
     disc = Discretized(case.step, min_steps("empty"), case.rho_inf)
     p = structure.force_vector(6)
@@ -137,7 +137,7 @@ def test_loaded_peak_drops_and_shifts_as_mass_and_damping_say():
     """
     case = default_case()
     freqs = np.round(np.arange(11.2, 12.81, 0.2), 10)
-    r = stepped_sine(case, "loaded", freqs, backend="inprocess")
+    r = stepped_sine(case.with_options(backend="inprocess"), "loaded", freqs)
     assert not r.unsettled, f"unsettled at {r.unsettled}"
     params = [DamperParameters(**case.damper_parameters(j)) for j in range(len(case.holes))]
     masses = np.array([particle_mass(p) for p in params])

@@ -91,7 +91,7 @@ def test_the_bouncing_bed_on_the_exported_beam_gives_the_built_in_results(export
     # (measured 3e-7 for hb at the peak, 5e-8 for the free vibration)
     from beam_host.free import free_vibration
 
-    cases = [c.with_options(backend="inprocess").with_damper(bed_model=1) for c in
+    cases = [c.with_options(backend="inprocess").with_options(bed_model=1) for c in
              (bh.default_case(), bh.load_case(exported / "modal" / "case.toml"))]
     freqs = np.array([11.0, 11.5, 11.8, 12.0])
     H, records = [], []
@@ -257,7 +257,7 @@ def test_free_frf_study_calibrate_on_an_imported_plate(tmp_path):
                      "--fmin", "100", "--fmax", "500", "--out", tmp_path / "x")
     assert done.returncode == 2 and "structure.fmax" in done.stderr, done.stderr
     # calibrate: damping_scale from the plate's own FRF at P1 and P3 (noise-free)
-    truth = case.with_damper(damping_scale=0.3)
+    truth = case.with_options(damping_scale=0.3)
     from beam_host.calibrate import Level, Measurement, calibrate, forward
 
     data = Measurement("synthetic", ("P1", "P3"), [Level(5.0, np.arange(12) + 2, freqs, {})])

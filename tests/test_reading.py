@@ -212,6 +212,48 @@ def test_with_options_names_an_unknown_field():
     assert "particles" in str(info.value) and "particle_set" in str(info.value), info.value
 
 
+def test_the_case_states_the_dampers_defaults_once():
+    """The embedded case file's [damper] keys and tungsten powder are the damper's
+    own defaults (DamperParameters), and each hole's ``dampers[i]`` is the
+    DamperParameters built from that hole's size and the shared table."""
+    import tomllib
+    from dataclasses import fields
+
+    from beam_host.case import DEFAULT_CASE_TOML
+    from damper_fmu.model import DamperParameters
+
+    text = tomllib.loads(DEFAULT_CASE_TOML)
+    defaults = {f.name: f.default for f in fields(DamperParameters)}
+    defaults["table"] = defaults.pop("table_file")
+    for name, value in text["damper"].items():
+        assert value == defaults[name] and type(value) is type(defaults[name]), \
+            f"[damper] {name} = {value!r}, the parameter table says {defaults[name]!r}"
+    for name, value in text["particle_sets"]["tungsten"].items():
+        assert value == defaults[name], f"tungsten {name} = {value!r}, not {defaults[name]!r}"
+    case = bh.default_case()
+    hole = case.holes[2]
+    expected = DamperParameters(packing_ratio=case.packing_ratio, hole_diameter=hole.diameter,
+                                hole_depth=hole.depth)
+    assert case.dampers[2] == expected, (case.dampers[2], expected)
+    assert len(case.dampers) == len(case.holes) == 4, case.dampers
+
+
+def test_with_options_changes_the_damper_table_and_every_hole():
+    case = bh.default_case()
+    bed = case.with_options(bed_model=1, bed_restitution=0.3, packing_ratio=0.5)
+    assert bed.bed_model == 1 and bed.damper["bed_restitution"] == 0.3, bed.damper
+    assert all(p.bed_model == 1 and p.bed_restitution == 0.3 and p.packing_ratio == 0.5
+               for p in bed.dampers), bed.dampers
+    assert case.bed_model == 0 and case.dampers[0].bed_model == 0, "the original is unchanged"
+    with pytest.raises(bh.CaseError) as info:
+        case.with_options(bed_model=5)
+    assert "damper.bed_model = 5" in str(info.value) and "{0, 1, 2}" in str(info.value), \
+        info.value
+    with pytest.raises(bh.InputError) as info:
+        case.with_options(bed_modle=1)
+    assert "bed_modle" in str(info.value) and "bed_model" in str(info.value), info.value
+
+
 def test_damping_vs_amplitude_refuses_a_band_edge_for_the_next_mode():
     t = np.arange(0, 2.0, 1e-4)
     x = np.exp(-0.02 * t) * np.cos(2 * math.pi * 12 * t)

@@ -18,7 +18,7 @@ from beam_host.cosim import Master
 from beam_host.frf import stepped_sine_frf
 from beam_host.integrator import alpha_parameters, period_steps, steady_state_symbols
 from beam_host.parallel import Jobs
-from beam_host.stepped import periodic_state, stepped_sine, steady_state_seeds
+from beam_host.stepped import Protocol, periodic_state, stepped_sine, steady_state_seeds
 from beam_host.structure import assemble
 
 
@@ -74,7 +74,7 @@ def test_co_simulation_reproduces_the_predicted_steady_state(case):
     """With four dampers in envelope mode the seed is a period of the co-simulation."""
     freqs = np.array([3.0, 12.0, 74.0, 449.0])
     seeds = steady_state_seeds(case, "loaded", freqs)
-    r = stepped_sine(case, "loaded", freqs, dwell="seeded", seeds=seeds)
+    r = stepped_sine(case, "loaded", freqs, Protocol("seeded"), seeds=seeds)
     assert r.seed_rejected == [] and r.unsettled == [], (r.seed_rejected, r.unsettled)
     np.testing.assert_array_equal(r.periods, 6, err_msg="priming, check, two measured, two "
                                   "for the perturbation's decay")
@@ -91,8 +91,8 @@ def test_co_simulation_reproduces_the_predicted_steady_state(case):
 
 def test_seeded_equals_the_rigs_protocol_within_the_dwell_tolerance(case):
     freqs = np.arange(10.0, 14.01, 1.0)          # the heavily damped first mode
-    seeded = stepped_sine(case, "loaded", freqs, dwell="seeded")
-    rig = stepped_sine(case, "loaded", freqs, dwell="continue")
+    seeded = stepped_sine(case, "loaded", freqs, Protocol("seeded"))
+    rig = stepped_sine(case, "loaded", freqs, Protocol("continue"))
     assert not rig.unsettled and not seeded.seed_rejected, (rig.unsettled, seeded.seed_rejected)
     # the rig's dwell stops when a period changes by < tol = 1e-3
     np.testing.assert_allclose(np.abs(seeded.H), np.abs(rig.H), rtol=2e-3,
@@ -103,9 +103,9 @@ def test_seeded_equals_the_rigs_protocol_within_the_dwell_tolerance(case):
 def test_a_wrong_seed_is_caught_and_the_dwell_goes_on(case):
     freqs = np.array([12.0, 13.0])
     seeds = steady_state_seeds(case, "loaded", freqs)
-    good = stepped_sine(case, "loaded", freqs, dwell="seeded", seeds=seeds)
+    good = stepped_sine(case, "loaded", freqs, Protocol("seeded"), seeds=seeds)
     seeds.X = 1.05 * seeds.X                   # 5 % too large an amplitude
-    bad = stepped_sine(case, "loaded", freqs, dwell="seeded", seeds=seeds)
+    bad = stepped_sine(case, "loaded", freqs, Protocol("seeded"), seeds=seeds)
     assert bad.seed_rejected == [12.0, 13.0], bad.seed_rejected
     assert np.all(bad.periods > 6) and not bad.unsettled, (bad.periods, bad.unsettled)
     np.testing.assert_allclose(np.abs(bad.H), np.abs(good.H), rtol=1e-2,
@@ -115,7 +115,7 @@ def test_a_wrong_seed_is_caught_and_the_dwell_goes_on(case):
 def test_seeds_for_other_frequencies_are_refused(case):
     seeds = steady_state_seeds(case, "empty", [10.0, 11.0])
     with pytest.raises(ValueError, match="other frequencies"):
-        stepped_sine(case, "empty", [10.0, 12.0], dwell="seeded", seeds=seeds)
+        stepped_sine(case, "empty", [10.0, 12.0], Protocol("seeded"), seeds=seeds)
 
 
 class CountingJobs(Jobs):

@@ -208,7 +208,7 @@ def test_harmonic_balance_with_a_table_matches_its_stepped_sine_near_mode_1(tabl
     from beam_host.case import default_case
     from beam_host.frf import compute_frf
 
-    case = default_case().with_options(backend="inprocess").with_damper(
+    case = default_case().with_options(backend="inprocess").with_options(
         bed_model=2, table=str(table_csv))
     freqs = np.array([11.0, 12.0, 13.0])
     hb = compute_frf(case, freqs, "hb")
@@ -225,10 +225,10 @@ def test_calibrate_fits_kappa_on_the_table(table_csv, tmp_path):
     from beam_host.errors import InputError
     from beam_host.frf import compute_frf
 
-    case = default_case().with_options(backend="inprocess").with_damper(
+    case = default_case().with_options(backend="inprocess").with_options(
         bed_model=2, table=str(table_csv))
     freqs = np.linspace(11.0, 13.5, 11)
-    truth = compute_frf(case.with_damper(damping_scale=0.6), freqs, "hb")
+    truth = compute_frf(case.with_options(damping_scale=0.6), freqs, "hb")
     path = tmp_path / "measured.csv"
     path.write_text("force,frequency,P6\n" + "".join(
         f"1.0,{float(f)!r},{float(abs(h))!r}\n" for f, h in zip(freqs, truth.H_loaded[:, 5])))

@@ -362,3 +362,19 @@ def test_the_api_refuses_what_the_cli_refuses_with_the_same_message(tmp_path, ca
         assert status == 2, (argv, line)
         assert line.strip().endswith(f": {err.allowed}"), f"API: {err}\nCLI: {line}"
         assert f"{cli.FLAGS.get(err.name, err.name)} = " in line, (err.name, line)
+
+
+@pytest.mark.parametrize("changes,name", [
+    (dict(dwell="forever"), "dwell"), (dict(tol=0.0), "tol"), (dict(tol=True), "tol"),
+    (dict(min_periods=0), "min_periods"), (dict(max_periods=2, min_periods=3), "max_periods"),
+    (dict(measure_periods=1.5), "measure_periods"),
+    (dict(min_steps_per_period=4), "min_steps_per_period"),
+])
+def test_a_stepped_sine_protocol_is_checked_once_naming_its_field(changes, name):
+    import beam_host as bh
+
+    with pytest.raises(bh.InputError) as info:
+        bh.Protocol(**changes)
+    assert info.value.name == name and repr(changes[name]) in str(info.value), info.value
+    assert bh.Protocol(**{**changes, name: getattr(bh.Protocol(), name)}) is not None, \
+        "the other fields are allowed"
