@@ -29,6 +29,10 @@ _WHERE = {
     "write_study": "study_report", "DesignSettings": "design", "parse_design": "design",
     "run_design": "design", "write_design": "design_report", "transient": "transient",
     "Transient": "transient", "ssp_check": "ssp_check", "write_ssp": "ssp",
+    "Peak": "peaks", "StudyResult": "studies", "StudyRow": "studies",
+    "FreeVibration": "free", "Calibration": "calibrate", "Measurement": "calibrate",
+    "PaperRun": "paper", "compute_paper": "paper", "run_paper": "paper_report",
+    "write_paper": "paper_report", "SteppedSine": "stepped",
 }
 
 
@@ -59,4 +63,6 @@ __all__ = ["Case", "CaseError", "InputError", "default_case", "load_case", "Stru
            "write_free", "damping_vs_amplitude", "run_study", "write_study",
            "read_measurement", "calibrate", "write_calibration", "DesignSettings",
            "parse_design", "run_design", "write_design", "transient", "Transient",
-           "ssp_check", "write_ssp"]
+           "ssp_check", "write_ssp", "Peak", "StudyResult", "StudyRow", "FreeVibration",
+           "Calibration", "Measurement", "PaperRun", "compute_paper", "run_paper",
+           "write_paper", "SteppedSine"]

@@ -209,6 +209,22 @@ class Case:
                       hole_depth=hole.depth)
         return params
 
+    def point_index(self, point, name: str = "point") -> int:
+        """The 1-based index of measurement point ``point`` (its number or its name).
+
+        Raises
+        ------
+        InputError
+            Naming ``name``, when ``point`` is no measurement point of the case.
+        """
+        names = self.point_names
+        if isinstance(point, int) and not isinstance(point, bool) and 1 <= point <= len(names):
+            return point
+        if isinstance(point, str) and point in names:
+            return names.index(point) + 1
+        raise InputError(name, point, f"a measurement point 1..{len(names)} or its name "
+                         f"({', '.join(names)})")
+
     def hole_packing(self, i: int) -> float:
         """Hole i's packing ratio [-]: its own, else the shared one."""
         own = self.holes[i].packing_ratio

@@ -217,9 +217,9 @@ def cmd_frf(args) -> int:
     if args.excite is not None:
         excite = args.excite
         if not case.imported:
-            excite = _point_index(case, "--excite", excite)
+            excite = case.point_index(excite, "excite")
         elif excite not in case.structure.location_names:
-            excite = case.point_names[_point_index(case, "--excite", excite) - 1]
+            excite = case.point_names[case.point_index(excite, "excite") - 1]
         case = case.with_options(excite_point=excite)
     _check_fmax(case, args.fmax)
     if args.fmax < args.fmin:
@@ -265,15 +265,14 @@ def cmd_study(args) -> int:
     from .study_report import write_study
 
     case = effective_case(args)
-    point = len(case.point_names) if args.point is None else \
-        _point_index(case, "--point", args.point)
+    point = len(case.point_names) if args.point is None else args.point
     values = DEFAULT_VALUES[args.kind] if args.values is None else args.values
-    check_study(case, args.kind, values)           # before any work and any progress bar
+    check_study(case, args.kind, values, point)    # before any work and any progress bar
     with _jobs(args, len(values)) as jobs, Rig(case.backend, args.fmu) as rig, \
             _bar(args, total=len(values), desc=f"study {args.kind}", unit="value") as bar:
-        rows, _ = run_study(case, args.kind, values, point, args.modes,
-                            fmu_path=rig.fmu_path, progress=bar, jobs=jobs, rig=rig)
-    print("wrote " + ", ".join(map(str, write_study(args.out, args.kind, rows, case))))
+        result = run_study(case, args.kind, values, point, args.modes,
+                           fmu_path=rig.fmu_path, progress=bar, jobs=jobs, rig=rig)
+    print("wrote " + ", ".join(map(str, write_study(args.out, result, case))))
     return 0
 
 
@@ -370,7 +369,7 @@ def cmd_ssp_check(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .paper import run_paper
+    from .paper_report import run_paper
 
     case = effective_case(args)
     if case.imported:
@@ -444,20 +443,9 @@ def _add_design(sub) -> None:
 
 def _point(text: str):
     """A measurement point: its number (1..6 on the beam) or a location name; checked
-    against the case by :func:`_point_index`."""
+    against the case by :meth:`beam_host.case.Case.point_index`."""
     text = text.strip()
     return int(text) if text.isdigit() else text
-
-
-def _point_index(case, flag: str, point) -> int:
-    """The 1-based index of measurement point ``point`` of ``case`` (number or name)."""
-    names = case.point_names
-    if isinstance(point, int) and 1 <= point <= len(names):
-        return point
-    if isinstance(point, str) and point in names:
-        return names.index(point) + 1
-    raise InputError(flag, point, f"a measurement point 1..{len(names)} or its name "
-                     f"({', '.join(names)})")
 
 
 def _add_frf(sub) -> None:

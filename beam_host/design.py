@@ -385,7 +385,7 @@ def evaluate_case(case: Case, settings: DesignSettings, rig, design: dict | None
     for k in modes:
         f, a, speeds = loaded_peak(loaded, curve, case.excite_point, settings.force, point,
                                    mode_window(fl, k - 1), settings.sweep_points)
-        v = validity_at_peak(case, dict(hole_speeds=list(speeds), frequency_loaded=f))
+        v = validity_at_peak(case, speeds, f)
         peaks.append(float(a))
         extra["frequency"].append(float(f))
         extra["gamma"].append(float(v["gamma"]))

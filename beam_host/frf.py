@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -80,7 +80,7 @@ class FrfResult:
 
     ``H_empty``, ``H_loaded`` (k, points) complex [(m/s2)/N];
     ``total_particle_mass`` the powder of all holes [kg] (summary.json's
-    ``particle_mass``); ``peaks`` the eq 23/24 rows; ``notes`` what the
+    ``particle_mass``); ``peaks`` the eq 23/24 :class:`Peak` list; ``notes`` what the
     method reports besides (unconverged or rejected frequencies, ...).
     """
 
@@ -243,22 +243,22 @@ def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, rig) -
     loaded = assemble(case, "loaded", curve.rigid_masses)
     rows = refined_peaks(freqs, mag_e, mag_l, f_e, f_l, total,
                          _response_at(empty, case, discretization=disc["empty"]),
-                         _response_at(loaded, case, curve, V_l, disc["loaded"]))
+                         _response_at(loaded, case, curve, V_l, disc["loaded"]),
+                         case.point_names)
     if method == "cosim":
         # the stepped sine's loaded peaks: searched on its own prediction, measured by
         # co-simulating the refined frequencies
-        extra = sorted({r["frequency_loaded"] for r in rows} - set(freqs.tolist()))
+        extra = sorted({r.frequency_loaded for r in rows} - set(freqs.tolist()))
         nearest = [int(np.argmin(np.abs(freqs - f))) for f in extra]
         measured = _measured_at(case, extra, V_l, nearest, dwell, rig)
-        for r in rows:
-            f = r["frequency_loaded"]
+        for n, r in enumerate(rows):
+            f = r.frequency_loaded
             if f in measured:
                 grid_i = int(np.argmin(np.abs(freqs - f)))
-                a_p = float(measured[f][r["point"] - 1])
-                if a_p < mag_l[grid_i, r["point"] - 1]:    # the grid point is the maximum
-                    f, a_p = float(freqs[grid_i]), float(mag_l[grid_i, r["point"] - 1])
-                r.update(frequency_loaded=f, a_p=a_p, delta_a=r["a_f"] - a_p,
-                         delta_a_per_mass=(r["a_f"] - a_p) / total if total > 0 else None)
+                a_p = float(measured[f][r.point - 1])
+                if a_p < mag_l[grid_i, r.point - 1]:    # the grid point is the maximum
+                    f, a_p = float(freqs[grid_i]), float(mag_l[grid_i, r.point - 1])
+                rows[n] = replace(r, frequency_loaded=f, a_p=a_p)
     return rows, _peak_diagnostics(case, rows, freqs, V_l, disc["loaded"], rig)
 
 
@@ -271,18 +271,18 @@ def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, rig) -> list
     speeds = {}
     curve = rig.damping_curve(params, discretization)
     loaded = assemble(case, "loaded", curve.rigid_masses)
-    for f in sorted({r["frequency_loaded"] for r in rows}):
+    for f in sorted({r.frequency_loaded for r in rows}):
         i = int(np.argmin(np.abs(freqs - f)))
         res = harmonic_balance(loaded, [f], case.excite_point, case.force_amplitude, curve,
                                initial=np.abs(V_l[i]), discretization=discretization)
         speeds[f] = np.abs(res.hole_velocity[0])
     out = []
     for r in rows:
-        f = r["frequency_loaded"]
+        f = r.frequency_loaded
         j = int(np.argmax(speeds[f]))
         p = case.dampers[j]
         V = float(speeds[f][j])
-        out.append(dict(mode=r["mode"], point=r["point"], frequency=f, hole=j + 1,
+        out.append(dict(mode=r.mode, point=r.point, frequency=f, hole=j + 1,
                         velocity_amplitude=V, gamma=acceleration_ratio(V, f, p.gravity),
                         eta_bed=inertia_ratio(p, V, f)))
     return out
@@ -375,7 +375,7 @@ def _compute_frf(case: Case, freqs, method: str, progress, jobs, dwell: str, ref
         peaks = resonance_peaks(freqs, np.abs(H_e), np.abs(H_l),
                                 empty.natural_frequencies(12)[0],
                                 assemble(case, "loaded", masses).natural_frequencies(12)[0],
-                                float(masses.sum()))
+                                float(masses.sum()), case.point_names)
     notes["peaks_refined"] = bool(refine and len(freqs) > 1)
     return FrfResult(method, case, freqs, H_e, H_l, float(masses.sum()), peaks,
                      empty.point_names, notes)

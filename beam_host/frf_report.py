@@ -34,7 +34,8 @@ def write_frf(out: Path, result: FrfResult) -> list:
     paths.append(frf_figure(out / "frf.png", result.frequency, mag_e, mag_l, point_names,
                             f"Inertance by {how}: {result.case.describe()}", result.peaks))
     summary = {"method": result.method, "particle_mass": result.total_particle_mass,
-               "excite": result.case.excite_point, "peaks": result.peaks,
+               "excite": result.case.excite_point,
+               "peaks": [p.row() for p in result.peaks],
                "case": result.case.describe()}
     summary.update(result.notes)
     paths.append(write_json(out / "summary.json", summary))

@@ -8,21 +8,82 @@ its top by a factor of ~3).
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 import scipy.optimize
 
-__all__ = ["peak_row", "resonance_peaks", "refined_peaks", "refine_peak", "refine_maximum",
-           "mode_band", "mode_window", "GridPeak", "BAND"]
+__all__ = ["Peak", "PEAK_KEYS", "resonance_peaks", "refined_peaks", "refine_peak",
+           "refine_maximum", "mode_band", "mode_window", "GridPeak", "BAND"]
+
+#: A peak's keys in summary.json (interfaces contract), in order.
+PEAK_KEYS = ("mode", "point", "frequency_empty", "frequency_loaded", "a_f", "a_p", "delta_a",
+             "delta_a_per_mass")
 
 
-def peak_row(mode: int, point: int, f_empty: float, f_loaded: float, a_f: float,
-             a_p: float, total_mass: float) -> dict:
-    """One peak's metrics: eq 23 and eq 24 (``total_mass`` the powder of all holes)."""
-    return dict(mode=mode, point=point, frequency_empty=f_empty, frequency_loaded=f_loaded,
-                a_f=a_f, a_p=a_p, delta_a=a_f - a_p,
-                delta_a_per_mass=(a_f - a_p) / total_mass if total_mass > 0 else None)
+@dataclass(frozen=True)
+class Peak:
+    """One mode's resonance peak at one measurement point, empty and loaded.
+
+    Attributes
+    ----------
+    mode : int
+        The mode, 1-based [-].
+    point : int
+        The measurement point, 1-based among the case's [-].
+    point_name : str
+        Its name (``P6`` on the beam, a location name on an imported structure).
+    frequency_empty, frequency_loaded : float
+        Where the empty and the loaded peak are [Hz].
+    a_f, a_p : float
+        The empty and the loaded peak's inertance [(m/s²)/N].
+    particle_mass : float
+        The powder of every hole [kg] (eq 24's m_p).
+    """
+
+    mode: int
+    point: int
+    point_name: str
+    frequency_empty: float
+    frequency_loaded: float
+    a_f: float
+    a_p: float
+    particle_mass: float
+
+    @property
+    def delta_a(self) -> float:
+        """Δa = a_f − a_p [(m/s²)/N] (eq 23)."""
+        return self.a_f - self.a_p
+
+    @property
+    def delta_a_per_mass(self) -> float | None:
+        """Δa / m_p [(m/s²)/(N kg)] (eq 24); None without powder."""
+        return self.delta_a / self.particle_mass if self.particle_mass > 0 else None
+
+    @property
+    def reduction_percent(self) -> float:
+        """How much the powder lowers the peak [%]: 100 (1 − a_p / a_f)."""
+        return 100.0 * (1.0 - self.a_p / self.a_f)
+
+    @property
+    def reduction_db(self) -> float:
+        """The same in decibels: 20 log10(a_f / a_p) [dB]."""
+        return 20.0 * math.log10(self.a_f / self.a_p)
+
+    def row(self, point_label=None) -> dict:
+        """The peak as summary.json and study.csv hold it (:data:`PEAK_KEYS`);
+        ``point_label`` replaces the point's number (study.csv names an imported
+        structure's point)."""
+        out = {key: getattr(self, key) for key in PEAK_KEYS}
+        if point_label is not None:
+            out["point"] = point_label
+        return out
+
+
+def _name(point_names, point: int) -> str:
+    return point_names[point - 1] if point_names is not None else f"P{point}"
 
 
 #: A mode's peak is searched within this fraction of its natural frequency.
@@ -76,12 +137,13 @@ def grid_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded) -> list:
 
 
 def resonance_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded,
-                    total_mass: float) -> list:
-    """Eqs 23, 24 on the grid (no refinement), for every resonance and point."""
+                    total_mass: float, point_names=None) -> list:
+    """:class:`Peak` on the grid (no refinement), for every resonance and point
+    (``point_names``: the points' names, default P1, P2, ...)."""
     frequency = np.asarray(frequency)
-    return [peak_row(g.mode, g.point, float(frequency[g.empty]), float(frequency[g.loaded]),
-                     float(mag_empty[g.empty, g.point - 1]),
-                     float(mag_loaded[g.loaded, g.point - 1]), total_mass)
+    return [Peak(g.mode, g.point, _name(point_names, g.point), float(frequency[g.empty]),
+                 float(frequency[g.loaded]), float(mag_empty[g.empty, g.point - 1]),
+                 float(mag_loaded[g.loaded, g.point - 1]), total_mass)
             for g in grid_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded)]
 
 
@@ -99,8 +161,9 @@ class _Cached:
 
 
 def refined_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded, total_mass: float,
-                  empty_at, loaded_at) -> list:
-    """Eqs 23, 24 with every peak refined to its maximum between grid points.
+                  empty_at, loaded_at, point_names=None) -> list:
+    """:class:`Peak` (eqs 23, 24) with every peak refined to its maximum between grid
+    points.
 
     ``empty_at(f, i)`` and ``loaded_at(f, i)`` give |H| at every point at
     frequency f (i: the nearest grid point, for a warm start); each is called
@@ -116,7 +179,8 @@ def refined_peaks(frequency, mag_empty, mag_loaded, f_empty, f_loaded, total_mas
                                   g.empty, mode_window(f_empty, k))
         f_l, a_p = refine_maximum(lambda f, i: at_l(f, i)[j], frequency, mag_loaded[:, j],
                                   g.loaded, mode_window(f_loaded, k))
-        rows.append(peak_row(g.mode, g.point, f_e, f_l, a_f, a_p, total_mass))
+        rows.append(Peak(g.mode, g.point, _name(point_names, g.point), f_e, f_l, a_f, a_p,
+                         total_mass))
     return rows
 
 

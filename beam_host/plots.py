@@ -110,9 +110,9 @@ LOADED_PEAK_LABEL = "loaded: refined peaks"
 def frf_figure(path: Path, frequency, mag_empty, mag_loaded, point_names, title: str,
                peaks=()) -> Path:
     """Inertance magnitude at the measurement points, log scale, empty and loaded,
-    with each refined peak of ``peaks`` (rows of eqs 23/24: mode, 1-based point,
-    frequency_empty, a_f, frequency_loaded, a_p) marked where it is, not where
-    the grid has it (a lightly damped peak is far above the grid's points)."""
+    with each refined peak of ``peaks`` (:class:`beam_host.peaks.Peak`) marked
+    where it is, not where the grid has it (a lightly damped peak is far above
+    the grid's points)."""
     plt = pyplot()
     fig, axes, panels = _panels(plt, len(point_names))
     for i, ax in enumerate(panels):
@@ -120,11 +120,11 @@ def frf_figure(path: Path, frequency, mag_empty, mag_loaded, point_names, title:
                     label="empty (holes, no powder)")
         ax.semilogy(frequency, np.maximum(mag_loaded[:, i], 1e-12), color="C3", lw=1,
                     label="loaded (powder)")
-        mine = [p for p in peaks if p["point"] == i + 1]
+        mine = [p for p in peaks if p.point == i + 1]
         if mine:
-            ax.semilogy([p["frequency_empty"] for p in mine], [p["a_f"] for p in mine], "v",
+            ax.semilogy([p.frequency_empty for p in mine], [p.a_f for p in mine], "v",
                         color="0.3", ms=5, label=EMPTY_PEAK_LABEL)
-            ax.semilogy([p["frequency_loaded"] for p in mine], [p["a_p"] for p in mine], "v",
+            ax.semilogy([p.frequency_loaded for p in mine], [p.a_p for p in mine], "v",
                         color="C3", ms=5, mfc="none", label=LOADED_PEAK_LABEL)
         ax.set_title(point_names[i], fontsize=10)
         ax.set_ylabel("|H| [(m/s²)/N]")

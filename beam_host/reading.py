@@ -128,11 +128,12 @@ def zeta_from_peaks(zeta_empty: float, a_f: float, a_p: float) -> float:
     return math.sqrt(0.5 * (1.0 - math.sqrt(1.0 - 4.0 * y * y)))
 
 
-def validity_at_peak(case, row: dict) -> dict:
-    """Series parameters, clamping, Gamma and eta_bed at a study row's loaded peak,
-    for the hole that moves most there (the row's ``hole_speeds``)."""
-    j = int(np.argmax(row["hole_speeds"]))
-    V, f = row["hole_speeds"][j], row["frequency_loaded"]
+def validity_at_peak(case, hole_speeds, frequency: float) -> dict:
+    """Series parameters, clamping, Gamma and eta_bed at a loaded peak at
+    ``frequency`` [Hz], for the hole that moves most there (``hole_speeds``: every
+    hole's velocity amplitude [m/s], a :class:`~beam_host.studies.StudyRow`'s)."""
+    j = int(np.argmax(hole_speeds))
+    V, f = float(hole_speeds[j]), float(frequency)
     p = case.dampers[j]
     ev = evaluate(p, V, f)
     return dict(hole=j + 1, V=V, x_c=ev.series_x_collision, x_f=ev.series_x_friction,

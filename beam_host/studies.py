@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import math
 import warnings
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -20,12 +20,12 @@ from .case import Case
 from .errors import CaseError, InputError
 from .dampers import hole_parameters
 from .harmonic import harmonic_balance
-from .peaks import mode_window, peak_row, refine_peak
+from .peaks import Peak, mode_window, refine_peak
 from .rig import using
 from .structure import assemble
 
-__all__ = ["STUDIES", "DEFAULT_VALUES", "STUDY_COLUMNS", "study_case", "mode_peaks",
-           "loaded_peak", "check_study", "run_study"]
+__all__ = ["STUDIES", "DEFAULT_VALUES", "STUDY_COLUMNS", "StudyRow", "StudyResult",
+           "study_case", "mode_peaks", "loaded_peak", "check_study", "run_study"]
 
 #: study.csv's columns (interfaces contract).
 STUDY_COLUMNS = ["value", "mode", "point", "particle_mass", "a_f", "a_p", "delta_a",
@@ -40,6 +40,50 @@ DEFAULT_VALUES = {
 }
 LABELS = {"packing": "packing ratio α_p [–]", "density": "particle density ρ_p [kg/m³]",
           "aspect": "hole diameter / depth D/h [–]"}
+
+
+@dataclass(frozen=True)
+class StudyRow:
+    """One studied value and one mode: its :class:`Peak` at the study's point, and
+    ``hole_speeds``, every hole's velocity amplitude at the loaded peak [m/s]."""
+
+    value: float
+    peak: Peak
+    hole_speeds: tuple
+
+    def row(self, imported: bool = False) -> dict:
+        """study.csv's columns (:data:`STUDY_COLUMNS`); an imported structure's point
+        by its name, the beam's by its number."""
+        p = self.peak
+        return dict(value=self.value, particle_mass=p.particle_mass,
+                    **p.row(p.point_name if imported else None))
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """A parameter study: ``rows`` (:class:`StudyRow`, value by value in the order
+    asked, mode by mode), the ``kind``, the measurement ``point`` (1-based) and its
+    ``point_name``, and ``skipped``: why a value was left out (holes that do not
+    fit)."""
+
+    kind: str
+    point: int
+    point_name: str
+    imported: bool
+    rows: tuple
+    skipped: tuple = ()
+
+    def table(self) -> list:
+        """The rows as study.csv holds them (dicts of :data:`STUDY_COLUMNS`)."""
+        return [r.row(self.imported) for r in self.rows]
+
+    def modes(self) -> list:
+        """The modes the study has, in order."""
+        return sorted({r.peak.mode for r in self.rows})
+
+    def of_mode(self, mode: int) -> list:
+        """The rows of one mode, value by value."""
+        return [r for r in self.rows if r.peak.mode == mode]
 
 
 def study_case(case: Case, kind: str, value: float) -> tuple:
@@ -110,12 +154,9 @@ def loaded_peak(loaded, curve, excite: int, force: float, point: int, window: tu
 
 def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None,
                rig=None) -> list:
-    """Peak metrics of the first ``modes`` modes at measurement point ``point``
-    (1-based) for one case.
-
-    Each row has study.csv's columns, the refined peak frequencies and
-    ``hole_speeds``: every hole's velocity amplitude [m/s] at the loaded peak.
-    """
+    """(:class:`Peak`, hole speeds) of the first ``modes`` modes at measurement
+    point ``point`` (1-based) for one case: each peak refined, and every hole's
+    velocity amplitude [m/s] at the loaded peak."""
     with using(rig, backend, fmu_path) as r:
         curve = r.damping_curve(hole_parameters(case))
         masses = curve.particle_masses.copy()
@@ -134,24 +175,24 @@ def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None,
             f_f, a_f = refine_peak(empty_mag, np.linspace(*mode_window(fe, k), 200))
             f_p, a_p, speeds = loaded_peak(loaded, curve, excite, case.force_amplitude, point,
                                            mode_window(fl, k))
-            # study.csv names an imported structure's point; the beam's keeps its number
-            label = case.point_names[point - 1] if case.imported else point
-            rows.append(dict(particle_mass=float(masses.sum()),
-                             **peak_row(k + 1, label, f_f, f_p, a_f, a_p, float(masses.sum())),
-                             hole_speeds=[float(x) for x in speeds]))
+            rows.append((Peak(k + 1, point, case.point_names[point - 1], f_f, f_p, a_f, a_p,
+                              float(masses.sum())), tuple(float(x) for x in speeds)))
     return rows
 
 
-def check_study(case: Case, kind: str, values) -> None:
+def check_study(case: Case, kind: str, values, point=None) -> None:
     """Refuse, before any work, a study that cannot run: an unknown ``kind``,
-    ``aspect`` on an imported structure, no values, a value the case refuses
-    (each raises :class:`InputError` naming the parameter), or values none of
-    whose holes fit in the beam."""
+    ``aspect`` on an imported structure, a ``point`` that is no measurement
+    point, no values, a value the case refuses (each raises
+    :class:`InputError` naming the parameter), or values none of whose holes
+    fit in the beam."""
     if kind not in STUDIES:
         raise InputError("kind", kind, f"one of {', '.join(STUDIES)}")
     if case.imported and kind == "aspect":
         raise InputError("kind", "aspect", "not for an imported structure: it changes the "
                          "holes' drilled volume, which is part of the imported model")
+    if point is not None:
+        case.point_index(point, "point")
     values = list(values)
     if not values:
         raise InputError("values", values, "one or more values")
@@ -181,19 +222,19 @@ def _study_value(case: Case, kind: str, value: float, point: int, modes: int, ba
     if warning is not None:
         return [], warning
     rig = rig or process_rig(backend, fmu_path)
-    return [dict(value=float(value), **r)
-            for r in mode_peaks(variant, point, modes, backend, rig=rig)], None
+    return [StudyRow(float(value), peak, speeds)
+            for peak, speeds in mode_peaks(variant, point, modes, backend, rig=rig)], None
 
 
-def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
+def run_study(case: Case, kind: str, values, point=None, modes: int = 3,
               backend: str | None = None, fmu_path=None, progress=None,
-              jobs=None, rig=None) -> tuple:
-    """(rows, warnings): one row per value and mode, in study.csv's columns.
+              jobs=None, rig=None) -> StudyResult:
+    """A :class:`StudyResult`: one :class:`StudyRow` per value and mode.
 
     Each value is an independent job, run where ``jobs``
     (:class:`beam_host.parallel.Jobs`, default serial) says; the results are
     gathered in the order of ``values``, so they equal the serial ones. A
-    value whose holes do not fit is skipped, its reason in ``warnings``
+    value whose holes do not fit is skipped, its reason in ``skipped``
     (and issued as a Python warning).
 
     Parameters
@@ -204,8 +245,9 @@ def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
         "packing", "density" or "aspect".
     values : list of float
         The studied values: packing ratio [-], particle density [kg/m³] or D/h [-].
-    point : int
-        Measurement point, 1-based [-].
+    point : int or str, optional
+        Measurement point, 1-based, or its name [-] (default: the last one, the
+        beam's tip P6).
     modes : int
         Number of first modes [-].
     backend : str, optional
@@ -221,7 +263,8 @@ def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
     """
     from .parallel import Jobs
 
-    check_study(case, kind, values)
+    check_study(case, kind, values, point)
+    point = len(case.point_names) if point is None else case.point_index(point, "point")
     backend = backend or case.backend
     runner = jobs or Jobs()
     here = runner.scheduler is None and (runner.workers == 1 or len(values) <= 1)
@@ -238,4 +281,5 @@ def run_study(case: Case, kind: str, values, point: int = 6, modes: int = 3,
         if warning is not None:
             skipped.append(warning)
             warnings.warn(warning)
-    return rows, skipped
+    return StudyResult(kind, point, case.point_names[point - 1], case.imported, tuple(rows),
+                       tuple(skipped))

@@ -18,7 +18,8 @@ ensure_fmu()   # the damper FMU, built on first use (library calls never build i
 
 case = bh.default_case()
 frf = bh.compute_frf(case, bh.sweep_frequencies(1.0, 450.0, 1.0), "hb")
-tip = next(p for p in frf.peaks if p["mode"] == 1 and p["point"] == 6)
-print(f"mode 1 at P6: a_f = {tip['a_f']:.1f} at {tip['frequency_empty']:.2f} Hz, "
-      f"a_p = {tip['a_p']:.1f} (m/s^2)/N at {tip['frequency_loaded']:.2f} Hz")
+tip = next(p for p in frf.peaks if p.mode == 1 and p.point_name == "P6")
+print(f"mode 1 at P6: a_f = {tip.a_f:.1f} at {tip.frequency_empty:.2f} Hz, "
+      f"a_p = {tip.a_p:.1f} (m/s^2)/N at {tip.frequency_loaded:.2f} Hz, "
+      f"{tip.reduction_percent:.1f} % ({tip.reduction_db:.1f} dB) lower")
 bh.write_frf("results/example_frf", frf)          # frf.csv, frf.png, summary.json

@@ -16,8 +16,9 @@ removes peak.
 import beam_host as bh
 
 case = bh.default_case()
-rows, _ = bh.run_study(case, "packing", [0.35, 0.57, 0.9], point=6, modes=1)
-for r in rows:
-    print(f"packing {r['value']:.2f}: m_p = {1000 * r['particle_mass']:.1f} g, "
-          f"a_p = {r['a_p']:.2f}, delta_a = {r['delta_a']:.1f}, "
-          f"delta_a/m_p = {r['delta_a_per_mass']:.0f}")
+study = bh.run_study(case, "packing", [0.35, 0.57, 0.9], point=6, modes=1)
+for r in study.rows:
+    p = r.peak
+    print(f"packing {r.value:.2f}: m_p = {1000 * p.particle_mass:.1f} g, "
+          f"a_p = {p.a_p:.2f}, delta_a = {p.delta_a:.1f}, "
+          f"delta_a/m_p = {p.delta_a_per_mass:.0f}")

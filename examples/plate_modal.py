@@ -74,9 +74,9 @@ def main() -> int:
         case = bh.load_case(write_plate_case(Path(tmp))).with_options(backend="inprocess")
         f11 = bh.assemble(case, "empty").natural_frequencies(1)[0][0]
         frf = bh.compute_frf(case, np.arange(100.0, 121.0, 1.0), "hb")
-    peak = next(r for r in frf.peaks if r["mode"] == 1 and r["point"] == 3)
-    print(f"f_11 = {f11:.2f} Hz; P3: a_f = {peak['a_f']:.3f} (m/s2)/N, "
-          f"a_p = {peak['a_p']:.3f} (m/s2)/N ({case.describe()})")
+    peak = next(r for r in frf.peaks if r.mode == 1 and r.point_name == "P3")
+    print(f"f_11 = {f11:.2f} Hz; P3: a_f = {peak.a_f:.3f} (m/s2)/N, "
+          f"a_p = {peak.a_p:.3f} (m/s2)/N ({case.describe()})")
     return 0
 
 

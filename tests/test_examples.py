@@ -46,9 +46,9 @@ def _empty_tip_peak(case) -> float:
 
 def _frf_paper_case() -> list:
     case = bh.default_case().with_options(backend="inprocess")
-    tip = next(r for r in bh.run_study(case, "packing", [case.packing_ratio], modes=1)[0])
+    tip = bh.run_study(case, "packing", [case.packing_ratio], modes=1).rows[0].peak
     return [(r"a_f = ([\d.]+)", _empty_tip_peak(case), 4),
-            (r"a_p = ([\d.]+)", tip["a_p"], 3)]
+            (r"a_p = ([\d.]+)", tip.a_p, 3)]
 
 
 def _plate_modal() -> list:
@@ -63,12 +63,12 @@ def _plate_modal() -> list:
 
 def _packing_study() -> list:
     case = bh.default_case().with_options(backend="inprocess")
-    rows, _ = bh.run_study(case, "packing", [0.35, 0.9], modes=1)
-    by = {r["value"]: r for r in rows}
-    return [(r"packing 0.35: .* a_p = ([\d.]+)", by[0.35]["a_p"], 4),
-            (r"packing 0.90: .* a_p = ([\d.]+)", by[0.9]["a_p"], 3),
-            (r"packing 0.35: .*delta_a = ([\d.]+)", by[0.35]["delta_a"], 4),
-            (r"packing 0.90: .*delta_a = ([\d.]+)", by[0.9]["delta_a"], 4)]
+    study = bh.run_study(case, "packing", [0.35, 0.9], modes=1)
+    by = {r.value: r.peak for r in study.rows}
+    return [(r"packing 0.35: .* a_p = ([\d.]+)", by[0.35].a_p, 4),
+            (r"packing 0.90: .* a_p = ([\d.]+)", by[0.9].a_p, 3),
+            (r"packing 0.35: .*delta_a = ([\d.]+)", by[0.35].delta_a, 4),
+            (r"packing 0.90: .*delta_a = ([\d.]+)", by[0.9].delta_a, 4)]
 
 
 def _cosim_time_domain() -> list:

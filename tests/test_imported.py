@@ -247,7 +247,7 @@ def test_free_frf_study_calibrate_on_an_imported_plate(tmp_path):
     path = plate.write_matrices_case(tmp_path / "plate", 40, 30, 8)
     case = bh.load_case(path).with_options(backend="inprocess")
     freqs = np.linspace(105.0, 115.0, 12)
-    rows = bh.run_study(case, "packing", [0.4, 0.8], point=3, modes=1)[0]
+    rows = bh.run_study(case, "packing", [0.4, 0.8], point=3, modes=1).table()
     assert [r["point"] for r in rows] == ["P3", "P3"], rows
     done = beam_host("study", "aspect", "--case", path, "--backend", "inprocess")
     assert done.returncode == 2 and "drilled volume" in done.stderr, done.stderr

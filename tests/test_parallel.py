@@ -36,6 +36,6 @@ def test_study_over_a_dask_cluster_equals_serial_and_ships_the_fmu_as_bytes(
         blob = jobs.fmu(copy)
         assert isinstance(blob, FmuBlob) and blob.data == fmu_path.read_bytes()
         copy.unlink()            # the workers can only use the bytes
-        rows, warnings = run_study(default_case(), "packing", VALUES, modes=1,
-                                   backend="fmu", fmu_path=blob, jobs=jobs)
-    assert (rows, warnings) == serial
+        result = run_study(default_case(), "packing", VALUES, modes=1,
+                           backend="fmu", fmu_path=blob, jobs=jobs)
+    assert result == serial, (result, serial)

@@ -104,17 +104,19 @@ def test_the_frf_figure_marks_the_refined_peaks(tmp_path, monkeypatch):
     fig, = figures
     tip = [ax for ax in fig.axes if ax.get_title() == "P6"][0]
     marks = {line.get_label(): line for line in tip.get_lines()}
-    table = [p for p in res.peaks if p["point"] == 6]
+    table = [p for p in res.peaks if p.point == 6]
     for label, f_key, a_key in ((EMPTY_PEAK_LABEL, "frequency_empty", "a_f"),
                                 (LOADED_PEAK_LABEL, "frequency_loaded", "a_p")):
         line = marks[label]
-        np.testing.assert_allclose(line.get_xdata(), [p[f_key] for p in table], rtol=1e-3,
+        np.testing.assert_allclose(line.get_xdata(), [getattr(p, f_key) for p in table],
+                                   rtol=1e-3,
                                    err_msg=f"{label}: frequencies")
-        np.testing.assert_allclose(line.get_ydata(), [p[a_key] for p in table], rtol=1e-3,
+        np.testing.assert_allclose(line.get_ydata(), [getattr(p, a_key) for p in table],
+                                   rtol=1e-3,
                                    err_msg=f"{label}: heights (0.1 %)")
     # the 1 Hz grid misses the lightly damped empty peak by far more than that
     grid = np.abs(res.H_empty[:, 5]).max()
-    assert grid < 0.5 * max(p["a_f"] for p in table), (grid, table)
+    assert grid < 0.5 * max(p.a_f for p in table), (grid, table)
 
 
 def _modes(folder) -> dict:
@@ -331,3 +333,49 @@ def test_peaks_outside_the_dem_tables_grid_are_named():
     assert "mode 1" not in text and text.count("mode ") == 2, text
     assert outside_table([inside, other], (11.0, 80.0), (0.003, 5.0), g) == "", \
         "every DEM peak inside the grid: no sentence"
+
+
+def _study(kind, values, a_p, masses):
+    """A StudyResult of mode 1 at P6 with a_f = 100 and the given a_p and m_p."""
+    from beam_host.peaks import Peak
+    from beam_host.studies import StudyResult, StudyRow
+
+    rows = tuple(StudyRow(v, Peak(1, 6, "P6", 12.0, 11.5, 100.0, a, m), (0.1,))
+                 for v, a, m in zip(values, a_p, masses))
+    return StudyResult(kind, 6, "P6", False, rows)
+
+
+def test_the_papers_findings_are_read_from_the_studies_trends():
+    """Δa = 100 - a_p; Δa/m_p constant within 25 % is the second finding. Each
+    verdict follows from numbers chosen here, not from a run."""
+    from beam_host.paper import findings
+
+    # packing: Δa 20, 40, 60 over m_p 0.01, 0.02, 0.03 -> Δa/m_p 2000 each
+    packing = _study("packing", [0.4, 0.6, 0.8], [80.0, 60.0, 40.0], [0.01, 0.02, 0.03])
+    density = _study("density", [2500.0, 17000.0], [90.0, 50.0], [0.01, 0.05])
+    aspect = _study("aspect", [0.5, 1.0, 2.0], [40.0, 50.0, 70.0], [0.02] * 3)
+    got = findings({"packing": packing, "density": density, "aspect": aspect})
+    assert [yes for _, _, yes in got] == [True, True, True, True], got
+    assert "Δa/m_p 2000 → 2000 (max/min 1.00)" in got[1][1], got[1]
+    # the same packing Δa over equal masses: Δa/m_p spreads 3x, the second finding fails
+    flat = _study("packing", [0.4, 0.6, 0.8], [80.0, 60.0, 40.0], [0.02] * 3)
+    # a density study where the heavier powder damps less: the third fails
+    light = _study("density", [2500.0, 17000.0], [50.0, 90.0], [0.01, 0.05])
+    got = findings({"packing": flat, "density": light, "aspect": aspect})
+    assert [yes for _, _, yes in got] == [True, False, False, True], got
+    # the rows are sorted by value before the trend is read
+    shuffled = _study("packing", [0.8, 0.4, 0.6], [40.0, 80.0, 60.0], [0.03, 0.01, 0.02])
+    assert findings({"packing": shuffled, "density": density, "aspect": aspect})[0][2], \
+        "a study given out of order is read by increasing value"
+
+
+def test_a_peak_states_its_drop_in_percent_and_decibels():
+    from beam_host.peaks import Peak
+
+    p = Peak(1, 6, "P6", 12.0, 11.5, 400.0, 4.0, 0.02)
+    np.testing.assert_allclose([p.delta_a, p.delta_a_per_mass, p.reduction_percent,
+                                p.reduction_db], [396.0, 19800.0, 99.0, 40.0], rtol=1e-14,
+                               err_msg="a_f/a_p = 100: 99 % and 40 dB")
+    assert Peak(1, 6, "P6", 12.0, 11.5, 400.0, 4.0, 0.0).delta_a_per_mass is None, \
+        "no powder: eq 24 is undefined"
+    assert p.row()["point"] == 6 and p.row("P6")["point"] == "P6", p.row()

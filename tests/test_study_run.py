@@ -283,14 +283,15 @@ def test_frf_and_study_report_the_same_refined_peaks(method, fmax, modes):
     case = default_case().with_options(backend="inprocess")
     result = compute_frf(case, sweep_frequencies(10.0 if method == "cosim" else 1.0, fmax, 1.0),
                          method)
-    rows, _ = run_study(case, "packing", [case.packing_ratio], point=6, modes=modes)
+    rows = [r.peak for r in run_study(case, "packing", [case.packing_ratio], point=6,
+                                      modes=modes).rows]
     assert len(rows) == modes, rows
     for row in rows:
-        peak = next(p for p in result.peaks if p["point"] == 6 and p["mode"] == row["mode"])
+        peak = next(p for p in result.peaks if p.point_name == "P6" and p.mode == row.mode)
         # both refine to a maximum; the study's on the continuous response, the
         # stepped sine's on its discrete one (Newmark's phase error: (w h)^2 / 12 ~ 5e-6)
-        np.testing.assert_allclose(peak["a_f"], row["a_f"], rtol=5e-3,
-                                   err_msg=f"{method} a_f of mode {row['mode']} at P6")
+        np.testing.assert_allclose(peak.a_f, row.a_f, rtol=5e-3,
+                                   err_msg=f"{method} a_f of mode {row.mode} at P6")
         if method == "hb":
-            np.testing.assert_allclose(peak["a_p"], row["a_p"], rtol=5e-3,
-                                       err_msg=f"hb a_p of mode {row['mode']} at P6")
+            np.testing.assert_allclose(peak.a_p, row.a_p, rtol=5e-3,
+                                       err_msg=f"hb a_p of mode {row.mode} at P6")
