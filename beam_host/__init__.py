@@ -16,7 +16,7 @@ layer over these same functions. See ``docs/api.md`` for a tour.
 #: (PEP 562), so that a command loads only what it runs (``frf`` needs neither
 #: scipy.signal nor scipy.stats, which ``free`` loads: a second less at every start).
 _WHERE = {
-    "calibrate": "calibrate", "read_measurement": "calibrate", "write_calibration": "calibration_report",
+    "calibrate": "calibration", "read_measurement": "calibration", "write_calibration": "calibration_report",
     "Case": "case", "default_case": "case", "load_case": "case", "Master": "cosim",
     "hole_parameters": "dampers", "open_bank": "dampers", "particle_masses": "dampers",
     "CaseError": "errors", "InputError": "errors", "compute_free": "free",
@@ -27,18 +27,13 @@ _WHERE = {
     "Protocol": "stepped",
     "Structure": "structure", "assemble": "structure", "run_study": "studies",
     "write_study": "study_report", "DesignSettings": "design", "parse_design": "design",
-    "run_design": "design", "write_design": "design_report", "transient": "transient",
-    "Transient": "transient", "ssp_check": "ssp_check", "write_ssp": "ssp",
+    "run_design": "design", "write_design": "design_report", "transient": "time_history",
+    "Transient": "time_history", "ssp_check": "ssp_masters", "write_ssp": "ssp",
     "Peak": "peaks", "StudyResult": "studies", "StudyRow": "studies",
-    "FreeVibration": "free", "Calibration": "calibrate", "Measurement": "calibrate",
+    "FreeVibration": "free", "Calibration": "calibration", "Measurement": "calibration",
     "PaperRun": "paper", "compute_paper": "paper", "run_paper": "paper_report",
     "write_paper": "paper_report", "SteppedSine": "stepped",
 }
-
-
-# ``calibrate`` is both a module and its function: importing the module binds the
-# package's attribute to the module, so the function is bound here, after it
-from .calibrate import calibrate  # noqa: E402
 
 
 def __getattr__(name: str):

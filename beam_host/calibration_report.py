@@ -1,7 +1,7 @@
 """The files of ``python -m beam_host calibrate``: calibration.json,
 calibrated.toml, calibration.csv and calibration.png from a
-:class:`beam_host.calibrate.Calibration`, whose fitted curves the computation
-made (the computation is :mod:`beam_host.calibrate`)."""
+:class:`beam_host.calibration.Calibration`, whose fitted curves the computation
+made (the computation is :mod:`beam_host.calibration`)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import numpy as np
 
 from damper_fmu.results import write_csv, write_json
 
-from .calibrate import Calibration
+from .calibration import Calibration
 from .case import case_to_toml
 
 __all__ = ["write_calibration"]

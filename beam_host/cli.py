@@ -19,7 +19,7 @@ import warnings
 from pathlib import Path
 
 from .case import BACKENDS, COUPLINGS, case_to_toml, load_case
-from .transient import INTEGRATORS
+from .time_history import INTEGRATORS
 from .errors import InputError
 
 __all__ = ["main", "build_parser", "effective_case"]
@@ -277,7 +277,7 @@ def cmd_study(args) -> int:
 
 
 def _fit_names(text: str) -> tuple:
-    from .calibrate import check_fit_names
+    from .calibration import check_fit_names
 
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     try:
@@ -288,7 +288,7 @@ def _fit_names(text: str) -> tuple:
 
 
 def cmd_calibrate(args) -> int:
-    from .calibrate import calibrate, check_calibration, default_fit, read_measurement
+    from .calibration import calibrate, check_calibration, default_fit, read_measurement
     from .calibration_report import write_calibration
     from .rig import Rig
 
@@ -322,7 +322,7 @@ def cmd_export(args) -> int:
 def cmd_transient(args) -> int:
     from .rig import Rig
     from .structure_fmu import hole_names
-    from .transient import transient
+    from .time_history import transient
     from .transient_report import write_transient
 
     coupling = args.coupling
@@ -340,7 +340,7 @@ def cmd_transient(args) -> int:
 
 
 def _masters(text: str) -> tuple:
-    from .ssp_check import MASTERS
+    from .ssp_masters import MASTERS
 
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     bad = [n for n in names if n not in MASTERS]
@@ -351,7 +351,7 @@ def _masters(text: str) -> tuple:
 
 
 def cmd_ssp_check(args) -> int:
-    from .ssp_check import MASTERS, TOLERANCE, ssp_check
+    from .ssp_masters import MASTERS, TOLERANCE, ssp_check
 
     check = ssp_check(args.ssp, args.step, args.stop_time, args.masters or MASTERS)
     print(f"{args.ssp}: {len(check.time)} steps of {check.step:g} s; the host's exact modal "

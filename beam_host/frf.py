@@ -194,15 +194,32 @@ def _harmonic_frf(case: Case, freqs, rig, progress) -> tuple:
     return H_e, res.H, res.hole_velocity, masses, notes
 
 
-def _response_at(structure, case: Case, curve=None, grid_velocity=None, discretization=None):
-    """f, i -> |H| at every point at f by harmonic balance, the fixed point started
-    from the grid's solution at its point i."""
-    def at(f, i):
-        initial = None if grid_velocity is None else np.abs(grid_velocity[i])
-        return np.abs(harmonic_balance(structure, [f], case.excite_point, case.force_amplitude,
-                                       curve, initial=initial,
-                                       discretization=discretization).H[0])
-    return at
+class _ResponseAt:
+    """f, i -> |H| at every point at f by harmonic balance. With dampers the fixed
+    point starts from the solution at the nearest frequency solved so far (the
+    grid's, then the search's own, which close in on the peak: a start from
+    the grid point alone is far from a sharp peak's solution on a coarse grid);
+    ``unconverged`` lists where it did not converge."""
+
+    def __init__(self, structure, case: Case, curve=None, grid=None, grid_velocity=None,
+                 discretization=None):
+        self.structure, self.case, self.curve = structure, case, curve
+        self.discretization = discretization
+        self.known = {} if grid_velocity is None else \
+            dict(zip(np.asarray(grid, dtype=float).tolist(), np.abs(grid_velocity)))
+        self.unconverged = []
+
+    def __call__(self, f: float, i: int) -> np.ndarray:
+        initial = None
+        if self.known:
+            initial = self.known[min(self.known, key=lambda g: abs(g - f))]
+        r = harmonic_balance(self.structure, [f], self.case.excite_point,
+                             self.case.force_amplitude, self.curve, initial=initial,
+                             discretization=self.discretization)
+        if self.curve is not None:
+            self.known[float(f)] = np.abs(r.hole_velocity[0])
+        self.unconverged += r.unconverged
+        return np.abs(r.H[0])
 
 
 def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, rig) -> dict:
@@ -232,7 +249,8 @@ def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, rig) -> 
 
 def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, rig) -> tuple:
     """(eq 23/24 rows with each peak refined between grid points, the peaks'
-    diagnostics) (docstring of :func:`compute_frf`)."""
+    diagnostics, the refinement's unconverged frequencies) (docstring of
+    :func:`compute_frf`)."""
     empty = assemble(case, "empty")
     f_e = empty.natural_frequencies(12)[0]
     f_l = assemble(case, "loaded", masses).natural_frequencies(12)[0]   # powder riding
@@ -241,10 +259,13 @@ def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, rig) -
         if method == "cosim" else {"empty": None, "loaded": None}
     curve = rig.damping_curve(hole_parameters(case), disc["loaded"])
     loaded = assemble(case, "loaded", curve.rigid_masses)
+    loaded_at = _ResponseAt(loaded, case, curve, freqs, V_l, disc["loaded"])
     rows = refined_peaks(freqs, mag_e, mag_l, f_e, f_l, total,
-                         _response_at(empty, case, discretization=disc["empty"]),
-                         _response_at(loaded, case, curve, V_l, disc["loaded"]),
+                         _ResponseAt(empty, case, discretization=disc["empty"]), loaded_at,
                          case.point_names)
+    if loaded_at.unconverged:
+        warnings.warn(f"harmonic balance did not converge at {len(loaded_at.unconverged)} "
+                      "frequencies of the peaks' refinement (listed in summary.json)")
     if method == "cosim":
         # the stepped sine's loaded peaks: searched on its own prediction, measured by
         # co-simulating the refined frequencies
@@ -259,7 +280,8 @@ def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, rig) -
                 if a_p < mag_l[grid_i, r.point - 1]:    # the grid point is the maximum
                     f, a_p = float(freqs[grid_i]), float(mag_l[grid_i, r.point - 1])
                 rows[n] = replace(r, frequency_loaded=f, a_p=a_p)
-    return rows, _peak_diagnostics(case, rows, freqs, V_l, disc["loaded"], rig)
+    return rows, _peak_diagnostics(case, rows, freqs, V_l, disc["loaded"], rig), \
+        sorted(loaded_at.unconverged)
 
 
 def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, rig) -> list:
@@ -369,8 +391,8 @@ def _compute_frf(case: Case, freqs, method: str, progress, jobs, dwell: str, ref
         H_e, H_l, V_l, masses, notes = _harmonic_frf(case, freqs, rig, progress)
     empty = assemble(case, "empty")
     if refine and len(freqs) > 1:
-        peaks, notes["peak_diagnostics"] = _refine(case, method, freqs, H_e, H_l, V_l, masses,
-                                                   dwell, rig)
+        peaks, notes["peak_diagnostics"], notes["refine_unconverged"] = _refine(
+            case, method, freqs, H_e, H_l, V_l, masses, dwell, rig)
     else:
         peaks = resonance_peaks(freqs, np.abs(H_e), np.abs(H_l),
                                 empty.natural_frequencies(12)[0],

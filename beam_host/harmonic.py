@@ -299,8 +299,22 @@ class HarmonicResult:
     X: np.ndarray | None = None
 
 
+#: Anderson acceleration's memory: the last this many updates (the holes are few)
+ANDERSON_MEMORY = 3
+
+
 def _fixed_point(curve, f, s_v, PtZ, Pty, amp, tol, max_iterations) -> tuple:
-    """c_j = c_eq(V_j, f), V_j = |s_v p_j . X(c)| at one frequency, relaxed.
+    """c_j = c_eq(V_j, f), V_j = |s_v p_j . X(c)| at one frequency.
+
+    The map c -> G(c) = c_eq(V(c), f) is iterated with Anderson acceleration
+    (Walker and Ni's form: the next c combines the last :data:`ANDERSON_MEMORY`
+    iterates whose residuals G(c) - c cancel best, in least squares, plus a
+    step of the relaxation along the combined residual). A residual that grows
+    drops that history and halves the relaxation; one that falls doubles it
+    back, up to full steps (the map's slope is near -1 at a heavily damped
+    resonance, and a table's describing function has kinks). It stops when the
+    relative change max|G(c) - c| / max|G(c)| is below ``tol``, at the same
+    fixed point as plain iteration.
 
     Returns (c, Woodbury weights q, converged, iterations, V).
     """
@@ -312,27 +326,32 @@ def _fixed_point(curve, f, s_v, PtZ, Pty, amp, tol, max_iterations) -> tuple:
         return Pty - PtZ @ q, q               # p_j . X and the Woodbury weights
 
     c = curve(amp, f)
-    relax, last_change, count, done = 1.0, np.inf, 0, False
-    last_step = None
+    relax, count, done = 1.0, 0, False
+    iterates, residuals, last_change = [], [], np.inf
     while count < max_iterations:
         count += 1
         px, _ = hole_amplitudes(c)
-        amp = np.abs(s_v * px)
-        c_new = curve(amp, f)
-        step = c_new - c
-        change = np.max(np.abs(step)) / max(np.max(np.abs(c_new)), 1e-300)
-        # a growing or an oscillating update (the fixed-point map's slope
-        # near -1 at a heavily damped resonance) halves the relaxation
-        reverses = last_step is not None and (
-            np.real(np.vdot(last_step, step)) < 0 if np.iscomplexobj(step)
-            else step @ last_step < 0)
-        if change > last_change or reverses:
-            relax = max(relax / 2.0, 1.0 / 64.0)
-        last_change, last_step = change, step
-        c = c + relax * step
+        g = curve(np.abs(s_v * px), f)
+        r = g - c
+        change = np.max(np.abs(r)) / max(np.max(np.abs(g)), 1e-300)
         if change < tol:
-            done = True
+            c, done = c + relax * r, True
             break
+        if change > last_change:          # a growing residual: a fresh, shorter start
+            iterates, residuals = [], []
+            relax = max(relax / 2.0, 1.0 / 64.0)
+        else:                             # and back to full steps while it falls
+            relax = min(2.0 * relax, 1.0)
+        last_change = change
+        iterates = (iterates + [c])[-ANDERSON_MEMORY - 1:]
+        residuals = (residuals + [r])[-ANDERSON_MEMORY - 1:]
+        if len(residuals) < 2:
+            c = c + relax * r
+            continue
+        dX = np.array([b - a for a, b in zip(iterates, iterates[1:])]).T
+        dR = np.array([b - a for a, b in zip(residuals, residuals[1:])]).T
+        gamma = np.linalg.lstsq(dR, r, rcond=None)[0]
+        c = c + relax * r - (dX + relax * dR) @ gamma
     px, q = hole_amplitudes(c)
     return c, q, done, count, np.abs(s_v * px)
 

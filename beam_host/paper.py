@@ -79,10 +79,11 @@ def _frf_job(case: Case, freqs, fmu):
 
 def _check_job(case: Case, freqs, fmu):
     """The rig's protocol, not seeded by a harmonic balance (an independent
-    check), and harmonic balance on the same frequencies."""
+    check), and harmonic balance on the same frequencies: the FRFs on the grid
+    (the check compares them there; its peaks are not refined)."""
     rig = _rig(case, fmu)
-    return compute_frf(case, freqs, "cosim", dwell="continue", rig=rig), \
-        compute_frf(case, freqs, "hb", rig=rig)
+    return compute_frf(case, freqs, "cosim", dwell="continue", rig=rig, refine=False), \
+        compute_frf(case, freqs, "hb", rig=rig, refine=False)
 
 
 def _study_job(case: Case, kind: str, values, modes: int, fmu):

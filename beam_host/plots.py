@@ -11,15 +11,20 @@ from damper_fmu.results import atomic_path
 
 
 def finish_figure(fig, path: Path, title: str | None = None, dpi: int = 110,
-                  title_size: float | None = None) -> Path:
+                  title_size: float | None = None, margins: dict | None = None) -> Path:
     """Give ``fig`` its overall title (if any), lay it out, save it atomically to
     ``path`` (format from its suffix) and close it, so that no figure is left
-    open in a long run."""
+    open in a long run. ``margins`` (``subplots_adjust``'s) place the panels
+    instead of ``tight_layout``, which draws the whole figure once more to
+    measure it."""
     plt = pyplot()
     path = Path(path)
     if title is not None:
         fig.suptitle(title, fontsize=title_size)
-    fig.tight_layout()
+    if margins is None:
+        fig.tight_layout()
+    else:
+        fig.subplots_adjust(**margins)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=path.suffix.lstrip("."), dpi=dpi)
     plt.close(fig)
@@ -30,6 +35,10 @@ def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
+    # titles just above the axes: no figure here has tick labels on top, and the
+    # automatic placement measures every axis's ticks at each draw (a fifth of an
+    # FRF figure's time)
+    matplotlib.rcParams["axes.titley"] = 1.0
     import matplotlib.pyplot as plt
 
     return plt
@@ -78,7 +87,8 @@ def free_vibration_figure(path: Path, empty, loaded, title: str) -> Path:
         ax.set_xlabel("time [s]")
     axes[0, 0].legend(fontsize=8, loc="upper right")
     return finish_figure(fig, path, title + "\n(axes scaled to the response after the first "
-                         "5 % of the record)", title_size=10)
+                         "5 % of the record)", title_size=10,
+                         margins=dict(PANEL_MARGINS, top=0.89))
 
 
 def decay_figure(path: Path, summary: dict) -> Path:
@@ -101,6 +111,11 @@ def decay_figure(path: Path, summary: dict) -> Path:
     ax.set_title(f"Free decay: damping against amplitude\n({summary['case']})", fontsize=9)
     return finish_figure(fig, path)
 
+
+#: Where a figure's panels sit when they are one per measurement point (11 in wide,
+#: two columns): room for the y labels and tick labels left of each column, and
+#: for the title (:func:`finish_figure` then skips ``tight_layout``'s extra draw).
+PANEL_MARGINS = dict(left=0.075, right=0.985, bottom=0.07, top=0.91, wspace=0.2, hspace=0.25)
 
 #: Labels of the refined peaks' markers on FRF figures.
 EMPTY_PEAK_LABEL = "empty: refined peaks"
@@ -133,4 +148,4 @@ def frf_figure(path: Path, frequency, mag_empty, mag_loaded, point_names, title:
     for ax in axes[-1]:
         ax.set_xlabel("frequency [Hz]")
     axes[0, 0].legend(fontsize=8)
-    return finish_figure(fig, path, title)
+    return finish_figure(fig, path, title, margins=PANEL_MARGINS)

@@ -31,8 +31,9 @@ antiresonances) and 128 for the loaded one.
   predicted hole velocities (a bouncing bed over :data:`BED_PRIME_PERIODS`),
   so that their envelope holds that period; the beam is then set on the
   predicted state and co-simulated one period. If that period's amplitudes
-  equal the prediction within ``tol`` the state is periodic and is measured;
-  otherwise the frequency is listed in ``seed_rejected`` and dwells on as
+  equal the prediction within ``tol`` the state is periodic and that period is
+  the measurement (with bouncing beds, whose motion can be irregular,
+  :data:`BED_MEASURE` more periods are measured); otherwise the frequency is listed in ``seed_rejected`` and dwells on as
   above. A seed is accepted only if its orbit is stable: after the measurement
   a small perturbation must decay (:func:`_perturbation_decays`); if it grows
   the frequency is listed in ``seed_rejected`` and ``seed_unstable``, dwells on
@@ -76,8 +77,9 @@ class Protocol:
     min_periods, max_periods : int
         Periods dwelt at least and at most [-], 1 <= min_periods <= max_periods.
     measure_periods : int
-        Whole periods the amplitudes are averaged over [-], >= 1 (with beds at
-        least :data:`BED_MEASURE`).
+        Whole periods the amplitudes are averaged over after a dwell [-], >= 1
+        (with beds at least :data:`BED_MEASURE`); an accepted seed is measured
+        on its checked period, periodic within ``tol``.
     min_steps_per_period : int, optional
         The fewest time steps per period [-], >= 8 (default 512 empty, 128 loaded).
 
@@ -307,9 +309,10 @@ def _start(sw: _Sweep, dwell: str, seeds, i: int, f: float, N: int, h: float) ->
 def _dwell(sw: _Sweep, f: float, N: int, h: float, origin: float, count: int,
            predicted) -> tuple:
     """Period by period until the amplitudes change by less than ``tol``:
-    (periods, settled, seed rejected). A prediction is compared with the
-    first period; after that (and always without one) period with period, or
-    with beds block mean with block mean (:data:`BED_BLOCK`)."""
+    (periods, settled, seed rejected, the accepted seed's period or None). A
+    prediction is compared with the first period; after that (and always
+    without one) period with period, or with beds block mean with block mean
+    (:data:`BED_BLOCK`)."""
     previous, seed_rejected, history, block = predicted, False, [], sw.block
     while count < sw.max_periods:
         seg = sw.master.advance(N, h, sw.load, sw.F0, f, phase_origin=origin)
@@ -323,17 +326,17 @@ def _dwell(sw: _Sweep, f: float, N: int, h: float, origin: float, count: int,
             new, old = np.mean(history[-block:], axis=0), np.mean(history[-2 * block:-block],
                                                                   axis=0)
             if np.max(np.abs(new - old)) / max(np.max(np.abs(new)), 1e-300) < sw.tol:
-                return count, True, seed_rejected
+                return count, True, seed_rejected, None
             continue
         if previous is not None and (count >= sw.min_periods or seed_check):
             change = np.max(np.abs(amp - previous)) / max(np.max(np.abs(amp)), 1e-300)
             if change < sw.tol:
-                return count, True, seed_rejected
+                return count, True, seed_rejected, seg if seed_check else None
             if seed_check:
                 seed_rejected = True
                 history = []
         previous = amp
-    return count, False, seed_rejected
+    return count, False, seed_rejected, None
 
 
 def _perturbation_decays(sw: _Sweep, f: float, N: int, h: float, origin: float,
@@ -363,13 +366,18 @@ def _measure(sw: _Sweep, f: float, N: int, h: float, origin: float, periods: int
     """(H, hole velocity amplitudes) averaged over ``periods`` whole periods, both
     relative to the force's phasor -i F0 (the drive is F0 sin = Re(-i F0 e^{i w t})):
     H is the inertance in harmonic balance's convention."""
-    total = np.zeros(sw.structure.points.shape[1], dtype=complex)
-    V = np.zeros(sw.structure.holes.shape[1], dtype=complex)
-    for _ in range(periods):
-        seg = sw.master.advance(N, h, sw.load, sw.F0, f, phase_origin=origin)
-        total += _period_amplitudes(seg, f, origin)
-        V += _period_amplitudes(seg, f, origin, seg.hole_velocity) / periods
-    return total / periods / (-1j * sw.F0), V / -1j
+    segments = [sw.master.advance(N, h, sw.load, sw.F0, f, phase_origin=origin)
+                for _ in range(periods)]
+    return _phasors(sw, f, origin, segments)
+
+
+def _phasors(sw: _Sweep, f: float, origin: float, segments) -> tuple:
+    """(H, hole velocity amplitudes) of whole recorded periods, averaged (see
+    :func:`_measure`)."""
+    total = sum(_period_amplitudes(seg, f, origin) for seg in segments) / len(segments)
+    V = sum(_period_amplitudes(seg, f, origin, seg.hole_velocity)
+            for seg in segments) / len(segments)
+    return total / (-1j * sw.F0), V / -1j
 
 
 def stepped_sine(case: Case, configuration: str, frequencies, protocol: Protocol | None = None,
@@ -452,14 +460,20 @@ def _sweep(sw: _Sweep, freqs, step: float, fewest: int, dwell: str, seeds,
     for i, f in enumerate(freqs):
         N, h = period_steps(f, step, fewest)
         origin, count, predicted = _start(sw, dwell, seeds, i, f, N, h)
+        checked = None
         if sw.bank is not None:
-            count, settled, seed_rejected = _dwell(sw, f, N, h, origin, count, predicted)
+            count, settled, seed_rejected, checked = _dwell(sw, f, N, h, origin, count,
+                                                            predicted)
             if seed_rejected:
                 rejected.append(float(f))
             if not settled:
                 unsettled.append(float(f))
-        H[i], V[i] = _measure(sw, f, N, h, origin, measure_periods)
-        count += measure_periods
+        if checked is not None and not sw.beds:
+            # the accepted seed's period is periodic within tol: it is the measurement
+            H[i], V[i] = _phasors(sw, f, origin, [checked])
+        else:
+            H[i], V[i] = _measure(sw, f, N, h, origin, measure_periods)
+            count += measure_periods
         if predicted is not None and not seed_rejected:
             X = seeds.X[i]
             orbit = (X.real.copy(), (seeds.s_v[i] * X).real)
@@ -468,7 +482,7 @@ def _sweep(sw: _Sweep, freqs, step: float, fewest: int, dwell: str, seeds,
                 # an unstable orbit: dwell on from where the perturbation leads
                 rejected.append(float(f))
                 unstable.append(float(f))
-                count, settled, _ = _dwell(sw, f, N, h, origin, count, None)
+                count, settled, _, _ = _dwell(sw, f, N, h, origin, count, None)
                 if not settled:
                     unsettled.append(float(f))
                 H[i], V[i] = _measure(sw, f, N, h, origin, measure_periods)

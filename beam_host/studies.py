@@ -128,8 +128,15 @@ def study_case(case: Case, kind: str, value: float) -> tuple:
     raise ValueError(f"study {kind!r}: one of {', '.join(STUDIES)}")
 
 
+#: The loaded peak's continuation sweep: frequencies over the mode's window
+#: (+-10 %: steps of 0.2 % of f_n). On the paper's rig its refined peaks equal a
+#: 200-point sweep's to 2e-10 (the packing, density, aspect and bouncing-bed
+#: studies), at half the cost.
+PEAK_SWEEP_POINTS = 100
+
+
 def loaded_peak(loaded, curve, excite: int, force: float, point: int, window: tuple,
-                points: int = 200) -> tuple:
+                points: int = PEAK_SWEEP_POINTS) -> tuple:
     """(frequency [Hz], |H| [(m/s²)/N], hole velocity amplitudes [m/s]) of the loaded
     structure's refined peak at ``point`` (1-based) inside ``window`` (Hz), by
     harmonic balance with ``curve``: an upward sweep over ``points`` frequencies

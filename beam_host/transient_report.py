@@ -1,7 +1,7 @@
 """The files of ``python -m beam_host transient``: ``transient.csv`` (time first:
 the acceleration at every point, the velocity at every hole and, with the exact
 modal step, each damper's force) and ``transient.png`` (the tip's acceleration).
-The computation is :func:`beam_host.transient.transient`."""
+The computation is :func:`beam_host.time_history.transient`."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import numpy as np
 from damper_fmu.results import write_csv
 
 from .plots import finish_figure, pyplot
-from .transient import Transient
+from .time_history import Transient
 
 __all__ = ["write_transient"]
 

@@ -230,7 +230,7 @@ def bed_model(case, fmu, dur) -> list:
 
 def calibration(case, fmu) -> list:
     """(g) a two-knob fit through the FMU: total time, evaluations, one evaluation."""
-    from beam_host.calibrate import COARSE_FREQUENCIES, Level, Measurement, calibrate, forward
+    from beam_host.calibration import COARSE_FREQUENCIES, Level, Measurement, calibrate, forward
 
     freqs = np.concatenate([np.linspace(11.3, 12.3, 20), np.linspace(73.5, 75.0, 20)])
     truth = case.with_options(strain_rate_invariant=30.0, damping_scale=0.15)

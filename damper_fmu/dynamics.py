@@ -12,7 +12,7 @@ import math
 from typing import NamedTuple
 
 from .bed import BedState, advance
-from .model import ETA_FREE_MASS, DamperParameters, eta_bed, evaluate, headspace, \
+from .model import ETA_FREE_MASS, DamperParameters, coefficients, eta_bed, evaluate, headspace, \
     janssen_coefficient, janssen_exponent, particle_mass, rigid_mass, split_ratio, \
     static_forces
 
@@ -155,6 +155,7 @@ class _Core:
         self.headspace = headspace(params)
         self.janssen_coefficient = janssen_coefficient(params.particle_friction)
         self.epsilon = split_ratio(janssen_exponent(params))
+        self._coefficients_f, self._coefficients = None, None   # eqs 6, 11 at the last f
         self.static_force_bottom, self.static_force_lateral = static_forces(params)
         self._amplitude = AmplitudeEstimator()
         self._frequency = FrequencyEstimator()
@@ -251,7 +252,9 @@ class DamperCore(_Core):
     def _compute(self, t, h, velocity, frequency, start_velocity=None):
         p = self.params
         f, f_token, amp, a_token = self._inputs(t, h, velocity, frequency)
-        r = evaluate(p, amp, f, self.epsilon)
+        if f != self._coefficients_f:        # eqs 6, 11 at this frequency, kept
+            self._coefficients_f, self._coefficients = f, coefficients(p, f)
+        r = evaluate(p, amp, f, self.epsilon, self._coefficients)
         power = r.total * velocity * velocity
         energy = self._energy + power * h
         f_b = -r.bottom * velocity

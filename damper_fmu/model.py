@@ -453,7 +453,8 @@ class DampingResult(NamedTuple):
 
 
 def evaluate(p: DamperParameters, velocity_amplitude: float, frequency: float,
-             epsilon: float | None = None) -> DampingResult:
+             epsilon: float | None = None, coefficients_at: Coefficients | None = None
+             ) -> DampingResult:
     """Equivalent damping of the hole at amplitude V [m/s] and frequency f [Hz]
     (eqs 5-14, 22), the collision and friction parts scaled by ``damping_scale``.
 
@@ -466,12 +467,15 @@ def evaluate(p: DamperParameters, velocity_amplitude: float, frequency: float,
         f > 0 [Hz].
     epsilon : float, optional
         The split ratio of eq 20, if the caller has it already.
+    coefficients_at : Coefficients, optional
+        ``coefficients(p, frequency)``, if the caller has it already (a core
+        stepping at one frequency keeps it).
 
     Returns
     -------
     DampingResult
     """
-    c = coefficients(p, frequency)
+    c = coefficients(p, frequency) if coefficients_at is None else coefficients_at
     v = velocity_amplitude
     sv = math.sqrt(v)
     c_c = c.c1 * sv + c.c2 * v - c.c3 * v * sv                   # eq 5

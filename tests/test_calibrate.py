@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import beam_host as bh
-from beam_host.calibrate import Level, Measurement, calibrate, forward
+from beam_host.calibration import Level, Measurement, calibrate, forward
 from beam_host.case import load_case
 from beam_host.harmonic import DampingCurve
 

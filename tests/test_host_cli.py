@@ -193,7 +193,7 @@ def test_a_corrupt_fmu_file_exits_2_with_one_line(tmp_path):
 def test_transient_writes_the_apis_time_history(tmp_path, integrator):
     import numpy as np
 
-    from beam_host.transient import transient
+    from beam_host.time_history import transient
 
     done = run("transient", "--backend", "inprocess", "--integrator", integrator,
                "--stop-time", "0.03", "--out", tmp_path)

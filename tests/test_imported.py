@@ -258,7 +258,7 @@ def test_free_frf_study_calibrate_on_an_imported_plate(tmp_path):
     assert done.returncode == 2 and "structure.fmax" in done.stderr, done.stderr
     # calibrate: damping_scale from the plate's own FRF at P1 and P3 (noise-free)
     truth = case.with_options(damping_scale=0.3)
-    from beam_host.calibrate import Level, Measurement, calibrate, forward
+    from beam_host.calibration import Level, Measurement, calibrate, forward
 
     data = Measurement("synthetic", ("P1", "P3"), [Level(5.0, np.arange(12) + 2, freqs, {})])
     with DampingCurve("inprocess", bh.hole_parameters(truth)) as curve:

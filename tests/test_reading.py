@@ -379,3 +379,17 @@ def test_a_peak_states_its_drop_in_percent_and_decibels():
     assert Peak(1, 6, "P6", 12.0, 11.5, 400.0, 4.0, 0.0).delta_a_per_mass is None, \
         "no powder: eq 24 is undefined"
     assert p.row()["point"] == 6 and p.row("P6")["point"] == "P6", p.row()
+
+
+def test_a_function_the_package_exports_stays_itself_once_every_module_is_loaded():
+    """A submodule named like a function would replace it on the package once
+    imported (``bh.transient`` would become the module)."""
+    import importlib
+    import pkgutil
+
+    for info in pkgutil.iter_modules(bh.__path__):
+        if info.name not in ("__main__",):
+            importlib.import_module(f"beam_host.{info.name}")
+    for name in bh.__all__:
+        value = getattr(bh, name)
+        assert not inspect.ismodule(value), f"bh.{name} is the module {value.__name__}"

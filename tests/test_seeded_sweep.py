@@ -76,8 +76,8 @@ def test_co_simulation_reproduces_the_predicted_steady_state(case):
     seeds = steady_state_seeds(case, "loaded", freqs)
     r = stepped_sine(case, "loaded", freqs, Protocol("seeded"), seeds=seeds)
     assert r.seed_rejected == [] and r.unsettled == [], (r.seed_rejected, r.unsettled)
-    np.testing.assert_array_equal(r.periods, 6, err_msg="priming, check, two measured, two "
-                                  "for the perturbation's decay")
+    np.testing.assert_array_equal(r.periods, 4, err_msg="priming, the check (it is the "
+                                  "measurement), two for the perturbation's decay")
     s = assemble(case, "loaded", r.particle_masses)
     # the seeds are for the sine drive Re(-i F0 z^n); H is relative to the force's phasor
     pred = seeds.s_a[:, None] * (seeds.X @ s.points) / (-1j * case.force_amplitude)

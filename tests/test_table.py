@@ -220,7 +220,7 @@ def test_harmonic_balance_with_a_table_matches_its_stepped_sine_near_mode_1(tabl
 def test_calibrate_fits_kappa_on_the_table(table_csv, tmp_path):
     """The knob of a table is kappa: a synthetic measurement made with kappa = 0.6
     is fitted back (the default knobs with bed_model 2), and I_2D is refused."""
-    from beam_host.calibrate import calibrate, check_calibration, read_measurement
+    from beam_host.calibration import calibrate, check_calibration, read_measurement
     from beam_host.case import POINT_NAMES, default_case
     from beam_host.errors import InputError
     from beam_host.frf import compute_frf

@@ -328,7 +328,7 @@ def test_the_api_refuses_what_the_cli_refuses_with_the_same_message(tmp_path, ca
     InputError naming the parameter, and the CLI's line is that message under the
     option's name."""
     import beam_host as bh
-    from beam_host.calibrate import Level, Measurement
+    from beam_host.calibration import Level, Measurement
     from beam_host.parallel import Jobs
 
     (tmp_path / "shapes.csv").write_text(SHAPES)

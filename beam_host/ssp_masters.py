@@ -3,7 +3,7 @@ installed here, each against the host's co-simulation of the same coupling
 scheme (host-and-cosim.md section 8).
 
 The reference is the host's exact modal step with an FMI master's fixed-step
-(Jacobi) coupling (:mod:`beam_host.transient`), run on what the archive holds:
+(Jacobi) coupling (:mod:`beam_host.time_history`), run on what the archive holds:
 the structure's data inside its Structure.fmu, the rigid masses, excitation
 and damper parameters of its SSV set, and its own damper FMU. The masters,
 each in a process of its own:
@@ -188,7 +188,7 @@ def host_reference(system: SspSystem, step: float, steps: int, workdir: Path) ->
     """(steps, outputs): the host's exact modal step, Jacobi coupling, with the
     archive's own damper FMU and parameters (t = h ... steps h)."""
     from .rig import Rig
-    from .transient import ExactModal, exact_loop
+    from .time_history import ExactModal, exact_loop
 
     with zipfile.ZipFile(system.path) as zf:
         damper = Path(workdir) / "ParticleDamper.fmu"
