@@ -5,6 +5,11 @@ and the numerics; everything else takes a case and returns plain arrays with
 frequency or time first. The command line (``python -m beam_host``) is a thin
 layer over these same functions. See ``docs/api.md`` for a tour.
 
+The modules sit in one folder per layer: :mod:`beam_host.structures`,
+:mod:`beam_host.solvers`, :mod:`beam_host.dampers`, :mod:`beam_host.experiments`
+(each command's computation) and :mod:`beam_host.reports` (its files); the
+case, the rig, the job runner and the CLI at the top.
+
 >>> import beam_host as bh
 >>> case = bh.default_case()                                   # the paper's rig
 >>> frf = bh.compute_frf(case, bh.sweep_frequencies(1, 450, 1), "hb")
@@ -16,23 +21,23 @@ layer over these same functions. See ``docs/api.md`` for a tour.
 #: (PEP 562), so that a command loads only what it runs (``frf`` needs neither
 #: scipy.signal nor scipy.stats, which ``free`` loads: a second less at every start).
 _WHERE = {
-    "calibrate": "calibration", "read_measurement": "calibration", "write_calibration": "calibration_report",
-    "Case": "case", "default_case": "case", "load_case": "case", "Master": "cosim",
+    "calibrate": "experiments.calibration", "read_measurement": "experiments.calibration", "write_calibration": "reports.calibration_report",
+    "Case": "case", "default_case": "case", "load_case": "case", "Master": "solvers.cosim",
     "hole_parameters": "dampers", "open_bank": "dampers", "particle_masses": "dampers",
-    "CaseError": "errors", "InputError": "errors", "compute_free": "free",
-    "damping_vs_amplitude": "free", "decay_fit": "free", "free_vibration": "free",
-    "write_free": "free_report", "FrfResult": "frf", "compute_frf": "frf",
-    "sweep_frequencies": "frf", "write_frf": "frf_report", "DampingCurve": "harmonic",
-    "harmonic_balance": "harmonic", "Rig": "rig", "stepped_sine": "stepped",
-    "Protocol": "stepped",
-    "Structure": "structure", "assemble": "structure", "run_study": "studies",
-    "write_study": "study_report", "DesignSettings": "design", "parse_design": "design",
-    "run_design": "design", "write_design": "design_report", "transient": "time_history",
-    "Transient": "time_history", "ssp_check": "ssp_masters", "write_ssp": "ssp",
-    "Peak": "peaks", "StudyResult": "studies", "StudyRow": "studies",
-    "FreeVibration": "free", "Calibration": "calibration", "Measurement": "calibration",
-    "PaperRun": "paper", "compute_paper": "paper", "run_paper": "paper_report",
-    "write_paper": "paper_report", "SteppedSine": "stepped",
+    "CaseError": "errors", "InputError": "errors", "compute_free": "experiments.free",
+    "damping_vs_amplitude": "experiments.free", "decay_fit": "experiments.free", "free_vibration": "experiments.free",
+    "write_free": "reports.free_report", "FrfResult": "experiments.frf", "compute_frf": "experiments.frf",
+    "sweep_frequencies": "experiments.frf", "write_frf": "reports.frf_report", "DampingCurve": "solvers.harmonic",
+    "harmonic_balance": "solvers.harmonic", "Rig": "rig", "stepped_sine": "experiments.stepped",
+    "Protocol": "experiments.stepped",
+    "Structure": "structures.structure", "assemble": "structures.structure", "run_study": "experiments.studies",
+    "write_study": "reports.study_report", "DesignSettings": "experiments.design", "parse_design": "experiments.design",
+    "run_design": "experiments.design", "write_design": "reports.design_report", "transient": "experiments.time_history",
+    "Transient": "experiments.time_history", "ssp_check": "experiments.ssp_masters", "write_ssp": "structures.ssp",
+    "Peak": "solvers.peaks", "PeakDiagnostic": "experiments.frf", "StudyResult": "experiments.studies", "StudyRow": "experiments.studies",
+    "FreeVibration": "experiments.free", "FreeResult": "experiments.free", "Calibration": "experiments.calibration", "Measurement": "experiments.calibration",
+    "PaperRun": "experiments.paper", "compute_paper": "experiments.paper", "run_paper": "reports.paper_report",
+    "write_paper": "reports.paper_report", "SteppedSine": "experiments.stepped",
 }
 
 
@@ -53,11 +58,13 @@ def __dir__():
 
 __all__ = ["Case", "CaseError", "InputError", "default_case", "load_case", "Structure", "Rig",
            "assemble", "hole_parameters", "open_bank", "particle_masses", "Master",
-           "DampingCurve", "harmonic_balance", "stepped_sine", "Protocol", "FrfResult", "compute_frf",
+           "DampingCurve", "harmonic_balance", "stepped_sine", "Protocol", "FrfResult",
+           "compute_frf",
            "sweep_frequencies", "write_frf", "free_vibration", "decay_fit", "compute_free",
            "write_free", "damping_vs_amplitude", "run_study", "write_study",
            "read_measurement", "calibrate", "write_calibration", "DesignSettings",
            "parse_design", "run_design", "write_design", "transient", "Transient",
-           "ssp_check", "write_ssp", "Peak", "StudyResult", "StudyRow", "FreeVibration",
+           "ssp_check", "write_ssp", "Peak", "PeakDiagnostic", "StudyResult", "StudyRow",
+           "FreeVibration", "FreeResult",
            "Calibration", "Measurement", "PaperRun", "compute_paper", "run_paper",
            "write_paper", "SteppedSine"]

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from damper_fmu.model import PARAMETER_INFO, DamperParameters, ParameterError
 
-from .errors import CaseError, DataFileError, InputError, no_extra as _no_extra
+from beam_host.errors import CaseError, DataFileError, InputError, no_extra as _no_extra
 
 __all__ = ["InputError", "CaseError", "DataFileError", "Beam", "Hole", "PointMass", "Case", "load_case",
            "default_case", "parse_case", "merge", "case_to_toml", "DEFAULT_CASE_TOML",
@@ -163,7 +163,7 @@ class Case:
     rho_inf: float = 0.9
     point_masses: tuple = field(default=())
     #: None: the built-in beam ([beam]); else the imported structure
-    #: (:class:`beam_host.imported.StructureSpec`)
+    #: (:class:`beam_host.structures.imported.StructureSpec`)
     structure: object = None
     point_names: tuple = POINT_NAMES
 
@@ -303,7 +303,7 @@ def _int(table: dict, key: str, where: str, ok, allowed: str) -> int:
 SECTIONS = ("beam", "holes", "particles", "damper", "particle_sets", "damping", "excitation",
             "simulation", "point_masses", "structure", "measurement", "design")
 #: Sections a case may leave out (the rest come from the default); [design] is
-#: read by the design command only (beam_host.design).
+#: read by the design command only (beam_host.experiments.design).
 OPTIONAL_SECTIONS = ("point_masses", "structure", "measurement", "design")
 DAMPER_SHARED = ("strain_rate_invariant", "damping_scale", "gas_density", "gravity",
                  "coefficient_set", "amplitude_mode", "frequency_source", "packing_definition",
@@ -496,7 +496,7 @@ def _parse_structure(data: dict, base_dir: Path) -> tuple:
             raise CaseError("measurement", data["measurement"], "only with an imported "
                             "structure: the beam's points are P1..P6 at x = L i / 6")
         return None, POINT_NAMES
-    from .imported import parse_structure
+    from beam_host.structures.imported import parse_structure
 
     if data.get("point_masses"):
         raise CaseError("point_masses", data["point_masses"], "only with the built-in beam "

@@ -18,9 +18,9 @@ import sys
 import warnings
 from pathlib import Path
 
-from .case import BACKENDS, COUPLINGS, case_to_toml, load_case
-from .time_history import INTEGRATORS
-from .errors import InputError
+from beam_host.case import BACKENDS, COUPLINGS, case_to_toml, load_case
+from beam_host.experiments.time_history import INTEGRATORS
+from beam_host.errors import InputError
 
 __all__ = ["main", "build_parser", "effective_case"]
 
@@ -157,7 +157,7 @@ def effective_case(args):
 
 def _jobs(args, count: int):
     """Where the command's independent jobs run (--workers, --scheduler)."""
-    from .parallel import Jobs, default_workers
+    from beam_host.parallel import Jobs, default_workers
 
     workers = default_workers(count) if args.workers is None else args.workers
     return Jobs(workers, args.scheduler)
@@ -169,9 +169,9 @@ def cmd_case(args) -> int:
 
 
 def cmd_modes(args) -> int:
-    from .dampers import hole_parameters
-    from .rig import Rig
-    from .structure import CONFIGURATIONS, assemble
+    from beam_host.dampers import hole_parameters
+    from beam_host.rig import Rig
+    from beam_host.structures.structure import CONFIGURATIONS, assemble
 
     case = effective_case(args)
     ndof = assemble(case, "empty").ndof
@@ -194,24 +194,24 @@ def cmd_modes(args) -> int:
 
 
 def cmd_free(args) -> int:
-    from .free import compute_free
-    from .free_report import write_free
-    from .rig import Rig
+    from beam_host.experiments.free import compute_free
+    from beam_host.reports.free_report import write_free
+    from beam_host.rig import Rig
 
     case = effective_case(args)
     with Rig(case.backend, args.fmu) as rig:         # checks the FMU, opens nothing yet
-        empty, loaded, s = compute_free(case, args.duration, rig=rig)  # duration first
-    paths = write_free(args.out, case, empty, loaded, s)
-    print(f"f1 empty {s['f1_empty']:.4f} Hz, zeta {s['zeta_empty']:.5f}; loaded "
-          f"{s['f1_loaded']:.4f} Hz, zeta {s['zeta_loaded']:.5f}")
+        r = compute_free(case, args.duration, rig=rig)  # checks the duration first
+    paths = write_free(args.out, case, r)
+    print(f"f1 empty {r.f1_empty:.4f} Hz, zeta {r.zeta_empty:.5f}; loaded "
+          f"{r.f1_loaded:.4f} Hz, zeta {r.zeta_loaded:.5f}")
     print("wrote " + ", ".join(map(str, paths)))
     return 0
 
 
 def cmd_frf(args) -> int:
-    from .frf import check_frf, compute_frf, sweep_frequencies
-    from .frf_report import write_frf
-    from .rig import Rig
+    from beam_host.experiments.frf import check_frf, compute_frf, sweep_frequencies
+    from beam_host.reports.frf_report import write_frf
+    from beam_host.rig import Rig
 
     case = effective_case(args)
     if args.excite is not None:
@@ -260,9 +260,9 @@ def _values(text: str) -> list:
 
 
 def cmd_study(args) -> int:
-    from .rig import Rig
-    from .studies import DEFAULT_VALUES, check_study, run_study
-    from .study_report import write_study
+    from beam_host.rig import Rig
+    from beam_host.experiments.studies import DEFAULT_VALUES, check_study, run_study
+    from beam_host.reports.study_report import write_study
 
     case = effective_case(args)
     point = len(case.point_names) if args.point is None else args.point
@@ -277,7 +277,7 @@ def cmd_study(args) -> int:
 
 
 def _fit_names(text: str) -> tuple:
-    from .calibration import check_fit_names
+    from beam_host.experiments.calibration import check_fit_names
 
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     try:
@@ -288,9 +288,9 @@ def _fit_names(text: str) -> tuple:
 
 
 def cmd_calibrate(args) -> int:
-    from .calibration import calibrate, check_calibration, default_fit, read_measurement
-    from .calibration_report import write_calibration
-    from .rig import Rig
+    from beam_host.experiments.calibration import calibrate, check_calibration, default_fit, read_measurement
+    from beam_host.reports.calibration_report import write_calibration
+    from beam_host.rig import Rig
 
     case = effective_case(args)
     measurement = read_measurement(args.measured, case.point_names)
@@ -307,11 +307,11 @@ def cmd_calibrate(args) -> int:
 
 
 def cmd_export(args) -> int:
-    from .export import export_structure
+    from beam_host.structures.export import export_structure
 
     case = effective_case(args)
     if args.kind == "ssp":
-        from .ssp import write_ssp
+        from beam_host.structures.ssp import write_ssp
 
         print(f"wrote {write_ssp(case, args.out, args.frequency, args.stop_time, args.fmu)}")
         return 0
@@ -320,10 +320,10 @@ def cmd_export(args) -> int:
 
 
 def cmd_transient(args) -> int:
-    from .rig import Rig
-    from .structure_fmu import hole_names
-    from .time_history import transient
-    from .transient_report import write_transient
+    from beam_host.rig import Rig
+    from beam_host.structures.structure_fmu import hole_names
+    from beam_host.experiments.time_history import transient
+    from beam_host.reports.transient_report import write_transient
 
     coupling = args.coupling
     if coupling == "jacobi" or args.integrator == "exact-modal":
@@ -340,7 +340,7 @@ def cmd_transient(args) -> int:
 
 
 def _masters(text: str) -> tuple:
-    from .ssp_masters import MASTERS
+    from beam_host.experiments.ssp_masters import MASTERS
 
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     bad = [n for n in names if n not in MASTERS]
@@ -351,7 +351,7 @@ def _masters(text: str) -> tuple:
 
 
 def cmd_ssp_check(args) -> int:
-    from .ssp_masters import MASTERS, TOLERANCE, ssp_check
+    from beam_host.experiments.ssp_masters import MASTERS, TOLERANCE, ssp_check
 
     check = ssp_check(args.ssp, args.step, args.stop_time, args.masters or MASTERS)
     print(f"{args.ssp}: {len(check.time)} steps of {check.step:g} s; the host's exact modal "
@@ -369,7 +369,7 @@ def cmd_ssp_check(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .paper_report import run_paper
+    from beam_host.reports.paper_report import run_paper
 
     case = effective_case(args)
     if case.imported:
@@ -393,10 +393,10 @@ def _modes(text: str) -> tuple:
 
 
 def cmd_design(args) -> int:
-    from .design import DesignSettings, check_design, check_pick, design_space, \
+    from beam_host.experiments.design import DesignSettings, check_design, check_pick, design_space, \
         parse_design, run_design
-    from .design_report import write_design
-    from .rig import Rig
+    from beam_host.reports.design_report import write_design
+    from beam_host.rig import Rig
 
     case = effective_case(args)
     space = parse_design(design_space(args.case), case)
@@ -416,7 +416,7 @@ def cmd_design(args) -> int:
 
 
 def _add_design(sub) -> None:
-    from .design import PICKS
+    from beam_host.experiments.design import PICKS
 
     p = sub.add_parser("design", help="a Pareto front of layouts: peaks of the target modes "
                        "against added mass (NSGA-II over the case's [design] table)")
@@ -449,7 +449,7 @@ def _point(text: str):
 
 
 def _add_frf(sub) -> None:
-    from .frf import DWELLS, METHODS
+    from beam_host.experiments.frf import DWELLS, METHODS
 
     p = sub.add_parser("frf", help="FRF at the measurement points, empty and loaded")
     _common(p)
@@ -473,7 +473,7 @@ def _add_frf(sub) -> None:
 
 
 def _add_study(sub) -> None:
-    from .studies import STUDIES
+    from beam_host.experiments.studies import STUDIES
 
     p = sub.add_parser("study", help="parameter study (paper Figs. 11-13), harmonic balance")
     p.add_argument("kind", type=_choice("study", STUDIES), help=" | ".join(STUDIES))
@@ -584,8 +584,8 @@ def main(argv=None) -> int:
     from damper_fmu.model import ParameterError
     from damper_fmu.results import OutputError, check_output_dir
 
-    from .bank import DamperError
-    from .coupling import CouplingError
+    from beam_host.dampers.bank import DamperError
+    from beam_host.solvers.coupling import CouplingError
 
     args = build_parser().parse_args(argv)
     prefix = f"python -m beam_host {args.command}: error:"

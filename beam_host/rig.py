@@ -39,7 +39,7 @@ class Rig(Closing):
     """
 
     def __init__(self, backend: str, fmu_path=None):
-        from .dampers import BACKENDS
+        from beam_host.dampers import BACKENDS
 
         if backend not in BACKENDS:
             raise ValueError(f"backend = {backend!r}: one of {', '.join(BACKENDS)}")
@@ -76,13 +76,13 @@ class Rig(Closing):
 
     def _open(self, sets: list, frequency: float):
         if self.backend == "inprocess":
-            from .inprocess import InProcessBank
+            from beam_host.dampers.inprocess import InProcessBank
 
             return InProcessBank(sets, frequency)
         from damper_fmu.fmi import ExtractedFmu
 
-        from .bank import DamperError
-        from .fmu_backend import FmuBank
+        from beam_host.dampers.bank import DamperError
+        from beam_host.dampers.fmu_backend import FmuBank
 
         if self._fmu is None:
             try:
@@ -95,7 +95,7 @@ class Rig(Closing):
         """The damping curve of ``parameter_sets`` on this rig's bank, kept for the
         next call with the same parameters and discretization (a bed's describing
         function is computed once). Do not close it: the rig does."""
-        from .harmonic import DampingCurve
+        from beam_host.solvers.harmonic import DampingCurve
 
         disc = None if discretization is None else \
             (discretization.step, discretization.min_steps, discretization.rho_inf)

@@ -46,13 +46,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # measure this checkout
 
 from beam_host.case import Hole, default_case                  # noqa: E402
-from beam_host.cosim import Master                             # noqa: E402
+from beam_host.solvers.cosim import Master                             # noqa: E402
 from beam_host.dampers import hole_parameters, open_bank       # noqa: E402
-from beam_host.frf import compute_frf, sweep_frequencies       # noqa: E402
-from beam_host.harmonic import DampingCurve, harmonic_balance  # noqa: E402
+from beam_host.experiments.frf import compute_frf, sweep_frequencies       # noqa: E402
+from beam_host.solvers.harmonic import DampingCurve, harmonic_balance  # noqa: E402
 from beam_host.parallel import Jobs                            # noqa: E402
-from beam_host.stepped import Protocol, stepped_sine           # noqa: E402
-from beam_host.structure import assemble                       # noqa: E402
+from beam_host.experiments.stepped import Protocol, stepped_sine           # noqa: E402
+from beam_host.structures.structure import assemble                       # noqa: E402
 from damper_fmu.fmu_file import ensure_fmu                     # noqa: E402
 
 
@@ -230,7 +230,7 @@ def bed_model(case, fmu, dur) -> list:
 
 def calibration(case, fmu) -> list:
     """(g) a two-knob fit through the FMU: total time, evaluations, one evaluation."""
-    from beam_host.calibration import COARSE_FREQUENCIES, Level, Measurement, calibrate, forward
+    from beam_host.experiments.calibration import COARSE_FREQUENCIES, Level, Measurement, calibrate, forward
 
     freqs = np.concatenate([np.linspace(11.3, 12.3, 20), np.linspace(73.5, 75.0, 20)])
     truth = case.with_options(strain_rate_invariant=30.0, damping_scale=0.15)
@@ -262,7 +262,7 @@ def _plate_case(folder, nx, ny, holes):
 
 def _plate_costs(folder, nx, ny, holes, fmu, steps=200) -> dict:
     """Reduction, harmonic-balance sweep and per-step costs of one plate [s]."""
-    from beam_host import imported
+    from beam_host.structures import imported
 
     imported.modal_model.cache_clear()
     case, t_read = _timed(_plate_case, folder, nx, ny, holes)

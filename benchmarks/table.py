@@ -44,7 +44,7 @@ def main(argv=None) -> int:
     from damper_fmu.fmi import ExtractedFmu
 
     from beam_host.case import default_case
-    from beam_host.frf import compute_frf, sweep_frequencies
+    from beam_host.experiments.frf import compute_frf, sweep_frequencies
     from beam_host.rig import Rig
     from damper_fmu.fmu_file import ensure_fmu
 

@@ -1,5 +1,5 @@
 """Result files written atomically: a temporary name in the same folder, then rename.
-Standard library only (the host's figures are the host's: ``beam_host.plots``).
+Standard library only (the host's figures are the host's: ``beam_host.reports.plots``).
 
 An interrupted run never leaves a truncated file that looks complete. The
 files get the mode an ordinary ``open`` would give them (0666 less the

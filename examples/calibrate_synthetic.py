@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 import beam_host as bh
-from beam_host.harmonic import harmonic_balance
+from beam_host.solvers.harmonic import harmonic_balance
 
 out = Path(sys.argv[1] if len(sys.argv) > 1 else tempfile.mkdtemp()) / "calibration"
 case = bh.default_case().with_options(backend="inprocess", force_amplitude=0.5)

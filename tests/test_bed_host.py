@@ -11,8 +11,8 @@ import pytest
 
 import beam_host as bh
 from beam_host.case import Hole
-from beam_host.coupling import CouplingUnstable
-from beam_host.cosim import Master
+from beam_host.solvers.coupling import CouplingUnstable
+from beam_host.solvers.cosim import Master
 from damper_fmu.model import DamperParameters, particle_mass
 
 
@@ -146,8 +146,8 @@ def test_an_unstable_seed_is_rejected_though_it_is_periodic():
     import scipy.linalg
     import scipy.optimize
 
-    from beam_host.harmonic import DampingCurve, Discretized
-    from beam_host.stepped import Seeds, min_steps
+    from beam_host.solvers.harmonic import DampingCurve, Discretized
+    from beam_host.experiments.stepped import Seeds, min_steps
 
     case = bh.default_case().with_options(backend="inprocess", packing_ratio=0.9)
     disc = Discretized(case.step, min_steps("loaded"), case.rho_inf)

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 import beam_host as bh
-from beam_host.calibration import Level, Measurement, calibrate, forward
+from beam_host.experiments.calibration import Level, Measurement, calibrate, forward
 from beam_host.case import load_case
-from beam_host.harmonic import DampingCurve
+from beam_host.solvers.harmonic import DampingCurve
 
 NOISE = 0.02
 NOISE_LOG10 = math.log10(1 + NOISE)      # the rms residual of a right model

@@ -13,8 +13,9 @@ MAX_FUNCTION_LINES = 80
 def _modules() -> dict:
     mods = {}
     for package in PACKAGES:
-        for path in sorted((ROOT / package).glob("*.py")):
-            name = package if path.stem == "__init__" else f"{package}.{path.stem}"
+        for path in sorted((ROOT / package).rglob("*.py")):
+            parts = path.relative_to(ROOT).with_suffix("").parts
+            name = ".".join(parts[:-1] if path.stem == "__init__" else parts)
             mods[name] = path
     mods["build_fmu"] = ROOT / "build_fmu.py"
     return mods
@@ -30,7 +31,8 @@ def _imports(name: str, path: Path, known) -> set:
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
-                base = package + ("." + base if base else "")
+                anchor = package.rsplit(".", node.level - 1)[0] if node.level > 1 else package
+                base = anchor + ("." + base if base else "")
             targets = [base] + [f"{base}.{a.name}" for a in node.names]
         else:
             continue
@@ -82,10 +84,34 @@ def _third_party_imports(path: Path) -> set:
 
 
 def test_only_the_damper_tools_that_draw_import_matplotlib():
-    """The figures are the host's (beam_host.plots) and the characterisation and
+    """The figures are the host's (beam_host.reports.plots) and the characterisation and
     DEM commands'; no other module of damper_fmu imports matplotlib."""
     drawing = {"damper_fmu.characterize", "damper_fmu.dem_table"}
     offenders = [name for name, path in _modules().items()
                  if name.startswith("damper_fmu") and name not in drawing
                  and "matplotlib" in _third_party_imports(path)]
     assert not offenders, f"damper_fmu modules importing matplotlib: {offenders}"
+
+
+#: layer -> the layers it must not import (beam_host's folders; docs/host.md)
+FORBIDDEN = {"structures": {"dampers", "solvers", "experiments", "reports"},
+             "dampers": {"structures", "solvers", "experiments", "reports"},
+             "solvers": {"experiments", "reports"},
+             "experiments": {"reports"}}
+
+
+def _layer(name: str) -> str:
+    parts = name.split(".")
+    return parts[1] if parts[0] == "beam_host" and len(parts) > 2 else "top"
+
+
+def test_each_layer_imports_only_what_its_rule_allows():
+    mods = _modules()
+    graph = {n: _imports(n, p, mods) for n, p in mods.items() if n.startswith("beam_host")}
+    assert {_layer(n) for n in graph} >= {"top", *FORBIDDEN, "reports"}, sorted(graph)
+    wrong = sorted(f"{a} -> {b}" for a, bs in graph.items() for b in bs
+                   if b.startswith("beam_host") and _layer(b) in FORBIDDEN.get(_layer(a), ()))
+    wrong += sorted(f"{a} -> {b}" for a, bs in graph.items() for b in bs
+                    if _layer(b) == "reports" and _layer(a) == "top" and a != "beam_host.cli"
+                    and a != "beam_host")
+    assert not wrong, "imports across the layers' rule: " + "; ".join(wrong)

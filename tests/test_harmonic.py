@@ -5,9 +5,9 @@ import pytest
 
 from beam_host.case import default_case
 from beam_host.dampers import hole_parameters
-from beam_host.harmonic import DampingCurve, continuous, harmonic_balance
-from beam_host.stepped import Protocol, stepped_sine
-from beam_host.structure import assemble
+from beam_host.solvers.harmonic import DampingCurve, continuous, harmonic_balance
+from beam_host.experiments.stepped import Protocol, stepped_sine
+from beam_host.structures.structure import assemble
 from damper_fmu.model import DamperParameters, evaluate
 from reference import condition, direct_inertance
 

@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from beam_host.beam import bare_beam, euler_bernoulli_frequencies, natural_frequencies
+from beam_host.structures.beam import bare_beam, euler_bernoulli_frequencies, natural_frequencies
 from beam_host.case import default_case
-from beam_host.structure import assemble
+from beam_host.structures.structure import assemble
 from damper_fmu.model import DamperParameters, particle_mass
 
 EPS = np.finfo(float).eps

@@ -8,10 +8,10 @@ import tomllib
 
 import pytest
 
-from beam_host.bank import DamperError
+from beam_host.dampers.bank import DamperError
 from beam_host.case import DEFAULT_CASE_TOML, default_case, parse_case
-from beam_host.fmu_backend import FmuBank
-from beam_host.structure import assemble
+from beam_host.dampers.fmu_backend import FmuBank
+from beam_host.structures.structure import assemble
 from damper_fmu.model import DamperParameters, particle_mass
 from figures import assert_figure
 from reference import direct_inertance
@@ -193,7 +193,7 @@ def test_a_corrupt_fmu_file_exits_2_with_one_line(tmp_path):
 def test_transient_writes_the_apis_time_history(tmp_path, integrator):
     import numpy as np
 
-    from beam_host.time_history import transient
+    from beam_host.experiments.time_history import transient
 
     done = run("transient", "--backend", "inprocess", "--integrator", integrator,
                "--stop-time", "0.03", "--out", tmp_path)

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from beam_host.case import Hole, default_case
-from beam_host.coupling import CouplingError, CouplingUnstable, Monolithic
-from beam_host.cosim import Master
+from beam_host.solvers.coupling import CouplingError, CouplingUnstable, Monolithic
+from beam_host.solvers.cosim import Master
 from beam_host.dampers import hole_parameters, open_bank
-from beam_host.stepped import stepped_sine
-from beam_host.structure import assemble
+from beam_host.experiments.stepped import stepped_sine
+from beam_host.structures.structure import assemble
 
 
 def forced_run(case, backend, coupling, h, duration, f=11.8, fmu_path=None, split=True):

@@ -5,10 +5,10 @@ import pytest
 from scipy.signal import argrelextrema
 
 from beam_host.case import default_case
-from beam_host.free import compute_free, damping_vs_amplitude, decay_fit, free_vibration
-from beam_host.harmonic import Discretized
-from beam_host.stepped import min_steps, stepped_sine
-from beam_host.structure import assemble
+from beam_host.experiments.free import compute_free, damping_vs_amplitude, decay_fit, free_vibration
+from beam_host.solvers.harmonic import Discretized
+from beam_host.experiments.stepped import min_steps, stepped_sine
+from beam_host.structures.structure import assemble
 from damper_fmu.model import DamperParameters, evaluate, particle_mass
 from reference import condition, direct_inertance
 
@@ -54,9 +54,9 @@ def test_damping_vs_amplitude_is_exact_for_a_damped_oscillation_beside_a_second_
 
 def test_free_decay_damping_against_amplitude_empty_constant_loaded_falling():
     case = default_case().with_options(backend="inprocess")
-    _, _, summary = compute_free(case, 2.0)
-    empty = np.array(summary["zeta_vs_amplitude"]["empty"])
-    loaded = np.array(summary["zeta_vs_amplitude"]["loaded"])
+    result = compute_free(case, 2.0)
+    empty = np.array(result.zeta_vs_amplitude["empty"])
+    loaded = np.array(result.zeta_vs_amplitude["loaded"])
     assert len(empty) >= 15 and len(loaded) >= 15, (len(empty), len(loaded))
     # the empty beam is linear with modal damping zeta0: per cycle zeta0 up to the
     # integrator's algorithmic damping at w h = 0.008 (~1e-7) and the filter's leakage
@@ -66,7 +66,7 @@ def test_free_decay_damping_against_amplitude_empty_constant_loaded_falling():
     # the powder's damping depends on amplitude: it falls as the vibration decays
     assert loaded[0, 1] > 2 * loaded[-1, 1] > 4 * case.zeta, loaded[[0, -1]]
     # the one exponential lies between the per-cycle extremes: an average
-    assert loaded[:, 1].min() < summary["zeta_loaded"] < loaded[:, 1].max(), summary
+    assert loaded[:, 1].min() < result.zeta_loaded < loaded[:, 1].max(), result.zeta_loaded
 
 
 def _bands(f_fine, mag_fine):

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from beam_host.case import default_case
-from beam_host.free import free_vibration
-from beam_host.integrator import GeneralizedAlpha, discrete_phase
+from beam_host.experiments.free import free_vibration
+from beam_host.solvers.integrator import GeneralizedAlpha, discrete_phase
 
 
 @pytest.mark.parametrize("wh", [0.01, 0.3, 1.0, 3.0])

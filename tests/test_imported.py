@@ -19,9 +19,9 @@ import scipy.sparse.linalg
 import beam_host as bh
 import plate
 from small_structures import MODAL_CASE, SHAPES
-from beam_host.beam import rayleigh_coefficients
-from beam_host.harmonic import DampingCurve, harmonic_balance
-from beam_host.structure import assemble
+from beam_host.structures.beam import rayleigh_coefficients
+from beam_host.solvers.harmonic import DampingCurve, harmonic_balance
+from beam_host.structures.structure import assemble
 
 EPS = np.finfo(float).eps
 ROOT = Path(__file__).resolve().parents[1]
@@ -89,7 +89,7 @@ def test_the_bouncing_bed_on_the_exported_beam_gives_the_built_in_results(export
     # beds lift off and strike (Gamma ~ 3 at the tip after the release). Same system
     # in other coordinates, the same beds: the round trip's criterion, 1e-6 of scale
     # (measured 3e-7 for hb at the peak, 5e-8 for the free vibration)
-    from beam_host.free import free_vibration
+    from beam_host.experiments.free import free_vibration
 
     cases = [c.with_options(backend="inprocess").with_options(bed_model=1) for c in
              (bh.default_case(), bh.load_case(exported / "modal" / "case.toml"))]
@@ -196,8 +196,8 @@ def test_a_reduction_that_does_not_settle_says_so(tmp_path, monkeypatch):
     # correction block it cannot compare two, and warns rather than going on silently
     import warnings
 
-    import beam_host.reduction as reduction
-    from beam_host.imported import modal_model
+    import beam_host.structures.reduction as reduction
+    from beam_host.structures.imported import modal_model
 
     path = plate.write_matrices_case(tmp_path, 40, 30, 8)
     with warnings.catch_warnings():
@@ -258,7 +258,7 @@ def test_free_frf_study_calibrate_on_an_imported_plate(tmp_path):
     assert done.returncode == 2 and "structure.fmax" in done.stderr, done.stderr
     # calibrate: damping_scale from the plate's own FRF at P1 and P3 (noise-free)
     truth = case.with_options(damping_scale=0.3)
-    from beam_host.calibration import Level, Measurement, calibrate, forward
+    from beam_host.experiments.calibration import Level, Measurement, calibrate, forward
 
     data = Measurement("synthetic", ("P1", "P3"), [Level(5.0, np.arange(12) + 2, freqs, {})])
     with DampingCurve("inprocess", bh.hole_parameters(truth)) as curve:

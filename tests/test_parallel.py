@@ -6,7 +6,7 @@ import pytest
 
 from beam_host.case import default_case
 from beam_host.parallel import Jobs
-from beam_host.studies import run_study
+from beam_host.experiments.studies import run_study
 from damper_fmu.fmu_file import FmuBlob
 
 VALUES = [0.35, 0.57, 0.8]

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 import beam_host as bh
-from beam_host.harmonic import harmonic_balance
-from beam_host.reading import accelerance_peak_ratio, drop_db, drop_percent, verdict, \
+from beam_host.solvers.harmonic import harmonic_balance
+from beam_host.experiments.reading import accelerance_peak_ratio, drop_db, drop_percent, verdict, \
     zeta_from_peaks
-from beam_host.structure import assemble
+from beam_host.structures.structure import assemble
 
 EPS = np.finfo(float).eps
 
@@ -90,8 +90,8 @@ def test_the_free_decay_of_the_same_mode_oscillates_below_it(tmp_path):
 
 
 def test_the_frf_figure_marks_the_refined_peaks(tmp_path, monkeypatch):
-    import beam_host.plots as plots
-    from beam_host.plots import EMPTY_PEAK_LABEL, LOADED_PEAK_LABEL
+    import beam_host.reports.plots as plots
+    from beam_host.reports.plots import EMPTY_PEAK_LABEL, LOADED_PEAK_LABEL
 
     case = bh.default_case().with_options(backend="inprocess")
     res = bh.compute_frf(case, bh.sweep_frequencies(1, 100, 1), "hb")
@@ -267,7 +267,7 @@ def test_the_dem_support_sentence_follows_the_loaded_peaks():
     """A closed form agrees with the DEM table at a peak when its loaded peak is
     within DEM_AGREEMENT_DB of the table's; the sentence names the model that
     agrees at the most peaks, or neither."""
-    from beam_host.reading import DEM_AGREEMENT_DB, MODEL_NAMES, dem_support
+    from beam_host.experiments.reading import DEM_AGREEMENT_DB, MODEL_NAMES, dem_support
 
     def rows(paper, bed):
         out = []
@@ -297,7 +297,7 @@ def test_a_shipped_dem_table_fits_the_default_rig_and_only_its_powder():
     """The shipped tables' headers record their setup; a table fits a case when
     every hole's powder and hole equal it (packing included)."""
     from beam_host.case import default_case
-    from beam_host.dem_tables import matching_table, shipped_tables, table_setup
+    from beam_host.dampers.dem_tables import matching_table, shipped_tables, table_setup
     from damper_fmu.table import read_table
 
     tables = shipped_tables()
@@ -319,7 +319,7 @@ def test_a_shipped_dem_table_fits_the_default_rig_and_only_its_powder():
 def test_peaks_outside_the_dem_tables_grid_are_named():
     """V at a peak is Γ g / ω; a peak beyond the grid in f or V is listed, the
     others (and the closed forms' rows) are not."""
-    from beam_host.reading import MODEL_NAMES, outside_table
+    from beam_host.experiments.reading import MODEL_NAMES, outside_table
 
     g, dem = 9.81, MODEL_NAMES[2]
     inside = dict(mode=1, point="P6", model=dem, frequency_loaded=12.0,
@@ -337,8 +337,8 @@ def test_peaks_outside_the_dem_tables_grid_are_named():
 
 def _study(kind, values, a_p, masses):
     """A StudyResult of mode 1 at P6 with a_f = 100 and the given a_p and m_p."""
-    from beam_host.peaks import Peak
-    from beam_host.studies import StudyResult, StudyRow
+    from beam_host.solvers.peaks import Peak
+    from beam_host.experiments.studies import StudyResult, StudyRow
 
     rows = tuple(StudyRow(v, Peak(1, 6, "P6", 12.0, 11.5, 100.0, a, m), (0.1,))
                  for v, a, m in zip(values, a_p, masses))
@@ -348,7 +348,7 @@ def _study(kind, values, a_p, masses):
 def test_the_papers_findings_are_read_from_the_studies_trends():
     """Δa = 100 - a_p; Δa/m_p constant within 25 % is the second finding. Each
     verdict follows from numbers chosen here, not from a run."""
-    from beam_host.paper import findings
+    from beam_host.experiments.paper import findings
 
     # packing: Δa 20, 40, 60 over m_p 0.01, 0.02, 0.03 -> Δa/m_p 2000 each
     packing = _study("packing", [0.4, 0.6, 0.8], [80.0, 60.0, 40.0], [0.01, 0.02, 0.03])
@@ -370,7 +370,7 @@ def test_the_papers_findings_are_read_from_the_studies_trends():
 
 
 def test_a_peak_states_its_drop_in_percent_and_decibels():
-    from beam_host.peaks import Peak
+    from beam_host.solvers.peaks import Peak
 
     p = Peak(1, 6, "P6", 12.0, 11.5, 400.0, 4.0, 0.02)
     np.testing.assert_allclose([p.delta_a, p.delta_a_per_mass, p.reduction_percent,
@@ -387,9 +387,9 @@ def test_a_function_the_package_exports_stays_itself_once_every_module_is_loaded
     import importlib
     import pkgutil
 
-    for info in pkgutil.iter_modules(bh.__path__):
-        if info.name not in ("__main__",):
-            importlib.import_module(f"beam_host.{info.name}")
+    for info in pkgutil.walk_packages(bh.__path__, "beam_host."):
+        if not info.name.endswith("__main__"):
+            importlib.import_module(info.name)
     for name in bh.__all__:
         value = getattr(bh, name)
         assert not inspect.ismodule(value), f"bh.{name} is the module {value.__name__}"

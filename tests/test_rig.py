@@ -56,7 +56,7 @@ def test_a_library_call_never_builds_the_fmu(monkeypatch, tmp_path):
     import damper_fmu.build
     from beam_host.case import default_case
     from beam_host.rig import Rig
-    from beam_host.ssp import write_ssp
+    from beam_host.structures.ssp import write_ssp
     from damper_fmu.fmu_file import FmuError
 
     missing = tmp_path / "dist" / "ParticleDamper.fmu"

@@ -14,12 +14,12 @@ import pytest
 import scipy.linalg
 
 from beam_host.case import default_case
-from beam_host.cosim import Master
-from beam_host.frf import stepped_sine_frf
-from beam_host.integrator import alpha_parameters, period_steps, steady_state_symbols
+from beam_host.solvers.cosim import Master
+from beam_host.experiments.frf import stepped_sine_frf
+from beam_host.solvers.integrator import alpha_parameters, period_steps, steady_state_symbols
 from beam_host.parallel import Jobs
-from beam_host.stepped import Protocol, periodic_state, stepped_sine, steady_state_seeds
-from beam_host.structure import assemble
+from beam_host.experiments.stepped import Protocol, periodic_state, stepped_sine, steady_state_seeds
+from beam_host.structures.structure import assemble
 
 
 @pytest.mark.parametrize("rho_inf", [1.0, 0.9])

@@ -4,7 +4,7 @@ and every FMI master installed runs it as the host's own co-simulation of the
 same scheme does.
 
 The host's like-for-like reference is the structure FMU's exact modal step
-with a master's fixed-step (Jacobi) coupling (``beam_host.time_history``):
+with a master's fixed-step (Jacobi) coupling (``beam_host.experiments.time_history``):
 
 - it is a Jacobi loop over the archive's FMUs in fmpy, to round-off;
 - ecospy, libcosim and the FMU Manipulation Toolbox's container of the whole
@@ -32,10 +32,10 @@ import pytest
 
 import other_pythons
 from beam_host.case import default_case
-from beam_host.ssp import PARAMETER_SET, write_ssp
-from beam_host.ssp_masters import PRINTED, TOLERANCE, ecos_binary, host_reference, read_ssp, \
+from beam_host.structures.ssp import PARAMETER_SET, write_ssp
+from beam_host.experiments.ssp_masters import PRINTED, TOLERANCE, ecos_binary, host_reference, read_ssp, \
     ssp_check
-from beam_host.time_history import steady_amplitude, transient
+from beam_host.experiments.time_history import steady_amplitude, transient
 from damper_fmu.fmi import ExtractedFmu, FmuInstance
 
 FREQUENCY, STOP = 11.5, 2.0

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from beam_host.case import default_case
-from beam_host.modal_step import expm
-from beam_host.structure import assemble
+from beam_host.structures.modal_step import expm
+from beam_host.structures.structure import assemble
 from damper_fmu.fmi import ExtractedFmu, FmuInstance
 
 EPS = np.finfo(float).eps
@@ -32,7 +32,7 @@ def case():
 
 @pytest.fixture(scope="module")
 def structure_fmu(case, tmp_path_factory):
-    from beam_host.structure_fmu import build_structure_fmu
+    from beam_host.structures.structure_fmu import build_structure_fmu
 
     return build_structure_fmu(case, tmp_path_factory.mktemp("structure"))
 
@@ -203,7 +203,7 @@ def test_the_energy_stored_changes_by_the_work_in_less_the_damping_loss(unpacked
 
     import scipy.linalg
 
-    from beam_host.modal_step import ModalModel
+    from beam_host.structures.modal_step import ModalModel
 
     with zipfile.ZipFile(unpacked.path) as zf:
         data = json.loads(zf.read("resources/structure.json"))

@@ -13,7 +13,7 @@ import pytest
 import scipy.optimize
 
 from beam_host.case import default_case
-from beam_host.structure import assemble
+from beam_host.structures.structure import assemble
 from damper_fmu.model import DamperParameters, particle_mass
 from figures import assert_figure
 from reference import direct_inertance
@@ -88,7 +88,7 @@ def test_run_quick_writes_a_complete_report(tmp_path, fmu_path, monkeypatch, cap
     """In this process, serially, so that the damping curves can be counted: one
     per distinct damper configuration (the rig keeps them)."""
     from beam_host import cli
-    from beam_host.harmonic import DampingCurve
+    from beam_host.solvers.harmonic import DampingCurve
 
     built = []
     real = DampingCurve.__init__
@@ -277,8 +277,8 @@ def test_study_over_a_process_pool_equals_the_serial_run(tmp_path):
 @pytest.mark.parametrize("method,fmax,modes", [("hb", 450.0, 3), ("cosim", 14.0, 1)])
 def test_frf_and_study_report_the_same_refined_peaks(method, fmax, modes):
     # a zeta0 = 0.003 mode is 0.07 Hz wide: on a 1 Hz grid only a refined peak is its top
-    from beam_host.frf import compute_frf, sweep_frequencies
-    from beam_host.studies import run_study
+    from beam_host.experiments.frf import compute_frf, sweep_frequencies
+    from beam_host.experiments.studies import run_study
 
     case = default_case().with_options(backend="inprocess")
     result = compute_frf(case, sweep_frequencies(10.0 if method == "cosim" else 1.0, fmax, 1.0),

@@ -206,7 +206,7 @@ def test_harmonic_balance_with_a_table_matches_its_stepped_sine_near_mode_1(tabl
     co-simulation (the FMU's force with its backward-difference wall acceleration),
     within 5 % at three frequencies around mode 1."""
     from beam_host.case import default_case
-    from beam_host.frf import compute_frf
+    from beam_host.experiments.frf import compute_frf
 
     case = default_case().with_options(backend="inprocess").with_options(
         bed_model=2, table=str(table_csv))
@@ -220,10 +220,10 @@ def test_harmonic_balance_with_a_table_matches_its_stepped_sine_near_mode_1(tabl
 def test_calibrate_fits_kappa_on_the_table(table_csv, tmp_path):
     """The knob of a table is kappa: a synthetic measurement made with kappa = 0.6
     is fitted back (the default knobs with bed_model 2), and I_2D is refused."""
-    from beam_host.calibration import calibrate, check_calibration, read_measurement
+    from beam_host.experiments.calibration import calibrate, check_calibration, read_measurement
     from beam_host.case import POINT_NAMES, default_case
     from beam_host.errors import InputError
-    from beam_host.frf import compute_frf
+    from beam_host.experiments.frf import compute_frf
 
     case = default_case().with_options(backend="inprocess").with_options(
         bed_model=2, table=str(table_csv))

@@ -275,8 +275,8 @@ def _run(main, argv, capsys):
 def _no_dampers(monkeypatch):
     """Opening a damper (FMU instances or in-process cores) fails the test: every
     refusal must come before any computation."""
-    from beam_host.fmu_backend import FmuBank
-    from beam_host.inprocess import InProcessBank
+    from beam_host.dampers.fmu_backend import FmuBank
+    from beam_host.dampers.inprocess import InProcessBank
     from damper_fmu.fmi import ExtractedFmu
 
     def refuse(self, *args, **kwargs):
@@ -328,7 +328,7 @@ def test_the_api_refuses_what_the_cli_refuses_with_the_same_message(tmp_path, ca
     InputError naming the parameter, and the CLI's line is that message under the
     option's name."""
     import beam_host as bh
-    from beam_host.calibration import Level, Measurement
+    from beam_host.experiments.calibration import Level, Measurement
     from beam_host.parallel import Jobs
 
     (tmp_path / "shapes.csv").write_text(SHAPES)

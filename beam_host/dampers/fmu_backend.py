@@ -1,0 +1,111 @@
+"""The ``fmu`` damper backend: one instance of the damper FMU per hole, through fmpy.
+
+Built on :class:`damper_fmu.fmi.FmuInstance` (variables by name, the FMI
+lifecycle, always freed); the per-step path is its :meth:`fast_io`, one
+fmi2SetReal, fmi2DoStep and fmi2GetReal per instance on arrays built once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from damper_fmu.closing import Closing
+from damper_fmu.fmi import ExtractedFmu, FmuError, FmuInstance
+from damper_fmu.model import DamperParameters
+
+from beam_host.dampers.bank import STEP_OUTPUTS, DamperError
+
+__all__ = ["FmuBank"]
+
+#: Variables the bank needs besides the parameters.
+_NEEDED = ("velocity", "frequency", "particle_mass", "rigid_mass", "energy") + STEP_OUTPUTS
+
+
+class FmuBank(Closing):
+    """The dampers of all holes as instances of one FMU (implements
+    :class:`beam_host.dampers.bank.DamperBank`).
+
+    Parameters
+    ----------
+    fmu_path : Path or ExtractedFmu
+        The ParticleDamper FMU, or one unzipped already (then left open on
+        :meth:`close`: its owner removes it).
+    parameter_sets : list of dict
+        FMU parameters (variable name -> value) per hole.
+    frequency : float
+        Initial value of the ``frequency`` input [Hz].
+    """
+
+    def __init__(self, fmu_path, parameter_sets: list, frequency: float):
+        self._instances, self._io, self._log = [], [], []
+        self._params = [dict(p) for p in parameter_sets]
+        self._fmu, self._owns_fmu = None, not isinstance(fmu_path, ExtractedFmu)
+        try:
+            self._fmu = ExtractedFmu(fmu_path) if self._owns_fmu else fmu_path
+            missing = [n for n in _NEEDED if n not in self._fmu.variables]
+            if missing:
+                raise DamperError(f"{fmu_path}: the FMU has no variable {', '.join(missing)}")
+            for j in range(len(self._params)):
+                inst = FmuInstance(self._fmu, f"hole{j + 1}", self._log)
+                self._instances.append(inst)
+                self._io.append(inst.fast_io(("velocity", "frequency"), STEP_OUTPUTS))
+            self.reset(frequency, fresh=True)
+            self._read_masses()
+        except FmuError as err:
+            self.close()
+            raise DamperError(str(err)) from None
+        except BaseException:
+            self.close()
+            raise
+
+    def reset(self, frequency: float, fresh: bool = False) -> None:
+        """fmi2Reset every instance (unless ``fresh``) and initialise it again
+        with the same parameters, for a run that starts at t = 0."""
+        for inst, params in zip(self._instances, self._params):
+            if not fresh:
+                inst.reset()
+            try:
+                inst.initialize(0.0, frequency=float(frequency), **params)
+            except FmuError as err:
+                raise DamperError(str(err)) from None
+
+    def reconfigure(self, parameter_sets: list, frequency: float) -> None:
+        """New parameters for every instance (the same holes): fmi2Reset and
+        initialise again with them."""
+        if len(parameter_sets) != len(self._instances):
+            raise ValueError(f"{len(parameter_sets)} parameter sets for "
+                             f"{len(self._instances)} instances")
+        self._params = [dict(p) for p in parameter_sets]
+        self.reset(frequency)
+        self._read_masses()
+
+    def _read_masses(self) -> None:
+        self.particle_masses = np.array([i.get("particle_mass")[0] for i in self._instances])
+        self.rigid_masses = np.array([i.get("rigid_mass")[0] for i in self._instances])
+        bed = DamperParameters.bed_model                    # the default
+        self.force_coupled = np.array([int(p.get("bed_model", bed)) in (1, 2)
+                                       for p in self._params], dtype=bool)
+
+    def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
+        """One doStep of every instance: set velocity and frequency, step, read."""
+        out = np.empty((len(self._instances), len(STEP_OUTPUTS)))
+        values = [0.0, float(frequency)]
+        for j, io in enumerate(self._io):
+            values[0] = velocities[j]
+            try:
+                out[j] = io(values, t, h)
+            except FmuError as err:
+                raise DamperError(str(err)) from None
+        return out
+
+    def energies(self) -> np.ndarray:
+        return np.array([i.get("energy")[0] for i in self._instances])
+
+    def close(self) -> None:
+        """Terminate and free every instance, remove the extracted FMU. Idempotent."""
+        for inst in self._instances:
+            inst.close()
+        self._instances, self._io = [], []
+        if self._fmu is not None and self._owns_fmu:
+            self._fmu.close()
+        self._fmu = None

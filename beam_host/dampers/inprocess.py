@@ -1,0 +1,83 @@
+"""The ``inprocess`` damper backend: one :class:`damper_fmu.DamperCore` per hole.
+
+The same code the FMU runs, called directly: the yardstick that shows the
+FMU layer adds no error, and the only backend with :meth:`InProcessBank.trial`
+(for the monolithic reference).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from damper_fmu.closing import Closing
+from damper_fmu.dynamics import StepRejected, make_core
+from damper_fmu.model import DamperParameters, ParameterError
+
+from beam_host.dampers.bank import STEP_OUTPUTS, DamperError
+
+__all__ = ["InProcessBank"]
+
+
+def _row(o) -> tuple:
+    return o.force_bottom, o.force_lateral, o.damping_bottom, o.damping_lateral
+
+
+class InProcessBank(Closing):
+    """The dampers of all holes as the damper package's cores (implements
+    :class:`beam_host.dampers.bank.TrialBank`).
+
+    Parameters
+    ----------
+    parameter_sets : list of dict
+        FMU parameters (variable name -> value) per hole.
+    frequency : float
+        Initial value of the ``frequency`` input [Hz].
+    """
+
+    def __init__(self, parameter_sets: list, frequency: float):
+        try:
+            self._params = [DamperParameters(**p) for p in parameter_sets]
+        except ParameterError as err:
+            raise DamperError(str(err)) from None
+        self.reset(frequency)
+
+    def reset(self, frequency: float) -> None:
+        """Every damper back to its initial state."""
+        self.cores = [make_core(p, frequency) for p in self._params]
+        self.particle_masses = np.array([c.particle_mass for c in self.cores])
+        self.rigid_masses = np.array([c.rigid_mass for c in self.cores])
+        self.force_coupled = np.array([p.bed_model in (1, 2) for p in self._params], dtype=bool)
+
+    def reconfigure(self, parameter_sets: list, frequency: float) -> None:
+        """New parameters for every damper (the same holes), from their initial state."""
+        try:
+            self._params = [DamperParameters(**p) for p in parameter_sets]
+        except ParameterError as err:
+            raise DamperError(str(err)) from None
+        self.reset(frequency)
+
+    def _outputs(self, t, h, velocities, frequency, commit: bool, starts=None) -> np.ndarray:
+        rows = []
+        for j, core in enumerate(self.cores):
+            run = core.step if commit else core.trial
+            start = None if starts is None else float(starts[j])
+            try:
+                rows.append(_row(run(t, h, float(velocities[j]), frequency, start)))
+            except StepRejected as err:
+                raise DamperError(f"hole {j + 1}: {err}") from None
+        return np.array(rows).reshape(len(self.cores), len(STEP_OUTPUTS))
+
+    def step(self, t: float, h: float, velocities, frequency: float,
+             start_velocities=None) -> np.ndarray:
+        return self._outputs(t, h, velocities, frequency, True, start_velocities)
+
+    def trial(self, t: float, h: float, velocities, frequency: float,
+              start_velocities=None) -> np.ndarray:
+        """Like :meth:`step` without changing any state (monolithic iterations)."""
+        return self._outputs(t, h, velocities, frequency, False, start_velocities)
+
+    def energies(self) -> np.ndarray:
+        return np.array([c.outputs.energy for c in self.cores])
+
+    def close(self) -> None:
+        pass

@@ -1,0 +1,227 @@
+"""Reading the results: the drop in % and dB, which model to trust, why the peak moves.
+
+Plain functions of the numbers a result already holds, so that the report,
+the docs and the tests state one rule each.
+
+- The drop of a resonance peak from a_f (no powder) to a_p (with it):
+  100 (1 - a_p/a_f) % and 20 log10(a_f/a_p) dB.
+- The verdict on a predicted peak, from Γ = Vω/g (the wall's acceleration
+  over gravity at the hole that moves most) and η_bed = c/(m_p ω), by the
+  rules of docs/validation.md ("How far to trust a prediction"):
+
+  ============  ==========================  ==========================
+  verdict       paper's model (bed_model 0)  bouncing bed (bed_model 1)
+  ============  ==========================  ==========================
+  locked bed    Γ < 1: a real bed rests,     Γ < 1, or η_bed = 0 (no
+                the model still damps        headspace): the bed moves
+                                             with the wall
+  outside the   η_bed > 0.5: more than any   η_bed > 4/π: more than a
+  bound         dashpot on a free mass       plastic bed can take
+  trusted       otherwise                    otherwise (a bounded lower
+                                             estimate)
+  ============  ==========================  ==========================
+
+- Why a heavily damped peak moves *up*: for one mode with viscous damping
+  ratio ζ the accelerance |a/F| = ω² |φ|² / |ω_n² - ω² + 2iζω_nω| peaks at
+  ω_n / sqrt(1 - 2ζ²) (and has no peak for ζ ≥ 1/√2), above the natural
+  frequency, while a free decay oscillates at ω_n sqrt(1 - ζ²), below it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from damper_fmu.bed import acceleration_ratio, inertia_ratio
+from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, evaluate
+
+__all__ = ["drop_percent", "drop_db", "verdict", "VERDICTS", "MODEL_NAMES",
+           "verdict_sentence", "DEM_AGREEMENT_DB", "dem_support", "outside_table", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak", "Validity"]
+
+#: The verdicts, in the order the report explains them.
+VERDICTS = ("trusted", "outside the bound", "locked bed")
+#: bed_model -> the model's name in the report.
+MODEL_NAMES = {0: "paper's model", 1: "bouncing bed", 2: "DEM table"}
+
+
+def drop_percent(a_f: float, a_p: float) -> float:
+    """The peak's drop [%]: 100 (1 - a_p / a_f), a_f the peak without powder and
+    a_p with it (any one unit, e.g. (m/s²)/N)."""
+    return 100.0 * (1.0 - a_p / a_f)
+
+
+def drop_db(a_f: float, a_p: float) -> float:
+    """The peak's drop [dB]: 20 log10(a_f / a_p) (positive when the powder lowers it)."""
+    return 20.0 * math.log10(a_f / a_p)
+
+
+def verdict(bed_model: int, gamma: float, eta_bed: float) -> str:
+    """The verdict on one predicted peak (module docstring's table).
+
+    Parameters
+    ----------
+    bed_model : int
+        0 the paper's model, 1 the bouncing bed, 2 a describing-function table
+        (DEM or measured: the reference itself, always "trusted").
+    gamma : float
+        Γ = V ω / g at the peak [-].
+    eta_bed : float
+        η_bed = c / (m_p ω) at the peak [-].
+    """
+    if bed_model == 0:
+        if gamma < 1.0:
+            return "locked bed"
+        return "outside the bound" if eta_bed > ETA_FREE_MASS else "trusted"
+    if bed_model == 1:
+        if gamma < 1.0 or eta_bed == 0.0:
+            return "locked bed"
+        return "outside the bound" if eta_bed > ETA_PLASTIC_IMPACT else "trusted"
+    if bed_model == 2:          # a DEM or measured table is the reference itself
+        return "trusted"
+    raise ValueError(f"bed_model = {bed_model!r}: 0, 1 or 2")
+
+
+def verdict_sentence(bed_model: int, verdicts) -> str:
+    """One sentence on a model's peaks: how many are trusted, and what to do."""
+    verdicts = list(verdicts)
+    n, trusted = len(verdicts), verdicts.count("trusted")
+    locked, outside = verdicts.count("locked bed"), verdicts.count("outside the bound")
+    name = MODEL_NAMES[bed_model][0].upper() + MODEL_NAMES[bed_model][1:]
+    if bed_model == 2:
+        return (f"{name}: the reference at all {n} peaks, a many-body DEM of this hole's "
+                "powder (coarse-grained; its error is the table's statistical error plus the "
+                "coarse-graining's, docs/validation.md).")
+    if bed_model == 0:
+        tail = ("; where it is not trusted it claims more damping than the powder's inertia "
+                "allows (η_bed > 0.5) or damping where a real bed rests (Γ < 1): calibrate "
+                "it on a measured FRF (`calibrate`) before using those peaks"
+                if trusted < n else "")
+        return (f"{name}: trusted at {trusted} of {n} peaks ({outside} outside the bound, "
+                f"{locked} at a locked bed){tail}.")
+    tail = ("; at a locked bed it predicts no damping, where a real powder still "
+            "dissipates some by internal friction" if locked else "")
+    return (f"{name}: trusted at {trusted} of {n} peaks, as a physically bounded lower "
+            f"estimate that assumes the powder moves as one body ({locked} at a locked "
+            f"bed){tail}.")
+
+
+def accelerance_peak_ratio(zeta: float) -> float:
+    """ω_peak / ω_n of the accelerance |a/F| of one mode with viscous damping ratio
+    ``zeta`` [-]: 1 / sqrt(1 - 2 ζ²); ``inf`` for ζ ≥ 1/√2 (no peak: |a/F| then
+    rises monotonically to its high-frequency limit)."""
+    if not zeta >= 0:
+        raise ValueError(f"zeta = {zeta!r}: >= 0")
+    return 1.0 / math.sqrt(1.0 - 2.0 * zeta ** 2) if zeta < 1.0 / math.sqrt(2.0) else math.inf
+
+
+def zeta_from_peaks(zeta_empty: float, a_f: float, a_p: float) -> float:
+    """The damping ratio [-] of one mode whose accelerance peak fell from ``a_f``
+    (at damping ratio ``zeta_empty``) to ``a_p``, the mode shape and mass
+    unchanged: the peak of one mode is |φ|² / (2 ζ sqrt(1 - ζ²)), so
+    ζ sqrt(1 - ζ²) scales as a_f / a_p. ``inf`` where no ζ < 1/√2 gives so low a
+    peak (the mode has no peak left). An estimate: the powder's mass also
+    changes the mode."""
+    y = zeta_empty * math.sqrt(1.0 - zeta_empty ** 2) * a_f / a_p
+    if y >= 0.5:
+        return math.inf
+    return math.sqrt(0.5 * (1.0 - math.sqrt(1.0 - 4.0 * y * y)))
+
+
+@dataclass(frozen=True)
+class Validity:
+    """The paper's model at one loaded peak, for the hole that moves most.
+
+    Attributes
+    ----------
+    hole : int
+        The hole, 1-based [-].
+    V : float
+        Its velocity amplitude [m/s].
+    x_c, x_f : float
+        The collision and friction series parameters [-] (accurate to ~5 % for x <= 1).
+    clamped : bool
+        Whether either damping was clamped at zero (erratum E4).
+    gamma : float
+        Γ = V ω / g [-].
+    eta_bed : float
+        η_bed = c / (m_p ω) [-].
+    valid : bool
+        Both series within validity and nothing clamped.
+    """
+
+    hole: int
+    V: float
+    x_c: float
+    x_f: float
+    clamped: bool
+    gamma: float
+    eta_bed: float
+    valid: bool
+
+
+def validity_at_peak(case, hole_speeds, frequency: float) -> Validity:
+    """Series parameters, clamping, Gamma and eta_bed at a loaded peak at
+    ``frequency`` [Hz], for the hole that moves most there (``hole_speeds``: every
+    hole's velocity amplitude [m/s], a :class:`~beam_host.experiments.studies.StudyRow`'s)."""
+    j = int(np.argmax(hole_speeds))
+    V, f = float(hole_speeds[j]), float(frequency)
+    p = case.dampers[j]
+    ev = evaluate(p, V, f)
+    return Validity(j + 1, V, ev.series_x_collision, ev.series_x_friction,
+                    ev.collision_clamped or ev.friction_clamped,
+                    acceleration_ratio(V, f, p.gravity), inertia_ratio(p, V, f), ev.in_validity)
+
+
+#: Within this many dB of the DEM table's loaded peak, a closed form agrees with
+#: the DEM: about the spread of a coarse-grained table (grain size, modulus).
+DEM_AGREEMENT_DB = 3.0
+
+
+def dem_support(rows) -> str:
+    """Which closed form the DEM table supports, from the first screen's rows
+    (dicts with ``mode``, ``point``, ``model`` (a :data:`MODEL_NAMES` value) and
+    ``a_p``): per peak, a model agrees when its loaded peak is within
+    :data:`DEM_AGREEMENT_DB` of the DEM table's. The DEM supports the model
+    that agrees at the most peaks (on a tie, the one whose worst peak is
+    nearer). One sentence."""
+    dem = {(r["mode"], r["point"]): r["a_p"] for r in rows if r["model"] == MODEL_NAMES[2]}
+    if not dem:
+        return ""
+    parts, agrees, worst_of = [], {}, {}
+    for model in (0, 1):
+        name = MODEL_NAMES[model]
+        gaps = [20.0 * math.log10(r["a_p"] / dem[(r["mode"], r["point"])]) for r in rows
+                if r["model"] == name and (r["mode"], r["point"]) in dem]
+        if not gaps:
+            continue
+        agrees[model] = sum(abs(g) <= DEM_AGREEMENT_DB for g in gaps)
+        worst = worst_of[model] = max(gaps, key=abs)
+        parts.append(f"the {name} agrees at {agrees[model]} of {len(gaps)} peaks (within "
+                     f"{DEM_AGREEMENT_DB:g} dB; its worst peak {worst:+.1f} dB from the DEM's)")
+    ranked = sorted(agrees, key=lambda m: (-agrees[m], abs(worst_of[m])))
+    verdict_text = (f"the DEM supports the {MODEL_NAMES[ranked[0]]}"
+                    if ranked and agrees[ranked[0]] > 0 else "the DEM supports neither closed form")
+    return "Against the DEM table: " + "; ".join(parts) + f". So {verdict_text}."
+
+
+def outside_table(rows, frequencies, amplitudes, gravity: float = 9.81) -> str:
+    """A sentence on the DEM table's peaks that lie outside its grid (where c and
+    m_eff are clamped to its edge), from the first screen's rows (``mode``,
+    ``point``, ``model``, ``frequency_loaded`` [Hz], ``gamma``); "" if none.
+    V at a peak is Γ g / ω."""
+    lo_f, hi_f, lo_v, hi_v = min(frequencies), max(frequencies), min(amplitudes), max(amplitudes)
+    out = []
+    for r in rows:
+        if r["model"] != MODEL_NAMES[2]:
+            continue
+        f = r["frequency_loaded"]
+        v = r["gamma"] * gravity / (2.0 * math.pi * f)
+        if not (lo_f <= f <= hi_f and lo_v <= v <= hi_v):
+            out.append(f"mode {r['mode']} at {r['point']} ({f:.0f} Hz, V = {v:.3g} m/s)")
+    if not out:
+        return ""
+    return (f"Outside the DEM table's grid ({lo_f:g}–{hi_f:g} Hz, {lo_v:g}–{hi_v:g} m/s), "
+            "where its c and m_eff are held at the nearest edge: " + ", ".join(out)
+            + ". Those peaks are an extrapolation; extend the table there to trust them.")

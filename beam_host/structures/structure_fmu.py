@@ -1,0 +1,146 @@
+"""``python -m beam_host export --kind fmu``: the case's structure as Structure.fmu.
+
+The empty structure (holes, no powder) is reduced to its modes below twice the
+highest frequency of interest plus the static correction of the truncated ones
+(:func:`beam_host.structures.reduction.reduce`, for forces and responses at the holes, the
+measurement points and the excitation), and written into the FMU as
+``resources/structure.json``: ω_k², Z = Tᵀ C0 T, and the holes', points' and
+excitation's attachment vectors in that basis. Inside, :mod:`beam_host.structures.modal_step`
+(standard library only) steps it exactly; the FMU's binaries are the damper
+FMU's portable trampoline and pythonfmu's export library
+(:func:`damper_fmu.build.stage_binaries`).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement
+
+import numpy as np
+
+from damper_fmu.build import BuildError, _pythonfmu, stage_binaries, write_fmu
+
+from beam_host.structures.reduction import reduce
+from beam_host.structures.structure import assemble
+
+__all__ = ["MODEL", "modal_data", "build_structure_fmu", "DEFAULT_FMAX"]
+
+MODEL = "Structure"
+SLAVE_MODULE = "nopd_structure_slave"
+MODAL_MODULE = "nopd_structure_modal"
+EXPORT_LIB = "libnopd_structure_pythonfmu.so"
+#: The highest frequency of interest [Hz] when the case names none (run's sweep).
+DEFAULT_FMAX = 450.0
+HERE = Path(__file__).resolve().parent
+UNITS = {"F_": "N", "v_": "m/s", "a_": "m/s2", "rigid_mass_": "kg", "excitation_amplitude": "N",
+         "excitation_frequency": "Hz", "frequency": "Hz", "energy": "J"}
+
+
+def hole_names(case) -> list:
+    """The holes' names: their locations on an imported structure, else H1, H2, ..."""
+    return [h.location or f"H{i + 1}" for i, h in enumerate(case.holes)]
+
+
+def modal_data(case, fmax: float | None = None) -> dict:
+    """The reduced empty structure of ``case`` (module docstring), as plain lists."""
+    st = assemble(case, "empty")
+    fmax = float(fmax or getattr(case.structure, "fmax", None) or DEFAULT_FMAX)
+    excitation = st.force_vector(case.excite_point)
+    P = np.column_stack([st.holes, st.points, excitation])
+    red = reduce(st.K, st.M, (), fmax, loads=P)
+    T = red.basis
+    Z = T.T @ (st.C0 @ T)
+    return {"omega2": red.omega2.tolist(), "damping": (0.5 * (Z + Z.T)).tolist(),
+            "holes": (st.holes.T @ T).tolist(), "points": (st.points.T @ T).tolist(),
+            "excitation": (excitation @ T).tolist(), "hole_names": hole_names(case),
+            "point_names": list(st.point_names), "modes": int(red.modes),
+            "fmax": fmax, "excitation_amplitude": 0.0,
+            "excitation_frequency": 10.0, "excitation_point": case.excite_name}
+
+
+def _stage(resources: Path, data: dict) -> None:
+    resources.mkdir(parents=True)
+    shutil.copy2(HERE / "structure_slave.py", resources / f"{SLAVE_MODULE}.py")
+    shutil.copy2(HERE / "modal_step.py", resources / f"{MODAL_MODULE}.py")
+    (resources / "slavemodule.txt").write_text(SLAVE_MODULE)
+    runtime = resources / "pythonfmu"
+    runtime.mkdir()
+    for src in _pythonfmu().root.glob("*.py"):
+        shutil.copy2(src, runtime / src.name)
+    (resources / "structure.json").write_text(json.dumps(data))
+
+
+def _model_description(resources: Path):
+    from pythonfmu.builder import get_model_description
+
+    name, root = get_model_description(resources / f"{SLAVE_MODULE}.py", SLAVE_MODULE, MODEL)
+    if name != MODEL:
+        raise BuildError(f"slave model name is {name!r}, expected {MODEL!r}")
+    from damper_fmu.interface import UNITS as DEFINED
+
+    unit_defs = Element("UnitDefinitions")        # right after CoSimulation (schema order)
+    for unit in sorted(set(UNITS.values())):
+        SubElement(SubElement(unit_defs, "Unit", name=unit), "BaseUnit",
+                   {k: str(v) for k, v in DEFINED[unit].items()})
+    position = [c.tag for c in root].index("CoSimulation") + 1
+    root.insert(position, unit_defs)
+    for sv in root.find("ModelVariables"):
+        real = sv.find("Real")
+        if real is None:
+            continue
+        vname = sv.get("name")
+        unit = next((u for prefix, u in UNITS.items() if vname.startswith(prefix)), None)
+        if unit:
+            real.set("unit", unit)
+        if vname.startswith("rigid_mass_") or vname == "excitation_frequency":
+            real.set("min", "0.0")
+    structure = root.find("ModelStructure")
+    for unknown in structure.find("Outputs"):
+        unknown.set("dependencies", "")      # outputs change only in doStep
+    initial = SubElement(structure, "InitialUnknowns")
+    for unknown in structure.find("Outputs"):
+        SubElement(initial, "Unknown", index=unknown.get("index"))
+    return root
+
+
+def shipped_transitions(data: dict, prepared) -> list:
+    """exp(G h) (the first 2r rows, balanced) for each (h [s], frequency [Hz], rigid
+    masses [kg]) of ``prepared``, by scipy, as ``structure.json`` ships them: the
+    FMU then skips its pure-Python exponential for those (:meth:`ModalModel.ship`)."""
+    import math
+
+    import scipy.linalg
+
+    from beam_host.structures.modal_step import ModalModel
+
+    out = []
+    for h, frequency, masses in prepared:
+        m = ModalModel(data["omega2"], data["damping"], data["holes"], data["points"],
+                       data["excitation"], [float(x) for x in masses])
+        omega = 2.0 * math.pi * float(frequency)          # as ModalModel.step computes it
+        G = np.array(m.balanced_generator(omega))
+        rows = scipy.linalg.expm(G * float(f"{h:.12g}"))[:2 * m.r]
+        out.append({"h": float(h), "omega": omega, "masses": [float(x) for x in masses],
+                    "rows": rows.tolist()})
+    return out
+
+
+def build_structure_fmu(case, out_dir, fmax: float | None = None, prepared=()) -> Path:
+    """Write ``out_dir/Structure.fmu`` for ``case``'s structure; return its path.
+    ``prepared``: (step [s], frequency [Hz], rigid masses [kg]) the FMU ships its
+    step for (:func:`shipped_transitions`)."""
+    data = modal_data(case, fmax)
+    if prepared:
+        data["transitions"] = shipped_transitions(data, prepared)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    target = out_dir / f"{MODEL}.fmu"
+    with tempfile.TemporaryDirectory(prefix="nopd_structure_") as tmp:
+        stage = Path(tmp) / "fmu"
+        _stage(stage / "resources", data)
+        xml = _model_description(stage / "resources")
+        stage_binaries(stage, _pythonfmu(), True, MODEL, EXPORT_LIB, xml)
+        return write_fmu(stage, xml, target)
