@@ -17,6 +17,7 @@ the last one's state); its sweeps run in one piece each.
 
 from __future__ import annotations
 
+import bisect
 import math
 import warnings
 from dataclasses import dataclass, field, replace
@@ -249,19 +250,31 @@ class _ResponseAt:
                  discretization=None):
         self.structure, self.case, self.curve = structure, case, curve
         self.discretization = discretization
-        self.known = {} if grid_velocity is None else \
-            dict(zip(np.asarray(grid, dtype=float).tolist(), np.abs(grid_velocity)))
+        # the frequencies solved so far, ascending, and their hole velocity amplitudes
+        self.solved, self.speeds = [], []
+        if grid_velocity is not None:
+            for g, v in sorted(zip(np.asarray(grid, dtype=float).tolist(),
+                                   np.abs(grid_velocity)), key=lambda gv: gv[0]):
+                self.solved.append(g)
+                self.speeds.append(v)
         self.unconverged = []
 
+    def _nearest(self, f: float):
+        """The hole speeds at the solved frequency nearest to f (None: none yet)."""
+        k = bisect.bisect_left(self.solved, f)
+        near = [j for j in (k - 1, k) if 0 <= j < len(self.solved)]
+        if not near:
+            return None
+        return self.speeds[min(near, key=lambda j: abs(self.solved[j] - f))]
+
     def __call__(self, f: float, i: int) -> np.ndarray:
-        initial = None
-        if self.known:
-            initial = self.known[min(self.known, key=lambda g: abs(g - f))]
         r = harmonic_balance(self.structure, [f], self.case.excite_point,
-                             self.case.force_amplitude, self.curve, initial=initial,
+                             self.case.force_amplitude, self.curve, initial=self._nearest(f),
                              discretization=self.discretization)
         if self.curve is not None:
-            self.known[float(f)] = np.abs(r.hole_velocity[0])
+            k = bisect.bisect_left(self.solved, f)
+            self.solved.insert(k, float(f))
+            self.speeds.insert(k, np.abs(r.hole_velocity[0]))
         self.unconverged += r.unconverged
         return np.abs(r.H[0])
 
