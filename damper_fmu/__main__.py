@@ -99,37 +99,68 @@ def _numbers(flag: str):
     return parse
 
 
+def _reach(scheduler: str) -> None:
+    """Refuse a Dask scheduler that cannot be reached, in one line (exit 3)."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise _Unreachable(f"--scheduler {scheduler}: needs dask.distributed (pip install "
+                           "'dask[distributed]')") from None
+    try:
+        Client(scheduler, timeout=10).close()
+    except (OSError, TimeoutError, ValueError) as err:
+        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise _Unreachable(f"--scheduler {scheduler}: no Dask scheduler answers there "
+                           f"({reason[:160]})") from None
+
+
+class _Unreachable(RuntimeError):
+    """A cluster that cannot be reached (exit status 3)."""
+
+
 def cmd_dem(args) -> int:
+    import os
     import shlex
 
     from tqdm import tqdm
 
-    from .dem import DemError, DemSettings, check_grains, find_lammps
-    from .dem_table import run_table
+    from .dem import DemError, DemSettings, check_engine, check_grains
+    from .dem_table import points, run_table
     from .results import OutputError, check_output_dir
 
     prefix = "python -m damper_fmu dem: error:"
     try:
         params = dict(args.parameters)
-        settings = DemSettings(grain_diameter=args.grain_diameter, modulus=args.modulus,
-                               cycles=args.cycles, warmup=args.warmup, mpi=args.mpi,
-                               steps_per_contact=args.steps_per_contact, fill=args.fill)
-        check_grains(DamperParameters(**params), settings)
+        settings = DemSettings(modulus=args.modulus, cycles=args.cycles,
+                               max_cycles=args.max_cycles, warmup=args.warmup, mpi=args.mpi,
+                               steps_per_contact=args.steps_per_contact, fill=args.fill,
+                               rel_error=args.rel_error, pours=args.pours, gas=args.gas)
+        p = DamperParameters(**params)
+        diameters = args.grain_diameter or [p.particle_diameter]
+        for d in diameters:
+            check_grains(p, DemSettings(grain_diameter=d))
+        grid = points(args.frequencies, args.amplitudes, args.gammas, p.gravity)
         check_output_dir(args.out)
-        find_lammps()
+        check_engine()
+        if args.scheduler is not None:
+            _reach(args.scheduler)
+        workers = args.workers or max(1, os.cpu_count() or 1)
         show = args.progress or sys.stderr.isatty()
-        total = len(args.frequencies) * len(args.amplitudes)
-        with tqdm(total=total, desc="dem", unit="point", disable=not show) as bar:
+        total = len(grid) * len(diameters) * settings.pours
+        with tqdm(total=total, desc="dem", unit="run", disable=not show) as bar:
             paths = run_table(args.out, params, args.frequencies, args.amplitudes, settings,
-                              args.workers, args.scheduler, progress=bar,
+                              diameters, args.gammas, workers, args.scheduler, progress=bar,
                               command="python -m damper_fmu " + shlex.join(args.argv),
                               warn=lambda text: bar.write(f"warning: {text}", file=sys.stderr))
+    except _Unreachable as err:
+        print(f"{prefix} {err}", file=sys.stderr)
+        return 3
     except (ParameterError, DemError, OutputError) as err:
         print(f"{prefix} {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("python -m damper_fmu dem: interrupted; the points done are in table.csv",
-              file=sys.stderr)
+        print("python -m damper_fmu dem: interrupted; the runs done are in dem.json (a "
+              "rerun keeps them)", file=sys.stderr)
         return 130
     for path in paths:
         print(path)
@@ -140,32 +171,75 @@ def _add_dem(sub) -> None:
     dm = sub.add_parser("dem", help="a describing-function table of one hole's powder by "
                         "DEM (LAMMPS)")
     dm.add_argument("--out", type=Path, required=True, help="output directory (table.csv, "
-                    "dem.json, dem.png); points already in its table.csv are kept")
+                    "convergence.csv, dem.json, dem.png); the runs already in its dem.json "
+                    "are kept")
     dm.add_argument("--frequencies", type=_numbers("--frequencies"), required=True,
                     metavar="F[,F...]", help="frequencies [Hz]")
-    dm.add_argument("--amplitudes", type=_numbers("--amplitudes"), required=True,
-                    metavar="V[,V...]", help="the wall's velocity amplitudes [m/s]")
+    grid = dm.add_mutually_exclusive_group(required=True)
+    grid.add_argument("--amplitudes", type=_numbers("--amplitudes"), metavar="V[,V...]",
+                      help="the wall's velocity amplitudes [m/s], the same at every frequency")
+    grid.add_argument("--gammas", type=_numbers("--gammas"), metavar="G[,G...]",
+                      help="the wall's acceleration amplitudes over g: each frequency its own "
+                      "velocity amplitudes V = G g / (2 pi f)")
     dm.add_argument("--set", dest="parameters", type=_parameter, action="append", default=[],
                     metavar="NAME=VALUE", help="a damper parameter (FMU name), e.g. "
                     "packing_ratio=0.57")
-    dm.add_argument("--grain-diameter", type=_positive, help="the simulated grains' "
-                    "diameter [m] (coarse-graining; default the powder's)")
-    dm.add_argument("--modulus", type=_positive, default=5e7,
-                    help="Young's modulus of the contacts [Pa] (5e7; overlaps are reported)")
+    dm.add_argument("--grain-diameter", type=_numbers("--grain-diameter"),
+                    metavar="D[,D...]", help="the simulated grains' diameter [m] "
+                    "(coarse-graining; default the powder's); several: a convergence run, "
+                    "extrapolated to the powder's diameter")
+    dm.add_argument("--modulus", type=_positive, default=5e9,
+                    help="Young's modulus of the contacts [Pa] (5e9; overlaps are reported)")
     dm.add_argument("--fill", choices=("mass", "height"), default="mass",
                     help="mass: the powder's mass of grains (default); height: as many "
                     "poured, those above the real powder's bed height removed, the forces "
                     "scaled by the mass removed (coarse grains that do not fit)")
-    dm.add_argument("--steps-per-contact", type=_count, default=150,
-                    help="time steps per Hertzian impact (150; at least 10)")
-    dm.add_argument("--cycles", type=_count, default=8, help="measured cycles (8)")
-    dm.add_argument("--warmup", type=int, default=4, help="cycles before measuring (4)")
-    dm.add_argument("--workers", type=_count, default=1, help="local processes (1)")
+    dm.add_argument("--steps-per-contact", type=_at_least("--steps-per-contact", 10), help="time steps per "
+                    "Hertzian impact (default: the fewest that keep a wall impact's "
+                    "restitution within 2 %%)")
+    dm.add_argument("--cycles", type=_at_least("--cycles", 2), default=8,
+                    help="the fewest measured cycles (8)")
+    dm.add_argument("--max-cycles", type=_at_least("--max-cycles", 2), default=48,
+                    help="the most measured cycles, if the error asked is not reached (48)")
+    dm.add_argument("--rel-error", type=_fraction("--rel-error"), default=0.02,
+                    help="stop a point when its batch-means error is below this fraction of "
+                    "|c| (0.02)")
+    dm.add_argument("--pours", type=_count, default=1, help="independent pours per point: "
+                    "std_error includes their spread (1)")
+    dm.add_argument("--gas", type=int, choices=(0, 1), help="the gas's porous piston on the "
+                    "grains (default: as gas_drag)")
+    dm.add_argument("--warmup", type=_at_least("--warmup", 0), default=3,
+                    help="cycles before measuring (3)")
+    dm.add_argument("--workers", type=_count, help="local processes (default: one per core)")
     dm.add_argument("--scheduler", metavar="ADDRESS", help="a dask.distributed scheduler")
-    dm.add_argument("--mpi", type=_count, default=1, help="MPI ranks per point (1)")
+    dm.add_argument("--mpi", type=_count, default=1, help="MPI ranks per LAMMPS run (1)")
     dm.add_argument("--progress", action="store_true", help="a progress bar also when "
                     "stderr is not a terminal")
     dm.set_defaults(func=cmd_dem)
+
+
+def _at_least(flag: str, low: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = low - 1
+        if value < low:
+            raise argparse.ArgumentTypeError(f"{flag} = {text}: an integer >= {low}")
+        return value
+    return parse
+
+
+def _fraction(flag: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not 0.0 < value < 1.0:
+            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: a number between 0 and 1")
+        return value
+    return parse
 
 
 class _Parser(argparse.ArgumentParser):

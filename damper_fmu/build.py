@@ -44,7 +44,7 @@ RUNTIME_PACKAGE = "nopd_particle_damper"
 SLAVE_MODULE = "nopd_particle_damper_slave"
 #: The standard-library-only modules shipped in the FMU.
 RUNTIME_MODULES = ("__init__.py", "model.py", "bed.py", "dynamics.py", "interface.py",
-                   "table.py")
+                   "table.py", "gas.py")
 TRAMPOLINE = PACKAGE / "native" / "trampoline.c"
 EXPORT_LIB = "libnopd_pythonfmu.so"
 #: The file inside the FMU naming what it was built from (see :func:`build_id`).

@@ -1,75 +1,76 @@
 """The powder by DEM: one hole's grains in LAMMPS, condensed to a describing function
-(damper-model.md section 10).
+(damper-model.md sections 10 and 10.1).
 
-A point (frequency f, velocity amplitude V) is one LAMMPS run, in three stages:
+1. **Pour** (:func:`pour`), once per grain size and pour seed: N grains fall
+   into the open hole and settle (the run stops once they are still). N comes
+   from the packing (a coarse-grained d keeps the solid fraction and fill);
+   with ``fill = "height"`` the grains above the real powder's bed height are
+   removed and the forces scaled by the mass removed. The bed's height, bulk
+   solid fraction and headspace are measured and the state saved (a LAMMPS
+   restart): every point of that size starts from it.
+2. **Vibrate in the wall's frame**, in chunks of whole cycles: the walls stay
+   fixed (the lid closes at the hole's depth) and every grain feels the body
+   force −m (g + a_w(t)), a_w = V ω cos ωt for the wall's v_w = V sin ωt; with
+   the gas on, also its share of the porous piston's drag (damper-model.md
+   section 11, the real powder's permeability).
+3. **Measure, cycle by cycle**: F, the force on the structure, is minus the
+   walls' and the gas's force on the grains; its first Fourier coefficient F₁
+   per cycle gives D = F₁ / V₁ with V₁ = −iV: c = −Re D, m_eff = −Im D / ω (a
+   bed moving with the wall: c = 0, m_eff = m_p). After warm-up, chunks of
+   cycles are added until the batch-means error of c is below ``rel_error``
+   of |c| (or of a floor, η 0.005, for a bed at rest) and c does not drift, or
+   until ``max_cycles`` (:mod:`damper_fmu.dem_stats`).
 
-1. **Pour.** N grains are placed at random in the cylinder and fall under
-   gravity onto the floor until they rest. N comes from the packing (the solid
-   volume α_s π D² h / 4 in grains of diameter d; a coarse-grained d keeps
-   the solid fraction and the fill). The bed's height, its bulk solid fraction
-   and the headspace above it are measured, and then the lid (if the hole has
-   one) closes at the hole's depth.
-2. **Vibrate in the wall's frame.** The walls stay fixed and each grain
-   gets the body force -m (g + a_w(t)), with a_w = V ω cos ωt for the wall's
-   velocity v_w = V sin ωt. This is the same motion as moving the walls,
-   without moving the geometry. Warm-up cycles come first.
-3. **Measure, cycle by cycle.** The walls' force on the grains is the total
-   force on the grains (contacts between grains cancel) minus the body
-   forces. The force on the structure, F, is its negative. Its first Fourier
-   coefficient over each cycle, F₁, gives D = F₁ / V₁ with V₁ = -iV (the
-   e^{-iωt} convention of :func:`damper_fmu.bed.describing_function`):
-   c = -Re D, m_eff = -Im D / ω. A bed moving with the wall has c = 0 and
-   m_eff = m_p.
+Checks on every point: the walls' power into the grains from their forces
+against the same from the grains' momentum (−a_w P, an independent sum: it
+fails if a force is missed or the frame is wrong); the steady state (the
+grains' energy changes by less than 5 % of the energy dissipated over the
+measured cycles); the drift; the largest overlaps (below 2 % of d).
 
-Checks on every point:
-
-- c V²/2 against the walls' mean power into the grains (sign and frame);
-- steady state: the grains' mechanical energy changes over the measured
-  cycles by less than 5 % of the energy dissipated;
-- the statistical error of c, from the spread over the cycles;
-- the largest overlap between grains, and between a grain and a wall.
-
-The contacts are Hertzian, with LAMMPS's ``coeff_restitution`` damping. That
-damping makes a binary or wall impact rebound with the restitution asked, at
-any impact speed. Tangential forces follow Mindlin (grain-grain and grain-wall
-friction as the powder's). The modulus may be softer than the material's
-for speed, as long as the overlaps stay below 2 % of d.
+The contacts are Hertzian with LAMMPS's ``coeff_restitution`` damping, Mindlin
+friction. The default modulus, 5 GPa, is softer than tungsten's (overlaps are
+reported). The default steps per contact are the fewest that keep a wall
+impact's restitution within 2 % of the asked (:func:`steps_per_contact`).
 """
 
 from __future__ import annotations
 
 import math
-import os
 import re
-import shutil
-import subprocess
-import sys
 import tempfile
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from .model import DamperParameters, bed_height
+from .dem_engine import DemError, check_engine, engine_version, find_lammps, run_engine
+from .dem_script import chunk_script, contact_law, drop_script, pour_script
+from .gas import drag
+from .model import DamperParameters, bed_height, particle_mass
 
-__all__ = ["DemSettings", "DemPoint", "DemError", "find_lammps", "engine_version",
-           "grain_count", "check_grains", "run_point", "drop_restitution", "input_script", "OVERLAP_LIMIT", "STEADY_LIMIT", "TABLE_COLUMNS"]
+__all__ = ["DemSettings", "Pour", "DemPoint", "DemError", "find_lammps", "check_engine",
+           "engine_version", "grain_count", "check_grains", "pour", "run_point",
+           "measure_point", "combine", "impact_speed", "drop_restitution", "steps_per_contact",
+           "OVERLAP_LIMIT",
+           "STEADY_LIMIT", "POWER_LIMIT", "ETA_FLOOR", "MAX_GRAINS", "FILLS"]
 
 #: The largest overlap allowed, as a fraction of the grain diameter.
 OVERLAP_LIMIT = 0.02
 #: A steady state: the grains' energy changes by less than this fraction of the
 #: energy dissipated over the measured cycles.
 STEADY_LIMIT = 0.05
-#: table.csv's columns (damper-model.md section 10), then this tool's extras.
-TABLE_COLUMNS = ("frequency", "velocity_amplitude", "gamma", "damping", "added_mass",
-                 "energy_per_cycle", "std_error", "bed_rests")
-
-
+#: The walls' power from their forces and from the grains' momentum agree to this
+#: fraction of the larger of the power and the reactive power's scale (below).
+POWER_LIMIT = 0.01
+#: The scale of c below which a bed counts as at rest, as eta = c / (m_p w).
+ETA_FLOOR = 0.005
+#: The most grains a point may have.
+MAX_GRAINS = 200_000
 #: How coarse grains fill the hole (DemSettings.fill).
 FILLS = ("mass", "height")
-
-
-class DemError(RuntimeError):
-    """A DEM run that could not be done: no engine, an engine error, a bad setting."""
+#: The steps per contact tried for the default, fewest first.
+STEP_LADDER = (10, 12, 15, 20, 25, 30, 40, 50, 60, 80, 100, 150, 200, 300)
+#: A wall impact's restitution is kept within this fraction of the asked.
+RESTITUTION_TOLERANCE = 0.02
 
 
 @dataclass(frozen=True)
@@ -82,62 +83,104 @@ class DemSettings:
         The simulated grains' diameter d [m] (coarse-graining); default the
         powder's own ``particle_diameter``.
     modulus : float
-        Young's modulus of grains and walls in the contact law [Pa]; softer than
-        the material's for a longer time step (the overlaps are reported).
+        Young's modulus of grains and walls in the contact law [Pa].
     poisson : float
         Poisson's ratio [-].
     cycles : int
-        Measured cycles [-].
+        The fewest measured cycles [-].
+    max_cycles : int
+        The most measured cycles (the cap) [-].
     warmup : int
         Cycles before the measurement [-].
-    steps_per_contact : int
-        Time steps per Hertzian contact's duration at the wall's speed [-].
+    steps_per_contact : int, optional
+        Time steps per Hertzian contact's duration at the fastest impact [-];
+        default (None): :func:`steps_per_contact`.
+    rel_error : float
+        A point stops once the batch-means error of c is below this fraction of
+        |c| (or of the floor ETA_FLOOR m_p ω) and c does not drift [-].
+    pours : int
+        Independent pours a point is run on; its std_error includes their
+        spread [-].
     seed : int
-        The pour's random seed [-].
+        The first pour's random seed (pour k uses seed + k) [-].
     mpi : int
-        MPI ranks for the run (1: no MPI launcher) [-].
+        MPI ranks for each LAMMPS run (1: no MPI launcher) [-].
     lid : bool or None
         Close the hole at its depth; None: as the parameters' ``lid`` says.
     grains : int, optional
         The number of grains, instead of the packing's (a test's single grain).
     fill : str
-        "mass" keeps the powder's mass (the packing's grain count); "height"
-        pours as many, then removes the grains above the real powder's bed
-        height (:func:`damper_fmu.model.bed_height`) and scales the forces by
-        the mass removed (``DemPoint.mass_scale``): for coarse grains that
-        pack too loosely to fit, or to keep the real headspace.
+        "mass" keeps the powder's mass; "height" pours as many, then removes the
+        grains above the real powder's bed height and scales the forces by the
+        mass removed (coarse grains that do not fit, or to keep the headspace).
+    gas : int or None
+        1: the gas's porous piston on the grains, 0: dry; None: as the
+        parameters' ``gas_drag``.
     """
 
     grain_diameter: float | None = None
-    modulus: float = 5e7
+    modulus: float = 5e9
     poisson: float = 0.3
     cycles: int = 8
-    warmup: int = 4
-    steps_per_contact: int = 150
+    max_cycles: int = 48
+    warmup: int = 3
+    steps_per_contact: int | None = None
+    rel_error: float = 0.02
+    pours: int = 1
     seed: int = 12345
     mpi: int = 1
     lid: bool | None = None
     grains: int | None = None
     fill: str = "mass"
+    gas: int | None = None
 
     def __post_init__(self):
         checks = [("grain_diameter", self.grain_diameter is None or self.grain_diameter > 0,
                    "> 0 [m]"), ("modulus", self.modulus > 0, "> 0 [Pa]"),
                   ("poisson", 0 <= self.poisson < 0.5, "0 <= poisson < 0.5"),
                   ("cycles", self.cycles >= 2, "an integer >= 2"),
+                  ("max_cycles", self.max_cycles >= self.cycles, "an integer >= cycles "
+                   f"({self.cycles})"),
                   ("warmup", self.warmup >= 0, "an integer >= 0"),
-                  ("steps_per_contact", self.steps_per_contact >= 10, "an integer >= 10"),
+                  ("steps_per_contact", self.steps_per_contact is None
+                   or self.steps_per_contact >= 10, "an integer >= 10"),
+                  ("rel_error", 0 < self.rel_error < 1, "0 < rel_error < 1"),
+                  ("pours", self.pours >= 1, "an integer >= 1"),
                   ("mpi", self.mpi >= 1, "an integer >= 1"),
                   ("grains", self.grains is None or self.grains >= 1, "an integer >= 1"),
-                  ("fill", self.fill in FILLS, " or ".join(map(repr, FILLS)))]
+                  ("fill", self.fill in FILLS, " or ".join(map(repr, FILLS))),
+                  ("gas", self.gas in (None, 0, 1), "0 or 1")]
         for name, ok, allowed in checks:
             if not ok:
                 raise DemError(f"{name} = {getattr(self, name)!r}: {allowed}")
 
+    def gas_on(self, p: DamperParameters) -> bool:
+        return bool(p.gas_drag if self.gas is None else self.gas)
+
+
+@dataclass(frozen=True)
+class Pour:
+    """A poured and settled bed, the state every point of its size starts from."""
+
+    grain_diameter: float
+    seed: int
+    poured: int            # grains poured
+    grains: int            # grains kept (fill "height" removes some)
+    bed_height: float      # [m], top of the highest grain
+    bulk_packing: float    # the bed's solid fraction [-]
+    headspace: float       # hole depth - bed height [m]
+    restart: bytes         # LAMMPS's binary restart
+    wall_time: float       # [s]
+
+    @property
+    def mass_scale(self) -> float:
+        """The powder's mass over the kept grains'."""
+        return self.poured / self.grains
+
 
 @dataclass
 class DemPoint:
-    """One DEM point's result (SI units)."""
+    """One DEM point's result (SI units); with several pours, their aggregate."""
 
     frequency: float
     velocity_amplitude: float
@@ -155,20 +198,32 @@ class DemPoint:
     headspace: float
     overlap_grains: float
     overlap_walls: float
-    wall_power: float
-    energy_change: float
-    energy_dissipated: float
+    wall_power: float          # the walls' mean power into the grains, from the forces [W]
+    momentum_power: float      # the same from the grains' momentum, -<a_w P> [W]
+    gas_power: float           # the gas's mean dissipated power [W]
+    energy_change: float       # the grains' energy over the measured cycles [J]
+    energy_dissipated: float   # over the measured cycles [J]
     cycle_damping: list = field(default_factory=list)
+    cycles: int = 0            # measured cycles (the last pour's)
+    discarded: int = 0         # of them dropped as a drifting start
+    period: int = 1            # detected period [cycles]
+    block: int = 1             # batch length of the error [cycles]
+    drift: float = 0.0         # relative change of c over the window
+    drifting: bool = False
+    lag1: float = 0.0          # lag-1 autocorrelation of the per-cycle c
+    converged: bool = True     # the error asked was reached without drift
+    pours: int = 1
+    pour_damping: list = field(default_factory=list)
+    pour_std_error: list = field(default_factory=list)
+    steps_per_contact: int = 0
     time_step: float = 0.0
     steps: int = 0
     wall_time: float = 0.0
-    mass_scale: float = 1.0      # the powder's mass over the simulated grains' (fill "height")
+    mass_scale: float = 1.0    # the powder's mass over the simulated grains'
+    rel_error: float = 0.02    # the error asked
 
     def problems(self) -> list:
-        """What makes this point doubtful: overlaps of 2 % of d or more (a modulus too
-        soft), not a steady state (the grains' energy changed by 5 % or more of
-        the energy dissipated over the measured cycles), or a poured bed above the
-        hole's depth (the lid pressed it down: not the packing asked)."""
+        """What makes this point doubtful (the dem command prints each as a warning)."""
         out = []
         if self.headspace < 0.0:
             out.append(f"the poured bed stood {-1e3 * self.headspace:.2f} mm above the hole's "
@@ -178,50 +233,31 @@ class DemPoint:
         if worst >= OVERLAP_LIMIT:
             out.append(f"overlap {100 * worst:.1f} % of d >= {100 * OVERLAP_LIMIT:g} %: "
                        "raise --modulus")
-        if self.energy_dissipated > 0 and \
-                abs(self.energy_change) >= STEADY_LIMIT * self.energy_dissipated:
+        # a bed at rest dissipates next to nothing: its energy is then measured
+        # against what eta = ETA_FLOOR would dissipate over the cycles
+        floor = math.pi * ETA_FLOOR * self.grains * self.grain_mass * self.mass_scale \
+            * self.velocity_amplitude ** 2 * (self.cycles - self.discarded)
+        scale = max(self.energy_dissipated, floor)
+        if abs(self.energy_change) >= STEADY_LIMIT * scale:
             out.append(f"not steady: the energy changed by "
-                       f"{100 * abs(self.energy_change) / self.energy_dissipated:.1f} % of "
-                       "the energy dissipated: more --warmup cycles")
+                       f"{100 * abs(self.energy_change) / scale:.1f} % of the energy "
+                       "dissipated: more --warmup cycles")
+        if self.drifting:
+            out.append(f"c drifts by {100 * self.drift:.0f} % over the last {self.cycles - self.discarded} "
+                       f"cycles at the cap of {self.cycles}: more --max-cycles")
+        elif not self.converged:
+            out.append(f"std error {self.std_error:.3g} N s/m is above the {100 * self.rel_error:g} "
+                       f"% asked at the cap of {self.cycles} cycles: more --max-cycles")
+        scale = max(abs(self.wall_power), abs(self.momentum_power))
+        if scale > 0 and abs(self.wall_power - self.momentum_power) > POWER_LIMIT * scale \
+                and not self.bed_rests:
+            out.append(f"the walls' power from their forces ({self.wall_power:.4g} W) and from "
+                       f"the grains' momentum ({self.momentum_power:.4g} W) differ by more "
+                       f"than {100 * POWER_LIMIT:g} %")
         return out
-
-    def row(self) -> list:
-        """table.csv's row."""
-        return [self.frequency, self.velocity_amplitude, self.gamma, self.damping,
-                self.added_mass, self.energy_per_cycle, self.std_error, int(self.bed_rests)]
 
     def to_dict(self) -> dict:
         return dict(asdict(self), problems=self.problems())
-
-
-def find_lammps() -> Path:
-    """The LAMMPS executable: ``lmp`` beside this Python (the PyPI ``lammps`` wheel,
-    ``pip install -e ".[dem]"``), else on PATH."""
-    here = Path(sys.executable).parent / "lmp"
-    if here.is_file() and os.access(here, os.X_OK):
-        return here
-    found = shutil.which("lmp")
-    if found is None:
-        raise DemError("LAMMPS not found: no 'lmp' beside this Python nor on PATH "
-                       "(install it with: pip install -e \".[dem]\")")
-    return Path(found)
-
-
-def engine_version(lmp: Path | None = None) -> str:
-    """LAMMPS's version line (e.g. 'LAMMPS 22 Jul 2025 - Update 4')."""
-    lmp = lmp or find_lammps()
-    out = subprocess.run([str(lmp), "-h"], capture_output=True, text=True, timeout=60,
-                         env=_environment(lmp)).stdout
-    for line in out.splitlines():
-        if "Large-scale Atomic/Molecular" in line:
-            return "LAMMPS " + line.split(" - ", 1)[1].strip()
-    return "LAMMPS (unknown version)"
-
-
-def _environment(lmp: Path) -> dict:
-    env = dict(os.environ, OMP_NUM_THREADS="1")
-    env["PATH"] = f"{Path(lmp).parent}{os.pathsep}{env.get('PATH', '')}"
-    return env
 
 
 def solid_volume_fraction(p: DamperParameters) -> float:
@@ -245,256 +281,291 @@ def hertz_contact_time(diameter: float, density: float, modulus: float, poisson:
 
 
 def check_grains(p: DamperParameters, s: DemSettings) -> None:
-    """Refuse grains that do not fit the hole (DemError naming the diameter)."""
+    """Refuse grains that do not fit the hole, or too many of them (DemError, one line)."""
     d = s.grain_diameter or p.particle_diameter
     if d >= 0.5 * p.hole_diameter or d >= 0.5 * p.hole_depth:
         raise DemError(f"grain_diameter = {d!r}: below half the hole's diameter and depth "
                        f"({p.hole_diameter!r} x {p.hole_depth!r} m)")
+    n = s.grains or grain_count(p, d)
+    if n > MAX_GRAINS:
+        smallest = (solid_volume_fraction(p) * 1.5 * p.hole_diameter ** 2 * p.hole_depth
+                    / MAX_GRAINS) ** (1.0 / 3.0)
+        raise DemError(f"grain_diameter = {d!r}: {n} grains in the hole; at most "
+                       f"{MAX_GRAINS} (a grain diameter >= {smallest:.3g} m)")
 
 
-def _plan(p: DamperParameters, frequency: float, amplitude: float, s: DemSettings) -> dict:
+def _laws(p: DamperParameters, s: DemSettings) -> tuple:
+    return (contact_law(s.modulus, s.poisson, p.restitution, p.particle_friction),
+            contact_law(s.modulus, s.poisson, p.restitution, p.wall_friction))
+
+
+def _hole(p: DamperParameters) -> dict:
+    return dict(radius=0.5 * p.hole_diameter, depth=p.hole_depth, gravity=p.gravity)
+
+
+def _lid(p: DamperParameters, s: DemSettings) -> bool:
+    return (p.lid == 1) if s.lid is None else s.lid
+
+
+def pour(p: DamperParameters, settings: DemSettings | None = None, seed: int | None = None,
+         keep: Path | None = None) -> Pour:
+    """Pour and settle the hole's grains (see the module's step 1).
+
+    Parameters
+    ----------
+    p : DamperParameters
+        The hole and the powder [SI].
+    settings : DemSettings, optional
+        Grain size, modulus, fill, steps per contact.
+    seed : int, optional
+        The pour's random seed (default ``settings.seed``).
+    keep : path, optional
+        A folder to keep LAMMPS's files in (default: a temporary one).
+    """
+    s = settings or DemSettings()
     check_grains(p, s)
     d = s.grain_diameter or p.particle_diameter
-    w = 2.0 * math.pi * frequency
     n = s.grains or grain_count(p, d)
-    lid = (p.lid == 1) if s.lid is None else s.lid
-    # the fastest impacts: the wall's speed plus a free fall over the headspace
-    speed = 2.0 * amplitude + math.sqrt(2.0 * p.gravity * p.hole_depth) + 1e-3
-    tc = hertz_contact_time(d, p.particle_density, s.modulus, s.poisson, speed)
-    per_cycle = max(200, math.ceil((2.0 * math.pi / w) / (tc / s.steps_per_contact)))
-    dt = (1.0 / frequency) / per_cycle
-    return dict(d=d, n=n, lid=lid, dt=dt, per_cycle=per_cycle, w=w)
+    seed = s.seed if seed is None else seed
+    spc = s.steps_per_contact or steps_per_contact(p, s)
+    fall = math.sqrt(2.0 * p.gravity * max(p.hole_depth, _column(p, n, d))) + 1e-3
+    dt = hertz_contact_time(d, p.particle_density, s.modulus, s.poisson, fall) / spc
+    trim = bed_height(p) - 0.5 * d if s.fill == "height" else None
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="dem-pour-") as tmp:
+        folder = Path(keep) if keep is not None else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        run_engine(pour_script(_hole(p), n, d, p.particle_density, seed, _laws(p, s), dt,
+                               trim), folder, s.mpi, "pour.in")
+        z = [float(line.split()[3]) for line in
+             (folder / "bed.txt").read_text().splitlines()[9:] if line.strip()]
+        restart = (folder / "pour.restart").read_bytes()
+    top = max(z) + 0.5 * d
+    kept = len(z)
+    bulk = kept * math.pi * d ** 3 / 6.0 / (math.pi * p.hole_diameter ** 2 / 4.0 * top)
+    result = Pour(d, seed, n, kept, top, bulk, p.hole_depth - top, restart,
+                  time.perf_counter() - start)
+    if _lid(p, s) and top > p.hole_depth and s.fill == "mass":
+        raise DemError(f"the poured bed of {n} grains of {1e3 * d:g} mm reaches "
+                       f"{1e3 * top:.2f} mm, above the hole's depth {1e3 * p.hole_depth:g} mm: "
+                       f"at packing_ratio = {p.packing_ratio!r} they do not fit under the lid "
+                       "(coarse grains pack looser in a narrow hole); use a smaller "
+                       "--grain-diameter, a lower packing_ratio, or --fill height")
+    return result
 
 
-def input_script(p: DamperParameters, frequency: float, amplitude: float, s: DemSettings,
-                 plan: dict) -> str:
-    """The LAMMPS input of one point (the files it writes are in its working folder)."""
-    d, n, dt = plan["d"], plan["n"], plan["dt"]
-    R, h, g = 0.5 * p.hole_diameter, p.hole_depth, p.gravity
-    # pour from a column tall enough for the grains at a solid fraction of 0.15
-    column = max(h, n * math.pi * d ** 3 / 6.0 / (0.15 * math.pi * (R - d) ** 2)) + 2 * d
-    contact = (f"hertz/material {s.modulus!r} {{e}} {s.poisson!r} "
-               f"damping coeff_restitution tangential mindlin NULL 1.0 {{mu}}")
-    grains = contact.format(e=p.restitution, mu=p.particle_friction)
-    walls = contact.format(e=p.restitution, mu=p.wall_friction)
-    settle = max(0.05, 4.0 * math.sqrt(2.0 * column / g))
-    settle_steps = math.ceil(settle / dt)
-    lid = (f"fix lid all wall/gran granular {walls} zplane NULL {h!r}\n"
-           if plan["lid"] else "")
-    trim = ""
-    if s.fill == "height":           # down to the real powder's bed, then settle again
-        cut = bed_height(p) - 0.5 * d
-        trim = (f"region above block INF INF INF INF {cut!r} INF units box\n"
-                f"delete_atoms region above\nrun {max(1, settle_steps // 4)}\n")
-    lines = f"""\
-# One DEM point of damper_fmu.dem: {n} grains, f = {frequency!r} Hz, V = {amplitude!r} m/s
-units si
-atom_style sphere
-atom_modify map array
-boundary f f f
-comm_modify vel yes
-newton off
-region box block {-R - d!r} {R + d!r} {-R - d!r} {R + d!r} {-d!r} {column + d!r} units box
-create_box 1 box
-region column cylinder z 0 0 {R - 0.55 * d!r} {0.55 * d!r} {column - 0.55 * d!r} units box
-create_atoms 1 random {n} {s.seed} column overlap {1.02 * d!r} maxtry 1000 units box
-set type 1 diameter {d!r} density {p.particle_density!r}
-pair_style granular
-pair_coeff * * {grains}
-neighbor {0.2 * d!r} bin
-neigh_modify delay 0 every 1 check yes
-fix floor all wall/gran granular {walls} zplane 0.0 NULL
-fix side all wall/gran granular {walls} zcylinder {R!r}
-fix move all nve/sphere
-timestep {dt!r}
-variable g equal {g!r}
-variable fb atom -mass*v_g
-fix body all addforce 0.0 0.0 v_fb
-compute ke all ke
-compute zmax all reduce max z
-compute zmin all reduce min z
-variable rr atom sqrt(x*x+y*y)
-compute rmax all reduce max v_rr
-thermo_style custom step time c_ke c_zmax
-thermo {max(1, settle_steps // 10)}
-thermo_modify lost error
-run {settle_steps}
-print "POURED zmax=$(c_zmax:%.12g) ke=$(c_ke:%.12g)"
-{trim}write_dump all custom bed.txt id x y z modify format float %.12g
-{lid}"""
-    return lines + _vibrate_script(p, amplitude, s, plan)
+def _column(p: DamperParameters, n: int, d: float) -> float:
+    r = 0.5 * p.hole_diameter
+    return n * math.pi * d ** 3 / 6.0 / (0.15 * math.pi * (r - d) ** 2) + 2 * d
 
 
-def _vibrate_script(p: DamperParameters, amplitude: float, s: DemSettings, plan: dict) -> str:
-    """The input's second part: the wall's motion as body forces, the measurement."""
-    d, per_cycle, h, R = plan["d"], plan["per_cycle"], p.hole_depth, 0.5 * p.hole_diameter
-    return f"""\
-# vibrate in the wall's frame
-reset_timestep 0 time 0.0
-variable w equal {plan['w']!r}
-variable vw equal {amplitude!r}*sin(v_w*time)
-variable aw equal {amplitude!r}*v_w*cos(v_w*time)
-variable fb atom -mass*(v_g+v_aw)
-unfix body
-fix body all addforce 0.0 0.0 v_fb
-compute fsum all reduce sum fz
-variable mtot equal mass(all)
-variable fw equal c_fsum+v_mtot*(v_g+v_aw)
-variable fs equal -v_fw
-variable fc equal v_fs*cos(v_w*time)
-variable fn equal v_fs*sin(v_w*time)
-variable pw equal v_fw*v_vw
-variable mz atom mass*z
-compute mzs all reduce sum v_mz
-variable mvz atom mass*vz
-compute pzs all reduce sum v_mvz
-compute pd all pair/local dist
-compute dmin all reduce min c_pd inputs local
-variable ogrid equal {d!r}-c_dmin
-variable ofloor equal {0.5 * d!r}-c_zmin
-variable olid equal c_zmax+{0.5 * d - h!r}
-variable oside equal c_rmax+{0.5 * d - R!r}
-run {s.warmup * per_cycle}
-fix cyc all ave/time 1 {per_cycle} {per_cycle} v_fc v_fn v_pw c_ke file cycles.txt format " %.15g"
-fix ends all ave/time {per_cycle} 1 {per_cycle} c_ke c_mzs c_pzs file ends.txt format " %.15g"
-fix olap all ave/time 5 1 5 v_ogrid v_ofloor v_olid v_oside file overlaps.txt format " %.6g"
-thermo {per_cycle}
-run {s.cycles * per_cycle}
-print "DONE"
-"""
+def impact_speed(p: DamperParameters, bed: Pour, frequency: float, amplitude: float) -> float:
+    """The fastest impact expected [m/s], for the time step: the relative speed a
+    grain gains crossing the free height s (the headspace and a grain's size) at
+    the wall's acceleration V ω, at most 2 V, plus a free fall over the hole's
+    depth."""
+    s = max(bed.headspace, 0.0) + bed.grain_diameter
+    relative = min(2.0 * amplitude, math.sqrt(2.0 * amplitude * 2.0 * math.pi * frequency * s))
+    return relative + math.sqrt(2.0 * p.gravity * p.hole_depth) + 1e-3
 
 
 def _table(path: Path) -> list:
-    rows = []
-    for line in path.read_text().splitlines():
-        if line.strip() and not line.startswith("#"):
-            rows.append([float(x) for x in line.split()])
-    return rows
+    if not path.exists():
+        return []
+    return [[float(x) for x in line.split()] for line in path.read_text().splitlines()
+            if line.strip() and not line.startswith("#")]
 
 
-def _run_engine(script: str, folder: Path, s: DemSettings) -> str:
-    lmp = find_lammps()
-    (folder / "in.dem").write_text(script)
-    cmd = [str(lmp), "-in", "in.dem", "-log", "log.lammps", "-screen", "none", "-nocite"]
-    if s.mpi > 1:
-        launcher = shutil.which("mpiexec", path=_environment(lmp)["PATH"])
-        if launcher is None:
-            raise DemError(f"mpi = {s.mpi}: no mpiexec beside {lmp}")
-        cmd = [launcher, "-n", str(s.mpi)] + cmd
-    done = subprocess.run(cmd, cwd=folder, capture_output=True, text=True,
-                          env=_environment(lmp))
-    log = (folder / "log.lammps").read_text() if (folder / "log.lammps").exists() else ""
-    if done.returncode != 0 or "DONE" not in log:
-        errors = [line for line in log.splitlines() + done.stderr.splitlines()
-                  if "ERROR" in line]
-        raise DemError("LAMMPS failed: " + (errors[0] if errors else
-                                             (done.stderr.strip() or "no output")[-300:]))
-    return log
+def measure_point(p: DamperParameters, bed: Pour, frequency: float, amplitude: float,
+                  settings: DemSettings | None = None, keep: Path | None = None) -> DemPoint:
+    """One pour's describing function at ``frequency`` [Hz] and the wall's velocity
+    amplitude ``amplitude`` [m/s], from the poured ``bed`` (steps 2 and 3)."""
+    from .dem_stats import series_statistics
+
+    s = settings or DemSettings()
+    if not (frequency > 0 and amplitude > 0 and math.isfinite(frequency)
+            and math.isfinite(amplitude)):
+        raise DemError(f"frequency = {frequency!r}, amplitude = {amplitude!r}: both > 0")
+    d, w = bed.grain_diameter, 2.0 * math.pi * frequency
+    spc = s.steps_per_contact or steps_per_contact(p, s)
+    speed = impact_speed(p, bed, frequency, amplitude)
+    tc = hertz_contact_time(d, p.particle_density, s.modulus, s.poisson, speed)
+    per_cycle = max(200, math.ceil((1.0 / frequency) / (tc / spc)))
+    dt = (1.0 / frequency) / per_cycle
+    m_p = particle_mass(p)
+    gas = drag(replace(p, gas_drag=1)) if s.gas_on(p) else None
+    point = dict(w=w, V=amplitude, per_cycle=per_cycle, first=True,
+                 gas1=gas.linear / m_p if gas else 0.0,
+                 gas2=gas.quadratic / m_p if gas else 0.0)
+    hole, laws, lid = _hole(p), _laws(p, s), _lid(p, s)
+    floor = ETA_FLOOR * m_p * w
+    mass = bed.grains * p.particle_density * math.pi * d ** 3 / 6.0
+    start = time.perf_counter()
+    cycles, ends, overlaps = [], [], []
+    with tempfile.TemporaryDirectory(prefix="dem-") as tmp:
+        folder = Path(keep) if keep is not None else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "pour.restart").write_bytes(bed.restart)
+        source, chunk, todo = "pour.restart", 0, s.cycles
+        while True:
+            tag = str(chunk)
+            warm = s.warmup * per_cycle if chunk == 0 else 0
+            log = run_engine(chunk_script(hole, laws, d, dt, lid, point, source,
+                                          f"point{tag}.restart", warm, todo * per_cycle,
+                                          tag, max(1, spc // 5)),
+                             folder, s.mpi, f"chunk{tag}.in")
+            cycles += _table(folder / f"cycles_{tag}.txt")
+            ends += _table(folder / f"ends_{tag}.txt")
+            found = re.search(r"^OVERLAPS (\S+) (\S+) (\S+) (\S+)", log, re.M)
+            overlaps.append([float(x) for x in found.groups()])
+            point["first"], source = False, f"point{tag}.restart"
+            if chunk > 0:
+                (folder / f"point{chunk - 1}.restart").unlink()
+            c = [_describing(row, amplitude, w, mass, bed.mass_scale).real * -1.0
+                 for row in cycles]
+            stats = series_statistics(c, floor, s.rel_error, s.cycles)
+            target = s.rel_error * max(abs(stats.mean), floor)
+            done = (stats.std_error <= target and not stats.drifting
+                    and stats.used >= s.cycles)
+            if done or len(cycles) >= s.max_cycles:
+                break
+            todo = min(s.max_cycles - len(cycles), max(s.cycles // 2, len(cycles) // 2, 2))
+            chunk += 1
+    return _condense(p, frequency, amplitude, bed, s, spc, dt, per_cycle, cycles, ends,
+                     overlaps, stats, done, time.perf_counter() - start)
 
 
-def _overfull(folder: Path, p: DamperParameters, plan: dict) -> DemError | None:
-    """The reason a failed run failed, if its poured bed did not fit under the lid."""
-    log = folder / "log.lammps"
-    found = re.search(r"POURED zmax=([-+0-9.eE]+) ", log.read_text()) if log.exists() else None
-    if found is None or not plan["lid"]:
-        return None
-    d, top = plan["d"], float(found.group(1)) + 0.5 * plan["d"]
-    if top <= p.hole_depth:
-        return None
-    return DemError(f"the poured bed of {plan['n']} grains of {1e3 * d:g} mm reaches "
-                    f"{1e3 * top:.2f} mm, above the hole's depth {1e3 * p.hole_depth:g} mm: "
-                    f"at packing_ratio = {p.packing_ratio!r} they do not fit under the lid "
-                    "(coarse grains pack looser in a narrow hole); use a smaller "
-                    "--grain-diameter, or a lower packing_ratio")
+def _describing(row: list, amplitude: float, w: float, mass: float, scale: float) -> complex:
+    """D = F₁ / V₁ of one cycle's row (see :func:`damper_fmu.dem_script.chunk_script`):
+    F = −(Σf + M (g + a_w)) and, over whole cycles of samples, ⟨cos⟩ = ⟨sin cos⟩ = 0,
+    ⟨cos²⟩ = 1/2, so ⟨F cos⟩ = −⟨Σf cos⟩ − M V ω / 2 and ⟨F sin⟩ = −⟨Σf sin⟩."""
+    f_cos = -(row[1] + 0.5 * mass * amplitude * w)
+    f_sin = -row[2]
+    return 2.0 * scale * (f_cos - 1j * f_sin) / (-1j * amplitude)
+
+
+def _condense(p, f, V, bed, s, spc, dt, per_cycle, cycles, ends, overlaps, stats, done,
+              wall) -> DemPoint:
+    """The point's describing function and checks from LAMMPS's per-cycle rows:
+    ``cycles`` and ``ends`` as :func:`damper_fmu.dem_script.chunk_script` writes
+    them; the first of ``ends`` is the start of the measurement."""
+    import numpy as np
+
+    w, d, scale = 2.0 * math.pi * f, bed.grain_diameter, bed.mass_scale
+    grain_mass = p.particle_density * math.pi * d ** 3 / 6.0
+    total = bed.grains * grain_mass
+    rows = np.array(cycles)[stats.discarded:]
+    D = np.array([_describing(r, V, w, total, scale) for r in rows])
+    added = float((-D.imag / w).mean())
+    period = 1.0 / f
+    # the grains' energy at the cycle ends (v_w = 0 there: the same frame energy)
+    e = [scale * (r[1] + r[2] + p.gravity * total * r[3]) for r in ends]
+    first = stats.discarded
+    change = e[-1] - e[first] if len(e) > first + 1 else 0.0
+    wall_power = float(scale * V * rows[:, 2].mean())
+    momentum_power = float(-scale * V * w * total * rows[:, 3].mean())
+    dissipated = wall_power * period * len(rows) - change
+    olap = np.array(overlaps)
+    walls = olap[:, [1, 2, 3]] if _lid(p, s) else olap[:, [1, 3]]
+    c = float(stats.mean)
+    ke = rows[:, 4]
+    all_c = [-_describing(r, V, w, total, scale).real for r in cycles]
+    return DemPoint(
+        frequency=f, velocity_amplitude=V, gamma=V * w / p.gravity, damping=c,
+        added_mass=added, energy_per_cycle=math.pi * c * V * V / w,
+        std_error=float(stats.std_error), bed_rests=bool(ke.max() < 1e-3 * 0.5 * total * V * V),
+        grains=bed.grains, grain_diameter=d, grain_mass=grain_mass, bed_height=bed.bed_height,
+        bulk_packing=bed.bulk_packing, headspace=bed.headspace,
+        overlap_grains=max(0.0, float(olap[:, 0].max())) / d,
+        overlap_walls=max(0.0, float(walls.max())) / d,
+        wall_power=wall_power, momentum_power=momentum_power,
+        gas_power=float(scale * total * rows[:, 5].mean()) if rows.shape[1] > 5 else 0.0,
+        energy_change=change,
+        energy_dissipated=dissipated, cycle_damping=[float(x) for x in all_c],
+        cycles=len(cycles), discarded=stats.discarded, period=stats.period,
+        block=stats.block, drift=stats.drift, drifting=stats.drifting, lag1=stats.lag1,
+        converged=bool(done), pours=1, pour_damping=[c], pour_std_error=[float(stats.std_error)],
+        steps_per_contact=spc, time_step=dt, steps=(s.warmup + len(cycles)) * per_cycle,
+        wall_time=wall, mass_scale=scale, rel_error=s.rel_error)
+
+
+def combine(points: list) -> DemPoint:
+    """One point from its pours: the mean c and m_eff; std_error² = (the mean of
+    their squared errors + their spread's variance) / N, so that it holds the
+    pour-to-pour spread; the checks' worst, the costs summed."""
+    import numpy as np
+
+    if len(points) == 1:
+        return points[0]
+    n = len(points)
+    c = np.array([q.damping for q in points])
+    se = np.array([q.std_error for q in points])
+    error = math.sqrt((float((se ** 2).mean()) + float(c.var(ddof=1))) / n)
+    first = points[0]
+    mean = float(c.mean())
+    return replace(
+        first, damping=mean, added_mass=float(np.mean([q.added_mass for q in points])),
+        energy_per_cycle=math.pi * mean * first.velocity_amplitude ** 2
+        / (2 * math.pi * first.frequency),
+        std_error=error, bed_rests=all(q.bed_rests for q in points),
+        bed_height=float(np.mean([q.bed_height for q in points])),
+        bulk_packing=float(np.mean([q.bulk_packing for q in points])),
+        headspace=min(q.headspace for q in points),
+        overlap_grains=max(q.overlap_grains for q in points),
+        overlap_walls=max(q.overlap_walls for q in points),
+        wall_power=float(np.mean([q.wall_power for q in points])),
+        momentum_power=float(np.mean([q.momentum_power for q in points])),
+        gas_power=float(np.mean([q.gas_power for q in points])),
+        energy_change=max((q.energy_change for q in points), key=abs),
+        energy_dissipated=min(q.energy_dissipated for q in points),
+        drift=max(q.drift for q in points), drifting=any(q.drifting for q in points),
+        converged=all(q.converged for q in points), pours=n,
+        pour_damping=[q.damping for q in points],
+        pour_std_error=[q.std_error for q in points],
+        steps=sum(q.steps for q in points), wall_time=sum(q.wall_time for q in points))
 
 
 def run_point(p: DamperParameters, frequency: float, amplitude: float,
-              settings: DemSettings | None = None, keep: Path | None = None) -> DemPoint:
+              settings: DemSettings | None = None, keep: Path | None = None,
+              beds: list | None = None) -> DemPoint:
     """One DEM point: the describing function of the hole's powder at the wall's
-    velocity amplitude ``amplitude`` [m/s] and ``frequency`` [Hz].
+    velocity amplitude ``amplitude`` [m/s] and ``frequency`` [Hz], on
+    ``settings.pours`` pours (poured here unless ``beds`` gives them).
 
     Parameters
     ----------
     p : DamperParameters
         The hole and powder: diameter, depth, lid, packing, density, restitution,
-        the two frictions, gravity [SI].
-    frequency : float
-        f [Hz].
-    amplitude : float
-        V [m/s], the wall's velocity amplitude.
+        the two frictions, gravity, the gas [SI].
+    frequency, amplitude : float
+        f [Hz] and V [m/s].
     settings : DemSettings, optional
-        Grain size, modulus, cycles, ... (default :class:`DemSettings`).
+        Grain size, modulus, cycles, error asked, pours, ... (default
+        :class:`DemSettings`).
     keep : path, optional
-        A folder to keep LAMMPS's input and outputs in (default: a temporary one,
-        removed).
+        A folder to keep LAMMPS's files in (one sub-folder per pour).
+    beds : list of Pour, optional
+        The pours to start from.
     """
     s = settings or DemSettings()
     if not (frequency > 0 and amplitude > 0):
         raise DemError(f"frequency = {frequency!r}, amplitude = {amplitude!r}: both > 0")
-    plan = _plan(p, frequency, amplitude, s)
-    start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="dem-") as tmp:
-        folder = Path(keep) if keep is not None else Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
-        try:
-            _run_engine(input_script(p, frequency, amplitude, s, plan), folder, s)
-        except DemError as err:
-            raise _overfull(folder, p, plan) or err from None
-        cycles, ends = _table(folder / "cycles.txt"), _table(folder / "ends.txt")
-        overlaps = _table(folder / "overlaps.txt")
-        bed = [float(line.split()[3]) for line in
-               (folder / "bed.txt").read_text().splitlines()[9:] if line.strip()]
-    return _condense(p, frequency, amplitude, s, plan, cycles, ends, overlaps, bed,
-                     time.perf_counter() - start)
-
-
-def _condense(p, frequency, amplitude, s, plan, cycles, ends, overlaps, bed, wall) -> DemPoint:
-    """The point's describing function, errors and checks from LAMMPS's tables:
-    ``cycles`` one row per cycle (step, <F cos ωt>, <F sin ωt>, <F_w v_w>, <KE>),
-    ``ends`` the cycle ends (step, KE, Σ m z, Σ m v_z)."""
-    import numpy as np
-
-    w, V, d = plan["w"], amplitude, plan["d"]
-    n = len(bed)                                        # the grains kept (fill "height")
-    scale = plan["n"] / n                               # the powder's mass over theirs
-    period = 1.0 / frequency
-    c = np.array([row[1] for row in cycles]), np.array([row[2] for row in cycles])
-    F1 = 2.0 * scale * (c[0] - 1j * c[1])               # per cycle, for the powder's mass
-    D = F1 / (-1j * V)
-    damping, added = -D.real, -D.imag / w
-    power = scale * np.array([row[3] for row in cycles])
-    grain_mass = p.particle_density * math.pi * d ** 3 / 6.0
-    total = n * grain_mass
-    # mechanical energy at the cycle ends (phase 0: v_w = 0, the same wall position)
-    energy = [scale * (row[1] + p.gravity * row[2]) for row in ends]
-    # the energy just before the measurement: the first end is a cycle in
-    change = energy[-1] - energy[0] if len(energy) > 1 else 0.0
-    work = float(power[1:].sum() * period) if len(energy) > 1 else float(power.sum() * period)
-    dissipated = work - change
-    top = max(bed) + 0.5 * d
-    bulk = n * math.pi * d ** 3 / 6.0 / (math.pi * p.hole_diameter ** 2 / 4.0 * top)
-    ke = np.array([row[4] for row in cycles])
-    olap = np.array(overlaps)[:, 1:] if overlaps else np.zeros((1, 4))
-    walls = olap[:, 1:3] if plan["lid"] else olap[:, 1:2]
-    walls = np.concatenate([walls, olap[:, 3:4]], axis=1)
-    mean_c = float(damping.mean())
-    return DemPoint(
-        frequency=frequency, velocity_amplitude=V, gamma=V * w / p.gravity,
-        damping=mean_c, added_mass=float(added.mean()),
-        energy_per_cycle=math.pi * mean_c * V * V / w,
-        std_error=float(damping.std(ddof=1) / math.sqrt(len(damping))),
-        bed_rests=bool(ke.max() < 1e-3 * 0.5 * total * V * V),
-        grains=n, grain_diameter=d, grain_mass=grain_mass, bed_height=top,
-        bulk_packing=bulk, headspace=p.hole_depth - top,
-        overlap_grains=max(0.0, float(olap[:, 0].max())) / d,
-        overlap_walls=max(0.0, float(walls.max())) / d,
-        wall_power=float(power.mean()), energy_change=change, energy_dissipated=dissipated,
-        cycle_damping=[float(x) for x in damping], time_step=plan["dt"],
-        steps=(s.warmup + s.cycles) * plan["per_cycle"], wall_time=wall, mass_scale=scale)
+    check_grains(p, s)
+    check_engine()
+    if s.steps_per_contact is None:
+        s = replace(s, steps_per_contact=steps_per_contact(p, s))
+    if beds is None:
+        beds = [pour(p, s, s.seed + k) for k in range(s.pours)]
+    points = []
+    for k, bed in enumerate(beds):
+        where = None if keep is None else Path(keep) / f"pour{k}"
+        points.append(measure_point(p, bed, frequency, amplitude, s, where))
+    return combine(points)
 
 
 def drop_restitution(p: DamperParameters, speed: float,
-                     settings: DemSettings | None = None) -> float:
+                     settings: DemSettings | None = None,
+                     steps: int | None = None) -> float:
     """The restitution a grain of the DEM's contact law has against the floor: one
     grain arrives at ``speed`` [m/s] (no gravity), and the ratio of its speeds
     after and before the impact is returned.
@@ -506,37 +577,43 @@ def drop_restitution(p: DamperParameters, speed: float,
     speed : float
         The impact speed [m/s].
     settings : DemSettings, optional
-        Grain size, modulus, steps per contact (default :class:`DemSettings`).
+        Grain size, modulus (default :class:`DemSettings`).
+    steps : int, optional
+        Steps per contact (default the settings', else 150).
     """
     s = settings or DemSettings()
     d = s.grain_diameter or p.particle_diameter
+    spc = steps or s.steps_per_contact or 150
     tc = hertz_contact_time(d, p.particle_density, s.modulus, s.poisson, speed)
-    dt = tc / s.steps_per_contact
-    steps = math.ceil((0.5 * d / speed + 3.0 * tc) / dt)
-    contact = (f"hertz/material {s.modulus!r} {p.restitution!r} {s.poisson!r} "
-               f"damping coeff_restitution tangential mindlin NULL 1.0 {p.wall_friction!r}")
-    script = f"""\
-units si
-atom_style sphere
-atom_modify map array
-boundary f f f
-comm_modify vel yes
-region box block {-d!r} {d!r} {-d!r} {d!r} {-d!r} {3 * d!r} units box
-create_box 1 box
-create_atoms 1 single 0 0 {d!r} units box
-set type 1 diameter {d!r} density {p.particle_density!r}
-velocity all set 0 0 {-speed!r} units box
-pair_style granular
-pair_coeff * * {contact}
-fix floor all wall/gran granular {contact} zplane 0.0 NULL
-fix move all nve/sphere
-timestep {dt!r}
-variable vz equal vz[1]
-run {steps}
-print "REBOUND $(v_vz:%.15g)"
-print "DONE"
-"""
+    dt = tc / spc
+    n = math.ceil((0.5 * d / speed + 3.0 * tc) / dt)
+    law = contact_law(s.modulus, s.poisson, p.restitution, p.wall_friction)
     with tempfile.TemporaryDirectory(prefix="dem-drop-") as tmp:
-        log = _run_engine(script, Path(tmp), s)
+        log = run_engine(drop_script(d, p.particle_density, speed, law, dt, n), Path(tmp),
+                         1, "drop.in")
     line = next(x for x in log.splitlines() if x.startswith("REBOUND"))
     return float(line.split()[1]) / speed
+
+
+_STEPS_CACHE: dict = {}
+
+
+def steps_per_contact(p: DamperParameters, settings: DemSettings | None = None,
+                      speeds: tuple = (0.05, 0.2, 0.5, 2.0, 5.0)) -> int:
+    """The fewest steps per contact (out of STEP_LADDER) for which a grain's impact on
+    the floor rebounds within 2 % of the asked restitution (of 0.1 below e = 0.1) at
+    every one of ``speeds`` [m/s]; the ladder's last if none does. Kept per powder
+    and contact law for the process."""
+    s = settings or DemSettings()
+    d = s.grain_diameter or p.particle_diameter
+    key = (p.particle_density, p.restitution, p.wall_friction, s.modulus, s.poisson, d, speeds)
+    if key not in _STEPS_CACHE:
+        chosen = STEP_LADDER[-1]
+        allowed = RESTITUTION_TOLERANCE * max(p.restitution, 0.1)
+        for n in STEP_LADDER:
+            if all(abs(drop_restitution(p, v, s, n) - p.restitution) <= allowed
+                   for v in speeds):
+                chosen = n
+                break
+        _STEPS_CACHE[key] = chosen
+    return _STEPS_CACHE[key]

@@ -1,215 +1,429 @@
-"""``python -m damper_fmu dem``: a DEM describing-function table over a grid of
-frequencies and velocity amplitudes (damper-model.md section 10).
+"""``python -m damper_fmu dem``: a DEM describing-function table (damper-model.md
+sections 10 and 10.1).
 
-Every grid point is an independent LAMMPS run (:func:`damper_fmu.dem.run_point`).
-The points run over local processes (``workers``) or a Dask cluster
-(``scheduler``), and each finished point is added to ``table.csv`` at once
-(the file is rewritten atomically). An interrupted run therefore keeps the
-points already done, and a rerun skips them. ``dem.json`` (settings, engine
-version, and per point the bed geometry, overlaps, energy balance, wall time)
-is rewritten with each point too, and keeps the points of earlier runs;
-``dem.png`` (η = c/(m_p ω) against Γ, beside the paper's model and the
-bouncing bed) is written at the end.
+The points are frequencies × velocity amplitudes (``--amplitudes``) or
+frequencies × Γ (``--gammas``: each frequency its own amplitudes V = Γ g/ω),
+each run at every grain size given (largest first) and on ``pours`` pours.
+Every size is poured once per pour seed, and its points start from that bed.
+Pours and points run over local processes (``workers``, one per core by
+default) or a Dask cluster (``scheduler``). Each finished run is recorded at
+once in ``dem.json`` (rewritten atomically, with the pours' restarts beside it
+in ``pours/``): an interrupted run keeps what it finished, and a rerun skips
+it. The outputs, rewritten as runs finish:
+
+- ``convergence.csv``: one row per point and grain size (its pours combined);
+- ``table.csv``: one row per point, extrapolated to the powder's own diameter
+  in x = d/D (:func:`damper_fmu.dem_stats.extrapolate`) with ``coarse_error``
+  (blank with a single size: not converged);
+- ``dem.png`` (η = c/(m_p ω) against Γ beside the closed forms) and, with
+  several sizes, ``convergence.png`` (c against d/D), at the end.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import math
 from dataclasses import asdict, replace
 from pathlib import Path
 
-from .dem import TABLE_COLUMNS, DemError, DemSettings, engine_version, run_point
+from .dem import DemError, DemPoint, DemSettings, Pour, check_grains, combine, \
+    measure_point, pour, steps_per_contact
+from .dem_engine import engine_version
 from .model import DamperParameters, particle_mass
 from .results import write_csv, write_json
 
-__all__ = ["read_done", "run_table", "dem_figure"]
+__all__ = ["TABLE_COLUMNS", "CONVERGENCE_COLUMNS", "read_done", "read_setup", "points",
+           "run_table", "dem_figure"]
 
+#: table.csv's columns (damper-model.md section 10, coarse_error after std_error).
+TABLE_COLUMNS = ("frequency", "velocity_amplitude", "gamma", "damping", "added_mass",
+                 "energy_per_cycle", "std_error", "coarse_error", "bed_rests")
+#: convergence.csv's columns (interfaces.md round 4), then this tool's extras.
+CONVERGENCE_COLUMNS = ("frequency", "velocity_amplitude", "grain_diameter", "grains",
+                       "damping", "added_mass", "std_error", "pours", "gamma", "cycles",
+                       "bulk_packing", "headspace", "mass_scale", "converged")
 
 #: The header lines of a table.csv that say how it was made ("# key: value").
 _MADE_BY, _SETUP = "made by", "setup"
 
 
-def _header(command: str, p: DamperParameters, settings: DemSettings) -> list:
-    """table.csv's comment lines: the command, and the setup its points share
-    (the MPI ranks aside: they change how a point runs, not what it is)."""
-    setup = dict(parameters=asdict(p),
-                 settings={k: v for k, v in asdict(settings).items() if k != "mpi"})
+def points(frequencies, amplitudes=None, gammas=None, gravity: float = 9.81) -> list:
+    """The (f, V) points: every frequency with every amplitude, or with every Γ
+    (V = Γ g / (2π f))."""
+    if (amplitudes is None) == (gammas is None):
+        raise DemError("give either amplitudes or gammas")
+    out = []
+    for f in frequencies:
+        for x in (amplitudes if gammas is None else gammas):
+            v = float(x) if gammas is None else float(x) * gravity / (2.0 * math.pi * float(f))
+            out.append((float(f), v))
+    return sorted(set(out))
+
+
+def _setup(p: DamperParameters, settings: DemSettings, diameters: list) -> dict:
+    """What a table's points share: the parameters, the DEM settings (MPI ranks aside:
+    they change how a point runs, not what it is) and the grain sizes."""
+    kept = {k: v for k, v in asdict(settings).items() if k not in ("mpi", "grain_diameter")}
+    return dict(parameters=asdict(p), settings=kept, grain_diameters=list(diameters))
+
+
+def _header(command: str, setup: dict) -> list:
     return [f"{_MADE_BY}: {command or '(the Python API)'}",
             f"engine: {engine_version()}",
             f"{_SETUP}: {json.dumps(setup, sort_keys=True)}"]
 
 
+def read_setup(path: Path) -> dict | None:
+    """The ``# setup:`` header of a table.csv (None if it has none)."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    with open(path) as f:
+        for line in f:
+            if line.startswith(f"# {_SETUP}: "):
+                return json.loads(line[len(f"# {_SETUP}: "):])
+            if not line.startswith("#"):
+                break
+    return None
+
+
 def read_done(path: Path) -> tuple:
-    """The points already in a table.csv: ({(frequency, amplitude): row}, setup),
-    with setup the parameters and settings its header records (None if none)."""
+    """The rows of a table.csv: ({(frequency, amplitude): {column: value}}, setup)."""
     path = Path(path)
     if not path.exists():
         return {}, None
-    setup = None
     with open(path, newline="") as f:
-        lines = [line for line in f]
-    for line in lines:
-        if line.startswith(f"# {_SETUP}: "):
-            setup = json.loads(line[len(f"# {_SETUP}: "):])
-    reader = csv.reader(line for line in lines if not line.startswith("#"))
-    header = next(reader, None)
-    if header is None or tuple(header[:len(TABLE_COLUMNS)]) != TABLE_COLUMNS:
-        return {}, setup
-    return {(float(r[0]), float(r[1])): [float(x) for x in r[:-1]] + [int(float(r[-1]))]
-            for r in reader if r}, setup
+        reader = csv.DictReader(line for line in f if not line.startswith("#"))
+        rows = {(float(r["frequency"]), float(r["velocity_amplitude"])): r for r in reader}
+    return rows, read_setup(path)
 
 
 def _check_setup(path: Path, found, wanted: dict) -> None:
     """A rerun adds points only to a table of the same hole, powder and settings."""
     if found is None or found == wanted:
         return
-    differ = sorted(f"{group}.{k}" for group in wanted for k in wanted[group]
-                    if found.get(group, {}).get(k) != wanted[group][k])
+    differ = sorted(f"{group}.{k}" for group in ("parameters", "settings")
+                    for k in wanted[group] if found.get(group, {}).get(k) != wanted[group][k])
+    if found.get("grain_diameters") != wanted["grain_diameters"]:
+        differ.append("grain diameters")
     raise DemError(f"{path} was made with other {', '.join(differ) or 'settings'} "
                    f"than asked now; give another --out, or the same settings")
 
 
-def _previous_details(path: Path, done: dict) -> dict:
-    """The details (dem.json's points) of the points already in the table."""
+def _pour_job(params: dict, settings: DemSettings, seed: int) -> Pour:
+    return pour(DamperParameters(**params), settings, seed)
+
+
+def _point_job(params: dict, settings: DemSettings, bed: Pour, f: float, v: float) -> DemPoint:
+    return measure_point(DamperParameters(**params), bed, f, v, settings)
+
+
+def _map(jobs: list, workers: int, scheduler: str | None):
+    """(key, result) as each job (key, function, args) finishes."""
+    if scheduler is not None:
+        from dask.distributed import Client, as_completed
+
+        with Client(scheduler, timeout=10) as client:
+            futures = {client.submit(fn, *args, pure=False): key for key, fn, args in jobs}
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+        return
+    if workers <= 1 or len(jobs) <= 1:
+        for key, fn, args in jobs:
+            yield key, fn(*args)
+        return
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
+        futures = {pool.submit(fn, *args): key for key, fn, args in jobs}
+        for future in as_completed(futures):
+            yield futures[future], future.result()
+
+
+def _pour_files(out: Path, d: float, seed: int) -> tuple:
+    """(the pour's details, its restart) in ``out/pours``."""
+    base = f"d{d!r}-seed{seed}"
+    return out / "pours" / f"{base}.json", out / "pours" / f"{base}.restart"
+
+
+def _load_pours(out: Path, diameters, seeds) -> dict:
+    found = {}
+    for d in diameters:
+        for seed in seeds:
+            meta, data = _pour_files(out, d, seed)
+            if meta.exists() and data.exists():
+                info = json.loads(meta.read_text())
+                restart = data.read_bytes()
+                if hashlib.sha256(restart).hexdigest() == info.pop("sha256", None):
+                    found[(d, seed)] = Pour(restart=restart, **info)
+    return found
+
+
+def _save_pour(out: Path, bed: Pour) -> None:
+    from .results import atomic_path
+
+    meta, data = _pour_files(out, bed.grain_diameter, bed.seed)
+    with atomic_path(data) as tmp:
+        tmp.write_bytes(bed.restart)
+    info = {k: v for k, v in asdict(bed).items() if k != "restart"}
+    info["sha256"] = hashlib.sha256(bed.restart).hexdigest()
+    write_json(meta, info)
+
+
+def _key(f: float, v: float, d: float, seed: int) -> tuple:
+    return (float(f), float(v), float(d), int(seed))
+
+
+def _previous_runs(path: Path, setup: dict) -> dict:
+    """The runs a dem.json of the same setup holds: {(f, V, d, seed): details}."""
     if not path.exists():
         return {}
     try:
-        points = json.loads(path.read_text()).get("points", [])
+        info = json.loads(path.read_text())
     except (OSError, ValueError):
         return {}
-    return {key: d for d in points
-            if (key := (float(d["frequency"]), float(d["velocity_amplitude"]))) in done}
+    if info.get("setup") != setup:
+        return {}
+    return {_key(r["frequency"], r["velocity_amplitude"], r["grain_diameter"], r["seed"]): r
+            for r in info.get("runs", [])}
 
 
-def _point(params: dict, f: float, v: float, settings: DemSettings):
-    return run_point(DamperParameters(**params), f, v, settings)
+def _as_point(details: dict) -> DemPoint:
+    names = DemPoint.__dataclass_fields__
+    return DemPoint(**{k: v for k, v in details.items() if k in names})
 
 
-def run_table(out: Path, params: dict, frequencies: list, amplitudes: list,
-              settings: DemSettings, workers: int = 1, scheduler: str | None = None,
-              progress=None, command: str = "", warn=None) -> tuple:
-    """Compute the grid's missing points and write table.csv, dem.json, dem.png.
+def _rows(p: DamperParameters, grid: list, diameters: list, seeds: list, runs: dict) -> tuple:
+    """convergence.csv's and table.csv's rows from the runs finished so far (a point
+    appears once all its pours, and in the table once all its sizes, are done)."""
+    from .dem_stats import extrapolate
+
+    convergence, table, sizes = [], [], {}
+    for f, v in grid:
+        done = {}
+        for d in diameters:
+            pours = [runs.get(_key(f, v, d, s)) for s in seeds]
+            if any(r is None for r in pours):
+                continue
+            point = combine([_as_point(r) for r in pours])
+            done[d] = point
+            convergence.append([f, v, d, point.grains, point.damping, point.added_mass,
+                                point.std_error, point.pours, point.gamma, point.cycles,
+                                point.bulk_packing, point.headspace, point.mass_scale,
+                                int(point.converged)])
+        if len(done) < len(diameters):
+            continue
+        sizes[(f, v)] = done
+        x = [d / p.hole_diameter for d in diameters]
+        x0 = p.particle_diameter / p.hole_diameter
+        c = extrapolate(x, [done[d].damping for d in diameters],
+                        [done[d].std_error for d in diameters], x0)
+        m = extrapolate(x, [done[d].added_mass for d in diameters],
+                        [0.0] * len(diameters), x0)
+        damping, coarse = c.value, c.coarse_error
+        if damping < 0.0:                      # a bed at rest: c is 0 within the error
+            coarse, damping = max(coarse or 0.0, -damping), 0.0
+        finest = done[min(diameters)]
+        w = 2.0 * math.pi * f
+        table.append([f, v, v * w / p.gravity, damping, m.value,
+                      math.pi * damping * v * v / w, c.std_error,
+                      "" if coarse is None else coarse, int(finest.bed_rests)])
+    return convergence, table, sizes
+
+
+def run_table(out: Path, params: dict, frequencies: list, amplitudes: list | None,
+              settings: DemSettings, diameters: list | None = None,
+              gammas: list | None = None, workers: int = 1, scheduler: str | None = None,
+              progress=None, command: str = "", warn=None) -> list:
+    """Compute the missing pours and points and write the outputs (module doc).
 
     Parameters
     ----------
     out : path
-        The output folder (made if missing); a table.csv there gives the points
-        already done.
+        The output folder (made if missing); its dem.json gives the runs already
+        done.
     params : dict
         The damper parameters (FMU names, SI), over DamperParameters' defaults.
-    frequencies, amplitudes : list of float
-        The grid: f [Hz] x V [m/s].
+    frequencies : list of float
+        f [Hz].
+    amplitudes, gammas : list of float
+        V [m/s], or Γ [-] (one of them).
     settings : DemSettings
-        Grain size, modulus, cycles, MPI ranks.
+        Modulus, cycles, error asked, pours, MPI ranks (its grain_diameter is the
+        size when ``diameters`` is not given).
+    diameters : list of float, optional
+        The grain sizes [m] (a convergence run with two or more).
     workers : int
         Local processes [-].
     scheduler : str, optional
         A dask.distributed scheduler's address (takes precedence over workers).
     progress : tqdm-like, optional
-        Advanced by one per point.
+        Advanced by one per run (a point at one size on one pour).
     command : str
-        The command line, written into dem.json.
+        The command line, written into the headers.
     warn : callable, optional
-        Called with one line for each doubtful point (:meth:`DemPoint.problems`);
-        default :func:`warnings.warn`.
+        Called with one line for each doubtful point; default :func:`warnings.warn`.
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
     import warnings
 
-    warn = warn or warnings.warn
-    out = Path(out)
     p = DamperParameters(**params)
-    done, setup = read_done(out / "table.csv")
-    comments = _header(command, p, settings)
-    _check_setup(out / "table.csv", setup, json.loads(comments[-1].split(": ", 1)[1]))
-    grid = [(float(f), float(v)) for f in frequencies for v in amplitudes]
-    todo = [g for g in grid if g not in done]
+    diameters = sorted({float(d) for d in (diameters or [settings.grain_diameter
+                                                         or p.particle_diameter])},
+                       reverse=True)
+    for d in diameters:
+        check_grains(p, replace(settings, grain_diameter=d))
+    if settings.steps_per_contact is None:
+        settings = replace(settings, steps_per_contact=steps_per_contact(
+            p, replace(settings, grain_diameter=diameters[-1])))
+    run = _TableRun(Path(out), params, settings, diameters, command)
+    grid = points(frequencies, amplitudes, gammas, p.gravity)
+    todo = [(f, v, d, s) for d in diameters for f, v in grid for s in run.seeds
+            if _key(f, v, d, s) not in run.runs]
+    run.grid = sorted(set(grid) | {(k[0], k[1]) for k in run.runs})
     if progress is not None:
-        progress.update(len(grid) - len(todo))
-    details = _previous_details(out / "dem.json", done)
-
-    def write_info() -> Path:
-        info = dict(command=command, engine=engine_version(), parameters=asdict(p),
-                    settings=asdict(settings), powder_mass=particle_mass(p),
-                    points=[details[k] for k in sorted(details)],
-                    reused=len(grid) - len(todo))
-        return write_json(out / "dem.json", info)
-
-    def record(key, point):
-        for problem in point.problems():
-            warn(f"f = {key[0]:g} Hz, V = {key[1]:g} m/s: {problem}")
-        done[key] = point.row()
-        details[key] = point.to_dict()
-        rows = [done[k] for k in sorted(done)]
-        write_csv(out / "table.csv", list(TABLE_COLUMNS), rows, comments)
-        write_info()                  # each point's details kept, as its row is
-        if progress is not None:
-            progress.update(1)
-
-    for key, point in _map(params, todo, settings, workers, scheduler):
-        record(key, point)
-    paths = [out / "table.csv", write_info()]
-    paths.append(dem_figure(out / "dem.png", p, [done[k] for k in sorted(done)]))
-    return paths
+        progress.update(len(grid) * len(diameters) * len(run.seeds) - len(todo))
+    run.pour(sorted({(d, s) for _, _, d, s in todo} - set(run.beds), reverse=True), workers,
+             scheduler)
+    run.measure(todo, workers, scheduler, warn or warnings.warn, progress)
+    return run.finish()
 
 
-def _map(params, todo, settings, workers, scheduler):
-    """(key, DemPoint) as each point finishes."""
-    if scheduler is not None:
-        from dask.distributed import Client, as_completed
+class _TableRun:
+    """One dem command's state: the setup, the pours and runs done, the outputs."""
 
-        with Client(scheduler) as client:
-            futures = {client.submit(_point, params, f, v, settings, pure=False): (f, v)
-                       for f, v in todo}
-            for future in as_completed(futures):
-                yield futures[future], future.result()
-        return
-    if workers <= 1 or len(todo) <= 1:
-        for f, v in todo:
-            yield (f, v), _point(params, f, v, settings)
-        return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    def __init__(self, out: Path, params: dict, settings: DemSettings, diameters: list,
+                 command: str):
+        self.out, self.params, self.settings, self.command = out, params, settings, command
+        self.p = DamperParameters(**params)
+        self.diameters = diameters
+        self.seeds = [settings.seed + k for k in range(settings.pours)]
+        self.setup = _setup(self.p, settings, diameters)
+        _check_setup(out / "table.csv", read_setup(out / "table.csv"), self.setup)
+        self.comments = _header(command, self.setup)
+        self.runs = _previous_runs(out / "dem.json", self.setup)
+        self.beds = _load_pours(out, diameters, self.seeds)
+        self.grid = []
 
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = {pool.submit(_point, params, f, v, settings): (f, v) for f, v in todo}
-        for future in as_completed(futures):
-            yield futures[future], future.result()
+    def pour(self, wanted: list, workers: int, scheduler) -> None:
+        jobs = [((d, s), _pour_job, (self.params, replace(self.settings, grain_diameter=d), s))
+                for d, s in wanted]
+        for (d, s), bed in _map(jobs, workers, scheduler):
+            self.beds[(d, s)] = bed
+            _save_pour(self.out, bed)
+
+    def measure(self, todo: list, workers: int, scheduler, warn, progress) -> None:
+        jobs = [((f, v, d, s), _point_job,
+                 (self.params, replace(self.settings, grain_diameter=d), self.beds[(d, s)], f,
+                  v)) for f, v, d, s in todo]
+        for (f, v, d, s), point in _map(jobs, workers, scheduler):
+            for problem in point.problems():
+                warn(f"f = {f:g} Hz, V = {v:g} m/s, d = {1e3 * d:g} mm, seed {s}: {problem}")
+            self.runs[_key(f, v, d, s)] = dict(point.to_dict(), seed=s)
+            self.write()
+            if progress is not None:
+                progress.update(1)
+
+    def write(self) -> list:
+        """dem.json, convergence.csv and table.csv from the runs so far."""
+        convergence, table, _ = _rows(self.p, self.grid, self.diameters, self.seeds, self.runs)
+        info = dict(command=self.command, engine=engine_version(), setup=self.setup,
+                    powder_mass=particle_mass(self.p),
+                    pours=[{k: v for k, v in asdict(b).items() if k != "restart"}
+                           for _, b in sorted(self.beds.items())],
+                    runs=[self.runs[k] for k in sorted(self.runs)])
+        return [write_json(self.out / "dem.json", info),
+                write_csv(self.out / "convergence.csv", list(CONVERGENCE_COLUMNS),
+                          convergence, self.comments),
+                write_csv(self.out / "table.csv", list(TABLE_COLUMNS), table, self.comments)]
+
+    def finish(self) -> list:
+        paths = self.write()
+        _, table, sizes = _rows(self.p, self.grid, self.diameters, self.seeds, self.runs)
+        paths.append(dem_figure(self.out / "dem.png", self.p, table))
+        if len(self.diameters) > 1:
+            paths.append(convergence_figure(self.out / "convergence.png", self.p, sizes, table))
+        return paths
+
+
+def _eta_axes(ax, label: str):
+    ax.set_xscale("log")
+    ax.set_yscale("symlog", linthresh=1e-3)
+    ax.set_xlabel(label)
+    ax.set_ylabel("η = c / (m_p ω) [–]")
+    ax.grid(which="both", alpha=0.3)
 
 
 def dem_figure(path: Path, p: DamperParameters, rows: list) -> Path:
-    """η = c/(m_p ω) against Γ: the DEM's points (error bars: the statistical error),
-    the paper's model and the bouncing bed at the same V and f."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """η = c/(m_p ω) against Γ: the table's points (error bars: statistical plus
+    coarse-graining), the paper's model and the bouncing bed at the same V and f."""
     from .bed import describing_function
     from .model import evaluate
-    from .results import atomic_path
 
-    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+    fig, ax = _figure()
     m = particle_mass(p)
     for f in sorted({r[0] for r in rows}):
         sel = sorted((r for r in rows if r[0] == f), key=lambda r: r[2])
         w = 2 * math.pi * f
         g = [r[2] for r in sel]
-        line = ax.errorbar(g, [r[3] / (m * w) for r in sel], [r[6] / (m * w) for r in sel],
-                           fmt="o-", ms=4, capsize=2, label=f"DEM, {f:g} Hz")
+        err = [(r[6] + (r[7] if r[7] != "" else 0.0)) / (m * w) for r in sel]
+        line = ax.errorbar(g, [r[3] / (m * w) for r in sel], err, fmt="o-", ms=4,
+                           capsize=2, label=f"DEM, {f:g} Hz")
         color = line[0].get_color()
         ax.plot(g, [evaluate(p, r[1], f).total / (m * w) for r in sel], ":", color=color,
                 label=f"paper's model, {f:g} Hz")
         bed = replace(p, bed_model=1)
         ax.plot(g, [-describing_function(bed, r[1], f).real / (m * w) for r in sel], "--",
                 color=color, label=f"bouncing bed, {f:g} Hz")
-    ax.set_xscale("log")
-    ax.set_yscale("symlog", linthresh=1e-3)
-    ax.set_xlabel("Γ = V ω / g [–]")
-    ax.set_ylabel("η = c / (m_p ω) [–]")
-    ax.grid(which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.suptitle("The powder by DEM against the closed forms")
+    _eta_axes(ax, "Γ = V ω / g [–]")
+    ax.legend(fontsize=6, ncol=2)
+    return _save(fig, path, "The powder by DEM against the closed forms")
+
+
+def convergence_figure(path: Path, p: DamperParameters, sizes: dict, rows: list) -> Path:
+    """η against d/D at every point, with the extrapolated value at the powder's d/D
+    (error bar: statistical plus coarse-graining)."""
+    fig, ax = _figure()
+    m = particle_mass(p)
+    x0 = p.particle_diameter / p.hole_diameter
+    table = {(r[0], r[1]): r for r in rows}
+    for (f, v), done in sorted(sizes.items()):
+        w = 2 * math.pi * f
+        ds = sorted(done)
+        line = ax.errorbar([d / p.hole_diameter for d in ds],
+                           [done[d].damping / (m * w) for d in ds],
+                           [done[d].std_error / (m * w) for d in ds], fmt="o-", ms=3,
+                           capsize=2, label=f"{f:g} Hz, Γ {v * w / p.gravity:.2g}")
+        r = table[(f, v)]
+        ax.errorbar([x0], [r[3] / (m * w)], [(r[6] + (r[7] or 0.0)) / (m * w)], fmt="s",
+                    ms=4, capsize=3, color=line[0].get_color())
+    ax.axvline(x0, color="k", lw=0.8, ls=":")
+    _eta_axes(ax, "d / D (grain over hole diameter) [–]")
+    ax.legend(fontsize=6, ncol=2)
+    return _save(fig, path, "Convergence in grain size (squares: extrapolated)")
+
+
+def _figure():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(figsize=(7.5, 4.6))
+
+
+def _save(fig, path: Path, title: str) -> Path:
+    import matplotlib.pyplot as plt
+
+    from .results import atomic_path
+
+    fig.suptitle(title)
     fig.tight_layout()
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=110)

@@ -12,12 +12,13 @@ import math
 from typing import NamedTuple
 
 from .bed import BedState, advance
-from .model import ETA_FREE_MASS, DamperParameters, coefficients, eta_bed, evaluate, headspace, \
-    janssen_coefficient, janssen_exponent, particle_mass, rigid_mass, split_ratio, \
-    static_forces
+from .model import ETA_FREE_MASS, DamperParameters, ParameterError, coefficients, eta_bed, \
+    evaluate, headspace, janssen_coefficient, janssen_exponent, particle_mass, rigid_mass, \
+    split_ratio, static_forces
 
 __all__ = ["StepRejected", "AmplitudeEstimator", "FrequencyEstimator", "DamperOutputs",
-           "DamperCore", "BedCore", "TableCore", "make_core", "OUTPUT_NAMES"]
+           "DamperCore", "BedCore", "TableCore", "make_core", "wall_acceleration",
+           "OUTPUT_NAMES"]
 
 
 class StepRejected(ValueError):
@@ -356,58 +357,91 @@ class BedCore(_Core):
         return self._bed
 
 
+def wall_acceleration(velocity: float, history: list) -> float:
+    """The wall's acceleration at the current input from the last ones: the
+    derivative at t_n of the quadratic through the last three velocity inputs
+    (second-order backward differences, any step sizes), of the line through the
+    last two after one step, 0 at the first.
+
+    ``history``: [(v_{n-1}, h_{n-1}), (v_{n-2}, h_{n-2})], newest first, h_k the
+    step that started at t_k. A force −m a over [t_n, t_n+h] then does no net work
+    against a sine sampled at t_n to O((ωh)³) per cycle (a backward difference
+    v_n − v_{n−1} lags by h/2 and dissipates about π/N m ω at N steps a period).
+    """
+    if not history:
+        return 0.0
+    v1, h1 = history[0]
+    if len(history) == 1:
+        return (velocity - v1) / h1
+    v2, h2 = history[1]
+    return (velocity * (2.0 * h1 + h2) / (h1 * (h1 + h2)) - v1 * (h1 + h2) / (h1 * h2)
+            + v2 * h1 / (h2 * (h1 + h2)))
+
+
 class TableCore(_Core):
     """One hole with a describing-function table (bed_model 2, ``damper_fmu.table``).
 
     F = -kappa c(V, f) v - m_eff(V, f) a_w, with V and f from the estimators and
-    the wall's acceleration a_w from the last two velocity inputs (as the
-    bouncing bed). c and m_eff are the table's, interpolated in (log V, f) and
-    clamped outside it (one warning). The damping outputs are kappa c, split
-    bottom/wall by Janssen's epsilon as c_eq is; ``power`` is -F v and
-    ``energy`` its integral.
+    the wall's acceleration a_w from the last three velocity inputs
+    (:func:`wall_acceleration`). c and m_eff are the table's, interpolated in log
+    Gamma per frequency and in log f, edge values held outside it (a warning each
+    time the query leaves the table). The damping outputs are kappa c, split
+    bottom/wall by Janssen's epsilon as c_eq is; ``power`` is -F v and ``energy``
+    its integral. A table made for another hole, powder, packing or gas is refused
+    (ParameterError); one without a setup header is accepted with a warning.
     """
 
     def __init__(self, params: DamperParameters, frequency: float = 10.0, table=None):
         super().__init__(params, frequency)
-        if table is None:
-            from .table import read_table
+        from .table import read_table, setup_mismatch
 
+        if table is None:
             table = read_table(params.table_file)
+        wrong = setup_mismatch(table, params)
+        if wrong is not None:
+            name, made_for, here = wrong
+            raise ParameterError(name, here, f"the table {table.source} was made for "
+                                 f"{name} = {made_for!r} (a table is one hole's: make one "
+                                 "for this hole with python -m damper_fmu dem)")
+        if table.setup is None:
+            self._warn_once("setup", f"the table {table.source} has no setup header (a "
+                            "measured table?): nothing checks that it was made for this "
+                            "hole, powder and packing")
         self.table = table
-        self._previous = None
+        self._history = []
+        self._outside = False
 
     def _compute(self, t, h, velocity, frequency, start_velocity=None):
         p = self.params
         f, f_token, amp, a_token = self._inputs(t, h, velocity, frequency)
-        c, m_eff, clamped = self.table.lookup(amp, f)
+        c, m_eff, outside = self.table.lookup(amp, f)
         c *= p.damping_scale
         if start_velocity is not None:
             accel = (velocity - start_velocity) / h
-        elif self._previous is None:
-            accel = 0.0
         else:
-            accel = (velocity - self._previous[0]) / self._previous[1]
+            accel = wall_acceleration(velocity, self._history)
         force = -c * velocity - m_eff * accel
         share = 1.0 / (1.0 + self.epsilon)
         power = -force * velocity
         energy = self._energy + power * h
         outputs = DamperOutputs(
             share * force, (1.0 - share) * force, force, share * c, (1.0 - share) * c, c, c,
-            0.0, amp, f, power, energy, 0.0, 0.0, 0.0 if clamped else 1.0,
+            0.0, amp, f, power, energy, 0.0, 0.0, 0.0 if outside else 1.0,
             eta_bed(c, self.particle_mass, f))
 
         def commit():
             self._commit_estimators(f_token, a_token)
-            self._previous = (velocity, h)
+            self._history = [(velocity, h)] + self._history[:1]
             self._energy = energy
             self.outputs = outputs
-            if clamped:
-                tab = self.table
-                self._warn_once("clamp", f"V = {amp:.4g} m/s, f = {f:.4g} Hz at t = {t!r} s "
-                                f"is outside the table {tab.source} (V "
-                                f"{tab.amplitudes[0]:g}..{tab.amplitudes[-1]:g} m/s, f "
-                                f"{tab.frequencies[0]:g}..{tab.frequencies[-1]:g} Hz): its "
-                                "edge's values are used")
+            # each excursion, when it starts (no motion yet, V = 0, is none)
+            outside_now = outside and amp > 0.0
+            if outside_now and not self._outside:
+                self.warnings.append(
+                    f"V = {amp:.4g} m/s, f = {f:.4g} Hz (Gamma {amp * 2 * math.pi * f / p.gravity:.3g}) "
+                    f"at t = {t!r} s is outside the table {self.table.source} "
+                    f"({self.table.describe()}): its edge's values are used")
+            self._outside = outside_now
 
         return outputs, commit
 

@@ -165,6 +165,11 @@ PARAMETER_INFO = {
                         "velocity_amplitude, damping, added_mass); empty: the table embedded "
                         "in the FMU", "a file path, or empty", lambda x: isinstance(x, str),
                         string=True),
+    "gas_drag": _switch(
+        "Gas in the hole (bed_model 1): 1 = the Darcy-Ergun drag of the air flowing through "
+        "a bed moving relative to the hole (a porous piston), 0 = a dry bed", "gas_drag"),
+    "gas_viscosity": _real("Pa.s", "Dynamic viscosity mu of the gas in the hole (air at 20 C: "
+                           "1.81e-5)", "gas_viscosity", 0.0),
 }
 
 
@@ -223,6 +228,8 @@ class DamperParameters:
     bed_restitution: float = 0.0
     lid: int = 1
     table_file: str = ""
+    gas_drag: int = 1
+    gas_viscosity: float = 1.81e-5
 
     def __post_init__(self):
         for name in PARAMETER_INFO:

@@ -79,11 +79,14 @@ class ParticleDamper(Fmi2Slave):
             raise
         try:
             table = self._table(params) if params.bed_model == 2 else None
-        except TableError as err:
+            core = make_core(params, self.frequency, table)
+        except ValueError as err:           # TableError, or a table made for another hole
             self.log(str(err), Fmi2Status.error)
             self._survive_double_release()
             raise
-        self._core = make_core(params, self.frequency, table)
+        self._core = core
+        for message in core.pop_warnings():
+            self.log(message, Fmi2Status.warning)
         for message in params.warnings():
             self.log(message, Fmi2Status.warning)
 

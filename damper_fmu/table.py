@@ -1,14 +1,28 @@
 """A describing-function table: the tabulated damper (``bed_model = 2``,
-damper-model.md section 10). Standard library only (it runs inside the FMU).
+damper-model.md sections 10 and 10.1). Standard library only (it runs inside the
+FMU).
 
 The table is a CSV file with one row per (frequency, velocity amplitude) point
 and the columns ``frequency`` [Hz], ``velocity_amplitude`` [m/s], ``damping``
-c [N·s/m] and ``added_mass`` m_eff [kg]. The other columns of
-``python -m damper_fmu dem``'s table (``gamma``, ``energy_per_cycle``,
-``std_error``, ``bed_rests``) may be present or blank, as in a table measured
-on a shaker. The points must form a full grid: every frequency with every
-amplitude. c and m_eff are interpolated bilinearly in (log V, f) and clamped
-outside the grid.
+c [N·s/m] and ``added_mass`` m_eff [kg]. The other columns of ``python -m
+damper_fmu dem``'s table (``gamma``, ``energy_per_cycle``, ``std_error``,
+``coarse_error``, ``bed_rests``) may be present or blank, as in a table
+measured on a shaker. Each frequency has its own amplitudes: the rows need not
+form a grid.
+
+**Interpolation** at a query (V, f), with Γ = V ω / g: at each of the two table
+frequencies f_i around f, η = c / (m_p ω_i) and m_eff / m_p are interpolated
+linearly in log Γ among that frequency's own rows, at the query's Γ (its
+velocity there is V f / f_i); the two are then interpolated linearly in log f.
+Outside a frequency's Γ range, or outside the table's frequencies, the edge
+value is held and the query is reported as outside. (m_p is one number for a
+table, so η and c/ω, m_eff/m_p and m_eff, interpolate alike: the table needs
+neither m_p nor g.)
+
+**A table is one hole's.** ``python -m damper_fmu dem`` writes a ``# setup:``
+header with the damper parameters it was made for; :func:`setup_mismatch` names
+the first of the hole's, powder's, packing's and gas's that differ from
+another hole's.
 """
 
 from __future__ import annotations
@@ -16,12 +30,21 @@ from __future__ import annotations
 import bisect
 import csv
 import io
+import json
 import math
 
-__all__ = ["TableError", "DescribingTable", "parse_table", "read_table", "REQUIRED"]
+__all__ = ["TableError", "DescribingTable", "parse_table", "read_table", "REQUIRED",
+           "SETUP_KEYS", "setup_mismatch"]
 
 #: The columns a table must have.
 REQUIRED = ("frequency", "velocity_amplitude", "damping", "added_mass")
+#: The parameters a table's describing function depends on: the hole, the powder,
+#: its packing and the gas (not the paper model's coefficients).
+SETUP_KEYS = ("hole_diameter", "hole_depth", "lid", "particle_density", "particle_diameter",
+              "restitution", "particle_friction", "wall_friction", "packing_ratio",
+              "packing_definition", "bulk_packing", "gravity", "gas_drag")
+#: ... and with the gas on, also these.
+GAS_KEYS = ("gas_viscosity", "gas_density")
 
 
 class TableError(ValueError):
@@ -40,58 +63,110 @@ def _cell(source: str, row: int, column: str, text: str, positive: bool) -> floa
     return value
 
 
+def _weights(grid, x) -> tuple:
+    """(i, weight of grid[i + 1], outside) for x on an increasing grid (edges held)."""
+    if len(grid) == 1:
+        return 0, 0.0, x != grid[0]
+    if x <= grid[0]:
+        return 0, 0.0, x < grid[0]
+    if x >= grid[-1]:
+        return len(grid) - 2, 1.0, x > grid[-1]
+    i = bisect.bisect_right(grid, x) - 1
+    return i, (x - grid[i]) / (grid[i + 1] - grid[i]), False
+
+
+class _Frequency:
+    """One table frequency's rows: log V, c and m_eff, by increasing V (at one
+    frequency, log V and log Γ differ by a constant, and c and η by a factor)."""
+
+    __slots__ = ("frequency", "w", "log_v", "damping", "added_mass", "amplitudes")
+
+    def __init__(self, frequency, amplitudes, damping, added_mass):
+        order = sorted(range(len(amplitudes)), key=lambda k: amplitudes[k])
+        self.frequency = frequency
+        self.w = 2.0 * math.pi * frequency
+        self.amplitudes = tuple(amplitudes[k] for k in order)
+        self.log_v = tuple(math.log(v) for v in self.amplitudes)
+        self.damping = tuple(damping[k] for k in order)
+        self.added_mass = tuple(added_mass[k] for k in order)
+
+    def at(self, amplitude: float) -> tuple:
+        """(c, m_eff, outside) at velocity amplitude ``amplitude`` here (the rows'
+        values themselves at their amplitudes)."""
+        if amplitude > 0.0:
+            j, t, outside = _weights(self.log_v, math.log(amplitude))
+        else:
+            j, t, outside = 0, 0.0, True
+        if t == 0.0:
+            return self.damping[j], self.added_mass[j], outside
+        k = j + 1
+        return ((1.0 - t) * self.damping[j] + t * self.damping[k],
+                (1.0 - t) * self.added_mass[j] + t * self.added_mass[k], outside)
+
+
 class DescribingTable:
-    """c(V, f) and m_eff(V, f) on a grid, interpolated bilinearly in (log V, f).
+    """c(V, f) and m_eff(V, f) from a table's rows (the module's interpolation).
 
     Parameters
     ----------
-    frequencies : sequence of float
-        The grid's frequencies [Hz], increasing.
-    amplitudes : sequence of float
-        The grid's velocity amplitudes [m/s], increasing.
-    damping, added_mass : sequence of sequence of float
-        c [N·s/m] and m_eff [kg], indexed [frequency][amplitude].
+    rows : dict
+        frequency [Hz] -> (amplitudes [m/s], damping [N·s/m], added_mass [kg]),
+        three sequences of one length.
     source : str
         Where the table came from (for messages).
+    setup : dict, optional
+        The ``# setup:`` header (its ``parameters``), if the table has one.
     """
 
-    def __init__(self, frequencies, amplitudes, damping, added_mass, source: str = "table"):
-        self.frequencies = tuple(frequencies)
-        self.amplitudes = tuple(amplitudes)
-        self._log_v = tuple(math.log(v) for v in self.amplitudes)
-        self.damping = tuple(tuple(r) for r in damping)
-        self.added_mass = tuple(tuple(r) for r in added_mass)
+    def __init__(self, rows: dict, source: str = "table", setup: dict | None = None):
+        self._rows = [_Frequency(f, *rows[f]) for f in sorted(rows)]
+        self.frequencies = tuple(r.frequency for r in self._rows)
+        self._log_f = tuple(math.log(f) for f in self.frequencies)
         self.source = source
+        self.setup = setup
 
-    @staticmethod
-    def _weights(grid, x) -> tuple:
-        """(i, weight of grid[i + 1], clamped) for x on an increasing grid."""
-        if len(grid) == 1:
-            return 0, 0.0, x != grid[0]
-        if x <= grid[0]:
-            return 0, 0.0, x < grid[0]
-        if x >= grid[-1]:
-            return len(grid) - 2, 1.0, x > grid[-1]
-        i = bisect.bisect_right(grid, x) - 1
-        return i, (x - grid[i]) / (grid[i + 1] - grid[i]), False
+    def amplitudes(self, frequency: float) -> tuple:
+        """The velocity amplitudes [m/s] of one table frequency's rows."""
+        return self._rows[self.frequencies.index(frequency)].amplitudes
 
     def lookup(self, amplitude: float, frequency: float) -> tuple:
-        """(c [N·s/m], m_eff [kg], clamped) at V = ``amplitude`` [m/s] and f =
-        ``frequency`` [Hz]; ``clamped`` when (V, f) lies outside the grid (the
-        values are then the nearest edge's)."""
-        if amplitude > 0.0:
-            j, wv, cv = self._weights(self._log_v, math.log(amplitude))
-        else:
-            j, wv, cv = 0, 0.0, True
-        i, wf, cf = self._weights(self.frequencies, frequency)
-        out = []
-        for values in (self.damping, self.added_mass):
-            def at(a, b):
-                return values[min(a, len(values) - 1)][min(b, len(values[0]) - 1)]
-            low = (1.0 - wv) * at(i, j) + wv * at(i, j + 1) if wv else at(i, j)
-            high = (1.0 - wv) * at(i + 1, j) + wv * at(i + 1, j + 1) if wv else at(i + 1, j)
-            out.append((1.0 - wf) * low + wf * high if wf else low)
-        return out[0], out[1], cv or cf
+        """(c [N·s/m], m_eff [kg], outside) at V = ``amplitude`` [m/s] and f =
+        ``frequency`` [Hz]; ``outside`` when the query lies outside the table (the
+        frequencies, or the bracketing frequencies' Γ ranges): edge values held."""
+        i, t, outside = _weights(self._log_f, math.log(frequency))
+        w = 2.0 * math.pi * frequency
+        parts = []
+        for row, weight in ((self._rows[i], 1.0 - t), (self._rows[min(i + 1, len(self._rows) - 1)], t)):
+            if weight > 0.0:
+                c, m, out = row.at(amplitude * frequency / row.frequency)
+                parts.append((weight, row, c, m))
+                outside = outside or out
+        if len(parts) == 1 and parts[0][1].frequency == frequency:
+            return parts[0][2], parts[0][3], outside         # a table frequency: its rows
+        # η = c / (m_p ω) and m_eff / m_p, linear in log f (held beyond the edges)
+        eta = sum(weight * c / row.w for weight, row, c, _ in parts)
+        return eta * w, sum(weight * m for weight, _, _, m in parts), outside
+
+    def describe(self) -> str:
+        """The table's range in words (for messages)."""
+        def gammas(r):
+            w = 2.0 * math.pi * r.frequency
+            return f"{r.amplitudes[0] * w / 9.81:.3g}..{r.amplitudes[-1] * w / 9.81:.3g}"
+        return (f"f {self.frequencies[0]:g}..{self.frequencies[-1]:g} Hz; Γ "
+                + ", ".join(f"{gammas(r)} at {r.frequency:g} Hz" for r in self._rows))
+
+
+def _setup(lines) -> dict | None:
+    for line in lines:
+        text = line.strip()
+        if not text.startswith("#"):
+            break
+        if text.startswith("# setup: "):
+            try:
+                return json.loads(text[len("# setup: "):])
+            except ValueError:
+                return None
+    return None
 
 
 def parse_table(text: str, source: str = "table") -> DescribingTable:
@@ -123,16 +198,13 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
         points[(f, v)] = (c, m, n)
     if not points:
         raise TableError(f"{source}: no data rows")
-    freqs = sorted({f for f, _ in points})
-    amps = sorted({v for _, v in points})
-    for f in freqs:
-        for v in amps:
-            if (f, v) not in points:
-                raise TableError(f"{source}: no row for f = {f!r} Hz, V = {v!r} m/s (the "
-                                 "points must form a grid: every frequency with every "
-                                 "velocity_amplitude)")
-    return DescribingTable(freqs, amps, [[points[(f, v)][0] for v in amps] for f in freqs],
-                           [[points[(f, v)][1] for v in amps] for f in freqs], source)
+    by_f = {}
+    for (f, v), (c, m, _) in points.items():
+        a, cs, ms = by_f.setdefault(f, ([], [], []))
+        a.append(v)
+        cs.append(c)
+        ms.append(m)
+    return DescribingTable(by_f, source, _setup(text.splitlines()))
 
 
 def read_table(path) -> DescribingTable:
@@ -144,3 +216,24 @@ def read_table(path) -> DescribingTable:
         raise TableError(f"table_file = {str(path)!r}: cannot be read "
                          f"({err.strerror})") from None
     return parse_table(text, str(path))
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=0.0)
+    return a == b
+
+
+def setup_mismatch(table: DescribingTable, params) -> tuple | None:
+    """(name, the table's value, the hole's value) of the first parameter of
+    SETUP_KEYS (and GAS_KEYS, with the gas on) in which ``params`` (a
+    DamperParameters) differs from the table's setup header; None if none does or
+    the table has no header."""
+    made_for = (table.setup or {}).get("parameters")
+    if not made_for:
+        return None
+    keys = SETUP_KEYS + (GAS_KEYS if made_for.get("gas_drag", 0) else ())
+    for name in keys:
+        if name in made_for and not _same(made_for[name], getattr(params, name)):
+            return name, made_for[name], getattr(params, name)
+    return None

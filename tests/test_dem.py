@@ -1,9 +1,10 @@
 """The powder by DEM (LAMMPS): one grain against the bouncing bed, the restitution
-of a drop, a resting bed, steady state and the power balance, the statistical
-error, and the dem command's table that resumes.
+of a drop, a resting bed, steady state and the walls' power from their forces
+against the grains' momentum, the statistical error, a convergence run over grain
+sizes, Γ-spaced points, and the dem command's table that resumes.
 
 Tiny systems (one grain, or 11-27 coarse grains) and few cycles keep each run to
-seconds. The tests skip, saying why, where LAMMPS is not installed
+seconds. The tests skip, saying why, where no usable LAMMPS is installed
 (``pip install -e ".[dem]"``, which .ci/run does).
 """
 
@@ -14,16 +15,18 @@ import json
 import math
 import re
 import shlex
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from damper_fmu.model import DamperParameters, evaluate, particle_mass
 
 dem = pytest.importorskip("damper_fmu.dem")
 try:
-    dem.find_lammps()
+    dem.check_engine()
 except dem.DemError as err:               # pragma: no cover - depends on the machine
-    pytest.skip(f"LAMMPS is not installed: {err}", allow_module_level=True)
+    pytest.skip(f"no usable LAMMPS: {err}", allow_module_level=True)
 
 G = 9.81
 
@@ -42,11 +45,12 @@ def test_one_grain_without_a_lid_dissipates_as_the_bouncing_bed(gamma):
     from damper_fmu.bed import describing_function
 
     e, f = 0.1, 50.0
-    p = params(restitution=e, bed_restitution=e, bed_model=1, lid=0,
+    p = params(restitution=e, bed_restitution=e, bed_model=1, lid=0, gas_drag=0,
                particle_diameter=1e-3)
     w = 2 * math.pi * f
     V = gamma * G / w
-    r = dem.run_point(p, f, V, dem.DemSettings(grains=1, cycles=8, warmup=6, lid=False))
+    r = dem.run_point(p, f, V, dem.DemSettings(grains=1, cycles=8, max_cycles=8, warmup=6,
+                                               lid=False))
     D = describing_function(p, V, f, steps_per_period=2048, warmup=10, periods=8)
     eta_bed = -D.real / (particle_mass(p) * w)
     eta_dem = r.damping / (r.grain_mass * w)
@@ -56,15 +60,22 @@ def test_one_grain_without_a_lid_dissipates_as_the_bouncing_bed(gamma):
 
 
 @pytest.mark.parametrize("restitution", [0.1, 0.6])
-def test_a_grain_dropped_on_the_floor_rebounds_with_the_restitution_asked(restitution):
+def test_the_default_steps_per_contact_keep_the_restitution_asked(restitution):
     """LAMMPS's coeff_restitution damping gives e exactly in continuous time; the
     velocity-Verlet step adds an error of first order in dt (measured: 7 % at 40
-    steps per contact for e = 0.1, 1.3 % at 150, the default)."""
+    steps per contact for e = 0.1, 1.3 % at 150). The default is the fewest steps
+    that keep it within 2 % at five speeds (0.05-5 m/s); checked here at two other
+    speeds, and the rung below it misses 2 % somewhere."""
     p = params(restitution=restitution)
+    s = dem.DemSettings(grain_diameter=1e-3)
+    n = dem.steps_per_contact(p, s)
     for speed in (0.1, 1.0):
-        measured = dem.drop_restitution(p, speed)
+        measured = dem.drop_restitution(p, speed, s, n)
         assert abs(measured / restitution - 1) <= 0.02, \
-            f"e = {restitution} at {speed} m/s: the grain rebounds with {measured:.5f}"
+            f"e = {restitution} at {speed} m/s, {n} steps: the grain rebounds with {measured:.5f}"
+    below = dem.STEP_LADDER[dem.STEP_LADDER.index(n) - 1]
+    assert any(abs(dem.drop_restitution(p, v, s, below) / restitution - 1) > 0.02
+               for v in (0.05, 0.2, 0.5, 2.0, 5.0)), f"{below} steps would do too"
 
 
 def test_a_bed_below_gamma_one_rests_and_dissipates_almost_nothing():
@@ -76,7 +87,7 @@ def test_a_bed_below_gamma_one_rests_and_dissipates_almost_nothing():
     p = params(packing_ratio=0.4)
     f, V = 30.0, 0.03
     r = dem.run_point(p, f, V, dem.DemSettings(grain_diameter=3e-3, modulus=5e9, cycles=3,
-                                               warmup=1))
+                                               max_cycles=3, warmup=1))
     assert r.gamma < 0.8, r.gamma
     c_paper = evaluate(p, V, f).total
     assert abs(r.damping) < 1e-3 * c_paper, \
@@ -93,8 +104,20 @@ def bouncing():
     p = params(packing_ratio=0.4)
     f = 75.0
     V = 3.0 * G / (2 * math.pi * f)
-    return {n: dem.run_point(p, f, V, dem.DemSettings(grain_diameter=3e-3, cycles=n,
-                                                      warmup=4)) for n in (4, 16)}
+    s = dem.DemSettings(grain_diameter=3e-3, warmup=4, gas=0)
+    bed = dem.pour(p, s)
+    return {n: dem.measure_point(p, bed, f, V, replace(s, cycles=n, max_cycles=n))
+            for n in (4, 16)}
+
+
+def power_tolerance(r) -> float:
+    """How far the walls' power from their forces (Σ F v_w) and from the grains'
+    momentum (−Σ a_w P) may differ: the two sums are one integral summed by parts at
+    the sample times, apart by the discrete product rule's O((ω dt)²) of the
+    reactive power M V² ω, against the dissipated c V²/2: 10 (ω dt)² / η."""
+    w = 2 * math.pi * r.frequency
+    eta = r.damping / (r.grains * r.grain_mass * r.mass_scale * w)
+    return 10 * (w * r.time_step) ** 2 / eta
 
 
 def test_a_vibrated_bed_is_in_steady_state_and_its_power_balances(bouncing):
@@ -103,10 +126,16 @@ def test_a_vibrated_bed_is_in_steady_state_and_its_power_balances(bouncing):
     assert abs(r.energy_change) < 0.05 * r.energy_dissipated, \
         f"the grains' energy changed by {r.energy_change:.3g} J over the cycles, " \
         f"{r.energy_dissipated:.3g} J dissipated"
-    # c V^2 / 2 from the describing function = the walls' mean power into the grains
+    # two independent sums: the walls' forces against the wall's velocity, and the
+    # grains' momentum against the wall's acceleration
+    tol = power_tolerance(r)
+    assert abs(r.wall_power - r.momentum_power) <= tol * abs(r.wall_power), \
+        f"walls' power {r.wall_power:.8g} W from the forces, {r.momentum_power:.8g} W " \
+        f"from the momentum (tolerance {tol:.2g})"
+    # and the describing function's c is the forces' power: c V^2 / 2 = <F_w v_w>
     V = r.velocity_amplitude
-    assert abs(r.damping * V * V / 2 - r.wall_power) <= 0.01 * abs(r.wall_power), \
-        f"c V^2/2 = {r.damping * V * V / 2:.6g} W, wall power {r.wall_power:.6g} W"
+    np.testing.assert_allclose(r.damping * V * V / 2, r.wall_power, rtol=1e-12,
+                               err_msg="c V²/2 against the walls' mean power")
     assert r.damping > 0 and not r.bed_rests, (r.damping, r.bed_rests)
     assert max(r.overlap_grains, r.overlap_walls) < dem.OVERLAP_LIMIT, \
         (r.overlap_grains, r.overlap_walls)
@@ -119,38 +148,96 @@ def test_the_statistical_error_shrinks_with_more_cycles(bouncing):
 
 def test_the_dem_command_writes_a_table_and_resumes(tmp_path):
     import damper_fmu.__main__ as cli
+    from damper_fmu.dem_table import CONVERGENCE_COLUMNS, TABLE_COLUMNS
 
     common = ["dem", "--out", str(tmp_path), "--set", "packing_ratio=0.4",
-              "--grain-diameter", "4e-3", "--cycles", "2", "--warmup", "1",
-              "--frequencies", "75"]
+              "--grain-diameter", "4e-3", "--cycles", "2", "--max-cycles", "2", "--warmup",
+              "1", "--frequencies", "75"]
     assert cli.main(common + ["--amplitudes", "0.01,0.05"]) == 0
     text = (tmp_path / "table.csv").read_text()
     made_by = text.splitlines()[0]
     assert made_by == "# made by: python -m damper_fmu " + shlex.join(
         common + ["--amplitudes", "0.01,0.05"]), made_by
     first = list(csv.reader(line for line in text.splitlines() if not line.startswith("#")))
-    assert first[0] == list(dem.TABLE_COLUMNS), first[0]
+    assert first[0] == list(TABLE_COLUMNS), first[0]
     assert len(first) == 3, first
+    # one size: not converged, coarse_error blank
+    assert [row[7] for row in first[1:]] == ["", ""], first
     assert cli.main(common + ["--amplitudes", "0.01,0.05,0.1"]) == 0
     with open(tmp_path / "table.csv") as f:
         second = list(csv.reader(line for line in f if not line.startswith("#")))
     assert second[1:3] == first[1:3], "the points done were changed"
     assert len(second) == 4, second
+    with open(tmp_path / "convergence.csv") as f:
+        conv = list(csv.reader(line for line in f if not line.startswith("#")))
+    assert conv[0] == list(CONVERGENCE_COLUMNS) and len(conv) == 4, conv
     # the table is read by the FMU's reader, header comments and all
     from damper_fmu.table import read_table
-    assert read_table(tmp_path / "table.csv").amplitudes == (0.01, 0.05, 0.1)
+    assert read_table(tmp_path / "table.csv").amplitudes(75.0) == (0.01, 0.05, 0.1)
     # more points with other settings would mix two setups in one table: refused
     before = (tmp_path / "table.csv").read_text()
     assert cli.main(common[:-2] + ["--modulus", "1e8", "--frequencies", "75",
                                    "--amplitudes", "0.2"]) == 2
     assert (tmp_path / "table.csv").read_text() == before, "a refused run changed the table"
     info = json.loads((tmp_path / "dem.json").read_text())
-    # every point's details, the two of the first run kept
-    assert info["reused"] == 2 and len(info["points"]) == 3, \
-        (info["reused"], len(info["points"]))
-    assert [d["velocity_amplitude"] for d in info["points"]] == [0.01, 0.05, 0.1]
+    # every run's details, the two of the first run kept as they were
+    assert [d["velocity_amplitude"] for d in info["runs"]] == [0.01, 0.05, 0.1], info["runs"]
     assert info["engine"].startswith("LAMMPS"), info["engine"]
+    assert len(info["pours"]) == 1, "one pour for every point of the size"
     assert (tmp_path / "dem.png").stat().st_size > 0
+
+
+def test_a_convergence_run_extrapolates_to_the_powder_with_its_coarse_error(tmp_path):
+    """Three sizes of one point: a convergence.csv row per size and a table row
+    extrapolated to the powder's 0.3 mm, with coarse_error > 0 and not below a
+    quarter of the last refinement's change (the coarse grains of the test keep it
+    to seconds; the rig's run is in docs/validation.md). Each size is poured once
+    for both of its points."""
+    import damper_fmu.__main__ as cli
+
+    out = tmp_path / "conv"
+    assert cli.main(["dem", "--out", str(out), "--set", "packing_ratio=0.4",
+                     "--grain-diameter", "4e-3,3.5e-3,3e-3", "--fill", "height", "--cycles",
+                     "4", "--max-cycles", "4", "--warmup", "1", "--frequencies", "75",
+                     "--gammas", "2,4"]) == 0
+    with open(out / "convergence.csv") as f:
+        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    with open(out / "table.csv") as f:
+        table = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    assert len(rows) == 6 and len(table) == 2, (rows, table)
+    for point in table:
+        sizes = sorted((r for r in rows if r["velocity_amplitude"] == point["velocity_amplitude"]),
+                       key=lambda r: -float(r["grain_diameter"]))
+        assert [float(r["grain_diameter"]) for r in sizes] == [4e-3, 3.5e-3, 3e-3], sizes
+        last = abs(float(sizes[-1]["damping"]) - float(sizes[-2]["damping"]))
+        coarse = float(point["coarse_error"])
+        assert float(point["damping"]) > 0, point
+        assert coarse > 0 and coarse >= last / 4, (coarse, last)
+        # the Γ-spaced point: V = Γ g / ω at its frequency
+        np.testing.assert_allclose(float(point["gamma"]) * G / (2 * math.pi * 75.0),
+                                   float(point["velocity_amplitude"]), rtol=1e-15,
+                                   err_msg="the point's V from its Γ")
+    info = json.loads((out / "dem.json").read_text())
+    assert len(info["pours"]) == 3 and len(info["runs"]) == 6, (info["pours"], len(info["runs"]))
+    assert (out / "convergence.png").stat().st_size > 0
+
+
+def test_two_pours_put_their_spread_into_the_error():
+    """--pours 2: the point's std_error holds the two pours' spread (it is at least
+    their difference over 2)."""
+    p = params(packing_ratio=0.4)
+    s = dem.DemSettings(grain_diameter=3e-3, cycles=4, max_cycles=4, warmup=1, pours=2,
+                        gas=0)
+    r = dem.run_point(p, 75.0, 3.0 * G / (2 * math.pi * 75.0), s)
+    a, b = r.pour_damping
+    assert r.pours == 2 and a != b, r.pour_damping
+    assert r.std_error >= abs(a - b) / 2, (r.std_error, a, b)
+    se = np.array(r.pour_std_error)
+    np.testing.assert_allclose(r.std_error, math.sqrt((np.mean(se ** 2) + np.var([a, b], ddof=1))
+                                                      / 2), rtol=1e-12,
+                               err_msg="std_error² = (mean of the pours' errors² + their "
+                               "variance) / 2")
+    np.testing.assert_allclose(r.damping, (a + b) / 2, rtol=1e-15, err_msg="the pours' mean")
 
 
 def test_a_doubtful_point_says_why(bouncing):
@@ -166,9 +253,19 @@ def test_a_doubtful_point_says_why(bouncing):
     assert pressed.problems() == [
         "the poured bed stood 0.30 mm above the hole's depth and the lid pressed it down: use "
         "a smaller --grain-diameter or a lower packing_ratio"], pressed.problems()
-    drifting = replace(good, energy_change=0.06 * good.energy_dissipated)
-    assert len(drifting.problems()) == 1 and "not steady" in drifting.problems()[0], \
+    unsteady = replace(good, energy_change=0.06 * good.energy_dissipated)
+    assert len(unsteady.problems()) == 1 and "not steady" in unsteady.problems()[0], \
+        unsteady.problems()
+    drifting = replace(good, drifting=True, drift=0.3, converged=False)
+    assert drifting.problems() == [f"c drifts by 30 % over the last {good.cycles} cycles at "
+                                   f"the cap of {good.cycles}: more --max-cycles"], \
         drifting.problems()
+    unsure = replace(good, converged=False)
+    assert len(unsure.problems()) == 1 and "above the 2 % asked" in unsure.problems()[0], \
+        unsure.problems()
+    missed = replace(good, momentum_power=1.05 * good.wall_power)
+    assert len(missed.problems()) == 1 and "the grains' momentum" in missed.problems()[0], \
+        missed.problems()
 
 
 def test_the_points_on_a_dask_cluster_and_on_two_processes_equal_the_serial_ones(tmp_path):
@@ -178,7 +275,8 @@ def test_the_points_on_a_dask_cluster_and_on_two_processes_equal_the_serial_ones
 
     distributed = pytest.importorskip("dask.distributed")
     common = ["dem", "--set", "packing_ratio=0.4", "--grain-diameter", "4e-3", "--cycles",
-              "2", "--warmup", "1", "--frequencies", "75", "--amplitudes", "0.02,0.08"]
+              "2", "--max-cycles", "3", "--warmup", "1", "--frequencies", "75",
+              "--amplitudes", "0.02,0.08"]
     assert cli.main(common + ["--out", str(tmp_path / "serial")]) == 0
     assert cli.main(common + ["--out", str(tmp_path / "pool"), "--workers", "2"]) == 0
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
@@ -202,7 +300,8 @@ def test_grains_that_do_not_fit_under_the_lid_are_named(tmp_path, capsys):
 
     code = cli.main(["dem", "--out", str(tmp_path / "t"), "--set", "packing_ratio=0.57",
                      "--grain-diameter", "4e-3", "--modulus", "2e9", "--cycles", "2",
-                     "--warmup", "1", "--frequencies", "75", "--amplitudes", "0.1"])
+                     "--warmup", "1", "--frequencies", "75", "--amplitudes", "0.1",
+                     "--workers", "1"])
     assert code == 2, code
     said = capsys.readouterr().err.strip()
     assert re.fullmatch(r"python -m damper_fmu dem: error: the poured bed of 16 grains of 4 mm "
@@ -217,12 +316,14 @@ def test_grains_that_do_not_fit_under_the_lid_are_named(tmp_path, capsys):
 def test_fill_height_keeps_the_real_bed_and_scales_the_forces_by_the_mass():
     """--fill height: the grains that do not fit are poured, those above the real
     powder's bed height removed; the describing function is the powder's (scaled
-    by the mass removed), so c V^2/2 still equals the walls' power, scaled alike."""
+    by the mass removed), so the walls' power from their forces still equals that
+    from the grains' momentum, scaled alike."""
     from damper_fmu.model import bed_height
 
     p = DamperParameters(packing_ratio=0.57)
-    s = dem.DemSettings(grain_diameter=4e-3, modulus=2e9, cycles=2, warmup=1,
-                        steps_per_contact=40, fill="height")
+    # the error asked is loose: the fill, not the precision, is tested here
+    s = dem.DemSettings(grain_diameter=4e-3, modulus=2e9, cycles=8, max_cycles=8, warmup=3,
+                        steps_per_contact=40, fill="height", gas=0, rel_error=0.5)
     r = dem.run_point(p, 75.0, 0.1, s)
     poured = dem.grain_count(p, 4e-3)
     assert 1 <= r.grains < poured, (r.grains, poured)
@@ -230,8 +331,31 @@ def test_fill_height_keeps_the_real_bed_and_scales_the_forces_by_the_mass():
     # the trimmed bed: no grain centre above the real bed's height minus d/2 at the cut
     assert r.bed_height <= bed_height(p) + 1e-9, (r.bed_height, bed_height(p))
     assert r.headspace > 0 and not r.problems(), (r.headspace, r.problems())
-    V = r.velocity_amplitude
-    assert abs(r.damping * V * V / 2 - r.wall_power) <= 0.01 * abs(r.wall_power), \
-        f"c V^2/2 = {r.damping * V * V / 2:.6g} W, wall power {r.wall_power:.6g} W"
+    tol = power_tolerance(r)
+    assert abs(r.wall_power - r.momentum_power) <= tol * abs(r.wall_power), \
+        f"walls' power {r.wall_power:.8g} W from the forces, {r.momentum_power:.8g} W " \
+        f"from the momentum (tolerance {tol:.2g})"
     with pytest.raises(dem.DemError, match="fill = 'volume'"):
         dem.DemSettings(fill="volume")
+
+
+@pytest.mark.parametrize("argv,code,needle", [
+    (["--grain-diameter", "1e-6"], 2, "grain_diameter = 1e-06: 720000000000 grains in the "
+     "hole; at most 200000"),
+    (["--grain-diameter", "6e-3"], 2, "grain_diameter = 0.006: below half the hole's"),
+    (["--rel-error", "1.5"], 2, "--rel-error = '1.5': a number between 0 and 1"),
+    (["--scheduler", "tcp://127.0.0.1:9"], 3, "--scheduler tcp://127.0.0.1:9: no Dask "
+     "scheduler answers there"),
+])
+def test_bad_dem_inputs_end_in_one_line_before_any_run(tmp_path, capsys, argv, code, needle):
+    import damper_fmu.__main__ as cli
+
+    out = tmp_path / "o"
+    try:
+        got = cli.main(["dem", "--out", str(out), "--frequencies", "75", "--gammas", "2"] + argv)
+    except SystemExit as stop:                 # argparse's own refusals
+        got = stop.code
+    assert got == code, got
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert not out.exists(), "a refused run wrote its folder"

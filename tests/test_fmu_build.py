@@ -12,16 +12,16 @@ import pytest
 
 from damper_fmu.model import DamperParameters
 
-# Spec sections 7 and 9: name -> unit; "1" or None for dimensionless.
+# Spec sections 7, 9 and 11: name -> unit; "1" or None for dimensionless.
 PARAMETER_UNITS = {
     "packing_ratio": "1", "particle_density": "kg/m3", "particle_diameter": "m",
     "restitution": "1", "particle_friction": "1", "wall_friction": "1",
     "strain_rate_invariant": "1/s2", "hole_diameter": "m", "hole_depth": "m",
     "gas_density": "kg/m3", "gravity": "m/s2", "damping_scale": "1", "bulk_packing": "1",
-    "bed_restitution": "1",
+    "bed_restitution": "1", "gas_viscosity": "Pa.s",
 }
 SWITCHES = ("coefficient_set", "amplitude_mode", "frequency_source", "packing_definition",
-            "bed_model", "lid")
+            "bed_model", "lid", "gas_drag")
 OUTPUT_UNITS = {
     "force_bottom": "N", "force_lateral": "N", "force": "N",
     "damping_bottom": "N.s/m", "damping_lateral": "N.s/m", "damping": "N.s/m",

@@ -327,11 +327,15 @@ def test_peaks_outside_the_dem_tables_grid_are_named():
     high_f = dict(inside, mode=3, frequency_loaded=211.0, gamma=2 * math.pi * 211.0 / g)
     fast = dict(inside, mode=2, gamma=7.0 * 2 * math.pi * 12.0 / g)  # V = 7 m/s
     other = dict(high_f, model=MODEL_NAMES[1])
-    text = outside_table([inside, high_f, fast, other], (11.0, 80.0), (0.003, 5.0), g)
+    from damper_fmu.table import parse_table
+
+    grid = parse_table("frequency,velocity_amplitude,damping,added_mass\n" + "".join(
+        f"{f},{v},0.1,0.006\n" for f in (11.0, 80.0) for v in (0.003, 5.0)), "grid")
+    text = outside_table([inside, high_f, fast, other], grid, g)
     assert "mode 3 at P6 (211 Hz, V = 1 m/s)" in text, text
     assert "mode 2 at P6 (12 Hz, V = 7 m/s)" in text, text
     assert "mode 1" not in text and text.count("mode ") == 2, text
-    assert outside_table([inside, other], (11.0, 80.0), (0.003, 5.0), g) == "", \
+    assert outside_table([inside, other], grid, g) == "", \
         "every DEM peak inside the grid: no sentence"
 
 

@@ -56,24 +56,134 @@ def table_fmu(tmp_path_factory, table_csv) -> Path:
     return build(tmp_path_factory.mktemp("table_fmu"), table=table_csv)
 
 
-def test_the_table_is_exact_at_its_points_and_bilinear_in_log_v_and_f(table_csv):
+def test_the_table_is_exact_at_its_points_and_interpolates_eta_in_log_gamma_then_log_f(
+        table_csv):
+    """At its rows the table's own values; between them, at each of the two table
+    frequencies around f, c/ω and m_eff interpolated linearly in log Γ among that
+    frequency's rows (at one frequency log Γ = log V + const), then linearly in
+    log f (damper-model.md section 10.1). The reference below is numpy's interp
+    on the same rows: agreement to a few ulps of the values (rtol 1e-14)."""
     t = read_table(table_csv)
     for f in FREQS:
         for v in AMPS:
-            c, m, clamped = t.lookup(v, f)
-            assert (c, m, clamped) == (c_of(f, v), m_of(f, v), False), (f, v, c, m)
-    # halfway in log V and in f: the mean of the four corners
-    v, f = math.sqrt(0.03 * 0.1), 0.5 * (70.0 + 80.0)
-    corners = [(ff, vv) for ff in (70.0, 80.0) for vv in (0.03, 0.1)]
-    c, m, clamped = t.lookup(v, f)
-    want_c = sum(c_of(*k) for k in corners) / 4
-    want_m = sum(m_of(*k) for k in corners) / 4
-    assert not clamped
-    np.testing.assert_allclose([c, m], [want_c, want_m], rtol=4e-16 * 8,
-                               err_msg="bilinear in (log V, f): the corners' mean")
-    # outside: the edge's values, flagged
-    assert t.lookup(5.0, 200.0) == (c_of(80.0, 1.0), m_of(80.0, 1.0), True)
-    assert t.lookup(1e-5, 1.0) == (c_of(10.0, 0.01), m_of(10.0, 0.01), True)
+            c, m, outside = t.lookup(v, f)
+            assert (c, m, outside) == (c_of(f, v), m_of(f, v), False), (f, v, c, m)
+
+    def reference(v, f):
+        lo, hi = max(x for x in FREQS if x <= f), min(x for x in FREQS if x >= f)
+        s = math.log(f / lo) / math.log(hi / lo) if hi > lo else 0.0
+        out = []
+        for fi, weight in ((lo, 1 - s), (hi, s)):
+            vi = v * f / fi                                    # the same Γ at fi
+            logs = np.log(AMPS)
+            c = np.interp(math.log(vi), logs, [c_of(fi, a) for a in AMPS])
+            m = np.interp(math.log(vi), logs, [m_of(fi, a) for a in AMPS])
+            out.append((weight, c / (2 * math.pi * fi), m))
+        eta = sum(w * q for w, q, _ in out)
+        return eta * 2 * math.pi * f, sum(w * m for w, _, m in out)
+
+    for v, f in ((math.sqrt(0.03 * 0.1), 75.0), (0.05, 12.0), (0.2, 40.0)):
+        c, m, outside = t.lookup(v, f)
+        assert not outside, (v, f)
+        np.testing.assert_allclose([c, m], reference(v, f), rtol=1e-14,
+                                   err_msg=f"at V = {v}, f = {f}")
+    # outside: at the edge frequency, at the query's own Γ (η and m_eff held), flagged
+    c, m, outside = t.lookup(0.5, 160.0)
+    assert outside and m == m_of(80.0, 1.0), (c, m, outside)
+    np.testing.assert_allclose(c, c_of(80.0, 1.0) * 160.0 / 80.0, rtol=1e-15,
+                               err_msg="η held beyond the top frequency at Γ's edge")
+    assert t.lookup(1e-5, 10.0) == (c_of(10.0, 0.01), m_of(10.0, 0.01), True)
+
+
+def hand_table(path: Path, rows, frequencies=(12.0, 75.0)) -> Path:
+    """Rows (Γ, η, m_eff/m_p) at every frequency, each frequency its own amplitudes
+    (V = Γ g / ω): a table that is not a grid in (f, V)."""
+    from damper_fmu.model import particle_mass
+
+    m = particle_mass(DamperParameters())
+    lines = ["frequency,velocity_amplitude,damping,added_mass"]
+    for f in frequencies:
+        w = 2 * math.pi * f
+        lines += [f"{f!r},{g * 9.81 / w!r},{eta * m * w!r},{mass * m!r}" for g, eta, mass in rows]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+#: at rest below Γ = 1 (c = 0, m_eff = m_p), η = 0.3 from Γ = 1.2
+LIFT_OFF = [(0.3, 0.0, 1.0), (0.6, 0.0, 1.0), (0.9, 0.0, 1.0), (1.2, 0.3, 0.6), (2.0, 0.3, 0.5),
+            (5.0, 0.3, 0.4)]
+
+
+def _driven(fmu_path, table: Path, f: float, gamma: float, steps_per_period=100, periods=12):
+    """The FMU driven by v = V sin ωt at Γ: its last damping output, and the apparent
+    damping of its force over the last four periods (the first Fourier coefficient
+    of the force against the velocity's, each at its sample time), both over m_p ω."""
+    import cmath
+
+    from damper_fmu.fmi import ExtractedFmu, FmuInstance
+
+    w = 2 * math.pi * f
+    V, h = gamma * 9.81 / w, 1.0 / (f * steps_per_period)
+    total = 0j
+    with ExtractedFmu(fmu_path) as x, FmuInstance(x, "hand") as inst:
+        inst.initialize(frequency=f, bed_model=2, table_file=str(table))
+        m = inst.get("particle_mass")[0]
+        n = periods * steps_per_period
+        for k in range(n):
+            inst.set(velocity=V * math.sin(w * k * h), frequency=f)
+            inst.step(k * h, h)
+            if k >= n - 4 * steps_per_period:
+                total += inst.get("force")[0] * cmath.exp(-1j * w * k * h)
+        damping = inst.get("damping")[0]
+    D = (2 / (4 * steps_per_period)) * total / (-1j * V)
+    return damping / (m * w), -D.real / (m * w)
+
+
+def test_the_fmu_rests_where_its_table_rests_and_lifts_where_it_lifts(tmp_path):
+    """A hand-made table at 12 and 75 Hz: at 40 Hz, Γ 0.77 (at rest at both table
+    frequencies) the FMU's damping is below 2 % of m_p ω (a table interpolated in
+    (log V, f) gave η 0.26 there); at Γ 2, η 0.3 within 5 %: η, not c, is what
+    interpolates across frequency. The envelope estimator's V of a sampled sine is
+    within (π/100)² of V, which bounds the error at Γ 2 far inside 5 %."""
+    from damper_fmu.fmu_file import ensure_fmu
+
+    table = hand_table(tmp_path / "lift.csv", LIFT_OFF)
+    fmu = ensure_fmu(None)
+    eta, _ = _driven(fmu, table, 40.0, 0.77)
+    assert 0.0 <= eta < 0.02, f"η {eta:.4g} at Γ 0.77, between two frequencies at rest"
+    eta, apparent = _driven(fmu, table, 40.0, 2.0)
+    assert abs(eta / 0.3 - 1) < 0.05, f"η {eta:.4g} at Γ 2, the table's 0.3"
+    assert abs(apparent / 0.3 - 1) < 0.05, f"the force's η {apparent:.4g} at Γ 2"
+
+
+def test_a_pure_added_mass_table_does_not_dissipate(tmp_path):
+    """c = 0, m_eff = m_p everywhere, driven at 100 steps a period: the apparent
+    damping of the force -m_eff a_w is below 1e-3 m_p ω. The wall's acceleration
+    at t_n is the second-order backward difference of the last three inputs, whose
+    phase error leaves (ωh)³/4 = 6.2e-5 at ωh = 2π/100; the first-order difference
+    v_n - v_(n-1) left π/N = 0.031."""
+    from damper_fmu.fmu_file import ensure_fmu
+
+    table = hand_table(tmp_path / "mass.csv", [(0.1, 0.0, 1.0), (100.0, 0.0, 1.0)])
+    eta, apparent = _driven(ensure_fmu(None), table, 40.0, 2.0)
+    assert eta == 0.0, eta
+    assert abs(apparent) < 1e-3, f"apparent damping {apparent:.3g} m_p ω of a pure mass"
+    np.testing.assert_allclose(apparent, (2 * math.pi / 100) ** 3 / 4, rtol=0.05,
+                               err_msg="the second-order difference's phase error")
+
+
+def test_each_excursion_outside_the_table_is_warned(tmp_path):
+    """The query leaves the table twice (two bursts above its Γ range): two warnings,
+    not one per instance spent at t = 0."""
+    table = read_table(hand_table(tmp_path / "lift.csv", LIFT_OFF))
+    core = make_core(DamperParameters(bed_model=2, amplitude_mode=1), 12.0, table)
+    core.pop_warnings()
+    f, h = 12.0, 1e-3
+    warned = []
+    for k, v in enumerate([0.13] * 5 + [5.0] * 5 + [0.13] * 5 + [5.0] * 5):   # Γ 1, 38
+        core.step(k * h, h, v, f)
+        warned += core.pop_warnings()
+    assert len(warned) == 2 and all("outside the table" in w for w in warned), warned
 
 
 @pytest.mark.parametrize("text,needle", [
@@ -82,8 +192,6 @@ def test_the_table_is_exact_at_its_points_and_bilinear_in_log_v_and_f(table_csv)
      "row 2, column 'damping': 'x' is not a number"),
     ("frequency,velocity_amplitude,damping,added_mass\n10,-0.1,1,1\n",
      "row 2, column 'velocity_amplitude': '-0.1' must be > 0"),
-    ("frequency,velocity_amplitude,damping,added_mass\n10,0.1,1,1\n10,1,1,1\n20,0.1,1,1\n",
-     "no row for f = 20.0 Hz, V = 1.0 m/s"),
     ("frequency,velocity_amplitude,damping,added_mass\n10,0.1,1,1\n10,0.1,2,1\n",
      "row 3: the point f = 10.0 Hz, V = 0.1 m/s again (first in row 2)"),
     ("frequency,velocity_amplitude,damping,added_mass\n10,0.1,1\n", "row 2: 3 fields"),
@@ -203,8 +311,8 @@ def test_a_malformed_table_is_refused_by_build_and_by_the_host(tmp_path, capsys)
 
 def test_harmonic_balance_with_a_table_matches_its_stepped_sine_near_mode_1(table_csv):
     """The table's describing function in harmonic balance against the time-domain
-    co-simulation (the FMU's force with its backward-difference wall acceleration),
-    within 5 % at three frequencies around mode 1."""
+    co-simulation (the FMU's force with its second-order backward-difference wall
+    acceleration), within 5 % at three frequencies around mode 1."""
     from beam_host.case import default_case
     from beam_host.experiments.frf import compute_frf
 

@@ -206,22 +206,21 @@ def dem_support(rows) -> str:
     return "Against the DEM table: " + "; ".join(parts) + f". So {verdict_text}."
 
 
-def outside_table(rows, frequencies, amplitudes, gravity: float = 9.81) -> str:
-    """A sentence on the DEM table's peaks that lie outside its grid (where c and
-    m_eff are clamped to its edge), from the first screen's rows (``mode``,
+def outside_table(rows, table, gravity: float = 9.81) -> str:
+    """A sentence on the DEM table's peaks that lie outside it (where its η and
+    m_eff are held at the nearest edge), from the first screen's rows (``mode``,
     ``point``, ``model``, ``frequency_loaded`` [Hz], ``gamma``); "" if none.
-    V at a peak is Γ g / ω."""
-    lo_f, hi_f, lo_v, hi_v = min(frequencies), max(frequencies), min(amplitudes), max(amplitudes)
+    V at a peak is Γ g / ω; ``table`` a :class:`damper_fmu.table.DescribingTable`."""
     out = []
     for r in rows:
         if r["model"] != MODEL_NAMES[2]:
             continue
         f = r["frequency_loaded"]
         v = r["gamma"] * gravity / (2.0 * math.pi * f)
-        if not (lo_f <= f <= hi_f and lo_v <= v <= hi_v):
+        if table.lookup(v, f)[2]:
             out.append(f"mode {r['mode']} at {r['point']} ({f:.0f} Hz, V = {v:.3g} m/s)")
     if not out:
         return ""
-    return (f"Outside the DEM table's grid ({lo_f:g}–{hi_f:g} Hz, {lo_v:g}–{hi_v:g} m/s), "
-            "where its c and m_eff are held at the nearest edge: " + ", ".join(out)
+    return (f"Outside the DEM table ({table.describe()}), where its η and m_eff are held at "
+            "the nearest edge: " + ", ".join(out)
             + ". Those peaks are an extrapolation; extend the table there to trust them.")

@@ -132,8 +132,7 @@ def _headline_section(run: PaperRun, out: Path) -> str:
         text += [""] + [verdict_sentence(model, v) for model, v in verdicts.items()]
         if grid is not None:
             text += ["", dem_support(rows)]
-            beyond = outside_table(rows, grid.frequencies, grid.amplitudes,
-                                   plan.tungsten.damper["gravity"])
+            beyond = outside_table(rows, grid, plan.tungsten.damper["gravity"])
             text += ["", beyond] if beyond else []
         frfs = ", ".join(f"[{MODEL_NAMES[m]}](headline_{excited.lower()}_{MODEL_KEYS[m]}/frf.csv)"
                          for m in plan.models)
