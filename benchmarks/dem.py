@@ -16,7 +16,7 @@ import time
 
 def main(argv=None) -> int:
     from damper_fmu.dem import DemSettings, engine_version, run_point
-    from damper_fmu.model import DamperParameters
+    from damper_fmu.component.model import DamperParameters
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frequency", type=float, default=11.0)

@@ -37,8 +37,7 @@ def main(argv=None) -> int:
     from beam_host.case import default_case
     from beam_host.experiments.design import DesignSettings, parse_design, run_design
     from beam_host.experiments.optimise import non_dominated
-    from beam_host.parallel import Jobs
-    from beam_host.rig import Rig
+    from beam_host.runtime import Runtime
     from damper_fmu.fmu_file import ensure_fmu
 
     ensure_fmu()                    # the default FMU, built on first use
@@ -54,9 +53,9 @@ def main(argv=None) -> int:
     space = parse_design({"packing": [0.1, 0.9], "depth": [0.006, 0.014]}, case)
     settings = DesignSettings(modes=(1, 2), force=1.0)
     clock = _Clock()
-    with Jobs(workers=args.workers) as jobs, Rig(args.backend) as rig:
-        result = run_design(case, space, settings, args.evaluations, seed=1, jobs=jobs,
-                            rig=rig, progress=clock)
+    with Runtime(workers=args.workers) as runtime:
+        result = run_design(case, space, settings, args.evaluations, seed=1, runtime=runtime,
+                            progress=clock)
     feasible = np.array([ev.objectives for ev in result.history if ev.feasible])
     lo, hi = feasible.min(axis=0), feasible.max(axis=0)
     indicator = HV(ref_point=np.full(feasible.shape[1], 1.1))

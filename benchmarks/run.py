@@ -50,7 +50,7 @@ from beam_host.solvers.cosim import Master                             # noqa: E
 from beam_host.dampers import hole_parameters, open_bank       # noqa: E402
 from beam_host.experiments.frf import compute_frf, sweep_frequencies       # noqa: E402
 from beam_host.solvers.harmonic import DampingCurve, harmonic_balance  # noqa: E402
-from beam_host.parallel import Jobs                            # noqa: E402
+from beam_host.runtime import Runtime                          # noqa: E402
 from beam_host.experiments.stepped import Protocol, stepped_sine           # noqa: E402
 from beam_host.structures.structure import assemble                       # noqa: E402
 from damper_fmu.fmu_file import ensure_fmu                     # noqa: E402
@@ -103,11 +103,14 @@ def _timed(fn, *args, **kwargs):
 def time_vs_frequency_domain(case, fmu, quick) -> list:
     """(b) the same sweep three ways, and the full harmonic-balance FRF."""
     freqs = np.arange(9.0, 15.01, 1.0 if quick else 0.5)
-    td, t_td = _timed(stepped_sine, case, "loaded", freqs, Protocol("continue"), fmu_path=fmu)
-    seeded, t_seeded = _timed(stepped_sine, case, "loaded", freqs, Protocol("seeded"),
-                              fmu_path=fmu)
+    with Runtime(fmu) as runtime:
+        td, t_td = _timed(stepped_sine, case, "loaded", freqs, Protocol("continue"),
+                          runtime=runtime)
+    with Runtime(fmu) as runtime:
+        seeded, t_seeded = _timed(stepped_sine, case, "loaded", freqs, Protocol("seeded"),
+                                  runtime=runtime)
     start = time.perf_counter()
-    with DampingCurve("fmu", hole_parameters(case), fmu) as curve:
+    with DampingCurve.open("fmu", hole_parameters(case), fmu) as curve:
         hb = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
                               curve=curve)
     t_hb = time.perf_counter() - start
@@ -133,7 +136,7 @@ def time_vs_frequency_domain(case, fmu, quick) -> list:
 def _hb_sweep_only(case, freqs, fmu):
     """The two harmonic-balance sweeps of ``frf --method hb``, without its peak
     refinement and files."""
-    with DampingCurve("fmu", hole_parameters(case), fmu) as curve:
+    with DampingCurve.open("fmu", hole_parameters(case), fmu) as curve:
         harmonic_balance(assemble(case, "empty"), freqs, case.excite_point,
                          case.force_amplitude)
         harmonic_balance(assemble(case, "loaded", curve.rigid_masses), freqs,
@@ -165,8 +168,8 @@ def full_stepped_sine(case, fmu, quick) -> list:
     sweep = sweep_frequencies(1.0, 450.0, 10.0 if quick else 1.0)
     times = {}
     for workers in (1, os.cpu_count() or 1):
-        with Jobs(workers) as jobs:
-            times[workers] = _timed(compute_frf, case, sweep, "cosim", fmu, jobs=jobs)[1]
+        with Runtime(fmu, workers) as runtime:
+            times[workers] = _timed(compute_frf, case, sweep, "cosim", runtime)[1]
     label = (f"(d) stepped sine 1–450 Hz at {sweep[1] - sweep[0]:g} Hz, P1…P6, "
              "empty + loaded, FMU")
     return [(f"{label}: 1 / {max(times)} processes",
@@ -236,14 +239,15 @@ def calibration(case, fmu) -> list:
     truth = case.with_options(strain_rate_invariant=30.0, damping_scale=0.15)
     levels = [Level(F, np.arange(len(freqs)) + 2, freqs, {}) for F in (0.2, 2.0)]
     data = Measurement("synthetic", ("P4", "P6"), levels)
-    with DampingCurve("fmu", hole_parameters(truth), fmu) as curve:
+    with DampingCurve.open("fmu", hole_parameters(truth), fmu) as curve:
         model, t_one = _timed(forward, truth, data, curve)
     rng = np.random.default_rng(1)
     for lv, mod in zip(levels, model):
         lv.magnitude = {p: mod[p] * (1 + 0.02 * rng.standard_normal(len(freqs)))
                         for p in data.points}
-    cal, t_fit = _timed(calibrate, case, data, fmu_path=fmu)
-    fitted = ", ".join(f"{n} {v:.4g} (true {truth.damper[n]:g}, ±{100 * r:.1f} %)"
+    with Runtime(fmu) as runtime:
+        cal, t_fit = _timed(calibrate, case, data, runtime=runtime)
+    fitted = ", ".join(f"{n} {v:.4g} (true {getattr(truth.damper, n):g}, ±{100 * r:.1f} %)"
                        for n, (v, r) in cal.fitted.items())
     return [("(g) calibrate, 2 knobs, 2 levels × 40 frequencies, P4 + P6, fmu: "
              f"total / one model evaluation ({fitted})",
@@ -268,7 +272,8 @@ def _plate_costs(folder, nx, ny, holes, fmu, steps=200) -> dict:
     case, t_read = _timed(_plate_case, folder, nx, ny, holes)
     empty, t_reduce = _timed(assemble, case, "empty")
     full = np.arange(1.0, 451.0, 1.0)
-    _, t_hb = _timed(compute_frf, case, full, "hb", fmu, refine=False)
+    with Runtime(fmu) as runtime:
+        _, t_hb = _timed(compute_frf, case, full, "hb", runtime, refine=False)
     with open_bank("fmu", hole_parameters(case), 110.0, fmu) as bank:
         s = assemble(case, "loaded", bank.rigid_masses)
         master = Master(s, bank, "implicit", rho_inf=case.rho_inf)

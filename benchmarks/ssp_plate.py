@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # measure this ch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from beam_host.case import load_case                           # noqa: E402
-from beam_host.rig import Rig                                  # noqa: E402
+from beam_host.runtime import Runtime                          # noqa: E402
 from beam_host.structures.ssp import write_ssp                            # noqa: E402
 from beam_host.experiments.ssp_masters import ecos_binary, read_ssp          # noqa: E402
 from beam_host.experiments.time_history import transient                      # noqa: E402
@@ -49,10 +49,10 @@ def _ecos(exe: Path, ssp: Path, steps: int, work: Path, *extra) -> float:
     return seconds
 
 
-def _host(case, integrator: str, steps: int, rig) -> float:
+def _host(case, integrator: str, steps: int, runtime) -> float:
     start = time.perf_counter()
     coupling = "jacobi" if integrator == "exact-modal" else None
-    transient(case, FREQUENCY, STEP * steps, STEP, integrator, coupling, rig=rig)
+    transient(case, FREQUENCY, STEP * steps, STEP, integrator, coupling, runtime)
     return time.perf_counter() - start
 
 
@@ -79,9 +79,9 @@ def main() -> int:
         exe = ecos_binary(work)
         ecos = [_ecos(exe, ssp, k, work) for k in (n, 2 * n)]
         quiet = [_ecos(exe, ssp, k, work, "--noCsv") for k in (n, 2 * n)]
-        with Rig("fmu") as rig:
-            exact = [_host(case, "exact-modal", k, rig) for k in (n, 2 * n)]
-            alpha = [_host(case, "generalized-alpha", k, rig) for k in (n, 2 * n)]
+        with Runtime() as runtime:
+            exact = [_host(case, "exact-modal", k, runtime) for k in (n, 2 * n)]
+            alpha = [_host(case, "generalized-alpha", k, runtime) for k in (n, 2 * n)]
     per = {name: (t[1] - t[0]) / n for name, t in
            (("ecos", ecos), ("quiet", quiet), ("exact", exact), ("alpha", alpha))}
     print(f"plate {nx} x {ny} nodes ({nx * ny} DOFs), 50 holes; Structure.fmu: {r} basis "

@@ -45,7 +45,7 @@ def main(argv=None) -> int:
 
     from beam_host.case import default_case
     from beam_host.experiments.frf import compute_frf, sweep_frequencies
-    from beam_host.rig import Rig
+    from beam_host.runtime import Runtime
     from damper_fmu.fmu_file import ensure_fmu
 
     ensure_fmu()                    # the default FMU, built on first use
@@ -69,12 +69,12 @@ def main(argv=None) -> int:
         freqs = sweep_frequencies(1.0, 450.0, 1.0)
         case = default_case()
         hb = []
-        with Rig("fmu", fmu_path) as rig:
+        with Runtime(fmu_path) as runtime:
             for _ in range(args.repeat):
                 times = []
                 for c in (case, case.with_options(bed_model=2, table=str(table))):
                     start = time.perf_counter()
-                    compute_frf(c, freqs, "hb", rig=rig)
+                    compute_frf(c, freqs, "hb", runtime)
                     times.append(time.perf_counter() - start)
                 hb.append(times[1] / times[0])
         print(f"harmonic balance 1-450 Hz: paper {times[0]:.2f} s, table {times[1]:.2f} s "

@@ -1,14 +1,19 @@
-"""Particle damper (Lei & Wu gas-solid flow model) and its FMI 2.0 FMU.
+"""Particle damper (Lei & Wu gas-solid flow model) and its FMI 2.0 FMU, in two halves.
 
-``model`` holds the physics as pure functions, ``dynamics`` the damper
-stepped in time, ``interface`` the FMU's variables and ``slave`` the thin
-pythonfmu adapter. Importing this package needs only the standard library;
-the tools (``python -m damper_fmu``) import fmpy and matplotlib when run.
+- ``damper_fmu.component``: what ships inside the FMU, standard library only (the
+  physics, the stepped damper, the FMU's variables and its pythonfmu adapter).
+- The tooling beside it: ``build`` (the FMU and its portable binary), ``fmi`` (one
+  FMU instance by variable name, through fmpy), ``fmu_file`` (where the FMU is),
+  ``describing`` (the describing functions that harmonic balance needs),
+  ``characterize`` and the DEM (``dem``, ``dem_table`` and their helpers),
+  ``results`` (result files written atomically), ``python -m damper_fmu``.
+
+Importing this package needs only the standard library; the tools import fmpy,
+numpy and matplotlib when they run.
 """
 
-from .model import DamperParameters, ParameterError, evaluate
-from .dynamics import BedCore, DamperCore, StepRejected, make_core
+from .component import BedCore, DamperCore, DamperParameters, ParameterError, StepRejected, \
+    TableCore, __version__, evaluate, make_core
 
-__version__ = "0.1.0"
 __all__ = ["DamperParameters", "ParameterError", "evaluate", "DamperCore", "BedCore",
-           "make_core", "StepRejected", "__version__"]
+           "TableCore", "make_core", "StepRejected", "__version__"]

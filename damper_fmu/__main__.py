@@ -8,11 +8,21 @@ Errors end with status 2 and one line naming what is wrong.
 from __future__ import annotations
 
 import argparse
+import os
+import shlex
 import sys
 from pathlib import Path
 
-from .model import DamperParameters, ParameterError
-from .interface import SWITCHES
+from tqdm import tqdm
+
+from .build import BuildError, build
+from .cluster import ClusterUnreachable, check_scheduler
+from .component.interface import SWITCHES
+from .component.model import DamperParameters, ParameterError
+from .dem import DemError, DemSettings, check_engine, check_grains
+from .dem_table import points, run_table
+from .fmu_file import FmuError, default_fmu_path, ensure_fmu
+from .results import OutputError, check_output_dir
 
 
 def _parameter(text: str) -> tuple:
@@ -43,11 +53,6 @@ def _count(text: str) -> int:
 
 
 def cmd_build(args) -> int:
-    from .build import BuildError, build
-    from .fmu_file import default_fmu_path
-
-    from .results import OutputError, check_output_dir
-
     out = args.out if args.out is not None else default_fmu_path().parent
     try:
         check_output_dir(out)
@@ -60,9 +65,7 @@ def cmd_build(args) -> int:
 
 
 def cmd_characterize(args, parser) -> int:
-    from .characterize import geomspace, run
-    from .fmu_file import FmuError, ensure_fmu
-    from .results import OutputError, check_output_dir
+    from .characterize import geomspace, run          # fmpy: only when characterizing
 
     for lo, hi, what in ((args.fmin, args.fmax, "frequency"), (args.vmin, args.vmax, "velocity")):
         if lo > hi:
@@ -99,35 +102,7 @@ def _numbers(flag: str):
     return parse
 
 
-def _reach(scheduler: str) -> None:
-    """Refuse a Dask scheduler that cannot be reached, in one line (exit 3)."""
-    try:
-        from dask.distributed import Client
-    except ImportError:
-        raise _Unreachable(f"--scheduler {scheduler}: needs dask.distributed (pip install "
-                           "'dask[distributed]')") from None
-    try:
-        Client(scheduler, timeout=10).close()
-    except (OSError, TimeoutError, ValueError) as err:
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise _Unreachable(f"--scheduler {scheduler}: no Dask scheduler answers there "
-                           f"({reason[:160]})") from None
-
-
-class _Unreachable(RuntimeError):
-    """A cluster that cannot be reached (exit status 3)."""
-
-
 def cmd_dem(args) -> int:
-    import os
-    import shlex
-
-    from tqdm import tqdm
-
-    from .dem import DemError, DemSettings, check_engine, check_grains
-    from .dem_table import points, run_table
-    from .results import OutputError, check_output_dir
-
     prefix = "python -m damper_fmu dem: error:"
     try:
         params = dict(args.parameters)
@@ -143,7 +118,7 @@ def cmd_dem(args) -> int:
         check_output_dir(args.out)
         check_engine()
         if args.scheduler is not None:
-            _reach(args.scheduler)
+            check_scheduler(args.scheduler)
         workers = args.workers or max(1, os.cpu_count() or 1)
         show = args.progress or sys.stderr.isatty()
         total = len(grid) * len(diameters) * settings.pours
@@ -152,7 +127,7 @@ def cmd_dem(args) -> int:
                               diameters, args.gammas, workers, args.scheduler, progress=bar,
                               command="python -m damper_fmu " + shlex.join(args.argv),
                               warn=lambda text: bar.write(f"warning: {text}", file=sys.stderr))
-    except _Unreachable as err:
+    except ClusterUnreachable as err:
         print(f"{prefix} {err}", file=sys.stderr)
         return 3
     except (ParameterError, DemError, OutputError) as err:

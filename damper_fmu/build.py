@@ -36,15 +36,20 @@ from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
 
 from . import __version__
+from .component.interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, UNITS
+from .component.model import PARAMETER_INFO, DamperParameters, evaluate, particle_mass
+from .component.table import TableError, read_table
+from .results import atomic_path
 
 PACKAGE = Path(__file__).resolve().parent
+#: What ships inside the FMU: exactly the modules of this sub-package.
+COMPONENT = PACKAGE / "component"
 MODEL_NAME = "ParticleDamper"
 #: Unique top-level names inside the FMU's resources/ (spec: interfaces).
 RUNTIME_PACKAGE = "nopd_particle_damper"
 SLAVE_MODULE = "nopd_particle_damper_slave"
-#: The standard-library-only modules shipped in the FMU.
-RUNTIME_MODULES = ("__init__.py", "model.py", "bed.py", "dynamics.py", "interface.py",
-                   "table.py", "gas.py")
+#: The slave inside the component; the others are the runtime package.
+SLAVE_FILE = "slave.py"
 TRAMPOLINE = PACKAGE / "native" / "trampoline.c"
 EXPORT_LIB = "libnopd_pythonfmu.so"
 #: The file inside the FMU naming what it was built from (see :func:`build_id`).
@@ -82,24 +87,26 @@ def _pythonfmu() -> _Installed:
 
 
 def build_id() -> str:
-    """A digest of everything the FMU is made of: the runtime modules, the slave,
-    the trampoline, this builder, pythonfmu's version and the package's."""
+    """A digest of everything the FMU is made of: the component's modules (the
+    runtime package and the slave), the trampoline, this builder, pythonfmu's version
+    and the package's."""
     digest = hashlib.sha256(f"{__version__} pythonfmu {_pythonfmu().__version__}".encode())
-    for path in [PACKAGE / n for n in RUNTIME_MODULES] + [PACKAGE / "slave.py", TRAMPOLINE,
-                                                          Path(__file__)]:
-        digest.update(path.read_bytes())
+    for path in sorted(COMPONENT.glob("*.py")) + [TRAMPOLINE, Path(__file__)]:
+        digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:20]
 
 
 def stage_resources(resources: Path) -> None:
-    """Copy the slave, the physics package and pythonfmu's runtime to resources/."""
+    """Copy the component (its slave as the top-level module, the rest as the runtime
+    package) and pythonfmu's runtime to resources/."""
     pythonfmu = _pythonfmu()
     pkg = resources / RUNTIME_PACKAGE
     pkg.mkdir(parents=True)
-    for name in RUNTIME_MODULES:
-        shutil.copy2(PACKAGE / name, pkg / name)
+    for path in sorted(COMPONENT.glob("*.py")):
+        if path.name != SLAVE_FILE:
+            shutil.copy2(path, pkg / path.name)
     (pkg / "BUILD_ID").write_text(build_id() + "\n")
-    shutil.copy2(PACKAGE / "slave.py", resources / f"{SLAVE_MODULE}.py")
+    shutil.copy2(COMPONENT / SLAVE_FILE, resources / f"{SLAVE_MODULE}.py")
     runtime = resources / "pythonfmu"
     runtime.mkdir()
     for src in pythonfmu.root.glob("*.py"):
@@ -110,9 +117,6 @@ def stage_resources(resources: Path) -> None:
 def model_description(resources: Path) -> Element:
     """The pythonfmu model description, completed (units, structure)."""
     from pythonfmu.builder import get_model_description
-
-    from .interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, UNITS
-    from .model import PARAMETER_INFO
 
     name, root = get_model_description(resources / f"{SLAVE_MODULE}.py", SLAVE_MODULE,
                                        MODEL_NAME)
@@ -141,7 +145,7 @@ def model_description(resources: Path) -> Element:
         if real is not None:
             unit = units.get(vname)
             if unit is None:
-                raise BuildError(f"variable {vname!r} has no unit in damper_fmu.interface")
+                raise BuildError(f"variable {vname!r} has no unit in damper_fmu.component.interface")
             if unit:
                 real.set("unit", unit)
         info = PARAMETER_INFO.get(vname)
@@ -163,9 +167,6 @@ def model_description(resources: Path) -> Element:
 def documentation() -> str:
     """documentation/index.html: the variables, and a reference result computed by
     the model itself (default parameters, f = 12 Hz)."""
-    from .interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS
-    from .model import DamperParameters, evaluate, particle_mass
-
     def rows(table):
         return "\n".join(f"<tr><td><code>{html.escape(n)}</code></td><td>{html.escape(v[0])}"
                          f"</td><td>{html.escape(v[-1])}</td></tr>" for n, v in table.items())
@@ -355,8 +356,6 @@ def build(out_dir: Path, portable: bool = True, table: Path | None = None) -> Pa
     """
     pythonfmu = _pythonfmu()
     if table is not None:
-        from .table import TableError, read_table
-
         try:
             read_table(table)
         except TableError as err:
@@ -382,8 +381,6 @@ def build(out_dir: Path, portable: bool = True, table: Path | None = None) -> Pa
 def write_fmu(stage: Path, xml: Element, target: Path) -> Path:
     """Write ``xml`` as the staged FMU's modelDescription.xml and zip ``stage``
     into ``target`` atomically (no __pycache__); return ``target``."""
-    from .results import atomic_path
-
     (stage / "modelDescription.xml").write_bytes(
         parseString(tostring(xml, "UTF-8")).toprettyxml(encoding="UTF-8"))
     with atomic_path(target) as partial, \

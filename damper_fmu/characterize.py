@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, DamperParameters
+from .component.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, DamperParameters
 from .results import atomic_path, write_csv
 
 COLUMNS = ["frequency", "velocity_amplitude", "damping", "damping_bottom", "damping_lateral",

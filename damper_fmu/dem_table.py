@@ -31,8 +31,10 @@ from pathlib import Path
 from .dem import DemError, DemPoint, DemSettings, Pour, check_grains, combine, \
     measure_point, pour, steps_per_contact
 from .dem_engine import engine_version
-from .model import DamperParameters, particle_mass
-from .results import write_csv, write_json
+from .component.bed import describing_function
+from .component.model import DamperParameters, evaluate, particle_mass
+from .dem_stats import extrapolate
+from .results import atomic_path, write_csv, write_json
 
 __all__ = ["TABLE_COLUMNS", "CONVERGENCE_COLUMNS", "read_done", "read_setup", "points",
            "run_table", "dem_figure"]
@@ -162,8 +164,6 @@ def _load_pours(out: Path, diameters, seeds) -> dict:
 
 
 def _save_pour(out: Path, bed: Pour) -> None:
-    from .results import atomic_path
-
     meta, data = _pour_files(out, bed.grain_diameter, bed.seed)
     with atomic_path(data) as tmp:
         tmp.write_bytes(bed.restart)
@@ -198,8 +198,6 @@ def _as_point(details: dict) -> DemPoint:
 def _rows(p: DamperParameters, grid: list, diameters: list, seeds: list, runs: dict) -> tuple:
     """convergence.csv's and table.csv's rows from the runs finished so far (a point
     appears once all its pours, and in the table once all its sizes, are done)."""
-    from .dem_stats import extrapolate
-
     convergence, table, sizes = [], [], {}
     for f, v in grid:
         done = {}
@@ -363,9 +361,6 @@ def _eta_axes(ax, label: str):
 def dem_figure(path: Path, p: DamperParameters, rows: list) -> Path:
     """η = c/(m_p ω) against Γ: the table's points (error bars: statistical plus
     coarse-graining), the paper's model and the bouncing bed at the same V and f."""
-    from .bed import describing_function
-    from .model import evaluate
-
     fig, ax = _figure()
     m = particle_mass(p)
     for f in sorted({r[0] for r in rows}):
@@ -420,8 +415,6 @@ def _figure():
 
 def _save(fig, path: Path, title: str) -> Path:
     import matplotlib.pyplot as plt
-
-    from .results import atomic_path
 
     fig.suptitle(title)
     fig.tight_layout()

@@ -17,6 +17,8 @@ from pathlib import Path
 from xml.etree import ElementTree
 
 from . import __version__
+from .build import BUILD_ID_FILE, BuildError, build, build_id
+from .results import atomic_path
 
 __all__ = ["FmuError", "FMU_NAME", "checkout_root", "default_fmu_path", "check_fmu",
            "locate_fmu", "ensure_fmu", "FmuBlob"]
@@ -99,8 +101,6 @@ def check_fmu(path, option: str = "--fmu") -> Path:
 
 def built_from(path) -> str | None:
     """The build id recorded in an FMU (None if it has none or is unreadable)."""
-    from .build import BUILD_ID_FILE
-
     try:
         with zipfile.ZipFile(path) as zf:
             return zf.read(BUILD_ID_FILE).decode().strip()
@@ -123,8 +123,6 @@ def locate_fmu(path=None) -> Path:
         return path.path()
     if path is not None:
         return check_fmu(path)
-    from .build import build_id
-
     target = default_fmu_path()
     if not target.is_file():
         raise FmuError(f"the damper FMU is not built ({target}): run python -m damper_fmu "
@@ -150,8 +148,6 @@ def ensure_fmu(path=None) -> Path:
     if path is not None:
         return check_fmu(path)
     import sys
-
-    from .build import BuildError, build, build_id
 
     target = default_fmu_path()
     if not target.is_file() or built_from(target) != build_id():
@@ -180,8 +176,6 @@ class FmuBlob:
         digest = hashlib.sha256(self.data).hexdigest()[:16]
         target = Path(tempfile.gettempdir()) / f"nopd-fmu-{digest}" / self.name
         if not target.is_file():
-            from .results import atomic_path
-
             with atomic_path(target) as tmp:      # workers on one machine may race here
                 tmp.write_bytes(self.data)
         return target

@@ -28,7 +28,7 @@ out = Path(sys.argv[1] if len(sys.argv) > 1 else tempfile.mkdtemp()) / "calibrat
 case = bh.default_case().with_options(backend="inprocess", force_amplitude=0.5)
 truth = case.with_options(damping_scale=0.3)
 freqs = np.linspace(10.5, 13.5, 24)
-with bh.DampingCurve("inprocess", bh.hole_parameters(truth)) as curve:
+with bh.DampingCurve.open("inprocess", bh.hole_parameters(truth)) as curve:
     structure = bh.assemble(truth, "loaded", curve.rigid_masses)
     H = np.abs(harmonic_balance(structure, freqs, 6, 0.5, curve).H)
 out.mkdir(parents=True, exist_ok=True)

@@ -12,9 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from damper_fmu.bed import advance, describing_function, rigid_describing_function
-from damper_fmu.dynamics import BedCore
-from damper_fmu.model import ETA_PLASTIC_IMPACT, DamperParameters, headspace, particle_mass
+from damper_fmu.component.bed import advance, describing_function, rigid_describing_function
+from damper_fmu.component.dynamics import BedCore
+from damper_fmu.component.model import ETA_PLASTIC_IMPACT, DamperParameters, headspace, particle_mass
 
 G = 9.81
 EPS = np.finfo(float).eps

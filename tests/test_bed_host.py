@@ -13,7 +13,7 @@ import beam_host as bh
 from beam_host.case import Hole
 from beam_host.solvers.coupling import CouplingUnstable
 from beam_host.solvers.cosim import Master
-from damper_fmu.model import DamperParameters, particle_mass
+from damper_fmu.component.model import DamperParameters, particle_mass
 
 
 @pytest.fixture(scope="module")
@@ -153,7 +153,7 @@ def test_an_unstable_seed_is_rejected_though_it_is_periodic():
     disc = Discretized(case.step, min_steps("loaded"), case.rho_inf)
     f = 11.2
     k_m, s_v, s_a = disc(f)
-    with DampingCurve("inprocess", bh.hole_parameters(case), discretization=disc) as curve:
+    with DampingCurve.open("inprocess", bh.hole_parameters(case), discretization=disc) as curve:
         s = bh.assemble(case, "loaded", curve.rigid_masses)
         A, P, p = s.K + k_m * s.M + s_v * s.C0, s.holes, s.force_vector(6)
 

@@ -34,7 +34,7 @@ def synthetic(truth, freqs, forces, seed=1, points=POINTS, bed_steps=None) -> Me
     """The model's |H| at ``truth`` with 2 % multiplicative noise."""
     levels = [Level(F, np.arange(len(freqs)) + 2, np.asarray(freqs), {}) for F in forces]
     measurement = Measurement("synthetic", points, levels)
-    with DampingCurve("inprocess", bh.hole_parameters(truth), bed_steps=bed_steps) as curve:
+    with DampingCurve.open("inprocess", bh.hole_parameters(truth), bed_steps=bed_steps) as curve:
         model = forward(truth, measurement, curve)
     rng = np.random.default_rng(seed)
     for lv, mod in zip(levels, model):
@@ -87,13 +87,13 @@ def test_recovers_known_knobs_through_the_fmu_and_the_toml_reproduces_the_fit(tm
     # calibrated.toml reproduces the fitted column of calibration.csv
     case = load_case(tmp_path / "out" / "calibrated.toml")
     for name, value in truth.items():
-        np.testing.assert_allclose(case.damper[name], summary["fitted"][name]["value"],
+        np.testing.assert_allclose(getattr(case.damper, name), summary["fitted"][name]["value"],
                                    rtol=1e-12, err_msg=f"calibrated.toml {name}")
     with open(tmp_path / "out" / "calibration.csv") as fh:
         rows = list(csv.DictReader(fh))
     assert list(rows[0]) == ["force", "frequency", "point", "measured", "fitted"], rows[0]
     assert len(rows) == data.count, len(rows)
-    with DampingCurve(case.backend, bh.hole_parameters(case), fmu_path) as curve:
+    with DampingCurve.open(case.backend, bh.hole_parameters(case), fmu_path) as curve:
         again = forward(case, data, curve)
     index = {(lv.force, float(f)): (k, i) for k, lv in enumerate(data.levels)
              for i, f in enumerate(lv.frequency)}

@@ -9,7 +9,7 @@ import pytest
 
 from damper_fmu.characterize import COLUMNS
 from figures import assert_figure
-from damper_fmu.model import DamperParameters, evaluate, particle_mass
+from damper_fmu.component.model import DamperParameters, evaluate, particle_mass
 
 
 def test_characterize_writes_table_equal_to_the_model(fmu_path, tmp_path):

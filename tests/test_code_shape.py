@@ -93,25 +93,97 @@ def test_only_the_damper_tools_that_draw_import_matplotlib():
     assert not offenders, f"damper_fmu modules importing matplotlib: {offenders}"
 
 
-#: layer -> the layers it must not import (beam_host's folders; docs/host.md)
-FORBIDDEN = {"structures": {"dampers", "solvers", "experiments", "reports"},
-             "dampers": {"structures", "solvers", "experiments", "reports"},
-             "solvers": {"experiments", "reports"},
-             "experiments": {"reports"}}
+#: beam_host's layers, bottom first: each may import only those before it (docs/host.md)
+LAYERS = ("errors", "files", "case", "structures", "dampers", "solvers", "runtime",
+          "experiments", "reports", "commands", "cli")
 
 
 def _layer(name: str) -> str:
+    """beam_host.X and beam_host.X.Y are layer X; the package front is "top"."""
     parts = name.split(".")
-    return parts[1] if parts[0] == "beam_host" and len(parts) > 2 else "top"
+    return parts[1] if parts[0] == "beam_host" and len(parts) > 1 else "top"
 
 
-def test_each_layer_imports_only_what_its_rule_allows():
+def _graph() -> dict:
     mods = _modules()
-    graph = {n: _imports(n, p, mods) for n, p in mods.items() if n.startswith("beam_host")}
-    assert {_layer(n) for n in graph} >= {"top", *FORBIDDEN, "reports"}, sorted(graph)
+    return {n: _imports(n, p, mods) for n, p in mods.items()}
+
+
+def test_each_layer_imports_only_the_layers_below_it():
+    graph = {n: bs for n, bs in _graph().items() if n.startswith("beam_host")}
+    layers = {_layer(n) for n in graph} - {"top", "__main__"}
+    assert layers == set(LAYERS), sorted(layers ^ set(LAYERS))
     wrong = sorted(f"{a} -> {b}" for a, bs in graph.items() for b in bs
-                   if b.startswith("beam_host") and _layer(b) in FORBIDDEN.get(_layer(a), ()))
-    wrong += sorted(f"{a} -> {b}" for a, bs in graph.items() for b in bs
-                    if _layer(b) == "reports" and _layer(a) == "top" and a != "beam_host.cli"
-                    and a != "beam_host")
-    assert not wrong, "imports across the layers' rule: " + "; ".join(wrong)
+                   if b.startswith("beam_host.") and _layer(a) in LAYERS
+                   and LAYERS.index(_layer(b)) > LAYERS.index(_layer(a)))
+    assert not wrong, "imports against the layers' order: " + "; ".join(wrong)
+
+
+#: what ships inside the FMU; the host reaches it only through the component's front
+INTERNALS = tuple(f"damper_fmu.component.{m}" for m in
+                  ("bed", "table", "dynamics", "slave", "interface"))
+
+
+def test_the_host_talks_to_the_damper_only_through_its_public_names():
+    wrong = sorted(f"{a} -> {b}" for a, bs in _graph().items() if a.startswith("beam_host")
+                   for b in bs if b.startswith(INTERNALS))
+    assert not wrong, "host modules importing the damper component's internals: " + \
+        "; ".join(wrong)
+
+
+def _function_level_imports() -> list:
+    out = []
+    for name, path in _modules().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            for sub in ast.walk(node):
+                own = isinstance(sub, ast.ImportFrom) and (
+                    sub.level or (sub.module or "").split(".")[0] in PACKAGES) or \
+                    isinstance(sub, ast.Import) and any(a.name.split(".")[0] in PACKAGES
+                                                        for a in sub.names)
+                if own:
+                    out.append(f"{name}:{sub.lineno}")
+    return sorted(set(out))
+
+
+def test_the_project_imports_its_own_modules_at_the_top():
+    """At most 20 function-level imports of the project's own modules (the lazy ones a
+    command line needs, an optional engine's); the graph then shows every edge."""
+    found = _function_level_imports()
+    assert len(found) <= 20, f"{len(found)} function-level imports: {', '.join(found)}"
+
+
+def test_no_module_is_over_500_lines():
+    long = {n: len(p.read_text().splitlines()) for n, p in _modules().items()}
+    over = sorted(f"{n} ({k} lines)" for n, k in long.items() if k > 500)
+    assert not over, "modules over 500 lines: " + ", ".join(over)
+
+
+def test_no_function_takes_a_runtime_with_an_fmu_path_or_a_backend():
+    """The runtime has the FMU, the case the backend: a function takes one handle."""
+    bad = []
+    for name, path in _modules().items():
+        if not name.startswith("beam_host"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                args = {a.arg for a in node.args.args + node.args.kwonlyargs}
+                if args & {"runtime", "rig"} and args & {"fmu_path", "fmu", "backend"}:
+                    bad.append(f"{name}.{node.name}")
+    assert not bad, "functions with a runtime and an FMU path or a backend: " + ", ".join(bad)
+
+
+#: the choice tables, each assigned at module level in exactly one module
+CHOICES = ("BACKENDS", "COUPLINGS", "INTEGRATORS", "BED_MODELS", "DWELLS", "METHODS")
+
+
+def test_each_choice_table_is_defined_once():
+    where = {c: [] for c in CHOICES}
+    for name, path in _modules().items():
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.Assign):
+                for target in node.targets:
+                    if isinstance(target, ast.Name) and target.id in where:
+                        where[target.id].append(name)
+    assert all(len(mods) == 1 for mods in where.values()), where

@@ -20,7 +20,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from damper_fmu.model import DamperParameters, evaluate, particle_mass
+from damper_fmu.component.model import DamperParameters, evaluate, particle_mass
 
 dem = pytest.importorskip("damper_fmu.dem")
 try:
@@ -42,7 +42,7 @@ def test_one_grain_without_a_lid_dissipates_as_the_bouncing_bed(gamma):
     same restitution. At e = 0.1 the orbit is periodic (higher e can be chaotic);
     the contacts' finite duration (~1/400 of a period here) and the restitution's
     time-step error (below 2 %, next test) bound the difference at 3 %."""
-    from damper_fmu.bed import describing_function
+    from damper_fmu.component.bed import describing_function
 
     e, f = 0.1, 50.0
     p = params(restitution=e, bed_restitution=e, bed_model=1, lid=0, gas_drag=0,
@@ -172,7 +172,7 @@ def test_the_dem_command_writes_a_table_and_resumes(tmp_path):
         conv = list(csv.reader(line for line in f if not line.startswith("#")))
     assert conv[0] == list(CONVERGENCE_COLUMNS) and len(conv) == 4, conv
     # the table is read by the FMU's reader, header comments and all
-    from damper_fmu.table import read_table
+    from damper_fmu.component.table import read_table
     assert read_table(tmp_path / "table.csv").amplitudes(75.0) == (0.01, 0.05, 0.1)
     # more points with other settings would mix two setups in one table: refused
     before = (tmp_path / "table.csv").read_text()
@@ -318,7 +318,7 @@ def test_fill_height_keeps_the_real_bed_and_scales_the_forces_by_the_mass():
     powder's bed height removed; the describing function is the powder's (scaled
     by the mass removed), so the walls' power from their forces still equals that
     from the grains' momentum, scaled alike."""
-    from damper_fmu.model import bed_height
+    from damper_fmu.component.model import bed_height
 
     p = DamperParameters(packing_ratio=0.57)
     # the error asked is loose: the fill, not the precision, is tested here

@@ -23,8 +23,7 @@ from beam_host.experiments.design import DesignSettings, DesignSpace, evaluate_d
     run_design
 from beam_host.reports.design_report import write_design
 from beam_host.experiments.optimise import Evaluation, Real, non_dominated, search
-from beam_host.parallel import Jobs
-from beam_host.rig import Rig
+from beam_host.runtime import Runtime
 from beam_host.structures.structure import assemble
 
 
@@ -53,9 +52,9 @@ def mode_shape_at(case, positions, k: int) -> np.ndarray:
 def test_one_hole_goes_where_the_mode_shape_is_largest(mode, candidates):
     case = one_hole()
     space = parse_design({"locations": candidates}, case)
-    with Rig("inprocess") as rig:
+    with Runtime() as runtime:
         result = run_design(case, space, DesignSettings(modes=(mode,)), evaluations=24,
-                            population=8, seed=3, rig=rig)
+                            population=8, seed=3, runtime=runtime)
     # one hole, one powder: the mass is fixed, so the front is the best location
     best = min(result.front, key=lambda ev: ev.objectives[1])
     phi = mode_shape_at(case, candidates, mode)
@@ -72,8 +71,8 @@ def test_one_hole_goes_where_the_mode_shape_is_largest(mode, candidates):
 def _gap_objective(headspace: float) -> float:
     """-(energy dissipated per cycle per kg of powder) [J/kg] of a bouncing bed
     (restitution 0) at Γ = 20, 75 Hz, with ``headspace`` [m] above it."""
-    from damper_fmu.bed import describing_function
-    from damper_fmu.model import DamperParameters, particle_mass
+    from damper_fmu.component.bed import describing_function
+    from damper_fmu.component.model import DamperParameters, particle_mass
 
     p0 = one_hole().with_options(bed_model=1, bed_restitution=0.0).damper_parameters(0)
     packing = p0["bulk_packing"] * (1.0 - headspace / p0["hole_depth"])
@@ -116,22 +115,22 @@ PARETO_LOCATIONS = [round(0.30 + 0.025 * i, 3) for i in range(20)]    # 0.30 .. 
 PARETO_PACKINGS = np.linspace(0.1, 0.9, 20)
 
 
-def _grid_front(case, rig):
+def _grid_front(case, runtime):
     space = DesignSpace(holes=1, packing=(0.1, 0.9), locations=tuple(PARETO_LOCATIONS))
     settings = DesignSettings(modes=(1, 2))
-    evaluations = [evaluate_design(case, space, settings,
-                                   {"packing_1": float(a), "location_1": x}, rig)
+    evaluations = [evaluate_design(runtime, case, space, settings,
+                                   {"packing_1": float(a), "location_1": x})
                    for a in PARETO_PACKINGS for x in PARETO_LOCATIONS]
     return space, settings, non_dominated(evaluations)
 
 
 def test_the_front_is_within_2_percent_of_an_exhaustive_grid_in_a_quarter_of_its_cost():
     case = one_hole()
-    with Rig("inprocess") as rig:
-        space, settings, grid_front = _grid_front(case, rig)
+    with Runtime() as runtime:
+        space, settings, grid_front = _grid_front(case, runtime)
         budget = len(PARETO_PACKINGS) * len(PARETO_LOCATIONS) // 4
         result = run_design(case, space, settings, evaluations=budget, population=20,
-                            seed=1, rig=rig)
+                            seed=1, runtime=runtime)
     assert result.evaluations <= budget, f"{result.evaluations} evaluations > {budget}"
     G = np.array([ev.objectives for ev in grid_front])
     worst = 0.0
@@ -153,11 +152,10 @@ def test_the_front_is_within_2_percent_of_an_exhaustive_grid_in_a_quarter_of_its
     assert len(result.front) >= 10, f"{len(result.front)} designs on the front"
 
 
-def _small_run(case, jobs=None, archive_path=None, evaluations=16, fmu_path=None):
+def _small_run(case, runtime=None, archive_path=None, evaluations=16):
     space = parse_design(None, case)
     return run_design(case, space, DesignSettings(modes=(1,)), evaluations=evaluations,
-                      population=8, seed=5, jobs=jobs, archive_path=archive_path,
-                      fmu_path=fmu_path)
+                      population=8, seed=5, runtime=runtime, archive_path=archive_path)
 
 
 def _front(result):
@@ -166,16 +164,17 @@ def _front(result):
 
 def test_a_parallel_run_gives_the_serial_front(fmu_path):
     case = default_case()                       # through the FMU, one instance per hole
-    serial = _small_run(case, fmu_path=fmu_path)
+    with Runtime(fmu_path) as runtime:
+        serial = _small_run(case, runtime)
     assert len(serial.front) >= 3, f"{len(serial.front)} designs on the front"
-    with Jobs(workers=2) as jobs:
-        parallel = _small_run(case, jobs, fmu_path=fmu_path)
+    with Runtime(fmu_path, workers=2) as runtime:
+        parallel = _small_run(case, runtime)
     assert _front(parallel) == _front(serial), "the 2-process front differs from the serial one"
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster, \
-            Jobs(scheduler=cluster.scheduler_address) as jobs:
-        cluster_run = _small_run(case, jobs, fmu_path=fmu_path)
+            Runtime(fmu_path, scheduler=cluster.scheduler_address) as runtime:
+        cluster_run = _small_run(case, runtime)
     assert _front(cluster_run) == _front(serial), "the Dask front differs from the serial one"
     # the in-process cores give the FMU's numbers
     inprocess = _small_run(case.with_options(backend="inprocess"))
@@ -261,7 +260,7 @@ def test_on_an_imported_structure_the_hole_goes_to_the_named_location_of_largest
 def test_depth_diameter_and_powder_vary_within_their_bounds_and_best_toml_holds_them(
         tmp_path):
     from beam_host import cli
-    from damper_fmu.model import DamperParameters, particle_mass
+    from damper_fmu.component.model import DamperParameters, particle_mass
 
     case = tmp_path / "case.toml"
     case.write_text('[simulation]\nbackend = "inprocess"\n\n[design]\n'

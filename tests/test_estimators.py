@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from damper_fmu.dynamics import AmplitudeEstimator, DamperCore
-from damper_fmu.model import DamperParameters
+from damper_fmu.component.dynamics import AmplitudeEstimator, DamperCore
+from damper_fmu.component.model import DamperParameters
 from fmi_helpers import instance
 
 FREQUENCIES = [5.0, 12.0, 50.0, 120.0, 500.0]

@@ -27,7 +27,7 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 def _fmu_alone() -> list:
     """The damper model's own c_eq (eqs 5, 10, 14) at V = 0.01 m/s, 12 Hz."""
-    from damper_fmu.model import DamperParameters, evaluate
+    from damper_fmu.component.model import DamperParameters, evaluate
 
     c = evaluate(DamperParameters(amplitude_mode=1), 0.01, 12.0).total
     return [(r"c_eq = ([-\d.e]+)", c, 6), (r"force = ([-\d.e]+) mN", -1000 * c * 0.01, 6),

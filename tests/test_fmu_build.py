@@ -10,7 +10,7 @@ from xml.etree import ElementTree
 
 import pytest
 
-from damper_fmu.model import DamperParameters
+from damper_fmu.component.model import DamperParameters
 
 # Spec sections 7, 9 and 11: name -> unit; "1" or None for dimensionless.
 PARAMETER_UNITS = {
@@ -98,7 +98,7 @@ def test_start_values_are_the_spec_defaults(fmu):
 def test_every_bounded_parameter_carries_its_range_as_min_and_max(fmu_path):
     """min/max (inclusive, as FMI has them) agree with the model's own check: the
     bound itself is where the check changes, open bounds refused at the bound."""
-    from damper_fmu.model import PARAMETER_INFO, ParameterError
+    from damper_fmu.component.model import PARAMETER_INFO, ParameterError
 
     with zipfile.ZipFile(fmu_path) as zf:
         root = ElementTree.fromstring(zf.read("modelDescription.xml"))

@@ -11,9 +11,9 @@ import random
 import numpy as np
 import pytest
 
-from damper_fmu.dynamics import OUTPUT_NAMES, make_core
-from damper_fmu.interface import CALCULATED
-from damper_fmu.model import DamperParameters
+from damper_fmu.component.dynamics import OUTPUT_NAMES, make_core
+from damper_fmu.component.interface import CALCULATED
+from damper_fmu.component.model import DamperParameters
 from fmi_helpers import instance
 
 

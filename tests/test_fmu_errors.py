@@ -5,8 +5,8 @@ import math
 import pytest
 from fmpy.fmi1 import FMICallException
 
-from damper_fmu.dynamics import OUTPUT_NAMES, DamperCore
-from damper_fmu.model import DamperParameters, PARAMETER_INFO
+from damper_fmu.component.dynamics import OUTPUT_NAMES, DamperCore
+from damper_fmu.component.model import DamperParameters, PARAMETER_INFO
 from damper_fmu.fmi import ERROR, FATAL, WARNING, FmuInstance
 from fmi_helpers import instance
 
@@ -143,7 +143,7 @@ def test_doubtful_values_warn_once_per_condition(fmu):
 def test_eta_bed_above_one_half_warns_once_with_the_paper_s_model(fmu):
     """eta_bed = c_eq / (m_p 2 pi f); one warning the first time it exceeds 0.5,
     naming the value and pointing to bed_model = 1 and to calibration."""
-    from damper_fmu.model import evaluate, particle_mass
+    from damper_fmu.component.model import evaluate, particle_mass
 
     p = DamperParameters()
     with instance(fmu, amplitude_mode=1) as fm:

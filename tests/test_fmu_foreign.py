@@ -11,7 +11,7 @@ import pytest
 
 import other_pythons
 from beam_host.experiments.ssp_masters import ecos_binary
-from damper_fmu.dynamics import OUTPUT_NAMES
+from damper_fmu.component.dynamics import OUTPUT_NAMES
 from fmi_helpers import instance
 
 # (time, velocity [m/s], frequency [Hz]) actions; each holds until the next.
@@ -174,8 +174,8 @@ def test_libcosim_runs_the_fmu_like_the_model(fmu_path):
     integer nanoseconds and hands the FMU h = 1e6 ns as a double, which differs
     from 1e-3 by round-off: the energy agrees to 1e-12."""
     pytest.importorskip("libcosimpy", reason="libcosimpy is not installed (test extras)")
-    from damper_fmu.dynamics import DamperCore
-    from damper_fmu.model import DamperParameters
+    from damper_fmu.component.dynamics import DamperCore
+    from damper_fmu.component.model import DamperParameters
 
     v, f, steps = 0.05, 30.0, 20
     script = LIBCOSIM_RUN.replace("STEP_NS", "1e6").replace("STEPS", str(steps)) \

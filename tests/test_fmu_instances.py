@@ -7,8 +7,8 @@ import sys
 import textwrap
 from pathlib import Path
 
-from damper_fmu.dynamics import OUTPUT_NAMES, DamperCore
-from damper_fmu.model import DamperParameters
+from damper_fmu.component.dynamics import OUTPUT_NAMES, DamperCore
+from damper_fmu.component.model import DamperParameters
 from damper_fmu.fmi import FmuInstance
 from fmi_helpers import instance
 

@@ -8,7 +8,7 @@ from beam_host.dampers import hole_parameters
 from beam_host.solvers.harmonic import DampingCurve, continuous, harmonic_balance
 from beam_host.experiments.stepped import Protocol, stepped_sine
 from beam_host.structures.structure import assemble
-from damper_fmu.model import DamperParameters, evaluate
+from damper_fmu.component.model import DamperParameters, evaluate
 from reference import condition, direct_inertance
 
 EPS = np.finfo(float).eps
@@ -36,7 +36,7 @@ def test_hb_gives_the_inertance_per_newton_at_any_force():
     cond = condition(s, freqs, continuous)
     np.testing.assert_allclose(seven, one, rtol=100 * cond * EPS,
                                err_msg=f"empty H at 7 N vs 1 N (condition {cond:.3g})")
-    with DampingCurve("inprocess", hole_parameters(case)) as curve:
+    with DampingCurve.open("inprocess", hole_parameters(case)) as curve:
         loaded = assemble(case, "loaded", curve.rigid_masses)
         weak, strong = (harmonic_balance(loaded, freqs, 6, F, curve).H for F in (0.1, 2.0))
     assert np.all(np.abs(strong[:2, 5]) < 0.9 * np.abs(weak[:2, 5])), (weak[:, 5], strong[:, 5])
@@ -48,13 +48,13 @@ def test_hb_fixed_point_is_consistent(fmu_path):
     case = default_case()
     params = hole_parameters(case)
     freqs = np.array([5.0, 11.9, 40.0, 74.0, 209.0])
-    with DampingCurve("fmu", params, fmu_path) as curve:
+    with DampingCurve.open("fmu", params, fmu_path) as curve:
         r = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
                              curve=curve)
     assert not r.unconverged, f"unconverged at {r.unconverged}"
     for i, f in enumerate(freqs):
         for j, p in enumerate(params):
-            c = evaluate(DamperParameters(**p), abs(r.hole_velocity[i, j]), f).total
+            c = evaluate(p, abs(r.hole_velocity[i, j]), f).total
             # the fixed point stops at a relative change of c below tol = 1e-10; with
             # its contraction (slope > -1) the remaining error is within 1e-8
             assert r.damping[i, j] == pytest.approx(c, rel=1e-8), f"{f} Hz, hole {j + 1}"
@@ -78,7 +78,7 @@ def test_hb_and_cosim_peaks_agree_on_the_loaded_beam(packing):
     case = default_case().with_options(packing_ratio=packing, backend="inprocess")
     df = 4.0
     freqs = np.arange(6.0, 85.0, df)             # holds modes 1 (~12 Hz) and 2 (~74 Hz)
-    with DampingCurve("inprocess", hole_parameters(case)) as curve:
+    with DampingCurve.open("inprocess", hole_parameters(case)) as curve:
         hb = harmonic_balance(assemble(case, "loaded", curve.particle_masses), freqs, 6,
                               curve=curve)
     td = stepped_sine(case, "loaded", freqs, Protocol("seeded"))
@@ -95,7 +95,7 @@ def test_hb_and_cosim_peaks_agree_on_the_loaded_beam(packing):
 def test_hb_converges_through_heavily_damped_peaks(packing):
     """At 12 Hz (packing 0.4) plain Picard oscillates with slope ~ -0.97 and stalls."""
     case = default_case().with_options(packing_ratio=packing)
-    with DampingCurve("inprocess", hole_parameters(case)) as curve:
+    with DampingCurve.open("inprocess", hole_parameters(case)) as curve:
         s = assemble(case, "loaded", curve.particle_masses)
         for freqs in (np.arange(9.0, 15.01, 0.5), np.arange(1.0, 451.0, 1.0)):
             r = harmonic_balance(s, freqs, 6, curve=curve)

@@ -12,7 +12,7 @@ import pytest
 from beam_host.structures.beam import bare_beam, euler_bernoulli_frequencies, natural_frequencies
 from beam_host.case import default_case
 from beam_host.structures.structure import assemble
-from damper_fmu.model import DamperParameters, particle_mass
+from damper_fmu.component.model import DamperParameters, particle_mass
 
 EPS = np.finfo(float).eps
 

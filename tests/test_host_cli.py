@@ -8,11 +8,9 @@ import tomllib
 
 import pytest
 
-from beam_host.dampers.bank import DamperError
 from beam_host.case import DEFAULT_CASE_TOML, default_case, parse_case
-from beam_host.dampers.fmu_backend import FmuBank
 from beam_host.structures.structure import assemble
-from damper_fmu.model import DamperParameters, particle_mass
+from damper_fmu.component.model import DamperParameters, particle_mass
 from figures import assert_figure
 from reference import direct_inertance
 
@@ -132,10 +130,15 @@ def test_bad_frf_options_exit_2_and_write_nothing(tmp_path, args, needle):
 
 
 def test_fmu_rejection_names_the_hole_variable_and_range(fmu_path):
+    """A bank's parameters are typed (DamperParameters refuses 1.7 itself); what reaches
+    the FMU is refused there too, naming the instance (the bank's hole2)."""
+    from damper_fmu.fmi import ExtractedFmu, FmuError, FmuInstance
+
     params = default_case().damper_parameters(0)
     params["restitution"] = 1.7
-    with pytest.raises(DamperError) as info:
-        FmuBank(fmu_path, [default_case().damper_parameters(0), params], 12.0)
+    with ExtractedFmu(fmu_path) as x, FmuInstance(x, "hole2") as inst, \
+            pytest.raises(FmuError) as info:
+        inst.initialize(0.0, frequency=12.0, **params)
     text = str(info.value)
     # the FMU's binary refuses it at fmi2SetReal, by the model description's min/max
     assert "hole2" in text and "restitution = 1.7" in text and "[0, 1]" in text, text
@@ -161,7 +164,7 @@ def test_a_case_file_holds_only_what_it_changes(tmp_path):
     done = run("case", "--case", path)
     assert done.returncode == 0, done.stderr
     merged = parse_case(tomllib.loads(done.stdout))
-    assert merged.damper["strain_rate_invariant"] == 1e4, merged.damper
+    assert merged.damper.strain_rate_invariant == 1e4, merged.damper
     assert merged.packing_ratio == 0.7 and merged.particle_set == "tungsten", merged
     default = default_case()
     assert merged.with_options(packing_ratio=default.packing_ratio,

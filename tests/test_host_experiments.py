@@ -9,7 +9,7 @@ from beam_host.experiments.free import compute_free, damping_vs_amplitude, decay
 from beam_host.solvers.harmonic import Discretized
 from beam_host.experiments.stepped import min_steps, stepped_sine
 from beam_host.structures.structure import assemble
-from damper_fmu.model import DamperParameters, evaluate, particle_mass
+from damper_fmu.component.model import DamperParameters, evaluate, particle_mass
 from reference import condition, direct_inertance
 
 EPS = np.finfo(float).eps

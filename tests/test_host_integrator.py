@@ -8,6 +8,7 @@ import pytest
 
 from beam_host.case import default_case
 from beam_host.experiments.free import free_vibration
+from beam_host.runtime import Runtime
 from beam_host.solvers.integrator import GeneralizedAlpha, discrete_phase
 
 
@@ -72,8 +73,9 @@ def test_generalized_alpha_damps_only_high_modes():
 def test_work_balance_of_free_vibration_with_dampers(fmu_path, backend):
     case = default_case()
     duration = 1.0 if backend == "inprocess" else 0.3
-    fv = free_vibration(case, "loaded", duration=duration, backend=backend,
-                         fmu_path=fmu_path)
+    with Runtime(fmu_path) as runtime:
+        fv = free_vibration(case.with_options(backend=backend), "loaded", duration=duration,
+                            runtime=runtime)
     dampers = float(np.sum(fv.damper_energy))
     total = fv.final_energy + fv.structural_dissipation + dampers
     assert dampers > 0.5 * fv.initial_energy, "the powder should take most of the energy"

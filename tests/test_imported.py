@@ -48,7 +48,7 @@ def _scaled_condition(K) -> float:
 
 
 def _frfs(case, freqs):
-    with DampingCurve("inprocess", bh.hole_parameters(case)) as curve:
+    with DampingCurve.open("inprocess", bh.hole_parameters(case)) as curve:
         empty = harmonic_balance(assemble(case, "empty"), freqs, case.excite_point, 1.0).H
         loaded = harmonic_balance(assemble(case, "loaded", curve.rigid_masses), freqs,
                                   case.excite_point, 1.0, curve).H
@@ -96,7 +96,7 @@ def test_the_bouncing_bed_on_the_exported_beam_gives_the_built_in_results(export
     freqs = np.array([11.0, 11.5, 11.8, 12.0])
     H, records = [], []
     for case in cases:
-        with DampingCurve("inprocess", bh.hole_parameters(case)) as curve:
+        with DampingCurve.open("inprocess", bh.hole_parameters(case)) as curve:
             res = harmonic_balance(assemble(case, "loaded", curve.rigid_masses), freqs,
                                    case.excite_point, case.force_amplitude, curve)
         assert not res.unconverged, res.unconverged
@@ -181,7 +181,7 @@ def test_the_plate_example_against_its_closed_form(tmp_path):
         np.testing.assert_allclose(H[:, k], direct, rtol=1e-10, atol=1e-12 * np.abs(direct).max(),
                                    err_msg=f"plate, empty, {name}")
     # loaded: the powder's mass at the holes, M = I + sum m phi phi^T (dense, direct)
-    with DampingCurve("inprocess", bh.hole_parameters(case)) as curve:
+    with DampingCurve.open("inprocess", bh.hole_parameters(case)) as curve:
         masses = curve.rigid_masses.copy()
     Ph = np.array([phi(*xy) for xy in ex.HOLES]).T
     w2 = scipy.linalg.eigh(np.diag(wk[0] ** 2), np.eye(30) + (Ph * masses) @ Ph.T,
@@ -261,7 +261,7 @@ def test_free_frf_study_calibrate_on_an_imported_plate(tmp_path):
     from beam_host.experiments.calibration import Level, Measurement, calibrate, forward
 
     data = Measurement("synthetic", ("P1", "P3"), [Level(5.0, np.arange(12) + 2, freqs, {})])
-    with DampingCurve("inprocess", bh.hole_parameters(truth)) as curve:
+    with DampingCurve.open("inprocess", bh.hole_parameters(truth)) as curve:
         model = forward(truth, data, curve)
     data.levels[0].magnitude = model[0]
     cal = calibrate(case, data, fit=("damping_scale",))

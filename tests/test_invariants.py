@@ -4,8 +4,8 @@ import math
 
 from hypothesis import given, settings, strategies as st
 
-from damper_fmu.dynamics import DamperCore
-from damper_fmu.model import DamperParameters, janssen_exponent, split_ratio
+from damper_fmu.component.dynamics import DamperCore
+from damper_fmu.component.model import DamperParameters, janssen_exponent, split_ratio
 
 
 def log_uniform(lo, hi):

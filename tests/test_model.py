@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from damper_fmu.model import DamperParameters, ParameterError, PARAMETER_INFO, coefficients, \
+from damper_fmu.component.model import DamperParameters, ParameterError, PARAMETER_INFO, coefficients, \
     evaluate, janssen_coefficient, janssen_exponent, particle_mass, radial_distribution, \
     split_ratio, static_forces
 

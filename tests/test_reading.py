@@ -222,7 +222,7 @@ def test_the_case_states_the_dampers_defaults_once():
     from dataclasses import fields
 
     from beam_host.case import DEFAULT_CASE_TOML
-    from damper_fmu.model import DamperParameters
+    from damper_fmu.component.model import DamperParameters
 
     text = tomllib.loads(DEFAULT_CASE_TOML)
     defaults = {f.name: f.default for f in fields(DamperParameters)}
@@ -243,7 +243,7 @@ def test_the_case_states_the_dampers_defaults_once():
 def test_with_options_changes_the_damper_table_and_every_hole():
     case = bh.default_case()
     bed = case.with_options(bed_model=1, bed_restitution=0.3, packing_ratio=0.5)
-    assert bed.bed_model == 1 and bed.damper["bed_restitution"] == 0.3, bed.damper
+    assert bed.bed_model == 1 and bed.damper.bed_restitution == 0.3, bed.damper
     assert all(p.bed_model == 1 and p.bed_restitution == 0.3 and p.packing_ratio == 0.5
                for p in bed.dampers), bed.dampers
     assert case.bed_model == 0 and case.dampers[0].bed_model == 0, "the original is unchanged"
@@ -298,7 +298,7 @@ def test_a_shipped_dem_table_fits_the_default_rig_and_only_its_powder():
     every hole's powder and hole equal it (packing included)."""
     from beam_host.case import default_case
     from beam_host.dampers.dem_tables import matching_table, shipped_tables, table_setup
-    from damper_fmu.table import read_table
+    from damper_fmu.component.table import read_table
 
     tables = shipped_tables()
     assert {t.parent.name for t in tables} >= {"default-rig-p0.40", "default-rig-p0.57"}, tables
@@ -327,7 +327,7 @@ def test_peaks_outside_the_dem_tables_grid_are_named():
     high_f = dict(inside, mode=3, frequency_loaded=211.0, gamma=2 * math.pi * 211.0 / g)
     fast = dict(inside, mode=2, gamma=7.0 * 2 * math.pi * 12.0 / g)  # V = 7 m/s
     other = dict(high_f, model=MODEL_NAMES[1])
-    from damper_fmu.table import parse_table
+    from damper_fmu.component.table import parse_table
 
     grid = parse_table("frequency,velocity_amplitude,damping,added_mass\n" + "".join(
         f"{f},{v},0.1,0.006\n" for f in (11.0, 80.0) for v in (0.003, 5.0)), "grid")

@@ -1,4 +1,4 @@
-"""The rig opened once: a command's FMI calls counted."""
+"""The runtime opened once: a command's FMI calls counted."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import fmpy
 import fmpy.fmi2
 import pytest
 
+import beam_host.runtime
 import damper_fmu.fmi
 import damper_fmu.fmu_file
 from beam_host import cli
@@ -27,6 +28,7 @@ def counted(monkeypatch):
 
     wrap(damper_fmu.fmu_file, "check_fmu", "check_fmu")
     wrap(damper_fmu.fmi, "check_fmu", "check_fmu")      # imported by name there
+    wrap(beam_host.runtime, "check_fmu", "check_fmu")   # and there
     wrap(damper_fmu.fmi, "extract", "extract")
     wrap(fmpy.fmi2.FMU2Slave, "instantiate", "instantiate")
     return counts
@@ -55,7 +57,7 @@ def test_a_library_call_never_builds_the_fmu(monkeypatch, tmp_path):
     nothing; only the command line's first use (ensure_fmu) builds."""
     import damper_fmu.build
     from beam_host.case import default_case
-    from beam_host.rig import Rig
+    from beam_host.runtime import Runtime
     from beam_host.structures.ssp import write_ssp
     from damper_fmu.fmu_file import FmuError
 
@@ -66,7 +68,7 @@ def test_a_library_call_never_builds_the_fmu(monkeypatch, tmp_path):
         raise AssertionError("a library call built the FMU")
 
     monkeypatch.setattr(damper_fmu.build, "build", no_build)
-    for call in (lambda: Rig("fmu"),
+    for call in (lambda: Runtime().fmu_path,
                  lambda: write_ssp(default_case(), tmp_path / "rig.ssp")):
         with pytest.raises(FmuError) as err:
             call()

@@ -17,7 +17,7 @@ from beam_host.case import default_case
 from beam_host.solvers.cosim import Master
 from beam_host.experiments.frf import stepped_sine_frf
 from beam_host.solvers.integrator import alpha_parameters, period_steps, steady_state_symbols
-from beam_host.parallel import Jobs
+from beam_host.runtime import Runtime
 from beam_host.experiments.stepped import Protocol, periodic_state, stepped_sine, steady_state_seeds
 from beam_host.structures.structure import assemble
 
@@ -118,7 +118,7 @@ def test_seeds_for_other_frequencies_are_refused(case):
         stepped_sine(case, "empty", [10.0, 12.0], Protocol("seeded"), seeds=seeds)
 
 
-class CountingJobs(Jobs):
+class CountingRuntime(Runtime):
     def map(self, fn, jobs, progress=None, sizes=None):
         self.count = len(jobs)
         return super().map(fn, jobs, progress, sizes)
@@ -128,12 +128,12 @@ def test_sweep_in_pieces_over_a_pool_equals_the_serial_sweep(fmu_path):
     """FMU backend: pieces start from fresh or reset instances; same digits."""
     case = default_case()
     freqs = np.arange(40.0, 61.0, 2.0)
-    with CountingJobs(workers=1) as jobs:
-        serial = stepped_sine_frf(case, freqs, fmu_path, jobs=jobs)
-    assert jobs.count == 2, "serially one piece per sweep"
-    with CountingJobs(workers=2) as jobs:
-        pieces = stepped_sine_frf(case, freqs, fmu_path, jobs=jobs)
-    assert jobs.count >= 4, f"{jobs.count} pieces"
+    with CountingRuntime(fmu_path, workers=1) as runtime:
+        serial = stepped_sine_frf(case, freqs, runtime=runtime)
+    assert runtime.count == 2, "serially one piece per sweep"
+    with CountingRuntime(fmu_path, workers=2) as runtime:
+        pieces = stepped_sine_frf(case, freqs, runtime=runtime)
+    assert runtime.count >= 4, f"{runtime.count} pieces"
     for a, b, what in zip(serial, pieces, ("empty", "loaded")):
         np.testing.assert_array_equal(a.frequency, b.frequency, err_msg=what)
         np.testing.assert_array_equal(a.H, b.H, err_msg=f"{what}: H")

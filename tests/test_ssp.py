@@ -73,7 +73,7 @@ def test_the_ssp_holds_the_rig(rig):
                   ("structure", "frequency", f"damper_{h}", "frequency")):
             assert c in conns, f"missing connection {c}"
     structure = system.parameters["structure"]
-    from damper_fmu.model import DamperParameters, particle_mass
+    from damper_fmu.component.model import DamperParameters, particle_mass
     m_p = particle_mass(DamperParameters(packing_ratio=case.packing_ratio))
     assert structure["rigid_mass_H1"] == pytest.approx(m_p, rel=1e-15), \
         "the paper's model: the powder's mass rigid at the hole, as the host's loaded beam"

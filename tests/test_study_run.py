@@ -14,7 +14,7 @@ import scipy.optimize
 
 from beam_host.case import default_case
 from beam_host.structures.structure import assemble
-from damper_fmu.model import DamperParameters, particle_mass
+from damper_fmu.component.model import DamperParameters, particle_mass
 from figures import assert_figure
 from reference import direct_inertance
 
@@ -86,18 +86,17 @@ def test_study_trends(tmp_path):
 
 def test_run_quick_writes_a_complete_report(tmp_path, fmu_path, monkeypatch, capsys):
     """In this process, serially, so that the damping curves can be counted: one
-    per distinct damper configuration (the rig keeps them)."""
+    per distinct damper configuration (the runtime keeps them)."""
     from beam_host import cli
     from beam_host.solvers.harmonic import DampingCurve
 
     built = []
     real = DampingCurve.__init__
 
-    def counting(self, backend, parameter_sets, *args, **kwargs):
-        built.append((tuple(tuple(sorted(p.items())) for p in parameter_sets),
-                      repr(kwargs.get("discretization") and
-                           vars(kwargs["discretization"])), kwargs.get("bed_steps")))
-        real(self, backend, parameter_sets, *args, **kwargs)
+    def counting(self, shared, params, discretization=None, bed_steps=None):
+        built.append((tuple(params), repr(discretization and vars(discretization)),
+                      bed_steps))
+        real(self, shared, params, discretization, bed_steps)
 
     monkeypatch.setattr(DampingCurve, "__init__", counting)
     start = time.perf_counter()

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from damper_fmu.dynamics import make_core
-from damper_fmu.model import DamperParameters
-from damper_fmu.table import TableError, parse_table, read_table
+from damper_fmu.component.dynamics import make_core
+from damper_fmu.component.model import DamperParameters
+from damper_fmu.component.table import TableError, parse_table, read_table
 
 HEADER = ["frequency", "velocity_amplitude", "gamma", "damping", "added_mass",
           "energy_per_cycle", "std_error", "bed_rests"]
@@ -98,7 +98,7 @@ def test_the_table_is_exact_at_its_points_and_interpolates_eta_in_log_gamma_then
 def hand_table(path: Path, rows, frequencies=(12.0, 75.0)) -> Path:
     """Rows (Γ, η, m_eff/m_p) at every frequency, each frequency its own amplitudes
     (V = Γ g / ω): a table that is not a grid in (f, V)."""
-    from damper_fmu.model import particle_mass
+    from damper_fmu.component.model import particle_mass
 
     m = particle_mass(DamperParameters())
     lines = ["frequency,velocity_amplitude,damping,added_mass"]

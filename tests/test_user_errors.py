@@ -329,7 +329,7 @@ def test_the_api_refuses_what_the_cli_refuses_with_the_same_message(tmp_path, ca
     option's name."""
     import beam_host as bh
     from beam_host.experiments.calibration import Level, Measurement
-    from beam_host.parallel import Jobs
+    from beam_host.runtime import Runtime
 
     (tmp_path / "shapes.csv").write_text(SHAPES)
     (tmp_path / "case.toml").write_text(MODAL)
@@ -344,7 +344,7 @@ def test_the_api_refuses_what_the_cli_refuses_with_the_same_message(tmp_path, ca
          ["study", "packing", "--values", "1.5", *FAST]),
         (lambda: bh.compute_frf(case, [10.0, 11.0], "hb", dwell="continue"),
          ["frf", "--method", "hb", "--dwell", "continue", *FAST]),
-        (lambda: bh.compute_frf(case, [10.0, 11.0], "hb", jobs=Jobs(2)),
+        (lambda: bh.compute_frf(case, [10.0, 11.0], "hb", Runtime(workers=2)),
          ["frf", "--method", "hb", "--workers", "2", *FAST]),
         (lambda: bh.compute_free(case, 0.3),
          ["free", "--duration", "0.3", *FAST]),
@@ -361,7 +361,7 @@ def test_the_api_refuses_what_the_cli_refuses_with_the_same_message(tmp_path, ca
         status, line = _run(cli.main, argv, capsys)
         assert status == 2, (argv, line)
         assert line.strip().endswith(f": {err.allowed}"), f"API: {err}\nCLI: {line}"
-        assert f"{cli.FLAGS.get(err.name, err.name)} = " in line, (err.name, line)
+        assert f"{cli.option_name(err.name)} = " in line, (err.name, line)
 
 
 @pytest.mark.parametrize("changes,name", [

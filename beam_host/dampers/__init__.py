@@ -1,81 +1,59 @@
 """The dampers: one per hole, in process or through the damper FMU.
 
-The bank contract every backend implements (``bank``), the in-process cores
-(``inprocess``), one FMU instance per hole (``fmu_backend``) and the shipped
-DEM tables that fit a case (``dem_tables``). This package's own functions
-open a case's dampers with the chosen backend: ``inprocess``
-(:class:`beam_host.dampers.inprocess.InProcessBank`) or ``fmu``
-(:class:`beam_host.dampers.fmu_backend.FmuBank`); both implement
-:class:`beam_host.dampers.bank.DamperBank` and give the same numbers.
+The bank contract every backend implements, with the describing functions
+harmonic balance needs, and the bank shared by a command's computations
+(``bank``); the in-process cores (``inprocess``); one FMU instance per hole
+(``fmu_backend``); the shipped DEM tables that fit a case (``dem_tables``). The
+host talks to the damper only through a bank: :func:`open_bank` opens one for a
+backend (:data:`beam_host.case.BACKENDS`), both give the same numbers.
 """
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import replace
 
-from beam_host.dampers.bank import DamperBank, DamperError
-from beam_host.case import Case
+from damper_fmu.fmu_file import locate_fmu
 
-__all__ = ["BACKENDS", "open_bank", "hole_parameters", "particle_masses", "DamperError"]
+from beam_host.case import BACKENDS
+from beam_host.dampers.bank import DamperBank, DamperError, SharedBank, TrialBank
+from beam_host.dampers.fmu_backend import FmuBank
+from beam_host.dampers.inprocess import InProcessBank
 
-BACKENDS = ("fmu", "inprocess")
+__all__ = ["BACKENDS", "open_bank", "hole_parameters", "DamperBank", "TrialBank", "DamperError",
+           "SharedBank"]
 
 
-def hole_parameters(case: Case, **overrides) -> list:
-    """The FMU parameters of every hole of ``case`` (with ``overrides`` applied).
+def hole_parameters(case, **overrides) -> tuple:
+    """Every hole's DamperParameters of ``case``, with ``overrides`` applied alike.
 
     Parameters
     ----------
     case : Case
         The holes and their powder.
     **overrides
-        FMU parameters [SI] set alike in every hole (e.g. ``amplitude_mode=1``).
+        Damper parameters [SI] set alike in every hole (e.g. ``amplitude_mode=1``).
     """
-    return [dict(case.damper_parameters(i), **overrides) for i in range(len(case.holes))]
+    return tuple(replace(p, **overrides) for p in case.dampers) if overrides \
+        else tuple(case.dampers)
 
 
-def open_bank(backend: str, parameter_sets: list, frequency: float,
-              fmu_path=None) -> DamperBank:
+def open_bank(backend: str, params: tuple, frequency: float, fmu=None) -> DamperBank:
     """A damper bank for ``backend`` ("fmu" or "inprocess"); close it after use.
-
-    With ``fmu`` the FMU is ``fmu_path``, or the default one (``python -m damper_fmu
-    build`` makes it; a library call never builds it).
 
     Parameters
     ----------
     backend : str
         "fmu" or "inprocess".
-    parameter_sets : list of dict
-        One dict of FMU parameters [SI] per hole (:func:`hole_parameters`).
+    params : tuple of DamperParameters
+        One per hole (:func:`hole_parameters`, or a case's ``dampers``).
     frequency : float
         The dampers' initial frequency input [Hz].
-    fmu_path : path, optional
-        The damper FMU (default: the built one).
+    fmu : path or ExtractedFmu, optional
+        The damper FMU (default: the built one; a library call never builds it).
     """
     if backend == "inprocess":
-        from beam_host.dampers.inprocess import InProcessBank
-
-        return InProcessBank(parameter_sets, frequency)
+        return InProcessBank(params, frequency)
     if backend == "fmu":
-        from damper_fmu.fmu_file import locate_fmu
-
-        from beam_host.dampers.fmu_backend import FmuBank
-
-        return FmuBank(locate_fmu(fmu_path), parameter_sets, frequency)
+        return FmuBank(fmu if fmu is not None and not isinstance(fmu, (str, bytes))
+                       and hasattr(fmu, "variables") else locate_fmu(fmu), params, frequency)
     raise ValueError(f"backend {backend!r}: one of {', '.join(BACKENDS)}")
-
-
-def particle_masses(case: Case, backend: str | None = None, fmu_path=None) -> np.ndarray:
-    """m_p of every hole [kg] as the damper reports it (``particle_mass``).
-
-    Parameters
-    ----------
-    case : Case
-        The holes and their powder.
-    backend : str, optional
-        "fmu" or "inprocess" (default: the case's).
-    fmu_path : path, optional
-        The damper FMU (default: the built one).
-    """
-    with open_bank(backend or case.backend, hole_parameters(case), 10.0, fmu_path) as bank:
-        return bank.particle_masses.copy()

@@ -2,18 +2,20 @@
 
 Built on :class:`damper_fmu.fmi.FmuInstance` (variables by name, the FMI
 lifecycle, always freed); the per-step path is its :meth:`fast_io`, one
-fmi2SetReal, fmi2DoStep and fmi2GetReal per instance on arrays built once.
+fmi2SetReal, fmi2DoStep and fmi2GetReal per instance on arrays built once. The
+parameters cross into the FMU here, as its variables.
 """
 
 from __future__ import annotations
+
+from dataclasses import asdict
 
 import numpy as np
 
 from damper_fmu.closing import Closing
 from damper_fmu.fmi import ExtractedFmu, FmuError, FmuInstance
-from damper_fmu.model import DamperParameters
 
-from beam_host.dampers.bank import STEP_OUTPUTS, DamperError
+from beam_host.dampers.bank import STEP_OUTPUTS, DamperError, Impedances
 
 __all__ = ["FmuBank"]
 
@@ -21,36 +23,35 @@ __all__ = ["FmuBank"]
 _NEEDED = ("velocity", "frequency", "particle_mass", "rigid_mass", "energy") + STEP_OUTPUTS
 
 
-class FmuBank(Closing):
+class FmuBank(Impedances, Closing):
     """The dampers of all holes as instances of one FMU (implements
     :class:`beam_host.dampers.bank.DamperBank`).
 
     Parameters
     ----------
-    fmu_path : Path or ExtractedFmu
+    fmu : Path or ExtractedFmu
         The ParticleDamper FMU, or one unzipped already (then left open on
         :meth:`close`: its owner removes it).
-    parameter_sets : list of dict
-        FMU parameters (variable name -> value) per hole.
+    params : tuple of DamperParameters
+        Each hole's parameters.
     frequency : float
         Initial value of the ``frequency`` input [Hz].
     """
 
-    def __init__(self, fmu_path, parameter_sets: list, frequency: float):
+    def __init__(self, fmu, params: tuple, frequency: float):
         self._instances, self._io, self._log = [], [], []
-        self._params = [dict(p) for p in parameter_sets]
-        self._fmu, self._owns_fmu = None, not isinstance(fmu_path, ExtractedFmu)
+        self.params = tuple(params)
+        self._fmu, self._owns_fmu = None, not isinstance(fmu, ExtractedFmu)
         try:
-            self._fmu = ExtractedFmu(fmu_path) if self._owns_fmu else fmu_path
+            self._fmu = ExtractedFmu(fmu) if self._owns_fmu else fmu
             missing = [n for n in _NEEDED if n not in self._fmu.variables]
             if missing:
-                raise DamperError(f"{fmu_path}: the FMU has no variable {', '.join(missing)}")
-            for j in range(len(self._params)):
+                raise DamperError(f"{fmu}: the FMU has no variable {', '.join(missing)}")
+            for j in range(len(self.params)):
                 inst = FmuInstance(self._fmu, f"hole{j + 1}", self._log)
                 self._instances.append(inst)
                 self._io.append(inst.fast_io(("velocity", "frequency"), STEP_OUTPUTS))
-            self.reset(frequency, fresh=True)
-            self._read_masses()
+            self._configured(frequency, fresh=True)
         except FmuError as err:
             self.close()
             raise DamperError(str(err)) from None
@@ -61,30 +62,30 @@ class FmuBank(Closing):
     def reset(self, frequency: float, fresh: bool = False) -> None:
         """fmi2Reset every instance (unless ``fresh``) and initialise it again
         with the same parameters, for a run that starts at t = 0."""
-        for inst, params in zip(self._instances, self._params):
+        for inst, p in zip(self._instances, self.params):
             if not fresh:
                 inst.reset()
             try:
-                inst.initialize(0.0, frequency=float(frequency), **params)
+                inst.initialize(0.0, frequency=float(frequency), **asdict(p))
             except FmuError as err:
                 raise DamperError(str(err)) from None
+        self._instant = 0.0
 
-    def reconfigure(self, parameter_sets: list, frequency: float) -> None:
+    def reconfigure(self, params: tuple, frequency: float) -> None:
         """New parameters for every instance (the same holes): fmi2Reset and
         initialise again with them."""
-        if len(parameter_sets) != len(self._instances):
-            raise ValueError(f"{len(parameter_sets)} parameter sets for "
-                             f"{len(self._instances)} instances")
-        self._params = [dict(p) for p in parameter_sets]
-        self.reset(frequency)
-        self._read_masses()
+        if len(params) != len(self._instances):
+            raise ValueError(f"{len(params)} parameter sets for {len(self._instances)} "
+                             "instances")
+        self.params = tuple(params)
+        self._configured(frequency)
 
-    def _read_masses(self) -> None:
+    def _configured(self, frequency: float, fresh: bool = False) -> None:
+        self.reset(frequency, fresh)
+        self._describe(self.params)
         self.particle_masses = np.array([i.get("particle_mass")[0] for i in self._instances])
         self.rigid_masses = np.array([i.get("rigid_mass")[0] for i in self._instances])
-        bed = DamperParameters.bed_model                    # the default
-        self.force_coupled = np.array([int(p.get("bed_model", bed)) in (1, 2)
-                                       for p in self._params], dtype=bool)
+        self.force_coupled = np.array([p.bed_model in (1, 2) for p in self.params], dtype=bool)
 
     def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
         """One doStep of every instance: set velocity and frequency, step, read."""

@@ -1,4 +1,4 @@
-"""The ``inprocess`` damper backend: one :class:`damper_fmu.DamperCore` per hole.
+"""The ``inprocess`` damper backend: one core of the damper component per hole.
 
 The same code the FMU runs, called directly: the yardstick that shows the
 FMU layer adds no error, and the only backend with :meth:`InProcessBank.trial`
@@ -10,10 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from damper_fmu.closing import Closing
-from damper_fmu.dynamics import StepRejected, make_core
-from damper_fmu.model import DamperParameters, ParameterError
+from damper_fmu.component import ParameterError, StepRejected, make_core
 
-from beam_host.dampers.bank import STEP_OUTPUTS, DamperError
+from beam_host.dampers.bank import STEP_OUTPUTS, DamperError, Impedances
 
 __all__ = ["InProcessBank"]
 
@@ -22,38 +21,36 @@ def _row(o) -> tuple:
     return o.force_bottom, o.force_lateral, o.damping_bottom, o.damping_lateral
 
 
-class InProcessBank(Closing):
-    """The dampers of all holes as the damper package's cores (implements
+class InProcessBank(Impedances, Closing):
+    """The dampers of all holes as the damper component's cores (implements
     :class:`beam_host.dampers.bank.TrialBank`).
 
     Parameters
     ----------
-    parameter_sets : list of dict
-        FMU parameters (variable name -> value) per hole.
+    params : tuple of DamperParameters
+        Each hole's parameters.
     frequency : float
         Initial value of the ``frequency`` input [Hz].
     """
 
-    def __init__(self, parameter_sets: list, frequency: float):
-        try:
-            self._params = [DamperParameters(**p) for p in parameter_sets]
-        except ParameterError as err:
-            raise DamperError(str(err)) from None
-        self.reset(frequency)
+    def __init__(self, params: tuple, frequency: float):
+        self.reconfigure(params, frequency)
 
     def reset(self, frequency: float) -> None:
         """Every damper back to its initial state."""
-        self.cores = [make_core(p, frequency) for p in self._params]
+        try:
+            self.cores = [make_core(p, frequency) for p in self.params]
+        except (ParameterError, ValueError) as err:       # a table made for another hole
+            raise DamperError(str(err)) from None
         self.particle_masses = np.array([c.particle_mass for c in self.cores])
         self.rigid_masses = np.array([c.rigid_mass for c in self.cores])
-        self.force_coupled = np.array([p.bed_model in (1, 2) for p in self._params], dtype=bool)
+        self.force_coupled = np.array([p.bed_model in (1, 2) for p in self.params], dtype=bool)
+        self._instant = 0.0
 
-    def reconfigure(self, parameter_sets: list, frequency: float) -> None:
+    def reconfigure(self, params: tuple, frequency: float) -> None:
         """New parameters for every damper (the same holes), from their initial state."""
-        try:
-            self._params = [DamperParameters(**p) for p in parameter_sets]
-        except ParameterError as err:
-            raise DamperError(str(err)) from None
+        self.params = tuple(params)
+        self._describe(self.params)
         self.reset(frequency)
 
     def _outputs(self, t, h, velocities, frequency, commit: bool, starts=None) -> np.ndarray:

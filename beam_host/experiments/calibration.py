@@ -28,10 +28,10 @@ import numpy as np
 import scipy.optimize
 
 from beam_host.case import Case
-from beam_host.dampers import hole_parameters
 from beam_host.errors import DataFileError, InputError, read_csv
+from beam_host.runtime import own
 from beam_host.solvers.harmonic import DampingCurve, harmonic_balance
-from beam_host.rig import using
+from beam_host.structures.structure import assemble
 
 __all__ = ["KNOBS", "DEFAULT_FIT", "TABLE_FIT", "default_fit", "Measurement", "MeasurementError", "read_measurement",
            "Calibration", "calibrate", "forward"]
@@ -52,8 +52,7 @@ class Knob:
     def get(self, case: Case) -> float:
         if self.name == "zeta":
             return case.zeta
-        return float(getattr(case.dampers[0], self.name)) if case.holes else \
-            float(case.damper[self.name])
+        return float(getattr(case.damper, self.name))
 
     def set(self, case: Case, value: float) -> Case:
         if self.name == "zeta":
@@ -205,8 +204,6 @@ def read_measurement(path, point_names) -> Measurement:
 def forward(case: Case, measurement: Measurement, curve: DampingCurve) -> list:
     """|H| of the model at every measured row and point: a list (per level) of
     {point: array}. ``curve`` must hold the case's damper parameters."""
-    from beam_host.structures.structure import assemble
-
     loaded = assemble(case, "loaded", curve.rigid_masses)
     index = {name: i for i, name in enumerate(loaded.point_names)}
     out = []
@@ -244,7 +241,7 @@ def _residuals(case, measurement, curve, knobs, x) -> tuple:
     trial = case
     for knob, xi in zip(knobs, x):
         trial = knob.set(trial, knob.from_x(float(xi)))
-    curve.reconfigure(hole_parameters(trial))
+    curve.reconfigure(trial.dampers)
     model = forward(trial, measurement, curve)
     r = []
     for lv, mod in zip(measurement.levels, model):
@@ -341,8 +338,8 @@ def _uncertainty(knobs, x, r, J) -> dict:
     return fitted
 
 
-def calibrate(case: Case, measurement: Measurement, fit=None, fmu_path=None,
-              progress=None, rig=None) -> Calibration:
+def calibrate(case: Case, measurement: Measurement, fit=None, runtime=None,
+              progress=None) -> Calibration:
     """Fit the knobs ``fit`` (names of :data:`KNOBS`) to ``measurement``.
 
     The misfit has long valleys and more than one minimum (I_2D and kappa trade
@@ -361,12 +358,10 @@ def calibrate(case: Case, measurement: Measurement, fit=None, fmu_path=None,
         The knobs: strain_rate_invariant [-], damping_scale [-], zeta [-],
         bed_restitution [-] (default :func:`default_fit`: damping_scale on a
         table, else strain_rate_invariant and damping_scale).
-    fmu_path : path, optional
-        The damper FMU (default: the built one).
+    runtime : Runtime, optional
+        The dampers opened once, the FMU (default: a runtime for this call).
     progress : tqdm-like, optional
         Advanced by one per model evaluation.
-    rig : Rig, optional
-        The dampers opened once (default: opened for this call).
     """
     fit = default_fit(case) if fit is None else fit
     knobs = check_calibration(case, measurement, fit)
@@ -378,9 +373,8 @@ def calibrate(case: Case, measurement: Measurement, fit=None, fmu_path=None,
                      for i, k in enumerate(knobs)])
     calls = [0]
     coarse = _subsample(measurement, COARSE_FREQUENCIES)
-    with using(rig, case.backend, fmu_path) as opened, \
-            DampingCurve(case.backend, hole_parameters(case), bed_steps=BED_STEPS,
-                         rig=opened) as curve:
+    with own(runtime) as opened, \
+            DampingCurve(opened.shared(case), case.dampers, bed_steps=BED_STEPS) as curve:
         def fun(x, data=measurement):
             calls[0] += 1
             if progress is not None:
@@ -409,7 +403,8 @@ def calibrate(case: Case, measurement: Measurement, fit=None, fmu_path=None,
                        model, best.message,
                        searches=[{"start": named(x0), "end": named(res.x),
                                   "residual_rms": rms(res.fun)} for x0, res in searches],
-                       fmu_path=opened.fmu_path, curves=curves)
+                       fmu_path=opened.fmu_path if case.backend == "fmu" else None,
+                       curves=curves)
 
 
 def _bands(freqs: np.ndarray) -> list:
@@ -426,8 +421,6 @@ def _curves(case: Case, measurement: Measurement, curve, points: int = 120) -> l
     """The fitted model (``case``, ``curve`` configured for it) on a fine grid over
     each level's measured bands: per level a list of (grid, {point: |H|}) per band,
     each band swept upward from its start."""
-    from beam_host.structures.structure import assemble
-
     out = []
     loaded = assemble(case, "loaded", curve.rigid_masses)
     index = {name: i for i, name in enumerate(loaded.point_names)}

@@ -13,7 +13,6 @@ cycle.
 
 from __future__ import annotations
 
-import contextlib
 import math
 from dataclasses import dataclass
 
@@ -21,11 +20,12 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
+from damper_fmu.component import particle_mass
+
 from beam_host.case import Case
 from beam_host.solvers.cosim import Master
-from beam_host.dampers import hole_parameters
 from beam_host.errors import InputError
-from beam_host.rig import using
+from beam_host.runtime import own
 from beam_host.structures.structure import assemble
 
 __all__ = ["TIP_DEFLECTION", "FreeVibration", "free_vibration", "decay_fit",
@@ -123,9 +123,8 @@ def loaded_first_frequency(case: Case, masses) -> float:
 
 
 def free_vibration(case: Case, configuration: str, duration: float = 2.0,
-                   step: float | None = None, backend: str | None = None,
-                   coupling: str | None = None, fmu_path=None,
-                   damper_frequency: float | None = None, rig=None) -> FreeVibration:
+                   step: float | None = None, coupling: str | None = None,
+                   damper_frequency: float | None = None, runtime=None) -> FreeVibration:
     """Free vibration of the "empty" or "loaded" beam for ``duration`` [s].
 
     The dampers' ``frequency`` input is the loaded beam's first natural
@@ -141,24 +140,21 @@ def free_vibration(case: Case, configuration: str, duration: float = 2.0,
         Simulated time [s].
     step : float, optional
         Time step [s] (default: the case's).
-    backend, coupling : str, optional
+    coupling : str, optional
         Override the case's.
-    fmu_path : path, optional
-        The damper FMU (default: the built one).
     damper_frequency : float, optional
         The dampers' frequency input [Hz] (default: the loaded first mode's).
-    rig : Rig, optional
-        The dampers opened once (:class:`beam_host.rig.Rig`; default: opened
-        for this call).
+    runtime : Runtime, optional
+        The dampers opened once (:class:`beam_host.runtime.Runtime`; default: one
+        for this call). The backend is the case's.
     """
     h = step or case.step
     n = int(round(duration / h))
     bank = None
     loaded = configuration == "loaded"
-    with (using(rig, backend or case.backend, fmu_path) if loaded
-          else contextlib.nullcontext()) as r:
+    with own(runtime) as r:
         if loaded:
-            bank = r.bank(hole_parameters(case), 10.0, owner="free vibration")
+            bank = r.bank(case, 10.0, owner="free vibration")
             masses, rigid = bank.particle_masses.copy(), bank.rigid_masses.copy()
             if damper_frequency is None:      # the powder rides the beam at small amplitude
                 damper_frequency = loaded_first_frequency(case, masses)
@@ -315,8 +311,6 @@ def first_two_frequencies(case: Case, masses=None) -> dict:
     "empty" and the "loaded" structure (the powder riding, as a resting bed
     does); the particle masses [kg] by the damper model unless given."""
     if masses is None:
-        from damper_fmu.model import particle_mass
-
         masses = np.array([particle_mass(p) for p in case.dampers])
     out = {}
     for config, m in (("empty", None), ("loaded", masses)):
@@ -377,7 +371,7 @@ def check_duration(case: Case, duration: float) -> None:
                          f"first mode's filter and {MIN_DECAY_CYCLES} of its cycles")
 
 
-def compute_free(case: Case, duration: float, fmu_path=None, rig=None) -> FreeResult:
+def compute_free(case: Case, duration: float, runtime=None) -> FreeResult:
     """Free vibration, empty and loaded, and its decays (:class:`FreeResult`);
     writes nothing.
 
@@ -387,14 +381,12 @@ def compute_free(case: Case, duration: float, fmu_path=None, rig=None) -> FreeRe
         The structure, its holes and powder.
     duration : float
         Simulated time [s], at least :func:`min_duration` (checked first).
-    fmu_path : path, optional
-        The damper FMU (default: the built one).
-    rig : Rig, optional
-        The dampers opened once (default: opened for this call).
+    runtime : Runtime, optional
+        The dampers opened once (default: one for this call).
     """
     check_duration(case, duration)
     empty = free_vibration(case, "empty", duration)
-    loaded = free_vibration(case, "loaded", duration, fmu_path=fmu_path, rig=rig)
+    loaded = free_vibration(case, "loaded", duration, runtime=runtime)
     freqs = first_two_frequencies(case, loaded.particle_masses)
     (f_empty, f2_empty), (f_loaded, f2_loaded) = freqs["empty"], freqs["loaded"]
     k = decay_point(case)

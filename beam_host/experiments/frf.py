@@ -10,7 +10,7 @@ The stepped sine's default dwell, ``seeded``, starts every frequency on its
 predicted steady state (one serial harmonic-balance pass on the time
 stepping, which follows the damped branch up the sweep), so its frequencies
 are independent: the sweep is cut into contiguous pieces of about equal
-cost that run where ``jobs`` says, and the result is the serial one, digit
+cost that run where the runtime says, and the result is the serial one, digit
 for digit. ``continue`` is the rig's protocol (each frequency continues from
 the last one's state); its sweeps run in one piece each.
 """
@@ -24,13 +24,15 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from damper_fmu.component import acceleration_ratio
+from damper_fmu.describing import inertia_ratio
+
 from beam_host.case import Case
-from beam_host.dampers import hole_parameters
 from beam_host.errors import InputError
 from beam_host.solvers.harmonic import Discretized, harmonic_balance
 from beam_host.solvers.integrator import period_steps
 from beam_host.solvers.peaks import refined_peaks, resonance_peaks
-from beam_host.rig import using
+from beam_host.runtime import own
 from beam_host.experiments.stepped import DWELLS, Protocol, Seeds, SteppedSine, min_steps, stepped_sine, \
     steady_state_seeds
 from beam_host.structures.structure import assemble
@@ -155,17 +157,10 @@ def _pieces(cost: np.ndarray, count: int) -> list:
     return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
-def _sweep_piece(case: Case, configuration: str, freqs, seeds, dwell: str, fmu_path,
-                 rig=None):
-    """One independent piece of a stepped sine (a job): on ``rig`` when it runs
-    here, else on its worker process's rig, opened once for all its pieces."""
-    from beam_host.rig import process_rig
-
-    if configuration != "loaded":
-        rig = None
-    elif rig is None:
-        rig = process_rig(case.backend, fmu_path)
-    return stepped_sine(case, configuration, freqs, Protocol(dwell), seeds=seeds, rig=rig)
+def _sweep_piece(runtime, case: Case, configuration: str, freqs, seeds, dwell: str):
+    """One independent piece of a stepped sine (a job, on the runtime it runs on)."""
+    return stepped_sine(case, configuration, freqs, Protocol(dwell), seeds=seeds,
+                        runtime=runtime)
 
 
 def _join(parts: list) -> SteppedSine:
@@ -178,54 +173,45 @@ def _join(parts: list) -> SteppedSine:
                        [f for p in parts for f in p.seed_unstable])
 
 
-def stepped_sine_frf(case: Case, freqs, fmu_path=None, dwell: str = "seeded", jobs=None,
-                     progress=None, rig=None) -> tuple:
-    """(empty, loaded) stepped sines over ``freqs``, the pieces run by ``jobs``.
+def stepped_sine_frf(case: Case, freqs, dwell: str = "seeded", runtime=None,
+                     progress=None) -> tuple:
+    """(empty, loaded) stepped sines over ``freqs``, the pieces run by ``runtime``.
 
-    With ``dwell="seeded"`` the seeds come from one serial pass here and
-    each sweep is cut into pieces (about three per worker) of equal cost;
-    with ``"continue"`` each sweep is one job. ``progress`` advances by one
-    per frequency and configuration as pieces finish. Run serially, every
-    piece uses ``rig`` (default: one opened here); in parallel, each worker
-    process opens its own once.
+    With ``dwell="seeded"`` the seeds come from one serial pass here and each
+    sweep is cut into pieces (about three per worker) of equal cost; with
+    ``"continue"`` each sweep is one job. ``progress`` advances by one per
+    frequency and configuration as pieces finish. The runtime's map runs the
+    pieces here on its own dampers, or in its workers on theirs.
     """
-    from beam_host.parallel import Jobs
-
     if dwell not in DWELLS:
         raise ValueError(f"dwell = {dwell!r}: one of {', '.join(DWELLS)}")
-    runner = jobs or Jobs()
-    parallel = runner.scheduler is not None or runner.workers > 1
     configurations = ("empty", "loaded")
-    with using(rig, case.backend, fmu_path) as r:
-        # what the workers get: the rig's path locally, its bytes on a cluster
-        fmu = runner.fmu(r.fmu_path) if parallel and r.fmu_path is not None else r.fmu_path
+    with own(runtime) as r:
         work, sizes, layout = [], [], []
         if dwell == "seeded":
             cost = {c: _cost(case, freqs, c) for c in configurations}
             total = sum(x.sum() for x in cost.values())
-            count = 24 if runner.scheduler is not None else 3 * runner.workers
+            count = 24 if r.scheduler is not None else 3 * r.workers
             for c in configurations:
-                seeds = steady_state_seeds(case, c, freqs, rig=r)
-                n = max(1, round(count * cost[c].sum() / total)) if parallel else 1
+                seeds = steady_state_seeds(case, c, freqs, runtime=r)
+                n = max(1, round(count * cost[c].sum() / total)) if r.parallel else 1
                 for piece in _pieces(cost[c], n):
-                    work.append((case, c, freqs[piece], seeds.take(piece), dwell, fmu))
+                    work.append((case, c, freqs[piece], seeds.take(piece), dwell))
                     sizes.append(piece.stop - piece.start)
                     layout.append(c)
         else:
             for c in configurations:
-                work.append((case, c, freqs, None, dwell, fmu))
+                work.append((case, c, freqs, None, dwell))
                 sizes.append(len(freqs))
                 layout.append(c)
-        if not parallel:      # the jobs run here: on this rig
-            work = [job + (r,) for job in work]
-        results = runner.map(_sweep_piece, work, progress, sizes=sizes)
+        results = r.map(_sweep_piece, work, progress, sizes=sizes)
     return tuple(_join([res for res, c in zip(results, layout) if c == want])
                  for want in configurations)
 
 
-def _harmonic_frf(case: Case, freqs, rig, progress) -> tuple:
+def _harmonic_frf(case: Case, freqs, runtime, progress) -> tuple:
     """(H_empty, H_loaded, loaded hole velocities, masses, notes) by harmonic balance."""
-    curve = rig.damping_curve(hole_parameters(case))
+    curve = runtime.damping_curve(case)
     masses = curve.particle_masses.copy()
     H_e = harmonic_balance(assemble(case, "empty"), freqs, case.excite_point,
                            case.force_amplitude, progress=progress).H
@@ -279,7 +265,7 @@ class _ResponseAt:
         return np.abs(r.H[0])
 
 
-def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, rig) -> dict:
+def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, runtime) -> dict:
     """The loaded stepped sine at ``freqs`` (each seeded from the grid's nearest
     solution, or continued as on the rig): f -> |H| at every point."""
     if not freqs:
@@ -287,7 +273,7 @@ def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, rig) -> 
     if dwell == "seeded":
         disc = Discretized(case.step, min_steps("loaded"), case.rho_inf)
         parts = []
-        curve = rig.damping_curve(hole_parameters(case), disc)
+        curve = runtime.damping_curve(case, disc)
         loaded = assemble(case, "loaded", curve.rigid_masses)
         for f, i in zip(freqs, nearest):
             r = harmonic_balance(loaded, [f], case.excite_point, case.force_amplitude,
@@ -298,13 +284,14 @@ def _measured_at(case: Case, freqs, grid_velocity, nearest, dwell: str, rig) -> 
         seeds = Seeds(np.array(freqs), np.array([p[0] for p in parts]),
                       np.array([p[1] for p in parts]), np.array([p[2] for p in parts]),
                       np.array([p[3] for p in parts]), [u for p in parts for u in p[4]])
-        run = stepped_sine(case, "loaded", freqs, Protocol("seeded"), seeds=seeds, rig=rig)
+        run = stepped_sine(case, "loaded", freqs, Protocol("seeded"), seeds=seeds,
+                           runtime=runtime)
     else:
-        run = stepped_sine(case, "loaded", freqs, Protocol("continue"), rig=rig)
+        run = stepped_sine(case, "loaded", freqs, Protocol("continue"), runtime=runtime)
     return dict(zip(freqs, np.abs(run.H)))
 
 
-def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, rig) -> tuple:
+def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, runtime) -> tuple:
     """(eq 23/24 rows with each peak refined between grid points, the peaks'
     diagnostics, the refinement's unconverged frequencies) (docstring of
     :func:`compute_frf`)."""
@@ -314,7 +301,7 @@ def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, rig) -
     mag_e, mag_l, total = np.abs(H_e), np.abs(H_l), float(masses.sum())
     disc = {c: Discretized(case.step, min_steps(c), case.rho_inf) for c in ("empty", "loaded")} \
         if method == "cosim" else {"empty": None, "loaded": None}
-    curve = rig.damping_curve(hole_parameters(case), disc["loaded"])
+    curve = runtime.damping_curve(case, disc["loaded"])
     loaded = assemble(case, "loaded", curve.rigid_masses)
     loaded_at = _ResponseAt(loaded, case, curve, freqs, V_l, disc["loaded"])
     rows = refined_peaks(freqs, mag_e, mag_l, f_e, f_l, total,
@@ -328,7 +315,7 @@ def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, rig) -
         # co-simulating the refined frequencies
         extra = sorted({r.frequency_loaded for r in rows} - set(freqs.tolist()))
         nearest = [int(np.argmin(np.abs(freqs - f))) for f in extra]
-        measured = _measured_at(case, extra, V_l, nearest, dwell, rig)
+        measured = _measured_at(case, extra, V_l, nearest, dwell, runtime)
         for n, r in enumerate(rows):
             f = r.frequency_loaded
             if f in measured:
@@ -337,18 +324,15 @@ def _refine(case: Case, method: str, freqs, H_e, H_l, V_l, masses, dwell, rig) -
                 if a_p < mag_l[grid_i, r.point - 1]:    # the grid point is the maximum
                     f, a_p = float(freqs[grid_i]), float(mag_l[grid_i, r.point - 1])
                 rows[n] = replace(r, frequency_loaded=f, a_p=a_p)
-    return rows, _peak_diagnostics(case, rows, freqs, V_l, disc["loaded"], rig), \
+    return rows, _peak_diagnostics(case, rows, freqs, V_l, disc["loaded"], runtime), \
         sorted(loaded_at.unconverged)
 
 
-def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, rig) -> list:
+def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, runtime) -> list:
     """At every reported loaded peak: the hole that moves most, its velocity
     amplitude V, Gamma = V w / g and eta_bed = c / (m_p w) (spec section 9)."""
-    from damper_fmu.bed import acceleration_ratio, inertia_ratio
-
-    params = hole_parameters(case)
     speeds = {}
-    curve = rig.damping_curve(params, discretization)
+    curve = runtime.damping_curve(case, discretization)
     loaded = assemble(case, "loaded", curve.rigid_masses)
     for f in sorted({r.frequency_loaded for r in rows}):
         i = int(np.argmin(np.abs(freqs - f)))
@@ -366,12 +350,12 @@ def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, rig) -> list
     return out
 
 
-def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jobs=None,
-                dwell: str | None = None, refine: bool = True, rig=None) -> FrfResult:
+def compute_frf(case: Case, freqs, method: str, runtime=None, dwell: str | None = None,
+                refine: bool = True, progress=None) -> FrfResult:
     """Empty and loaded inertance at the measurement points over ``freqs`` by ``method``.
 
-    ``jobs`` (:class:`beam_host.parallel.Jobs`) runs the stepped sine's
-    pieces; ``dwell`` is the stepped sine's (:func:`beam_host.experiments.stepped.stepped_sine`).
+    ``dwell`` is the stepped sine's (:func:`beam_host.experiments.stepped.stepped_sine`);
+    its pieces run where ``runtime`` says.
 
     With ``refine`` (the default) every peak of eqs 23-24 is the FRF's true
     maximum between grid points, as in :mod:`beam_host.experiments.studies` (a
@@ -385,37 +369,32 @@ def compute_frf(case: Case, freqs, method: str, fmu_path=None, progress=None, jo
     Parameters
     ----------
     case : Case
-        The structure, holes, powder, excitation (point, force [N]) and numerics.
+        The structure, holes, powder, excitation (point, force [N]), numerics and
+        the dampers' backend.
     freqs : array (k,)
         The sweep's frequencies [Hz] (:func:`sweep_frequencies`).
     method : str
         "hb" (harmonic balance) or "cosim" (stepped sine in the time domain).
-    fmu_path : path, optional
-        The damper FMU (default: the built one).
-    progress : tqdm-like, optional
-        Advanced by one per frequency and configuration.
-    jobs : beam_host.parallel.Jobs, optional
-        Where the stepped sine's pieces run (default: serially here).
+    runtime : Runtime, optional
+        The dampers opened once, the FMU, where the stepped sine's pieces run
+        (:class:`beam_host.runtime.Runtime`; default: one of its own, serial).
     dwell : str, optional
         The stepped sine's start at each frequency: "seeded" (default) or
         "continue"; refused with ``method="hb"``.
     refine : bool
-        Refine every peak between grid points (below).
-    rig : Rig, optional
-        The dampers opened once (:class:`beam_host.rig.Rig`; default: one
-        opened for this call); every sweep, seed, refinement and diagnostic of
-        the call uses it.
+        Refine every peak between grid points (above).
+    progress : tqdm-like, optional
+        Advanced by one per frequency and configuration.
     """
-    check_frf(method, dwell, jobs)
-    dwell = dwell or "seeded"
-    freqs = np.asarray(freqs, dtype=float)
-    with using(rig, case.backend, fmu_path) as r:
-        return _compute_frf(case, freqs, method, progress, jobs, dwell, refine, r)
+    with own(runtime) as r:
+        check_frf(method, dwell, r)
+        return _compute_frf(case, np.asarray(freqs, dtype=float), method, progress, dwell or
+                            "seeded", refine, r)
 
 
-def check_frf(method: str, dwell: str | None = None, jobs=None) -> None:
+def check_frf(method: str, dwell: str | None = None, runtime=None) -> None:
     """Refuse what :func:`compute_frf` cannot do, naming the parameter: an unknown
-    ``method`` or ``dwell``, and a dwell or parallel jobs with harmonic balance
+    ``method`` or ``dwell``, and a dwell or a parallel runtime with harmonic balance
     (one process, no dwell)."""
     if method not in METHODS:
         raise InputError("method", method, f"one of {', '.join(METHODS)}")
@@ -424,17 +403,16 @@ def check_frf(method: str, dwell: str | None = None, jobs=None) -> None:
     if method == "hb":
         if dwell is not None:
             raise InputError("dwell", dwell, "only with --method cosim")
-        if jobs is not None and jobs.scheduler is not None:
-            raise InputError("scheduler", jobs.scheduler, "only with --method cosim")
-        if jobs is not None and jobs.workers > 1:
-            raise InputError("workers", jobs.workers, "only with --method cosim")
+        if runtime is not None and runtime.scheduler is not None:
+            raise InputError("scheduler", runtime.scheduler, "only with --method cosim")
+        if runtime is not None and runtime.workers > 1:
+            raise InputError("workers", runtime.workers, "only with --method cosim")
 
 
-def _compute_frf(case: Case, freqs, method: str, progress, jobs, dwell: str, refine: bool,
-                 rig) -> FrfResult:
+def _compute_frf(case: Case, freqs, method: str, progress, dwell: str, refine: bool,
+                 runtime) -> FrfResult:
     if method == "cosim":
-        empty, loaded = stepped_sine_frf(case, freqs, dwell=dwell, jobs=jobs,
-                                         progress=progress, rig=rig)
+        empty, loaded = stepped_sine_frf(case, freqs, dwell, runtime, progress)
         masses, H_e, H_l, V_l = loaded.particle_masses, empty.H, loaded.H, loaded.hole_velocity
         notes = {"dwell": dwell, "unsettled_loaded": loaded.unsettled,
                  "seed_rejected_loaded": loaded.seed_rejected,
@@ -444,12 +422,12 @@ def _compute_frf(case: Case, freqs, method: str, progress, jobs, dwell: str, ref
             warnings.warn(f"{len(loaded.unsettled)} frequencies did not settle within the "
                           "dwell limit (listed in summary.json)")
     else:
-        H_e, H_l, V_l, masses, notes = _harmonic_frf(case, freqs, rig, progress)
+        H_e, H_l, V_l, masses, notes = _harmonic_frf(case, freqs, runtime, progress)
     empty = assemble(case, "empty")
     diagnostics = ()
     if refine and len(freqs) > 1:
         peaks, diagnostics, notes["refine_unconverged"] = _refine(
-            case, method, freqs, H_e, H_l, V_l, masses, dwell, rig)
+            case, method, freqs, H_e, H_l, V_l, masses, dwell, runtime)
     else:
         peaks = resonance_peaks(freqs, np.abs(H_e), np.abs(H_l),
                                 empty.natural_frequencies(12)[0],

@@ -19,15 +19,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from damper_fmu.bed import inertia_ratio
+from damper_fmu.component import headspace
+from damper_fmu.describing import inertia_ratio
 
 from beam_host.case import Case
 from beam_host.dampers.dem_tables import matching_table
-from beam_host.experiments.free import compute_free
+from beam_host.experiments.free import compute_free, first_two_frequencies
 from beam_host.experiments.frf import FrfResult, compute_frf, sweep_frequencies
 from beam_host.solvers.peaks import BAND
 from beam_host.experiments.reading import MODEL_NAMES, accelerance_peak_ratio, verdict, zeta_from_peaks
 from beam_host.experiments.studies import DEFAULT_VALUES, StudyResult, run_study
+from beam_host.runtime import own
 
 __all__ = ["compute_paper", "PaperRun", "PaperPlan", "headline_rows",
            "mode1_peak_shift", "findings", "FREE_PACKINGS", "FRF_PACKINGS", "P5_PACKINGS",
@@ -57,39 +59,30 @@ def _progress(message: str) -> None:
 # Jobs: top-level functions (they travel to worker processes), data only
 # ---------------------------------------------------------------------------
 
-def _call(fn, args):
-    return fn(*args)
+def _call(runtime, fn, args):
+    return fn(runtime, *args)
 
 
-def _rig(case: Case, fmu):
-    """The job's process's rig: every job a process runs shares its FMU instances
-    and damping curves (one curve per distinct damper configuration)."""
-    from beam_host.rig import process_rig
-
-    return process_rig(case.backend, fmu)
+def _free_job(runtime, case: Case, duration: float):
+    return compute_free(case, duration, runtime)
 
 
-def _free_job(case: Case, duration: float, fmu):
-    return compute_free(case, duration, rig=_rig(case, fmu))
+def _frf_job(runtime, case: Case, freqs):
+    return compute_frf(case, freqs, "hb", runtime)
 
 
-def _frf_job(case: Case, freqs, fmu):
-    return compute_frf(case, freqs, "hb", rig=_rig(case, fmu))
-
-
-def _check_job(case: Case, freqs, fmu):
+def _check_job(runtime, case: Case, freqs):
     """The rig's protocol, not seeded by a harmonic balance (an independent
     check), and harmonic balance on the same frequencies: the FRFs on the grid
     (the check compares them there; its peaks are not refined)."""
-    rig = _rig(case, fmu)
-    return compute_frf(case, freqs, "cosim", dwell="continue", rig=rig, refine=False), \
-        compute_frf(case, freqs, "hb", rig=rig, refine=False)
+    return compute_frf(case, freqs, "cosim", runtime, dwell="continue", refine=False), \
+        compute_frf(case, freqs, "hb", runtime, refine=False)
 
 
-def _study_job(case: Case, kind: str, values, modes: int, fmu):
+def _study_job(runtime, case: Case, kind: str, values, modes: int):
     with warnings.catch_warnings():        # the skipped values are in the result
         warnings.simplefilter("ignore")
-        return run_study(case, kind, values, point=6, modes=modes, rig=_rig(case, fmu))
+        return run_study(case, kind, values, point=6, modes=modes, runtime=runtime)
 
 
 #: The bed map's axes: Gamma = V w / g, and the headspace in mm (the default hole).
@@ -97,11 +90,9 @@ MAP_GAMMAS = tuple(float(x) for x in np.geomspace(1.1, 30.0, 14))
 MAP_PACKINGS = (0.05, 0.2, 0.35, 0.45, 0.52, 0.57)     # headspaces 11 ... 0.6 mm
 
 
-def _bed_map_job(case: Case, frequency: float):
+def _bed_map_job(runtime, case: Case, frequency: float):
     """eta_bed of the bouncing bed over Gamma x headspace (packing) at ``frequency``,
     by its describing function (the damper package's own stepping)."""
-    from damper_fmu.model import headspace
-
     rows = []
     for packing in MAP_PACKINGS:
         p = case.with_options(packing_ratio=packing, bed_model=1).dampers[0]
@@ -155,7 +146,7 @@ class PaperPlan:
             sets += [_FrfSet("steel", "P6", a, case.with_options(
                 particle_set="steel", packing_ratio=a, excite_point=6))
                 for a in STEEL_PACKINGS]
-        table = tungsten.damper["table"] or matching_table(tungsten) or ""
+        table = tungsten.damper.table_file or matching_table(tungsten) or ""
         return cls(tungsten, tuple(sets), tungsten.with_options(packing_ratio=0.4),
                    np.arange(10.0, 14.01, 1.0) if quick else np.arange(9.0, 15.01, 0.5),
                    sweep_frequencies(1.0, 450.0, 10.0 if quick else 1.0),
@@ -173,28 +164,29 @@ class PaperPlan:
             return case.with_options(bed_model=2, table=self.table)
         return case.with_options(bed_model=bed_model)
 
-    def jobs(self, fmu) -> dict:
-        """name -> (function, arguments) of every independent job."""
+    def jobs(self) -> dict:
+        """name -> (function, arguments) of every independent job (each function takes
+        the runtime it runs on first)."""
         jobs = {f"free_{_tag(a)}": (_free_job, (self.tungsten.with_options(packing_ratio=a),
-                                                self.duration, fmu))
+                                                self.duration))
                 for a in FREE_PACKINGS}
-        jobs.update({s.key: (_frf_job, (s.case, self.freqs, fmu)) for s in self.frf_sets})
-        jobs["cosim_check"] = (_check_job, (self.check_case, self.check_freqs, fmu))
+        jobs.update({s.key: (_frf_job, (s.case, self.freqs)) for s in self.frf_sets})
+        jobs["cosim_check"] = (_check_job, (self.check_case, self.check_freqs))
         fill = self.tungsten.with_options(packing_definition=1)
         for kind in STUDY_KINDS:
             values = DEFAULT_VALUES[kind][1::2] if self.quick else DEFAULT_VALUES[kind]
             jobs[f"study_{kind}"] = (_study_job, (self.tungsten, kind, values,
-                                                  2 if self.quick else 3, fmu))
+                                                  2 if self.quick else 3))
             # the same finding under the other reading of the packing ratio (mode 1)
-            other = fill if self.tungsten.damper["packing_definition"] == 0 \
+            other = fill if self.tungsten.damper.packing_definition == 0 \
                 else self.tungsten.with_options(packing_definition=0)
-            jobs[f"reading_{kind}"] = (_study_job, (other, kind, values, 1, fmu))
+            jobs[f"reading_{kind}"] = (_study_job, (other, kind, values, 1))
         for excited, point in self.headline_points():
             for model in self.models:
                 jobs[f"headline_{excited.lower()}_{model}"] = (_frf_job, (
-                    self.headline_case(point, model), self.freqs, fmu))
+                    self.headline_case(point, model), self.freqs))
         bed = self.tungsten.with_options(bed_model=1)
-        jobs["bed_packing"] = (_study_job, (bed, "packing", DEFAULT_VALUES["packing"], 1, fmu))
+        jobs["bed_packing"] = (_study_job, (bed, "packing", DEFAULT_VALUES["packing"], 1))
         jobs["bed_map"] = (_bed_map_job, (self.tungsten, 12.0))
         return jobs
 
@@ -284,8 +276,6 @@ def mode1_peak_shift(case: Case, result: FrfResult) -> dict:
     ratio the drop implies (:func:`beam_host.experiments.reading.zeta_from_peaks`), the
     one-mode prediction f_n / sqrt(1 - 2 ζ²), and whether f_p lies at the edge
     of the peak search (no peak inside it)."""
-    from beam_host.experiments.free import first_two_frequencies
-
     pk = next(p for p in result.peaks if p.mode == 1 and p.point == 6)
     f_n = first_two_frequencies(case)["loaded"][0]
     zeta = zeta_from_peaks(case.zeta, pk.a_f, pk.a_p)
@@ -329,34 +319,24 @@ def findings(studies: dict) -> list:
 # Running it
 # ---------------------------------------------------------------------------
 
-def compute_paper(case: Case, fmu_path=None, quick: bool = False, jobs=None) -> PaperRun:
-    """Every job of the paper's set, run where ``jobs`` says
-    (:class:`beam_host.parallel.Jobs`, default serial); writes nothing.
+def compute_paper(case: Case, quick: bool = False, runtime=None) -> PaperRun:
+    """Every job of the paper's set, run where ``runtime`` says (default: a runtime of
+    its own, serial); writes nothing.
 
     Parameters
     ----------
     case : Case
         The user's case (the tungsten set unless it has none).
-    fmu_path : path, optional
-        The damper FMU (default: the built one).
     quick : bool
         Coarse sweeps and short records (a check that everything runs).
-    jobs : beam_host.parallel.Jobs, optional
-        Where the jobs run.
+    runtime : Runtime, optional
+        The dampers, the FMU and where the jobs run.
     """
-    from beam_host.parallel import Jobs
-
     start = time.perf_counter()
-    runner = jobs or Jobs()
-    fmu = runner.fmu(fmu_path) if case.backend == "fmu" else fmu_path
     plan = PaperPlan.of(case, quick)
-    planned = plan.jobs(fmu)
-    where = f"dask {runner.scheduler}" if runner.scheduler else f"{runner.workers} process(es)"
-    _progress(f"{len(planned)} jobs ({where})")
-    try:
-        results = dict(zip(planned, runner.map(_call, list(planned.values()))))
-    finally:
-        from beam_host.rig import close_process_rigs
-
-        close_process_rigs()          # the jobs that ran here shared this process's rig
+    planned = plan.jobs()
+    with own(runtime) as r:
+        where = f"dask {r.scheduler}" if r.scheduler else f"{r.workers} process(es)"
+        _progress(f"{len(planned)} jobs ({where})")
+        results = dict(zip(planned, r.map(_call, list(planned.values()))))
     return PaperRun.of(plan, results, time.perf_counter() - start)

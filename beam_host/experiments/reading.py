@@ -34,8 +34,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from damper_fmu.bed import acceleration_ratio, inertia_ratio
-from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, evaluate
+from damper_fmu.component import acceleration_ratio
+from damper_fmu.describing import inertia_ratio
+from damper_fmu.component.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, evaluate
 
 __all__ = ["drop_percent", "drop_db", "verdict", "VERDICTS", "MODEL_NAMES",
            "verdict_sentence", "DEM_AGREEMENT_DB", "dem_support", "outside_table", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak", "Validity"]
@@ -210,7 +211,7 @@ def outside_table(rows, table, gravity: float = 9.81) -> str:
     """A sentence on the DEM table's peaks that lie outside it (where its η and
     m_eff are held at the nearest edge), from the first screen's rows (``mode``,
     ``point``, ``model``, ``frequency_loaded`` [Hz], ``gamma``); "" if none.
-    V at a peak is Γ g / ω; ``table`` a :class:`damper_fmu.table.DescribingTable`."""
+    V at a peak is Γ g / ω; ``table`` a :class:`damper_fmu.component.table.DescribingTable`."""
     out = []
     for r in rows:
         if r["model"] != MODEL_NAMES[2]:

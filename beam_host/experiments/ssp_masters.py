@@ -41,7 +41,11 @@ from pathlib import Path
 
 import numpy as np
 
+from damper_fmu.component import DamperParameters
+
+from beam_host.dampers import open_bank
 from beam_host.errors import InputError
+from beam_host.experiments.time_history import ExactModal, exact_loop
 
 __all__ = ["MASTERS", "TOLERANCE", "PRINTED", "SspSystem", "MasterRun", "SspCheck",
            "read_ssp", "host_reference", "run_master", "ssp_check", "ecos_binary"]
@@ -187,9 +191,6 @@ def read_ssp(path) -> SspSystem:
 def host_reference(system: SspSystem, step: float, steps: int, workdir: Path) -> np.ndarray:
     """(steps, outputs): the host's exact modal step, Jacobi coupling, with the
     archive's own damper FMU and parameters (t = h ... steps h)."""
-    from beam_host.rig import Rig
-    from beam_host.experiments.time_history import ExactModal, exact_loop
-
     with zipfile.ZipFile(system.path) as zf:
         damper = Path(workdir) / "ParticleDamper.fmu"
         damper.write_bytes(zf.read("resources/ParticleDamper.fmu"))
@@ -200,9 +201,8 @@ def host_reference(system: SspSystem, step: float, steps: int, workdir: Path) ->
         p = dict(system.parameters[f"damper_{h}"])
         if p.get("table_file") == "":
             del p["table_file"]                # the embedded table, as in the archive
-        sets.append(p)
-    with Rig("fmu", damper) as rig:
-        bank = rig.bank(sets, system.frequency, owner="ssp-check")
+        sets.append(DamperParameters(**p))
+    with open_bank("fmu", tuple(sets), system.frequency, damper) as bank:
         model = ExactModal(system.structure, masses)
         acc, hv, fd = exact_loop(model, bank, system.amplitude, system.frequency, steps,
                                  step, "jacobi")

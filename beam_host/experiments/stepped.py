@@ -43,7 +43,6 @@ antiresonances) and 128 for the loaded one.
 
 from __future__ import annotations
 
-import contextlib
 import math
 from dataclasses import dataclass, field
 
@@ -51,10 +50,11 @@ import numpy as np
 import scipy.linalg
 
 from beam_host.case import Case
+from beam_host.errors import InputError
+from beam_host.runtime import own
 from beam_host.solvers.cosim import Master
-from beam_host.dampers import hole_parameters
+from beam_host.solvers.harmonic import Discretized, harmonic_balance
 from beam_host.solvers.integrator import period_steps, steady_state_symbols
-from beam_host.rig import using
 from beam_host.structures.structure import assemble
 
 __all__ = ["SteppedSine", "Seeds", "Protocol", "steady_state_seeds", "stepped_sine",
@@ -97,8 +97,6 @@ class Protocol:
     min_steps_per_period: int | None = None
 
     def __post_init__(self):
-        from beam_host.errors import InputError
-
         if self.dwell not in DWELLS:
             raise InputError("dwell", self.dwell, f"one of {', '.join(DWELLS)}")
         if isinstance(self.tol, bool) or not isinstance(self.tol, (int, float)) \
@@ -208,8 +206,7 @@ def periodic_state(structure, h: float, load, amplitude: float, frequency: float
 
 
 def steady_state_seeds(case: Case, configuration: str, frequencies,
-                       min_steps_per_period: int | None = None, rig=None,
-                       fmu_path=None) -> Seeds:
+                       min_steps_per_period: int | None = None, runtime=None) -> Seeds:
     """The stepped sine's periodic steady states, by harmonic balance on its time stepping.
 
     The structure is solved with the symbols of the generalized-alpha scheme
@@ -219,14 +216,12 @@ def steady_state_seeds(case: Case, configuration: str, frequencies,
     point from a damper bank in instantaneous mode, following the damped
     branch from one frequency to the next as the sweep goes up.
     """
-    from beam_host.solvers.harmonic import Discretized, harmonic_balance
-
     excite = case.excite_point
     freqs = np.asarray(frequencies, dtype=float)
     disc = Discretized(case.step, min_steps(configuration, min_steps_per_period), case.rho_inf)
     if configuration == "loaded":
-        with using(rig, case.backend, fmu_path) as r:
-            curve = r.damping_curve(hole_parameters(case), disc)
+        with own(runtime) as r:
+            curve = r.damping_curve(case, disc)
             structure = assemble(case, "loaded", curve.rigid_masses)
             res = harmonic_balance(structure, freqs, excite, case.force_amplitude, curve,
                                    discretization=disc, keep_state=True)
@@ -381,7 +376,7 @@ def _phasors(sw: _Sweep, f: float, origin: float, segments) -> tuple:
 
 
 def stepped_sine(case: Case, configuration: str, frequencies, protocol: Protocol | None = None,
-                 *, seeds: Seeds | None = None, rig=None, fmu_path=None,
+                 *, seeds: Seeds | None = None, runtime=None,
                  progress=None) -> SteppedSine:
     """Stepped-sine forced response of the "empty" or "loaded" structure, measured
     over ``protocol.measure_periods`` whole periods once it has settled; how it
@@ -405,16 +400,12 @@ def stepped_sine(case: Case, configuration: str, frequencies, protocol: Protocol
         "continue").
     seeds : Seeds, optional
         The predicted steady states for ``dwell="seeded"`` (default: computed).
-    rig : Rig, optional
-        The dampers opened once (:class:`beam_host.rig.Rig`; default: opened
+    runtime : Runtime, optional
+        The dampers opened once (:class:`beam_host.runtime.Runtime`; default: one
         for this call).
-    fmu_path : path, optional
-        The damper FMU when no ``rig`` is given (default: the built one).
     progress : tqdm-like, optional
         Advanced by one per frequency.
     """
-    from beam_host.errors import InputError
-
     protocol = Protocol() if protocol is None else protocol
     if not isinstance(protocol, Protocol):
         raise InputError("protocol", protocol, "a beam_host.Protocol")
@@ -424,17 +415,16 @@ def stepped_sine(case: Case, configuration: str, frequencies, protocol: Protocol
     freqs = np.asarray(frequencies, dtype=float)
     fewest = min_steps(configuration, protocol.min_steps_per_period)
     loaded = configuration == "loaded"
-    with (using(rig, case.backend, fmu_path) if loaded
-          else contextlib.nullcontext(rig)) as r:
+    with own(runtime) as r:
         if dwell == "seeded" and seeds is None:
             seeds = steady_state_seeds(case, configuration, freqs,
-                                       min_steps_per_period=fewest, rig=r)
+                                       min_steps_per_period=fewest, runtime=r)
         if seeds is not None and not np.array_equal(seeds.frequency, freqs):
             raise ValueError("the seeds are for other frequencies than the sweep's")
         bank = None
         masses = np.zeros(len(case.holes))
         if loaded:
-            bank = r.bank(hole_parameters(case), float(freqs[0]), owner="stepped sine")
+            bank = r.bank(case, float(freqs[0]), owner="stepped sine")
             masses = bank.particle_masses.copy()
         structure = assemble(case, configuration,
                              bank.rigid_masses if bank is not None else masses)

@@ -9,7 +9,6 @@ are Δa = a_f - a_p (eq 23) and Δa / m_p (eq 24, m_p the total powder mass).
 
 from __future__ import annotations
 
-import contextlib
 import math
 import warnings
 from dataclasses import dataclass, replace
@@ -18,10 +17,9 @@ import numpy as np
 
 from beam_host.case import Case
 from beam_host.errors import CaseError, InputError
-from beam_host.dampers import hole_parameters
 from beam_host.solvers.harmonic import harmonic_balance
 from beam_host.solvers.peaks import Peak, mode_window, refine_peak
-from beam_host.rig import using
+from beam_host.runtime import own
 from beam_host.structures.structure import assemble
 
 __all__ = ["STUDIES", "DEFAULT_VALUES", "STUDY_COLUMNS", "StudyRow", "StudyResult",
@@ -159,13 +157,12 @@ def loaded_peak(loaded, curve, excite: int, force: float, point: int, window: tu
     return f_p, a_p, np.abs(at_peak.hole_velocity[0])
 
 
-def mode_peaks(case: Case, point: int, modes: int, backend: str, fmu_path=None,
-               rig=None) -> list:
+def mode_peaks(case: Case, point: int, modes: int, runtime=None) -> list:
     """(:class:`Peak`, hole speeds) of the first ``modes`` modes at measurement
     point ``point`` (1-based) for one case: each peak refined, and every hole's
     velocity amplitude [m/s] at the loaded peak."""
-    with using(rig, backend, fmu_path) as r:
-        curve = r.damping_curve(hole_parameters(case))
+    with own(runtime) as r:
+        curve = r.damping_curve(case)
         masses = curve.particle_masses.copy()
         empty = assemble(case, "empty")
         loaded = assemble(case, "loaded", curve.rigid_masses)
@@ -219,27 +216,22 @@ def check_study(case: Case, kind: str, values, point=None) -> None:
                          "no value gave a hole that fits in the beam")
 
 
-def _study_value(case: Case, kind: str, value: float, point: int, modes: int, backend: str,
-                 fmu_path, rig=None) -> tuple:
-    """(rows, warning) of one value: an independent job (in a worker process, on
-    the process's rig)."""
-    from beam_host.rig import process_rig
-
+def _study_value(runtime, case: Case, kind: str, value: float, point: int,
+                 modes: int) -> tuple:
+    """(rows, warning) of one value: an independent job."""
     variant, warning = study_case(case, kind, float(value))
     if warning is not None:
         return [], warning
-    rig = rig or process_rig(backend, fmu_path)
     return [StudyRow(float(value), peak, speeds)
-            for peak, speeds in mode_peaks(variant, point, modes, backend, rig=rig)], None
+            for peak, speeds in mode_peaks(variant, point, modes, runtime)], None
 
 
-def run_study(case: Case, kind: str, values, point=None, modes: int = 3,
-              backend: str | None = None, fmu_path=None, progress=None,
-              jobs=None, rig=None) -> StudyResult:
+def run_study(case: Case, kind: str, values, point=None, modes: int = 3, runtime=None,
+              progress=None) -> StudyResult:
     """A :class:`StudyResult`: one :class:`StudyRow` per value and mode.
 
-    Each value is an independent job, run where ``jobs``
-    (:class:`beam_host.parallel.Jobs`, default serial) says; the results are
+    Each value is an independent job, run where ``runtime`` says (default: serially
+    here, on dampers of its own; the backend is the case's); the results are
     gathered in the order of ``values``, so they equal the serial ones. A
     value whose holes do not fit is skipped, its reason in ``skipped``
     (and issued as a Python warning).
@@ -257,31 +249,17 @@ def run_study(case: Case, kind: str, values, point=None, modes: int = 3,
         beam's tip P6).
     modes : int
         Number of first modes [-].
-    backend : str, optional
-        "fmu" or "inprocess" (default: the case's).
-    fmu_path : path, optional
-        The damper FMU (default: the built one).
+    runtime : Runtime, optional
+        The dampers, the FMU and where the values run
+        (:class:`beam_host.runtime.Runtime`).
     progress : tqdm-like, optional
         Advanced by one per value.
-    jobs : beam_host.parallel.Jobs, optional
-        Where the values run (default: serially here).
-    rig : Rig, optional
-        The dampers opened once, for a serial run (default: opened here).
     """
-    from beam_host.parallel import Jobs
-
     check_study(case, kind, values, point)
     point = len(case.point_names) if point is None else case.point_index(point, "point")
-    backend = backend or case.backend
-    runner = jobs or Jobs()
-    here = runner.scheduler is None and (runner.workers == 1 or len(values) <= 1)
-    with using(rig, backend, fmu_path) if here else contextlib.nullcontext() as r:
-        if here:              # the jobs run in this process: on one rig
-            work = [(case, kind, float(v), point, modes, backend, None, r) for v in values]
-        else:
-            fmu = runner.fmu(fmu_path) if backend == "fmu" else None
-            work = [(case, kind, float(v), point, modes, backend, fmu) for v in values]
-        results = runner.map(_study_value, work, progress)
+    with own(runtime) as r:
+        results = r.map(_study_value, [(case, kind, float(v), point, modes) for v in values],
+                        progress)
     rows, skipped = [], []
     for value_rows, warning in results:
         rows += value_rows

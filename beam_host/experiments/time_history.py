@@ -30,8 +30,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
+from beam_host.case import COUPLINGS
 from beam_host.errors import InputError
+from beam_host.runtime import own
+from beam_host.solvers.cosim import Master
+from beam_host.structures.modal_step import ModalModel
+from beam_host.structures.structure import assemble
+from beam_host.structures.structure_fmu import modal_data
 
 __all__ = ["INTEGRATORS", "EXACT_COUPLINGS", "Transient", "transient", "ExactModal",
            "exact_loop", "steady_amplitude"]
@@ -84,8 +91,6 @@ class ExactModal:
     """
 
     def __init__(self, data: dict, masses):
-        from beam_host.structures.modal_step import ModalModel
-
         self.model = m = ModalModel(data["omega2"], data["damping"], data["holes"],
                                     data["points"], data["excitation"], list(masses))
         self.r = m.r
@@ -96,8 +101,6 @@ class ExactModal:
 
     def transition(self, h: float, omega: float) -> np.ndarray:
         """The first 2r rows of exp(D G D⁻¹ h) (the FMU's, by scipy)."""
-        import scipy.linalg
-
         key = (h, omega)
         if key not in self._steps:
             G = np.array(self.model.balanced_generator(omega))
@@ -122,8 +125,6 @@ def _check(integrator: str, coupling: str, frequency: float, stop_time: float,
            step: float) -> None:
     if integrator not in INTEGRATORS:
         raise InputError("integrator", integrator, f"one of {', '.join(INTEGRATORS)}")
-    from beam_host.solvers.coupling import COUPLINGS
-
     allowed = EXACT_COUPLINGS if integrator == "exact-modal" else COUPLINGS
     if coupling not in allowed:
         raise InputError("coupling", coupling,
@@ -137,7 +138,7 @@ def _check(integrator: str, coupling: str, frequency: float, stop_time: float,
 
 def transient(case, frequency: float, stop_time: float, step: float | None = None,
               integrator: str = "generalized-alpha", coupling: str | None = None,
-              rig=None, fmax: float | None = None) -> Transient:
+              runtime=None, fmax: float | None = None) -> Transient:
     """The loaded rig of ``case`` from rest under ``case.force_amplitude``
     sin(2π ``frequency`` t) at the excitation point, to ``stop_time``.
 
@@ -154,22 +155,19 @@ def transient(case, frequency: float, stop_time: float, step: float | None = Non
         "generalized-alpha" or "exact-modal" (module docstring).
     coupling : str, optional
         Default: the case's ("jacobi" by default with "exact-modal").
-    rig : Rig, optional
-        The dampers opened once (default: opened for this call).
+    runtime : Runtime, optional
+        The dampers opened once (default: a runtime for this call).
     fmax : float, optional
         "exact-modal": the highest frequency the reduced structure keeps exact
         [Hz] (default: the case's, else 450 Hz; Structure.fmu's).
     """
-    from beam_host.dampers import hole_parameters
-    from beam_host.rig import using
-
     h = float(step if step is not None else case.step)
     if coupling is None:
         coupling = "jacobi" if integrator == "exact-modal" else case.coupling
     _check(integrator, coupling, frequency, stop_time, h)
     n = int(round(stop_time / h))
-    with using(rig, case.backend) as r:
-        bank = r.bank(hole_parameters(case), float(frequency), owner="transient")
+    with own(runtime) as r:
+        bank = r.bank(case, float(frequency), owner="transient")
         if integrator == "exact-modal":
             acc, hv, fd = _exact(case, bank, frequency, n, h, coupling, fmax)
         else:
@@ -179,8 +177,6 @@ def transient(case, frequency: float, stop_time: float, step: float | None = Non
 
 
 def _exact(case, bank, frequency: float, n: int, h: float, coupling: str, fmax) -> tuple:
-    from beam_host.structures.structure_fmu import modal_data
-
     model = ExactModal(modal_data(case, fmax), bank.rigid_masses)
     return exact_loop(model, bank, float(case.force_amplitude), frequency, n, h, coupling)
 
@@ -211,9 +207,6 @@ def exact_loop(model: ExactModal, bank, amplitude: float, frequency: float, n: i
 
 
 def _alpha(case, bank, frequency: float, n: int, h: float, coupling: str) -> tuple:
-    from beam_host.solvers.cosim import Master
-    from beam_host.structures.structure import assemble
-
     structure = assemble(case, "loaded", bank.rigid_masses)
     master = Master(structure, bank, coupling, rho_inf=case.rho_inf)
     master.track_energy = False

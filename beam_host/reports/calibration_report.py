@@ -9,17 +9,16 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.results import write_csv, write_json
+from beam_host.files import atomic_path, write_csv, write_json
 
 from beam_host.experiments.calibration import Calibration
 from beam_host.case import case_to_toml
+from beam_host.reports.plots import finish_figure, pyplot
 
 __all__ = ["write_calibration"]
 
 
 def _figure(path: Path, cal: Calibration) -> Path:
-    from beam_host.reports.plots import pyplot
-
     plt = pyplot()
     levels = cal.measurement.levels
     curves = cal.curves
@@ -42,8 +41,6 @@ def _figure(path: Path, cal: Calibration) -> Path:
             axes[row, col].axis("off")
     axes[0, 0].legend(fontsize=7, ncol=2)
     knobs = ", ".join(f"{n} = {v:.4g} (±{100 * s:.1f} %)" for n, (v, s) in cal.fitted.items())
-    from beam_host.reports.plots import finish_figure
-
     return finish_figure(fig, path, f"Calibration: {knobs}; residual rms "
                          f"{cal.residual_rms:.4f} in log10|H|", title_size=10)
 
@@ -58,8 +55,6 @@ def write_calibration(out: Path, cal: Calibration) -> list:
     cal : Calibration
         What :func:`calibrate` returned.
     """
-    from damper_fmu.results import atomic_path
-
     out = Path(out)
     rows = []
     for lv, mod in zip(cal.measurement.levels, cal.model):

@@ -10,9 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.results import atomic_path, write_csv, write_json
+from beam_host.files import atomic_path, write_csv, write_json
 
 from beam_host.experiments.design import DesignResult, pick
+from beam_host.reports.plots import finish_figure, pyplot
+from beam_host.experiments.reading import MODEL_NAMES
 
 __all__ = ["pareto_columns", "pareto_rows", "write_design"]
 
@@ -53,8 +55,6 @@ def _summary(result: DesignResult, ev) -> dict:
 def pareto_figure(path: Path, result: DesignResult, chosen, label: str) -> Path:
     """Peak against added mass, one curve per target mode: the front's designs,
     the case's own layout (a star) and the picked design (a ring)."""
-    from beam_host.reports.plots import finish_figure, pyplot
-
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     front = result.front
@@ -86,8 +86,6 @@ def pareto_figure(path: Path, result: DesignResult, chosen, label: str) -> Path:
     ax.set_ylabel(f"peak |H| at {result.case.excite_name} [(m/s²)/N]")
     ax.grid(which="both", alpha=0.3)
     ax.legend(fontsize=7)
-    from beam_host.experiments.reading import MODEL_NAMES
-
     model = MODEL_NAMES[result.case.bed_model]
     return finish_figure(fig, path, f"Designs at {result.settings.force:g} N ({model}): "
                          f"{len(front)} on the front of {result.evaluations} evaluated")

@@ -8,10 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.results import write_csv, write_json
+from beam_host.files import write_csv, write_json
 
 from beam_host.case import Case
 from beam_host.experiments.free import TIP_DEFLECTION, FreeResult
+from beam_host.reports.plots import decay_figure, free_vibration_figure
 
 __all__ = ["write_free"]
 
@@ -29,8 +30,6 @@ def write_free(out: Path, case: Case, result: FreeResult) -> list:
     result : FreeResult
         What :func:`compute_free` returned (f1 [Hz], zeta [-], energies [J]).
     """
-    from beam_host.reports.plots import decay_figure, free_vibration_figure
-
     out, empty, loaded = Path(out), result.empty, result.loaded
     header = ["time", *loaded.point_names]
     paths = [write_csv(out / "free_empty.csv", header,

@@ -7,9 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.results import write_csv, write_json
+from beam_host.files import write_csv, write_json
 
 from beam_host.experiments.frf import FrfResult, frf_columns
+from beam_host.reports.plots import frf_figure
 
 __all__ = ["write_frf"]
 
@@ -24,8 +25,6 @@ def write_frf(out: Path, result: FrfResult) -> list:
     result : FrfResult
         What :func:`compute_frf` returned.
     """
-    from beam_host.reports.plots import frf_figure
-
     out, point_names = Path(out), result.point_names
     mag_e, mag_l = np.abs(result.H_empty), np.abs(result.H_loaded)
     paths = [write_csv(out / "frf.csv", frf_columns(point_names),

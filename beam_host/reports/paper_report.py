@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING, headspace
-from damper_fmu.results import atomic_path, write_csv, write_json
+from damper_fmu.component import read_table
+from damper_fmu.component.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING, headspace
+from beam_host.files import atomic_path, write_csv, write_json
 
 from beam_host.case import Case
 from beam_host.dampers.dem_tables import SHIPPED
@@ -25,7 +26,7 @@ from beam_host.reports.frf_report import write_frf
 from beam_host.experiments.paper import FREE_PACKINGS, HEADLINE_KEYS, MAP_GAMMAS, MODEL_KEYS, STUDY_KINDS, \
     PaperRun, _progress, _tag, compute_paper, findings, headline_rows, mode1_peak_shift
 from beam_host.solvers.peaks import BAND
-from beam_host.reports.plots import finish_figure
+from beam_host.reports.plots import finish_figure, pyplot
 from beam_host.experiments.reading import MODEL_NAMES, accelerance_peak_ratio, dem_support, outside_table, \
     validity_at_peak, verdict_sentence
 from beam_host.reports.study_report import write_study
@@ -59,8 +60,6 @@ def _shown(path: str) -> str:
 
 def _headline_figure(path: Path, results_of: dict, point: int, title: str) -> Path:
     """|H| at the excited point: empty, and loaded under each model, one figure."""
-    from beam_host.reports.plots import pyplot
-
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.5))
     first = next(iter(results_of.values()))
@@ -100,8 +99,6 @@ def _headline_section(run: PaperRun, out: Path) -> str:
                  "“The powder by DEM”) and name it as `[damper] table`.", ""]
     grid = None
     if plan.table:
-        from damper_fmu.table import read_table
-
         grid = read_table(plan.table)
     for excited, number in plan.headline_points():
         points = tuple(dict.fromkeys((excited, "P6")))
@@ -132,7 +129,7 @@ def _headline_section(run: PaperRun, out: Path) -> str:
         text += [""] + [verdict_sentence(model, v) for model, v in verdicts.items()]
         if grid is not None:
             text += ["", dem_support(rows)]
-            beyond = outside_table(rows, grid, plan.tungsten.damper["gravity"])
+            beyond = outside_table(rows, grid, plan.tungsten.damper.gravity)
             text += ["", beyond] if beyond else []
         frfs = ", ".join(f"[{MODEL_NAMES[m]}](headline_{excited.lower()}_{MODEL_KEYS[m]}/frf.csv)"
                          for m in plan.models)
@@ -271,8 +268,6 @@ def _frf_section(run: PaperRun, out: Path) -> str:
 def _cosim_check_section(run: PaperRun, out: Path) -> str:
     """Files and report text of the stepped sine (FMU) vs harmonic balance check."""
     plan = run.plan
-    from beam_host.reports.plots import pyplot
-
     cos, hb = run.cosim_check
     freqs, folder = cos.frequency, out / "cosim_check"
     td, fd = np.abs(cos.H_loaded[:, 5]), np.abs(hb.H_loaded[:, 5])
@@ -356,7 +351,7 @@ def _findings_section(run: PaperRun, out: Path) -> str:
                                  r.hole_speeds, r.peak.frequency_loaded) for r in peaks]
     holes = ", ".join(sorted({f"{v.hole} (x = {plan.tungsten.holes[v.hole - 1].position:g}"
                               " m)" for v in validity}))
-    solid = plan.tungsten.damper["packing_definition"] == 0
+    solid = plan.tungsten.damper.packing_definition == 0
     text += ["", f"Where the model leaves its validity (the hole that moves most, hole "
              f"{holes}, at the loaded mode-1 peak of each packing ratio; series accurate to "
              "~5 % for x ≤ 1; η_bed = c/(m_p ω) at most 0.5 for any dashpot on a free mass "
@@ -376,7 +371,7 @@ def _findings_section(run: PaperRun, out: Path) -> str:
 def _readings_section(run: PaperRun, out: Path) -> str:
     """The four findings under both readings of the packing ratio, side by side."""
     plan = run.plan
-    fill_default = plan.tungsten.damper["packing_definition"] == 1
+    fill_default = plan.tungsten.damper.packing_definition == 1
     main, other = findings(run.studies), findings(run.readings)
     solid, fill = (other, main) if fill_default else (main, other)
     yes = lambda rows: sum(r[2] for r in rows)      # noqa: E731
@@ -387,7 +382,7 @@ def _readings_section(run: PaperRun, out: Path) -> str:
             "values up to 0.9, above random close packing. Read as the solid fraction of the "
             "hole (packing_definition = 0, the paper's equations as printed) or as the fill "
             "ratio of a bed at bulk packing φ_b = "
-            f"{plan.tungsten.damper['bulk_packing']:g} (packing_definition = 1), mode 1 "
+            f"{plan.tungsten.damper.bulk_packing:g} (packing_definition = 1), mode 1 "
             "at P6:", "",
             "| finding | solid fraction: model | reproduced? | fill ratio: model | reproduced? |",
             "|---|---|---|---|---|"]
@@ -405,15 +400,13 @@ def _bed_section(run: PaperRun, out: Path) -> str:
     """The packing study with the bouncing bed beside the paper's model, and the
     bed's eta_bed over Gamma and headspace."""
     plan = run.plan
-    from beam_host.reports.plots import pyplot
-
     paper = sorted(run.studies["packing"].of_mode(1), key=lambda r: r.value)
     bed = {r.value: r for r in run.bed_packing.of_mode(1)}
     text = ["## How far to trust a prediction: the bouncing bed beside the paper's model", "",
             "bed_model = 1 treats the powder as one rigid body under gravity that rests on the "
             "bottom, lifts off when the wall's downward acceleration exceeds g, flies, and "
             "strikes the bottom or the lid (here plastic, e_b = "
-            f"{plan.tungsten.damper['bed_restitution']:g}). Its dissipation is bounded "
+            f"{plan.tungsten.damper.bed_restitution:g}). Its dissipation is bounded "
             "by the bed's inertia. Mode 1 at P6, the packing study under both models:", "",
             "| packing | headspace [mm] | a_p paper | Δa paper | a_p bed | Δa bed | Γ at the bed's "
             "peak | η_bed bed |", "|---|---|---|---|---|---|---|---|"]
@@ -485,7 +478,7 @@ def write_paper(out: Path, run: PaperRun) -> Path:
     return report_path
 
 
-def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False, jobs=None) -> Path:
+def run_paper(case: Case, out: Path, quick: bool = False, runtime=None) -> Path:
     """Run the paper's set (:func:`compute_paper`) and write its files and report.md
     into ``out`` (:func:`beam_host.reports.paper_report.write_paper`); return the report's
     path. An old report.md is removed first, so that an interrupted run has none.
@@ -496,14 +489,12 @@ def run_paper(case: Case, out: Path, fmu_path=None, quick: bool = False, jobs=No
         The user's case (the tungsten set unless it has none).
     out : path
         The results folder [-]; made if missing.
-    fmu_path : path, optional
-        The damper FMU (default: the built one).
     quick : bool
         Coarse sweeps and short records.
-    jobs : beam_host.parallel.Jobs, optional
-        Where the jobs run (default: serially here).
+    runtime : Runtime, optional
+        The dampers, the FMU and where the jobs run (default: serially here).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.md").unlink(missing_ok=True)
-    return write_paper(out, compute_paper(case, fmu_path, quick, jobs))
+    return write_paper(out, compute_paper(case, quick, runtime))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.results import atomic_path
+from beam_host.files import atomic_path
 
 
 def finish_figure(fig, path: Path, title: str | None = None, dpi: int = 110,

@@ -6,10 +6,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from damper_fmu.results import write_csv
+from beam_host.files import write_csv
 
 from beam_host.case import Case
 from beam_host.experiments.studies import LABELS, STUDY_COLUMNS, StudyResult
+from beam_host.reports.plots import finish_figure, pyplot
 
 __all__ = ["write_study", "study_figure"]
 
@@ -38,8 +39,6 @@ def write_study(out: Path, result: StudyResult, case: Case) -> list:
 
 
 def study_figure(path, result: StudyResult, title: str):
-    from beam_host.reports.plots import finish_figure, pyplot
-
     plt = pyplot()
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     for mode in result.modes():

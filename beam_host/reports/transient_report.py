@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.results import write_csv
+from beam_host.files import write_csv
 
 from beam_host.reports.plots import finish_figure, pyplot
 from beam_host.experiments.time_history import Transient

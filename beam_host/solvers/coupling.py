@@ -36,12 +36,11 @@ import math
 
 import numpy as np
 
+from beam_host.case import COUPLINGS
 from beam_host.dampers.bank import TrialBank
 
 __all__ = ["COUPLINGS", "CouplingError", "CouplingUnstable", "HoleLoads", "Undamped",
            "Explicit", "Implicit", "Monolithic", "PassivityMonitor", "make_coupling"]
-
-COUPLINGS = ("implicit", "explicit", "monolithic")
 
 
 #: What a divergence message suggests: for dashpots held explicitly, and for beds.

@@ -10,8 +10,9 @@ X(c) = y - Z (I + i w D P^T Z)^-1 i w D P^T y (Woodbury, D = diag(c),
 y = A^-1 F, Z = A^-1 P), so each iteration costs an m x m solve and one
 damper evaluation per hole.
 
-c_eq(V, f) comes from the dampers in ``amplitude_mode = 1`` (instantaneous,
-memoryless): the damper FMU through fmpy, or the in-process model.
+c_eq(V, f) comes from the dampers' bank in ``amplitude_mode = 1`` (instantaneous,
+memoryless): the damper FMU through fmpy, or the in-process model; a bouncing
+bed's or a table's describing function from the same bank.
 
 With ``discretization`` the same fixed point is solved for the time-stepped
 beam instead: K - w^2 M + i w C becomes K + k_m M + s_v C with the symbols
@@ -22,7 +23,7 @@ which is the periodic steady state that the stepped sine dwells towards.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import scipy.linalg
@@ -30,7 +31,8 @@ import scipy.linalg
 from damper_fmu.closing import Closing
 
 from beam_host.dampers import open_bank
-from beam_host.solvers.integrator import period_steps, steady_state_symbols
+from beam_host.dampers.bank import SharedBank
+from beam_host.solvers.integrator import alpha_parameters, period_steps, steady_state_symbols
 
 __all__ = ["HarmonicResult", "harmonic_balance", "DampingCurve", "continuous", "Discretized"]
 
@@ -69,218 +71,82 @@ def held_force(discretization, f: float) -> tuple:
     alpha_f."""
     if discretization is None:
         return None, 1.0
-    from beam_host.solvers.integrator import alpha_parameters
-
     _, h = period_steps(f, discretization.step, discretization.min_steps)
     af = alpha_parameters(discretization.rho_inf)[1]
     wh = 2 * math.pi * f * h
     return h, (1.0 - af) * complex(math.cos(wh), math.sin(wh)) + af
 
 
-#: The beds' describing-function nodes, D / (m w) by (restitution, lid, gravity,
-#: steps, k_gamma, k_eta), shared by every bed of the process.
-_NODES: dict = {}
-_CANONICAL_HEADSPACE = 1e-3
-
-
-class BedImpedance:
-    """z(V, f) = -D(V, f) of one bouncing bed, D its describing function
-    (:func:`damper_fmu.bed.describing_function`): the hole's force phasor is
-    -z times its velocity phasor, as a dashpot's is -c times it.
-
-    In the wall's frame the bed's motion depends only on Gamma = V w / g and
-    on the headspace in units of g / w^2, eta_H = H w^2 / g (besides e_b, the
-    lid and the steps per period): D / (m w) is one function of
-    (Gamma, eta_H) for every frequency and every hole. It is computed once per
-    process (for a canonical hole, so every bed gets the same digits) per node of a
-    log grid (factor 1.1 in Gamma, 1.2 in eta_H) as the sweep needs it (128
-    steps per period unless ``steps`` says otherwise, 6 periods to settle, the
-    first harmonic over 8: within about 2 % of a describing function with 4
-    times the steps and periods, where the bed's motion is regular; the error
-    falls about as 1/steps and is rough in the parameters, e.g. +-1.5 % from one
-    e_b to the next 0.01 at 128 steps, +-0.3 % at 1024), and interpolated
-    bilinearly in
-    (log Gamma, log eta_H). Below Gamma = 1 the bed
-    rests and D is the rigid body's, exactly. With ``discretization`` (the
-    stepped sine's, for its seeds) the rigid value is the stepping's own at
-    that frequency's step, and D is divided by the weight
-    (1 - alpha_f) e^{i w h} + alpha_f that a force held over a step gets in
-    the generalized-alpha balance.
-    """
-
-    GAMMA_GROWTH, HEADSPACE_GROWTH = 1.1, 1.2
-    STEPS, WARMUP, PERIODS = 128, 6, 8      # the describing function's simulation
-
-    def __init__(self, params, discretization=None, steps: int | None = None):
-        from damper_fmu.model import headspace, particle_mass
-
-        self.params, self.discretization = params, discretization
-        self.steps = int(steps or self.STEPS)
-        self.mass = particle_mass(params)
-        self.headspace = headspace(params) if params.lid == 1 else math.inf
-
-    def _discrete(self, f: float) -> tuple:
-        return held_force(self.discretization, f)
-
-    def _node(self, kg: int, ke) -> complex:
-        """D / (m w) at Gamma = 1.1^kg, eta_H = 1.2^ke (ke None: no lid)."""
-        key = (self.params.bed_restitution, self.params.lid, self.params.gravity, self.steps,
-               kg, ke)
-        node = _NODES.get(key)
-        if node is None:
-            node = _NODES[key] = self._compute_node(kg, ke)
-        return node
-
-    def _compute_node(self, kg: int, ke) -> complex:
-        """D / (m w) of a canonical bed (headspace 1 mm, fill 1/2): every bed with the
-        same restitution, lid and gravity shares the node, bit for bit, whichever
-        hole asked for it first."""
-        from dataclasses import replace
-
-        from damper_fmu.bed import describing_function, rigid_describing_function
-        from damper_fmu.model import particle_mass
-
-        p = replace(self.params, packing_definition=1, packing_ratio=0.5,
-                    hole_depth=2 * _CANONICAL_HEADSPACE)
-        g, mass = p.gravity, particle_mass(p)
-        # a frequency at which the headspace is eta_H g / w^2 (any, without a lid)
-        w = 2 * math.pi if ke is None else \
-            math.sqrt(self.HEADSPACE_GROWTH ** ke * g / _CANONICAL_HEADSPACE)
-        f = w / (2 * math.pi)
-        if kg == 0:
-            d = rigid_describing_function(mass, f)
-        else:
-            d = describing_function(p, self.GAMMA_GROWTH ** kg * g / w, f, self.steps,
-                                    self.WARMUP, self.PERIODS)
-        return d / (mass * w)
-
-    def _interpolated(self, gamma: float, w: float) -> complex:
-        x = math.log(gamma) / math.log(self.GAMMA_GROWTH)
-        kg = int(math.floor(x))
-        if self.headspace == math.inf:
-            return (kg + 1 - x) * self._node(kg, None) + (x - kg) * self._node(kg + 1, None)
-        y = math.log(self.headspace * w * w / self.params.gravity) \
-            / math.log(self.HEADSPACE_GROWTH)
-        ke = int(math.floor(y))
-        total = 0j
-        for dg, wg in ((0, kg + 1 - x), (1, x - kg)):
-            for de, we in ((0, ke + 1 - y), (1, y - ke)):
-                total += wg * we * self._node(kg + dg, ke + de)
-        return total
-
-    def __call__(self, amplitude: float, f: float) -> complex:
-        from damper_fmu.bed import rigid_describing_function
-
-        h, weight = self._discrete(f)
-        w = 2.0 * math.pi * f
-        gamma = amplitude * w / self.params.gravity
-        if gamma <= 1.0 or self.mass == 0.0 or self.headspace <= 0.0:
-            d = rigid_describing_function(self.mass, f, h)
-        else:
-            d = self._interpolated(gamma, w) * self.mass * w
-            if h is not None:       # the stepping's own inertia, as at rest
-                d += rigid_describing_function(self.mass, f, h) \
-                    - rigid_describing_function(self.mass, f)
-        return -d / weight
-
-
-class TableImpedance:
-    """z(V, f) = kappa c(V, f) + i w m_eff(V, f) of a tabulated damper (bed_model 2,
-    :mod:`damper_fmu.table`): the hole's force phasor is -z times its velocity
-    phasor. With ``discretization`` (the stepped sine's seeds) the inertial part
-    is the FMU's own backward difference of the velocity inputs, m (1 - e^{-i w h})
-    / h, and z is divided by the weight of a force held over a step, as a
-    bed's is."""
-
-    def __init__(self, params, discretization=None):
-        from damper_fmu.table import read_table
-
-        self.table = read_table(params.table_file)
-        self.scale = params.damping_scale
-        self.discretization = discretization
-
-    def __call__(self, amplitude: float, f: float) -> complex:
-        c, m, _ = self.table.lookup(amplitude, f)
-        w = 2.0 * math.pi * f
-        h, weight = held_force(self.discretization, f)
-        inertia = 1j * w * m if h is None else m * (1.0 - complex(math.cos(w * h),
-                                                                  -math.sin(w * h))) / h
-        return (self.scale * c + inertia) / weight
-
-
 class DampingCurve(Closing):
     """The impedance z_j(V_j, f) of every hole: the force phasor is -z_j v_j.
 
-    A dashpot hole (bed_model 0) gives c_eq(V, f) from a damper bank in
-    instantaneous mode: each call is one ``doStep`` of every instance with
-    ``velocity = V_j`` and ``frequency = f`` (memoryless in this mode), the
-    result ``damping_bottom + damping_lateral``. A bouncing bed gives
-    :class:`BedImpedance` (complex; ``bed_steps`` steps per period in its
-    describing functions). The result is real when every hole is a dashpot.
-    With ``rig`` (:class:`beam_host.rig.Rig`) the bank is the rig's, claimed
-    back whenever another use has re-initialised it.
+    The holes' dampers on a shared bank (:class:`beam_host.dampers.bank.SharedBank`)
+    in instantaneous mode (amplitude_mode 1, frequency input: memoryless), whose
+    :meth:`~beam_host.dampers.bank.DamperBank.impedances` give c_eq(V, f) of a
+    dashpot (real) and -D(V, f) of a bouncing bed or a table (complex;
+    ``bed_steps`` steps per period in a bed's describing functions). With
+    ``discretization`` (the stepped sine's, for its seeds) the force-coupled holes'
+    rigid part is the stepping's own inertia at that frequency's step, and their z
+    is divided by the weight (1 - alpha_f) e^{i w h} + alpha_f that a force held
+    over a step gets in the generalized-alpha balance. The bank is claimed back
+    whenever another use has re-initialised it.
+
+    Parameters
+    ----------
+    shared : SharedBank
+        The bank of the holes' backend.
+    params : tuple of DamperParameters
+        One per hole.
+    discretization : Discretized, optional
+    bed_steps : int, optional
     """
 
-    def __init__(self, backend: str, parameter_sets: list, fmu_path=None,
-                 discretization=None, bed_steps: int | None = None, rig=None):
+    def __init__(self, shared, params: tuple, discretization=None, bed_steps: int | None = None):
         self.discretization, self.bed_steps = discretization, bed_steps
-        self._rig, self._sets = rig, self._instantaneous(parameter_sets)
-        self.bank = open_bank(backend, self._sets, 10.0, fmu_path) if rig is None else \
-            rig.bank(self._sets, 10.0, owner=self)
-        self._configure(parameter_sets)
+        self._shared, self._owned = shared, None
+        self.reconfigure(params)
 
-    @staticmethod
-    def _instantaneous(parameter_sets) -> list:
-        return [dict(p, amplitude_mode=1, frequency_source=0) for p in parameter_sets]
-
-    def reconfigure(self, parameter_sets: list) -> None:
-        """New parameters for the same holes (the bank's instances re-initialised)."""
-        self._sets = self._instantaneous(parameter_sets)
-        if self._rig is None:
-            self.bank.reconfigure(self._sets, 10.0)
-        else:
-            self._rig.bank(self._sets, 10.0, owner=self)
-        self._configure(parameter_sets)
-
-    def _configure(self, parameter_sets: list) -> None:
-        from damper_fmu.model import DamperParameters
-
-        discretization = self.discretization
-        self.particle_masses = self.bank.particle_masses.copy()
-        self.rigid_masses = self.bank.rigid_masses.copy()
-        shared = {}
-        self._beds = {}
-        for j, p in enumerate(parameter_sets):
-            model = int(p.get("bed_model", DamperParameters.bed_model))
-            if model in (1, 2):
-                key = tuple(sorted(p.items()))
-                if key not in shared:
-                    shared[key] = BedImpedance(DamperParameters(**p), discretization,
-                                               self.bed_steps) if model == 1 else \
-                        TableImpedance(DamperParameters(**p), discretization)
-                self._beds[j] = shared[key]
-        self.complex = bool(self._beds)
-        self._t = 0.0
-
-    def __call__(self, amplitudes, frequency: float) -> np.ndarray:
-        h = 1e-3
-        if self._rig is not None and self._rig.owner is not self:   # the rig's bank was
-            self._rig.bank(self._sets, 10.0, owner=self)           # lent out meanwhile
-            self._t = 0.0
-        out = self.bank.step(self._t, h, amplitudes, frequency)
-        self._t += h
-        c = out[:, 2] + out[:, 3]
-        if not self._beds:
-            return c
-        z = c.astype(complex)
-        for j, bed in self._beds.items():
-            z[j] = bed(float(amplitudes[j]), frequency)
-        return z
+    @classmethod
+    def open(cls, backend: str, params: tuple, fmu=None, discretization=None,
+             bed_steps: int | None = None) -> "DampingCurve":
+        """A curve on a bank of its own (``backend``: "fmu" or "inprocess"; ``fmu`` the
+        damper FMU, default the built one), closed with the curve: for a computation
+        without a :class:`beam_host.runtime.Runtime`."""
+        shared = SharedBank(lambda ps, f: open_bank(backend, ps, f, fmu))
+        try:
+            curve = cls(shared, params, discretization, bed_steps)
+        except BaseException:
+            shared.close()
+            raise
+        curve._owned = shared
+        return curve
 
     def close(self) -> None:
-        """Close the bank, unless it is a rig's (the rig closes it)."""
-        if self._rig is None:
-            self.bank.close()
+        """Close the bank, if it is the curve's own (a runtime closes its shared banks)."""
+        if self._owned is not None:
+            self._owned.close()
+            self._owned = None
+
+    def reconfigure(self, params: tuple) -> None:
+        """New parameters for the same holes (the bank's instances re-initialised)."""
+        self.params = tuple(params)
+        self._instant = tuple(replace(p, amplitude_mode=1, frequency_source=0)
+                              for p in self.params)
+        self.bank = self._shared.lease(self._instant, 10.0, owner=self)
+        self.particle_masses = self.bank.particle_masses.copy()
+        self.rigid_masses = self.bank.rigid_masses.copy()
+        self._forced = [j for j, p in enumerate(self.params) if p.bed_model in (1, 2)]
+        self.complex = bool(self._forced)
+
+    def __call__(self, amplitudes, frequency: float) -> np.ndarray:
+        if self._shared.owner is not self:          # the bank was lent out meanwhile
+            self.bank = self._shared.lease(self._instant, 10.0, owner=self)
+        h, weight = held_force(self.discretization, frequency)
+        z = self.bank.impedances(amplitudes, frequency, h, self.bed_steps)
+        if weight != 1.0:
+            for j in self._forced:
+                z[j] /= weight
+        return z
 
 
 @dataclass

@@ -32,11 +32,12 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from damper_fmu.results import atomic_path, write_csv
+from beam_host.files import atomic_path, write_csv
 
 from beam_host.case import case_to_toml
 from beam_host.errors import InputError
 from beam_host.structures.structure import assemble
+from beam_host.structures.structure_fmu import build_structure_fmu
 
 __all__ = ["EXPORT_KINDS", "export_structure", "beam_locations"]
 
@@ -115,8 +116,6 @@ def _write_mtx(path: Path, A: np.ndarray) -> Path:
 def export_structure(case, kind: str, out) -> list:
     """Write the case's built-in beam as ``kind`` into ``out`` (module docstring)."""
     if kind == "fmu":
-        from beam_host.structures.structure_fmu import build_structure_fmu
-
         return [build_structure_fmu(case, out)]
     if case.imported:
         raise InputError("export", case.structure.kind, "only the built-in beam is exported")

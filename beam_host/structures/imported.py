@@ -1,11 +1,8 @@
-"""Structures the host did not build: a modal model, or FE matrices.
+"""Structures the host did not build, in modal coordinates: a modal model, or FE
+matrices reduced.
 
-A case's ``[structure]`` table (``kind = "modal"`` or ``"matrices"``,
-``docs/host.md``) names the files; :func:`parse_structure` reads and checks
-them once (every bad value raises :class:`beam_host.errors.DataFileError` or
-:class:`beam_host.errors.CaseError` naming the file, row and column, or the
-field) and returns a :class:`StructureSpec`; :func:`modal_model` gives the
-model in modal coordinates, cached per spec:
+:func:`modal_model` gives the model of a :class:`beam_host.case.imported.StructureSpec`
+(the [structure] table's files, read and checked by the case), cached per spec:
 
 - modal: q the modal coordinates, M = I, K = diag(omega_k^2),
   C0 = diag(2 zeta_k omega_k), and the attachment vector of a location its
@@ -24,54 +21,17 @@ from __future__ import annotations
 
 import functools
 import math
-import os
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from beam_host.errors import CaseError, DataFileError, no_extra, read_csv
+from beam_host.case.imported import StructureSpec, fingerprint as _fingerprint, \
+    read_locations as _read_locations, read_matrix as _read_matrix, read_shapes as _read_shapes
+from beam_host.structures.reduction import REDUCTION_TOL, reduce
 
-__all__ = ["KINDS", "StructureSpec", "parse_structure", "modal_model", "ModalModel"]
-
-KINDS = ("beam", "modal", "matrices")
-SYMMETRY_TOL = 1e-10
-
-
-@dataclass(frozen=True)
-class StructureSpec:
-    """An imported structure: its files (absolute paths) and their fingerprints
-    (size, mtime: a changed file is read again), the location names in file
-    order; ``frequencies`` [Hz] and ``damping_ratios`` of a modal model,
-    ``fmax`` [Hz] of a matrix model (the highest frequency it must be accurate
-    to)."""
-
-    kind: str
-    files: tuple                     # ((key, absolute path), ...)
-    fingerprint: tuple
-    location_names: tuple
-    frequencies: tuple = ()
-    damping_ratios: tuple | None = None
-    fmax: float = 450.0
-
-    def file(self, key: str) -> str | None:
-        return dict(self.files).get(key)
-
-    @property
-    def locations_file(self) -> str:
-        return Path(self.file("shapes" if self.kind == "modal" else "locations")).name
-
-    def to_table(self) -> dict:
-        """The [structure] table (absolute paths) that gives this spec back."""
-        table = {"kind": self.kind, **dict(self.files)}
-        if self.kind == "modal":
-            table["frequencies"] = list(self.frequencies)
-            if self.damping_ratios is not None:
-                table["damping_ratios"] = list(self.damping_ratios)
-        else:
-            table["fmax"] = self.fmax
-        return table
+__all__ = ["modal_model", "ModalModel"]
 
 
 @dataclass
@@ -82,191 +42,6 @@ class ModalModel:
     omega2: np.ndarray
     C0: np.ndarray | None
     locations: dict
-
-
-# ---------------------------------------------------------------------------
-# Reading and checking
-# ---------------------------------------------------------------------------
-
-def _path(table: dict, key: str, base_dir: Path, required: bool = True) -> str | None:
-    value = table.get(key)
-    if value is None and not required:
-        return None
-    if not isinstance(value, str) or not value:
-        raise CaseError(f"structure.{key}", value, "a file name (relative to the case file)")
-    path = (base_dir / value).resolve()
-    if not path.is_file():
-        raise CaseError(f"structure.{key}", value, f"no such file ({path})")
-    return str(path)
-
-
-def _fingerprint(paths) -> tuple:
-    return tuple((p, os.stat(p).st_size, os.stat(p).st_mtime_ns) for p in paths if p)
-
-
-def _real_list(table: dict, key: str, ok, allowed: str, required: bool = True):
-    values = table.get(key)
-    if values is None and not required:
-        return None
-    if not isinstance(values, list) or not values:
-        raise CaseError(f"structure.{key}", values, f"a non-empty list; {allowed}")
-    for i, v in enumerate(values):
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
-                or not ok(float(v), i, values):
-            raise CaseError(f"structure.{key}[{i}]", v, allowed)
-    return tuple(float(v) for v in values)
-
-
-def _short_header(header: list) -> str:
-    """``header`` as the user would write it, shortened in the middle when long."""
-    shown = header if len(header) <= 4 else header[:2] + ["…"] + header[-1:]
-    return repr(",".join(shown))
-
-
-def _csv_rows(path: str, header: list) -> list:
-    """Rows of a CSV file whose header must be ``header``; distinct location names
-    in its first column."""
-    def check_header(got: list) -> None:
-        if got == header:
-            return
-        if not got:
-            raise DataFileError(path, 1, None, "an empty file: expected the header "
-                                + _short_header(header))
-        missing = [c for c in header if c not in got]
-        extra = [c for c in got if c not in header]
-        problems = ([f"missing column{'s' if len(missing) > 1 else ''} "
-                     + ", ".join(missing)] if missing else []) \
-            + ([f"unexpected column{'s' if len(extra) > 1 else ''} " + ", ".join(extra)]
-               if extra else [])
-        if not problems:
-            problems = ["the columns are out of order"]
-        raise DataFileError(path, 1, None, f"header: {'; '.join(problems)} (expected "
-                            f"{_short_header(header)})")
-
-    rows = list(read_csv(path, check_header)[1])
-    names = set()
-    for i, r in rows:
-        if not r[0] or r[0] in names:
-            raise DataFileError(path, i, header[0], f"{r[0]!r}: location names must be "
-                                "non-empty and distinct")
-        names.add(r[0])
-    return rows
-
-
-@functools.lru_cache(maxsize=8)
-def _read_shapes(path: str, modes: int, fingerprint) -> tuple:
-    header = ["location"] + [f"mode_{k}" for k in range(1, modes + 1)]
-    rows = _csv_rows(path, header)
-    names, values = [], []
-    for i, r in rows:
-        row = []
-        for column, text in zip(header[1:], r[1:]):
-            try:
-                v = float(text)
-            except ValueError:
-                raise DataFileError(path, i, column, f"{text!r} is not a number") from None
-            if not math.isfinite(v):
-                raise DataFileError(path, i, column, f"{text!r}: shapes must be finite "
-                                    "[1/sqrt(kg)]")
-            row.append(v)
-        names.append(r[0])
-        values.append(row)
-    return tuple(names), np.array(values)
-
-
-@functools.lru_cache(maxsize=8)
-def _read_locations(path: str, size: int, fingerprint) -> tuple:
-    rows = _csv_rows(path, ["location", "dof"])
-    names, dofs = [], []
-    for i, (name, text) in rows:
-        try:
-            dof = int(text)
-        except ValueError:
-            raise DataFileError(path, i, "dof", f"{text!r} is not an integer") from None
-        if not 0 <= dof < size:
-            raise DataFileError(path, i, "dof", f"{dof} is out of range: the matrices have "
-                                f"{size} DOFs (0-based, 0..{size - 1})")
-        names.append(name)
-        dofs.append(dof)
-    return tuple(names), np.array(dofs)
-
-
-@functools.lru_cache(maxsize=8)
-def _read_matrix(path: str, fingerprint):
-    """A Matrix Market file as a symmetric CSR matrix (checked)."""
-    import scipy.io
-    import scipy.sparse
-
-    try:
-        rows, cols, _, form, field, symmetry = scipy.io.mminfo(path)
-    except (OSError, ValueError) as err:
-        raise DataFileError(path, None, None, f"not a Matrix Market file ({err})") from None
-    if form != "coordinate":
-        raise DataFileError(path, None, None, f"{form} format: a sparse (coordinate) Matrix "
-                            "Market file is needed")
-    if field not in ("real", "integer"):
-        raise DataFileError(path, None, None, f"field {field!r}: real entries are needed")
-    if rows != cols:
-        raise DataFileError(path, None, None, f"{rows} x {cols}: must be square")
-    A = scipy.sparse.csr_matrix(scipy.io.mmread(path))
-    if not np.all(np.isfinite(A.data)):
-        k = int(np.flatnonzero(~np.isfinite(A.data))[0])
-        r = int(np.searchsorted(A.indptr, k, side="right") - 1)
-        raise DataFileError(path, r + 1, str(int(A.indices[k]) + 1), "entry is not finite")
-    if symmetry == "general":
-        D = (A - A.T).tocoo()
-        scale = abs(A).max() if A.nnz else 1.0
-        if D.nnz and abs(D).max() > SYMMETRY_TOL * scale:
-            k = int(np.argmax(np.abs(D.data)))
-            raise DataFileError(path, int(D.row[k]) + 1, str(int(D.col[k]) + 1),
-                                f"not symmetric: A[i, j] - A[j, i] = {D.data[k]:.6g} "
-                                f"(rows and columns 1-based as in the file; allowed "
-                                f"{SYMMETRY_TOL:g} x max|A|)")
-    return A
-
-
-def parse_structure(table: dict, base_dir: Path) -> StructureSpec:
-    """Read and check the files of a [structure] table (module docstring)."""
-    kind = table.get("kind")
-    if kind not in KINDS:
-        raise CaseError("structure.kind", kind, f"one of {', '.join(KINDS)}")
-    if kind == "modal":
-        no_extra(table, "structure", ("kind", "frequencies", "damping_ratios", "shapes"))
-        freqs = _real_list(table, "frequencies",
-                           lambda v, i, vs: v > 0 and (i == 0 or v >= vs[i - 1]),
-                           "> 0 [Hz] and ascending (each >= the one before)")
-        # >= 1 allowed: a Rayleigh-damped model's stiffest modes are overdamped
-        ratios = _real_list(table, "damping_ratios", lambda v, i, vs: v >= 0,
-                            "a damping ratio >= 0", required=False)
-        if ratios is not None and len(ratios) != len(freqs):
-            raise CaseError("structure.damping_ratios", list(ratios),
-                            f"one per mode: {len(freqs)} values")
-        shapes = _path(table, "shapes", base_dir)
-        fp = _fingerprint([shapes])
-        names, _ = _read_shapes(shapes, len(freqs), fp)
-        return StructureSpec("modal", (("shapes", shapes),), fp, names, freqs, ratios)
-    no_extra(table, "structure", ("kind", "mass", "stiffness", "damping", "locations",
-                                   "fmax"))
-    files = {key: _path(table, key, base_dir, key != "damping")
-             for key in ("mass", "stiffness", "damping", "locations")}
-    fmax = table.get("fmax", 450.0)
-    if isinstance(fmax, bool) or not isinstance(fmax, (int, float)) or not fmax > 0:
-        raise CaseError("structure.fmax", fmax, "> 0 [Hz]: the highest frequency of interest")
-    fp = _fingerprint(files.values())
-    sizes = {}
-    for key in ("mass", "stiffness", "damping"):
-        if files[key]:
-            sizes[key] = _read_matrix(files[key], _fingerprint([files[key]])).shape[0]
-    n_k = sizes["stiffness"]           # the reference: locations.csv indexes its DOFs
-    for key in ("mass", "damping"):
-        if key in sizes and sizes[key] != n_k:
-            raise DataFileError(files[key], None, None, f"{sizes[key]} x {sizes[key]}, but "
-                                f"the stiffness {Path(files['stiffness']).name} is {n_k} x "
-                                f"{n_k}: the matrices must have the same size")
-    names, _ = _read_locations(files["locations"], sizes["stiffness"], _fingerprint(
-        [files["locations"]]))
-    return StructureSpec("matrices", tuple((k, v) for k, v in files.items() if v), fp, names,
-                         fmax=float(fmax))
 
 
 # ---------------------------------------------------------------------------
@@ -283,8 +58,6 @@ def modal_model(spec: StructureSpec) -> ModalModel:
         C0 = None if spec.damping_ratios is None else \
             np.diag(2 * np.asarray(spec.damping_ratios) * w)
         return ModalModel(w * w, C0, dict(zip(names, shapes)))
-    from beam_host.structures.reduction import REDUCTION_TOL, reduce
-
     M = _read_matrix(spec.file("mass"), _fingerprint([spec.file("mass")]))
     K = _read_matrix(spec.file("stiffness"), _fingerprint([spec.file("stiffness")]))
     names, dofs = _read_locations(spec.file("locations"), K.shape[0],

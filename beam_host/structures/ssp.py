@@ -25,10 +25,12 @@ from pathlib import Path
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
 
-from damper_fmu.model import DamperParameters, particle_mass
-from damper_fmu.results import atomic_path
+from damper_fmu.build import BuildError, build
+from damper_fmu.component import DamperParameters, particle_mass
+from damper_fmu.fmu_file import FmuError, locate_fmu
 
 from beam_host.errors import InputError
+from beam_host.files import atomic_path
 from beam_host.structures.structure_fmu import build_structure_fmu, hole_names
 
 __all__ = ["PARAMETER_SET", "write_ssp", "rig_parameters"]
@@ -132,16 +134,13 @@ def write_ssp(case, out, frequency: float = 11.5, stop_time: float = 2.0,
         ``python -m damper_fmu build`` makes it). Under ``bed_model = 2`` a
         damper FMU with the case's table embedded is built instead.
     """
-    from damper_fmu.build import BuildError, build
-    from damper_fmu.fmu_file import FmuError, locate_fmu
-
     out = Path(out)
     if out.suffix != ".ssp":
         raise InputError("out", str(out), "a file name ending in .ssp")
     for name, value in (("frequency", frequency), ("stop_time", stop_time)):
         if not (math.isfinite(value) and value > 0):
             raise InputError(name, value, "> 0")
-    table = case.damper["table"] if case.bed_model == 2 else None
+    table = case.damper.table_file if case.bed_model == 2 else None
     damper = None if table else locate_fmu(fmu_path)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="nopd_ssp_") as tmp:

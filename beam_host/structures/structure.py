@@ -24,6 +24,7 @@ import scipy.linalg
 from beam_host.structures.beam import build_beam, rayleigh_coefficients, structural_damping
 from beam_host.case import POINT_NAMES, Case
 from beam_host.errors import CaseError
+from beam_host.structures.imported import modal_model
 
 __all__ = ["Structure", "assemble", "CONFIGURATIONS"]
 
@@ -113,8 +114,6 @@ def _assemble_imported(case: Case, configuration: str, masses) -> Structure:
     drilled material is in the imported model). C0: the model's own (damping
     ratios, a damping matrix), else zeta at every mode (modal) or Rayleigh from
     [damping] at its two modes (matrices)."""
-    from beam_host.structures.imported import modal_model
-
     model = modal_model(case.structure)
     w2 = model.omega2
     M, K = np.eye(len(w2)), np.diag(w2)

@@ -14,15 +14,19 @@ FMU's portable trampoline and pythonfmu's export library
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import tempfile
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
 import numpy as np
+import scipy.linalg
 
 from damper_fmu.build import BuildError, _pythonfmu, stage_binaries, write_fmu
+from damper_fmu.component import UNITS as DEFINED
 
+from beam_host.structures.modal_step import ModalModel
 from beam_host.structures.reduction import reduce
 from beam_host.structures.structure import assemble
 
@@ -79,8 +83,6 @@ def _model_description(resources: Path):
     name, root = get_model_description(resources / f"{SLAVE_MODULE}.py", SLAVE_MODULE, MODEL)
     if name != MODEL:
         raise BuildError(f"slave model name is {name!r}, expected {MODEL!r}")
-    from damper_fmu.interface import UNITS as DEFINED
-
     unit_defs = Element("UnitDefinitions")        # right after CoSimulation (schema order)
     for unit in sorted(set(UNITS.values())):
         SubElement(SubElement(unit_defs, "Unit", name=unit), "BaseUnit",
@@ -110,12 +112,6 @@ def shipped_transitions(data: dict, prepared) -> list:
     """exp(G h) (the first 2r rows, balanced) for each (h [s], frequency [Hz], rigid
     masses [kg]) of ``prepared``, by scipy, as ``structure.json`` ships them: the
     FMU then skips its pure-Python exponential for those (:meth:`ModalModel.ship`)."""
-    import math
-
-    import scipy.linalg
-
-    from beam_host.structures.modal_step import ModalModel
-
     out = []
     for h, frequency, masses in prepared:
         m = ModalModel(data["omega2"], data["damping"], data["holes"], data["points"],

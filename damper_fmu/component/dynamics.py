@@ -12,6 +12,7 @@ import math
 from typing import NamedTuple
 
 from .bed import BedState, advance
+from .table import read_table, setup_mismatch
 from .model import ETA_FREE_MASS, DamperParameters, ParameterError, coefficients, eta_bed, \
     evaluate, headspace, janssen_coefficient, janssen_exponent, particle_mass, rigid_mass, \
     split_ratio, static_forces
@@ -299,7 +300,7 @@ class DamperCore(_Core):
 
 
 class BedCore(_Core):
-    """One hole with the bouncing bed (bed_model 1, ``damper_fmu.bed``).
+    """One hole with the bouncing bed (bed_model 1, ``damper_fmu.component.bed``).
 
     The wall's acceleration over a step is that of the last two velocity
     inputs; the force is the bed's step-averaged force on the structure less
@@ -379,7 +380,7 @@ def wall_acceleration(velocity: float, history: list) -> float:
 
 
 class TableCore(_Core):
-    """One hole with a describing-function table (bed_model 2, ``damper_fmu.table``).
+    """One hole with a describing-function table (bed_model 2, ``damper_fmu.component.table``).
 
     F = -kappa c(V, f) v - m_eff(V, f) a_w, with V and f from the estimators and
     the wall's acceleration a_w from the last three velocity inputs
@@ -393,8 +394,6 @@ class TableCore(_Core):
 
     def __init__(self, params: DamperParameters, frequency: float = 10.0, table=None):
         super().__init__(params, frequency)
-        from .table import read_table, setup_mismatch
-
         if table is None:
             table = read_table(params.table_file)
         wrong = setup_mismatch(table, params)
@@ -448,7 +447,7 @@ class TableCore(_Core):
 
 def make_core(params: DamperParameters, frequency: float = 10.0, table=None):
     """The core of ``params.bed_model``: :class:`DamperCore` (0), :class:`BedCore` (1)
-    or :class:`TableCore` (2; ``table`` a :class:`damper_fmu.table.DescribingTable`,
+    or :class:`TableCore` (2; ``table`` a :class:`damper_fmu.component.table.DescribingTable`,
     default read from ``params.table_file``)."""
     if params.bed_model == 1:
         return BedCore(params, frequency)

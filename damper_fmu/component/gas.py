@@ -73,7 +73,7 @@ def ergun(p: DamperParameters) -> tuple:
 def drag(p: DamperParameters) -> GasDrag:
     """The porous piston of ``p``'s bed (zero with ``gas_drag = 0``): A H a and A H b
     with A the hole's cross-section and H the bed's height
-    (:func:`damper_fmu.model.bed_height`)."""
+    (:func:`damper_fmu.component.model.bed_height`)."""
     if p.gas_drag == 0:
         return GasDrag(0.0, 0.0)
     a, b = ergun(p)

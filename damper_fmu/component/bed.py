@@ -43,7 +43,7 @@ import math
 from .model import DamperParameters, headspace, particle_mass
 
 __all__ = ["BOTTOM", "LID", "FLIGHT", "BedState", "BedStep", "advance", "describing_function",
-           "rigid_describing_function", "acceleration_ratio", "inertia_ratio"]
+           "rigid_describing_function"]
 
 BOTTOM, LID, FLIGHT = "bottom", "lid", "flight"
 _MAX_EVENTS = 100000
@@ -213,28 +213,3 @@ def describing_function(p: DamperParameters, amplitude: float, frequency: float,
             total += force * cmath.exp(-1j * w * (k * h + shift))
         state, previous = step.end, v
     return (2.0 / (periods * n)) * total / (-1j * amplitude)
-
-
-
-def acceleration_ratio(amplitude: float, frequency: float, gravity: float) -> float:
-    """Gamma = V w / g: the wall's acceleration amplitude over g (below 1 a bed rests)."""
-    return amplitude * 2.0 * math.pi * frequency / gravity
-
-
-def inertia_ratio(p: DamperParameters, amplitude: float, frequency: float) -> float:
-    """eta_bed = c / (m_p w) at velocity amplitude V and frequency f, c the model's
-    dissipative damping there: c_eq (bed_model 0), the describing function's
-    -Re D (bed_model 1) or the table's kappa c (bed_model 2). Bounds: 0.5 (a free
-    mass on any dashpot), 4/pi (a perfectly plastic bed striking twice a cycle)."""
-    from .model import eta_bed, evaluate
-
-    m = particle_mass(p)
-    if p.bed_model == 0:
-        return eta_bed(evaluate(p, amplitude, frequency).total, m, frequency)
-    if p.bed_model == 2:
-        from .table import read_table
-
-        c = read_table(p.table_file).lookup(amplitude, frequency)[0]
-        return eta_bed(p.damping_scale * c, m, frequency)
-    dissipative = -describing_function(p, amplitude, frequency).real + 0.0   # no -0.0
-    return eta_bed(dissipative, m, frequency)

@@ -12,7 +12,7 @@ from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variabili
     Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-try:  # imported as damper_fmu.slave
+try:  # imported as damper_fmu.component.slave
     from . import __version__
     from .dynamics import StepRejected, make_core
     from .interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, SWITCHES

@@ -1,0 +1,16 @@
+"""``free``: free vibration from a static tip deflection, empty and loaded."""
+
+from __future__ import annotations
+
+from beam_host.experiments.free import compute_free
+from beam_host.reports.free_report import write_free
+
+
+def run(args, runtime) -> int:
+    case = args.case_
+    r = compute_free(case, args.duration, runtime)     # checks the duration first
+    paths = write_free(args.out, case, r)
+    print(f"f1 empty {r.f1_empty:.4f} Hz, zeta {r.zeta_empty:.5f}; loaded "
+          f"{r.f1_loaded:.4f} Hz, zeta {r.zeta_loaded:.5f}")
+    print("wrote " + ", ".join(map(str, paths)))
+    return 0

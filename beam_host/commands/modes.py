@@ -1,0 +1,26 @@
+"""``modes``: natural frequencies of the bare, empty and loaded structure."""
+
+from __future__ import annotations
+
+import json
+
+from beam_host.errors import InputError
+from beam_host.structures.structure import CONFIGURATIONS, assemble
+
+
+def run(args, runtime) -> int:
+    case = args.case_
+    ndof = assemble(case, "empty").ndof
+    if args.count > ndof:
+        raise InputError("--count", args.count, f"at most {ndof} for this structure")
+    masses = runtime.bank(case).particle_masses.copy()
+    result = {config: [float(f) for f in assemble(case, config, masses)
+                       .natural_frequencies(args.count)[0]] for config in CONFIGURATIONS}
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"{'mode':>4} {'bare [Hz]':>12} {'empty [Hz]':>12} {'loaded [Hz]':>12}")
+    for k in range(args.count):
+        print(f"{k + 1:>4} {result['bare'][k]:12.4f} {result['empty'][k]:12.4f} "
+              f"{result['loaded'][k]:12.4f}")
+    return 0
