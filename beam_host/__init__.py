@@ -41,6 +41,8 @@ _WHERE = {
     "FreeVibration": "experiments.free", "FreeResult": "experiments.free", "Calibration": "experiments.calibration", "Measurement": "experiments.calibration",
     "PaperRun": "experiments.paper", "compute_paper": "experiments.paper", "run_paper": "reports.paper_report",
     "write_paper": "reports.paper_report", "SteppedSine": "experiments.stepped",
+    "Psd": "experiments.psd", "RandomResult": "experiments.random_response",
+    "compute_random": "experiments.random_response", "write_random": "reports.random_report",
 }
 
 
@@ -62,6 +64,8 @@ if TYPE_CHECKING:       # what static tools and IDEs see: every name, from its m
     from beam_host.experiments.frf import FrfResult, PeakDiagnostic, compute_frf, \
         sweep_frequencies  # noqa: F401
     from beam_host.experiments.paper import PaperRun, compute_paper  # noqa: F401
+    from beam_host.experiments.psd import Psd  # noqa: F401
+    from beam_host.experiments.random_response import RandomResult, compute_random  # noqa
     from beam_host.experiments.ssp_masters import ssp_check  # noqa: F401
     from beam_host.experiments.stepped import Protocol, SteppedSine, stepped_sine  # noqa
     from beam_host.experiments.studies import StudyResult, StudyRow, run_study  # noqa: F401
@@ -71,6 +75,7 @@ if TYPE_CHECKING:       # what static tools and IDEs see: every name, from its m
     from beam_host.reports.free_report import write_free  # noqa: F401
     from beam_host.reports.frf_report import write_frf  # noqa: F401
     from beam_host.reports.paper_report import run_paper, write_paper  # noqa: F401
+    from beam_host.reports.random_report import write_random  # noqa: F401
     from beam_host.reports.study_report import write_study  # noqa: F401
 
 
@@ -100,4 +105,4 @@ __all__ = ["Case", "CaseError", "InputError", "default_case", "load_case", "Stru
            "ssp_check", "write_ssp", "Peak", "PeakDiagnostic", "StudyResult", "StudyRow",
            "FreeVibration", "FreeResult",
            "Calibration", "Measurement", "PaperRun", "compute_paper", "run_paper",
-           "write_paper", "SteppedSine"]
+           "write_paper", "SteppedSine", "Psd", "RandomResult", "compute_random", "write_random"]

@@ -17,7 +17,6 @@ import argparse
 import contextlib
 import functools
 import importlib
-import math
 import sys
 import warnings
 from dataclasses import dataclass
@@ -32,12 +31,13 @@ from damper_fmu.fmu_file import FmuError, ensure_fmu
 from beam_host.case import BACKENDS, COUPLINGS, load_case
 from beam_host.dampers.bank import DamperError
 from beam_host.errors import InputError
-from beam_host.experiments.calibration import check_fit_names
 from beam_host.experiments.design import PICKS
 from beam_host.experiments.frf import DWELLS, METHODS
-from beam_host.experiments.ssp_masters import MASTERS
+from beam_host.experiments.random_response import RANDOM_INPUTS, RANDOM_METHODS
 from beam_host.experiments.studies import DEFAULT_VALUES, STUDIES
 from beam_host.experiments.time_history import INTEGRATORS
+from beam_host.commands.options import band as _band, choice as _choice, fit_names as _fit_names, \
+    masters as _masters, modes as _modes, number as _number, point as _point, values as _values
 from beam_host.files import OutputError, check_output_dir
 from beam_host.runtime import Runtime, default_workers
 from beam_host.solvers.coupling import CouplingError
@@ -54,26 +54,6 @@ class _Parser(argparse.ArgumentParser):
             if rest.startswith(head.split()[-1].split("/")[0]):   # our own "NAME = value: ..."
                 message = rest
         self.exit(2, f"{self.prog}: error: {message}\n")
-
-
-def _choice(flag: str, choices):
-    def parse(text: str) -> str:
-        if text not in choices:
-            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: one of {', '.join(choices)}")
-        return text
-    return parse
-
-
-def _number(flag: str, ok, allowed: str, kind=float):
-    def parse(text: str):
-        try:
-            value = kind(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: {allowed}") from None
-        if not (math.isfinite(value) and ok(value)):
-            raise argparse.ArgumentTypeError(f"{flag} = {value!r}: {allowed}")
-        return value
-    return parse
 
 
 _POSITIVE_HZ = "> 0 [Hz]"
@@ -117,53 +97,6 @@ def _parallel(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run the jobs on a dask.distributed cluster (tcp://host:port); the "
                    "FMU travels to the workers as bytes")
-
-
-def _point(text: str):
-    """A measurement point: its number (1..6 on the beam) or a location name; checked
-    against the case by :meth:`beam_host.case.Case.point_index`."""
-    text = text.strip()
-    return int(text) if text.isdigit() else text
-
-
-def _values(text: str) -> list:
-    try:
-        values = [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--values = {text!r}: comma-separated numbers") \
-            from None
-    if not values or not all(math.isfinite(v) and v > 0 for v in values):
-        raise argparse.ArgumentTypeError(f"--values = {text!r}: one or more numbers > 0")
-    return values
-
-
-def _modes(text: str) -> tuple:
-    try:
-        modes = tuple(int(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--modes = {text!r}: comma-separated mode numbers "
-                                         "1..6") from None
-    if not modes or len(set(modes)) != len(modes) or not all(1 <= k <= 6 for k in modes):
-        raise argparse.ArgumentTypeError(f"--modes = {text!r}: distinct mode numbers 1..6")
-    return modes
-
-
-def _fit_names(text: str) -> tuple:
-    names = tuple(n.strip() for n in text.split(",") if n.strip())
-    try:
-        check_fit_names(names)
-    except InputError as err:
-        raise argparse.ArgumentTypeError(f"--fit = {text!r}: {err.allowed}") from None
-    return names
-
-
-def _masters(text: str) -> tuple:
-    names = tuple(n.strip() for n in text.split(",") if n.strip())
-    bad = [n for n in names if n not in MASTERS]
-    if bad or not names:
-        raise argparse.ArgumentTypeError(f"--masters = {text!r}: a comma list out of "
-                                         f"{', '.join(MASTERS)}")
-    return names
 
 
 # ---------------------------------------------------------------------------
@@ -289,6 +222,27 @@ def _add_design(p) -> None:
     p.add_argument("--pick", default="knee", help=f"best.toml's design: {PICKS} (knee)")
 
 
+def _add_random(p) -> None:
+    source = p.add_mutually_exclusive_group(required=True)
+    source.add_argument("--band", type=_band, metavar="F1,F2",
+                        help="a flat PSD from F1 to F2 [Hz] (with --level)")
+    source.add_argument("--psd", type=Path, metavar="CSV", help="the PSD: a CSV of frequency "
+                        "[Hz], psd (log-log interpolated, zero outside)")
+    p.add_argument("--level", type=float, help="the flat band's level [N²/Hz], or "
+                   "[(m/s²)²/Hz] with --input base")
+    p.add_argument("--input", type=_choice("--input", RANDOM_INPUTS), default="force",
+                   help="force (at the excitation point) | base (the clamp's acceleration, "
+                   "the built-in beam, --method linearized)")
+    p.add_argument("--method", type=_choice("--method", RANDOM_METHODS), default="linearized",
+                   help="linearized (statistical linearisation, seconds) | time "
+                   "(co-simulated realisations, the reference)")
+    p.add_argument("--duration", type=_number("--duration", lambda x: x > 0, "> 0 [s]"),
+                   help="time: the measured period of each realisation [s] (default: "
+                   "1/df, df half the lightest mode's zeta f)")
+    p.add_argument("--seeds", type=_number("--seeds", lambda n: n >= 1, "an integer >= 1", int),
+                   default=4, help="time: realisations (4)")
+
+
 # ---------------------------------------------------------------------------
 # The registry
 # ---------------------------------------------------------------------------
@@ -347,6 +301,9 @@ COMMANDS = (
     Command("design", "a Pareto front of layouts: peaks of the target modes against added "
             "mass (NSGA-II over the case's [design] table)", _add_design, writes=True,
             jobs=lambda a: a.population or 8),
+    Command("random", "the RMS response to a random excitation's PSD, empty and loaded "
+            "(time-domain realisations or statistical linearisation)", _add_random,
+            writes=True, jobs=lambda a: 2 * a.seeds if a.method == "time" else 0),
 )
 _BY_NAME = {c.name: c for c in COMMANDS}
 

@@ -56,6 +56,13 @@ EXPORT_LIB = "libnopd_pythonfmu.so"
 BUILD_ID_FILE = f"resources/{RUNTIME_PACKAGE}/BUILD_ID"
 
 
+#: The CoSimulation capabilities both FMUs declare (damper-model.md section 7):
+#: the whole state saved and restored (component/state.py), and no execution
+#: tool: the model is inside the FMU, CPython is a library it loads.
+CAPABILITIES = {"needsExecutionTool": "false", "canGetAndSetFMUstate": "true",
+                "canSerializeFMUstate": "true"}
+
+
 class BuildError(RuntimeError):
     """The FMU cannot be built; the message says why."""
 
@@ -96,6 +103,14 @@ def build_id() -> str:
     return digest.hexdigest()[:20]
 
 
+def declare_capabilities(root: Element) -> Element:
+    """Set :data:`CAPABILITIES` on the model description ``root``'s CoSimulation."""
+    cosim = root.find("CoSimulation")
+    for name, value in CAPABILITIES.items():
+        cosim.set(name, value)
+    return root
+
+
 def stage_resources(resources: Path) -> None:
     """Copy the component (its slave as the top-level module, the rest as the runtime
     package) and pythonfmu's runtime to resources/."""
@@ -122,6 +137,7 @@ def model_description(resources: Path) -> Element:
                                        MODEL_NAME)
     if name != MODEL_NAME:
         raise BuildError(f"slave model name is {name!r}, expected {MODEL_NAME!r}")
+    declare_capabilities(root)
     units = {n: u for table in (INPUTS, OUTPUTS, CALCULATED, PARAMETERS)
              for n, (u, *_) in table.items()}
 

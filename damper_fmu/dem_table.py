@@ -39,9 +39,10 @@ from .results import atomic_path, write_csv, write_json
 __all__ = ["TABLE_COLUMNS", "CONVERGENCE_COLUMNS", "read_done", "read_setup", "points",
            "run_table", "dem_figure"]
 
-#: table.csv's columns (damper-model.md section 10, coarse_error after std_error).
+#: table.csv's columns (damper-model.md section 10, coarse_error after std_error), then
+#: this tool's: the gas's share of the dissipation (at the finest size).
 TABLE_COLUMNS = ("frequency", "velocity_amplitude", "gamma", "damping", "added_mass",
-                 "energy_per_cycle", "std_error", "coarse_error", "bed_rests")
+                 "energy_per_cycle", "std_error", "coarse_error", "bed_rests", "gas_share")
 #: convergence.csv's columns (interfaces.md round 4), then this tool's extras.
 CONVERGENCE_COLUMNS = ("frequency", "velocity_amplitude", "grain_diameter", "grains",
                        "damping", "added_mass", "std_error", "pours", "gamma", "cycles",
@@ -225,9 +226,11 @@ def _rows(p: DamperParameters, grid: list, diameters: list, seeds: list, runs: d
             coarse, damping = max(coarse or 0.0, -damping), 0.0
         finest = done[min(diameters)]
         w = 2.0 * math.pi * f
+        share = finest.gas_power / finest.wall_power if finest.wall_power > 0 else 0.0
         table.append([f, v, v * w / p.gravity, damping, m.value,
                       math.pi * damping * v * v / w, c.std_error,
-                      "" if coarse is None else coarse, int(finest.bed_rests)])
+                      "" if coarse is None else coarse, int(finest.bed_rests),
+                      min(max(share, 0.0), 1.0)])
     return convergence, table, sizes
 
 

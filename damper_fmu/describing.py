@@ -22,11 +22,13 @@ import cmath
 import math
 from dataclasses import replace
 
-from .component.bed import describing_function, rigid_describing_function
+from .component.bed import describing_function, gas_share as bed_gas_share, \
+    rigid_describing_function
+from .component.gas import drag
 from .component.model import DamperParameters, eta_bed, evaluate, headspace, particle_mass
 from .component.table import read_table
 
-__all__ = ["BedDescribing", "TableDescribing", "describer", "inertia_ratio"]
+__all__ = ["BedDescribing", "TableDescribing", "describer", "inertia_ratio", "gas_share"]
 
 #: The beds' nodes, D / (m w) by (restitution, lid, gravity, steps, k_gamma, k_eta),
 #: shared by every dry bed of the process.
@@ -49,16 +51,26 @@ class BedDescribing:
     the parameters, e.g. ±1.5 % from one e_b to the next 0.01 at 128 steps,
     ±0.3 % at 1024), and interpolated bilinearly in (log Γ, log η_H). Below
     Γ = 1 the bed rests and D is the rigid body's, exactly.
+
+    With the gas (``gas_drag = 1``) two more groups enter, the drag's rates over ω
+    (A H a / (m ω), A H b g / (m ω²)): for one hole every group but Γ is a function
+    of ω, so the nodes are that hole's own, on a grid of (Γ, f) (factor 1.1 in Γ,
+    √1.2 in f: the dry grid's step in η_H ∝ f²), shared by the holes with the same
+    parameters.
     """
 
     GAMMA_GROWTH, HEADSPACE_GROWTH = 1.1, 1.2
     STEPS, WARMUP, PERIODS = 128, 6, 8      # the describing function's simulation
+
+    FREQUENCY_GROWTH = math.sqrt(HEADSPACE_GROWTH)
 
     def __init__(self, params: DamperParameters, steps: int | None = None):
         self.params = params
         self.steps = int(steps or self.STEPS)
         self.mass = particle_mass(params)
         self.headspace = headspace(params) if params.lid == 1 else math.inf
+        gas = drag(params)
+        self.gas = gas.linear > 0.0 or gas.quadratic > 0.0
 
     def _node(self, kg: int, ke) -> complex:
         """D / (m w) at Γ = 1.1^kg, η_H = 1.2^ke (ke None: no lid)."""
@@ -87,9 +99,28 @@ class BedDescribing:
                                     self.WARMUP, self.PERIODS)
         return d / (mass * w)
 
+    def _gas_node(self, kg: int, kf: int) -> complex:
+        """D / (m w) of this very bed at Γ = 1.1^kg, f = √1.2^kf [Hz] (with the gas)."""
+        key = (self.params, self.steps, kg, kf)
+        node = _NODES.get(key)
+        if node is None:
+            f = self.FREQUENCY_GROWTH ** kf
+            w = 2 * math.pi * f
+            d = rigid_describing_function(self.mass, f) if kg == 0 else describing_function(
+                self.params, self.GAMMA_GROWTH ** kg * self.params.gravity / w, f, self.steps,
+                self.WARMUP, self.PERIODS)
+            node = _NODES[key] = d / (self.mass * w)
+        return node
+
     def _interpolated(self, gamma: float, w: float) -> complex:
         x = math.log(gamma) / math.log(self.GAMMA_GROWTH)
         kg = int(math.floor(x))
+        if self.gas:
+            y = math.log(w / (2 * math.pi)) / math.log(self.FREQUENCY_GROWTH)
+            kf = int(math.floor(y))
+            return sum(wg * wf * self._gas_node(kg + dg, kf + df)
+                       for dg, wg in ((0, kg + 1 - x), (1, x - kg))
+                       for df, wf in ((0, kf + 1 - y), (1, y - kf)))
         if self.headspace == math.inf:
             return (kg + 1 - x) * self._node(kg, None) + (x - kg) * self._node(kg + 1, None)
         y = math.log(self.headspace * w * w / self.params.gravity) \
@@ -160,3 +191,15 @@ def inertia_ratio(p: DamperParameters, amplitude: float, frequency: float) -> fl
         return eta_bed(p.damping_scale * c, m, frequency)
     dissipative = -describing_function(p, amplitude, frequency).real + 0.0   # no -0.0
     return eta_bed(dissipative, m, frequency)
+
+
+def gas_share(p: DamperParameters, amplitude: float, frequency: float) -> float | None:
+    """The gas's share [1] of the hole's dissipation at velocity amplitude V [m/s] and
+    f [Hz]: the bouncing bed's own (its stepping, :func:`damper_fmu.component.bed.gas_share`),
+    a table's ``gas_share`` column (None without one), None for the paper's dashpot
+    (the porous piston is not in it)."""
+    if p.bed_model == 1:
+        return bed_gas_share(p, amplitude, frequency)
+    if p.bed_model == 2:
+        return read_table(p.table_file).gas_share(amplitude, frequency)
+    return None

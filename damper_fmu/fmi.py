@@ -182,6 +182,37 @@ class FmuInstance(Closing):
         except FMICallException:
             raise FmuError(f"{self.name}: {self.first_error()}") from None
 
+    # -- FMU state (damper-model.md section 7) --------------------------------
+
+    def get_state(self):
+        """fmi2GetFMUstate: the whole internal state now, for :meth:`set_state`
+        (free it with :meth:`free_state`)."""
+        return self._state_call("fmi2GetFMUstate", self.slave.getFMUState)
+
+    def set_state(self, state) -> None:
+        """fmi2SetFMUstate: back to ``state``; the next step continues from it."""
+        self._state_call("fmi2SetFMUstate", self.slave.setFMUState, state)
+
+    def free_state(self, state) -> None:
+        """fmi2FreeFMUstate."""
+        self._state_call("fmi2FreeFMUstate", self.slave.freeFMUState, state)
+
+    def serialize(self, state) -> bytes:
+        """fmi2SerializeFMUstate: ``state`` as bytes, for another instance or process."""
+        return bytes(self._state_call("fmi2SerializeFMUstate", self.slave.serializeFMUState,
+                                      state))
+
+    def deserialize(self, data: bytes):
+        """fmi2DeSerializeFMUstate: a state of ``data`` (set it with :meth:`set_state`)."""
+        return self._state_call("fmi2DeSerializeFMUstate", self.slave.deserializeFMUState,
+                                bytes(data))
+
+    def _state_call(self, what: str, call, *args):
+        try:
+            return call(*args)
+        except FMICallException:
+            raise FmuError(f"{self.name}: {what}: {self.first_error()}") from None
+
     def reset(self) -> None:
         """fmi2Reset: every variable back to its start value; initialise again after."""
         self.slave.reset()

@@ -92,16 +92,17 @@ def atomic_path(path: Path):
 
 
 def write_csv(path: Path, header: list, rows, comments=()) -> Path:
-    """CSV with a header row; floats written with full precision (repr).
-    ``comments`` come first, each line as ``# text``."""
+    """CSV with a header row; floats written with full precision (repr), None as
+    an empty cell (a value that does not apply). ``comments`` come first, each line
+    as ``# text``."""
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
         for line in comments:
             fh.write(f"# {line}\n")
         writer = csv.writer(fh)
         writer.writerow(header)
         for row in rows:
-            writer.writerow([repr(float(x)) if not isinstance(x, (str, int)) else x
-                             for x in row])
+            writer.writerow(["" if x is None else x if isinstance(x, (str, int))
+                             else repr(float(x)) for x in row])
     return Path(path)
 
 

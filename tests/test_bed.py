@@ -4,7 +4,9 @@ The bed is one rigid body of mass m in its hole, under gravity. Within a step
 the wall has the constant acceleration of the last two velocity inputs and
 starts from the current one; flight relative to the wall is a parabola. The
 force on the structure is -m (u(t+h) - u(t)) / h, the dissipation the sum of
-the impact losses m (1 - e^2) r^2 / 2.
+the impact losses m (1 - e^2) r^2 / 2. Where a closed form is the dry bed's (the
+free-flight parabola, the weight no longer carried) the gas is off (gas_drag = 0);
+the flight through the gas is tests/test_gas.py's.
 """
 
 import math
@@ -90,7 +92,7 @@ def test_a_single_flight_and_impact_follow_the_parabola():
     u(t) = u_0 - g (t - t_0), and lands where the parabola meets the wall; the
     impact loses m r^2 / 2. The wall seen by the bed is the stepping's: in step
     n a constant acceleration (v_n - v_n-1)/h from the input v_n."""
-    p = DamperParameters(bed_model=1, lid=0)
+    p = DamperParameters(bed_model=1, lid=0, gas_drag=0)
     m, h = particle_mass(p), 1e-3
     n1 = 20                                    # the wall stops accelerating at T1 = n1 h
     v = np.array([-2 * G * h * min(k, n1) for k in range(200)])
@@ -203,7 +205,7 @@ def test_without_headspace_the_bed_is_locked_and_warns_once():
 def test_advance_is_pure_and_the_monolithic_interval_mode_is_linear_wall():
     """advance() leaves its input state alone; with a start velocity the core
     moves the wall linearly to the given end velocity over the step."""
-    p = DamperParameters(bed_model=1)
+    p = DamperParameters(bed_model=1, gas_drag=0)
     core = BedCore(p, 12.0)
     before = (core.bed.mode, core.bed.s, core.bed.u)
     trial = core.trial(0.0, 1e-3, -0.5, 12.0, start_velocity=0.0)

@@ -101,13 +101,18 @@ def test_beds_heavier_than_the_structure_at_the_hole_are_reported_not_run(case):
         bh.free_vibration(big, "loaded", 0.2)
 
 
-@pytest.mark.parametrize("freqs,bound", [([11.0, 11.76, 12.5], 0.10),
-                                         ([74.0, 75.67, 77.0], 0.10)])
+@pytest.mark.parametrize("freqs,bound,gas", [([11.0, 11.76, 12.5], 0.10, True),
+                                             ([74.0, 75.67, 77.0], 0.10, False)])
 def test_harmonic_balance_with_the_describing_function_matches_the_stepped_sine(
-        case, freqs, bound):
+        case, freqs, bound, gas):
     """Near the first two peaks |H| at the tip by harmonic balance (the bed's
     describing function) within 10 % of the stepped sine's (docs/validation.md:
-    within 5.1 % and 7.5 % over five frequencies each)."""
+    within 5.1 % and 7.5 % over five frequencies each). Mode 2 dry: in the gas
+    the bed at 77 Hz does not settle to a periodic response (still moving after
+    1200 periods; damper-model.md section 11), where harmonic balance has no
+    steady state to match."""
+    if not gas:
+        case = case.with_options(gas_drag=0)
     td = bh.stepped_sine(case, "loaded", freqs, bh.Protocol("seeded", max_periods=400))
     hb = bh.compute_frf(case, freqs, "hb", refine=False)
     assert not td.unsettled, td.unsettled

@@ -359,3 +359,28 @@ def test_bad_dem_inputs_end_in_one_line_before_any_run(tmp_path, capsys, argv, c
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
     assert not out.exists(), "a refused run wrote its folder"
+
+
+def test_the_gas_lowers_the_dems_damping_at_lift_off_as_it_lowers_the_beds():
+    """The rig's hole and powder at 11.64 Hz, 0.2 m/s (Γ 1.5), with and without the
+    porous piston (damper-model.md section 11): the gas holds the bed back as it
+    lifts off, so it flies less high and strikes softer. The bouncing bed's c
+    falls by 23 %; the DEM's (3 mm grains, the gas with the powder's own d) must
+    fall too, by more than twice its statistical error (measured: 0.109 -> 0.086,
+    21 %; docs/validation.md)."""
+    from damper_fmu.component.bed import describing_function
+
+    c, err = {}, {}
+    for gas in (0, 1):
+        p = DamperParameters(packing_ratio=0.4, gas_drag=gas)
+        s = dem.DemSettings(grain_diameter=3e-3, fill="height", modulus=5e9, cycles=8,
+                            max_cycles=16, rel_error=0.03, gas=gas)
+        r = dem.run_point(p, 11.64, 0.2, s)
+        c[gas], err[gas] = r.damping, r.std_error
+        assert (r.gas_power > 0) == bool(gas), (gas, r.gas_power)
+    bed = {gas: -describing_function(DamperParameters(packing_ratio=0.4, gas_drag=gas,
+                                                      bed_model=1), 0.2, 11.64,
+                                     warmup=20, periods=20).real for gas in (0, 1)}
+    assert bed[1] < bed[0], f"the bed: {bed}"
+    assert c[0] - c[1] > 2 * math.hypot(err[0], err[1]), \
+        f"the DEM's c with gas {c[1]:.4g} ± {err[1]:.2g}, without {c[0]:.4g} ± {err[0]:.2g}"

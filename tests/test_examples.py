@@ -79,6 +79,23 @@ def _cosim_time_domain() -> list:
     return [(r"\|a_tip\|/F0 = ([\d.]+)", abs(frf.H_loaded[0, 5]), 4)]
 
 
+def _rollback_master(fmu_path) -> list:
+    """A fresh instance that never rolls back: steps of H to 0.5 s, then two of H/2
+    (the example's restored state must continue as it does, bit for bit)."""
+    from damper_fmu.fmi import ExtractedFmu, FmuInstance
+
+    v, f, h = 0.3, 12.0, 2e-3
+    with ExtractedFmu(fmu_path) as fmu, FmuInstance(fmu, "fresh") as inst:
+        inst.initialize(bed_model=1)
+        times = [n * h for n in range(250)] + [0.5, 0.5 + h / 2]
+        sizes = [h] * 250 + [h / 2, h / 2]
+        for t, step in zip(times, sizes):
+            inst.set(velocity=v * math.sin(2 * math.pi * f * t), frequency=f)
+            inst.step(t, step)
+        energy = inst.get("energy")[0]
+    return [(r"E_half = ([-\d.e]+) J", energy, 6), (r"repeated bit for bit: (True)", None, 0)]
+
+
 def _calibrate_synthetic() -> list:
     return [(r"kappa = ([\d.]+)", 0.3, 4)]
 
@@ -88,7 +105,8 @@ def _calibrate_synthetic() -> list:
 REFERENCES = {"fmu_alone.py": _fmu_alone, "frf_paper_case.py": _frf_paper_case,
               "plate_modal.py": _plate_modal, "packing_study.py": _packing_study,
               "cosim_time_domain.py": _cosim_time_domain,
-              "calibrate_synthetic.py": _calibrate_synthetic}
+              "calibrate_synthetic.py": _calibrate_synthetic,
+              "rollback_master.py": _rollback_master}
 
 
 def test_every_example_is_checked():
@@ -108,14 +126,18 @@ def _agrees(printed: str, value: float, digits: int) -> bool:
 def test_example_prints_the_independent_value_its_header_states(name, tmp_path, fmu_path):
     path = EXAMPLES / name
     header = " ".join(path.read_text().split('"""')[1].split())
-    args = [str(fmu_path)] if name == "fmu_alone.py" else \
+    args = [str(fmu_path)] if name in ("fmu_alone.py", "rollback_master.py") else \
         [str(tmp_path)] if name == "calibrate_synthetic.py" else []
     done = subprocess.run([sys.executable, str(path), *args], capture_output=True, text=True,
                           cwd=tmp_path, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    for pattern, value, digits in REFERENCES[name]():
+    references = REFERENCES[name](fmu_path) if name == "rollback_master.py" \
+        else REFERENCES[name]()
+    for pattern, value, digits in references:
         match = re.search(pattern, done.stdout)
         assert match, f"{name}: no {pattern!r} in its output:\n{done.stdout}"
+        if value is None:                 # a statement, not a number
+            continue
         assert _agrees(match.group(1), value, digits), \
             f"{name}: printed {match.group(1)}, the independent value is {value:.{digits + 2}g}"
         # the header states the printed number itself, as a whole number in its text

@@ -23,6 +23,7 @@ from pathlib import Path
 import pytest
 
 import other_pythons
+from damper_fmu.component import read_table
 from damper_fmu.fmi import ExtractedFmu
 
 HERE = Path(__file__).resolve().parent
@@ -68,9 +69,14 @@ def step_lines(stdout: str) -> list:
 
 @pytest.fixture(scope="module")
 def reference(importer, unpacked):
-    """The C importer from env -i with the build installation in place."""
+    """The C importer from env -i with the build installation in place (halfway it
+    rolls a step back through the FMU's state calls: a restored and a deserialized
+    state continue bit for bit, bytes that are no state are refused)."""
     done = _run(["env", "-i", *importer_cmd(importer, unpacked)])
     assert done.returncode == 0, done.stdout + done.stderr
+    assert re.search(r"^state \d+ ok$", done.stdout, re.M), \
+        f"the rollback (get, serialize, set, deserialize) did not run: {done.stdout[-2000:]}"
+    assert "state garbage refused" in done.stdout, done.stdout[-2000:]
     rows = step_lines(done.stdout)
     assert len(rows) == STEPS, done.stdout
     assert float(rows[-1].split()[-1]) > 0, "nothing dissipated: inputs not applied?"
@@ -151,10 +157,13 @@ def test_fmpy_under_another_python_with_the_build_hidden(info, model, fmu_path, 
     a, b = json.loads(here.stdout), json.loads(there.stdout)
     assert b["python"][:2] == info["version"], f"ran under {b['python']}, not {info['name']}"
     assert b["rows"] == a["rows"], f"{info['name']}: outputs differ from the build's"
-    assert not [m for s, m in b["log"] if s >= 3], b["log"]
-    if model == "table":          # the embedded table's c (0.203..0.5 N s/m) was used
-        damping = float(b["rows"][-1][1])
-        assert 0.203 <= damping <= 0.5, f"damping {damping}: not the embedded table's"
+    assert b["state"]["repeated"] and b["state"]["garbage_refused"], b["state"]
+    assert not [m for s, m in b["log"] if s >= 3 and "state" not in m], b["log"]
+    if model == "table":          # the embedded table's c at the FMU's own V estimate
+        damping, amplitude = (float(x) for x in b["rows"][-1][1:3])
+        expected = read_table(Path(fmu).parent.parent / "table.csv").lookup(amplitude, FREQUENCY)[0]
+        assert damping == pytest.approx(expected, rel=1e-12), \
+            f"damping {damping} N s/m: not the embedded table's {expected} at V = {amplitude} m/s"
 
 
 def _heap_errors(report: str) -> list:

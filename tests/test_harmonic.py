@@ -8,7 +8,7 @@ from beam_host.dampers import hole_parameters
 from beam_host.solvers.harmonic import DampingCurve, continuous, harmonic_balance
 from beam_host.experiments.stepped import Protocol, stepped_sine
 from beam_host.structures.structure import assemble
-from damper_fmu.component.model import DamperParameters, evaluate
+from damper_fmu.component.model import evaluate
 from reference import condition, direct_inertance
 
 EPS = np.finfo(float).eps

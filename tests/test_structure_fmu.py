@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from beam_host.case import default_case
 from beam_host.structures.modal_step import expm
@@ -79,7 +80,15 @@ def test_a_free_decay_of_mode_1_is_the_damped_oscillators(unpacked, case):
         data = json.loads(zf.read("resources/structure.json"))
     w = math.sqrt(data["omega2"][0])
     zeta = data["damping"][0][0] / (2 * w)
-    assert zeta == pytest.approx(ZETA, rel=1e-9), "mode 1's damping ratio is the case's"
+    # the Rayleigh coefficients come from the full model's eigenvalues, ω² and the
+    # modal damping from the reduced one's: each eigenvalue is backward stable,
+    # relative error ~ ε κ with κ = λ_max/λ_min of (K, M), and ζ(λ) = (a/ω + bω)/2
+    # moves by at most half of it (plus φᵀKφ's own ε κ in the b term)
+    beam = assemble(case, "empty")
+    lam = scipy.linalg.eigh(beam.K, beam.M, eigvals_only=True)
+    kappa = lam[-1] / lam[0]
+    assert zeta == pytest.approx(ZETA, rel=2 * EPS * kappa), \
+        f"mode 1's damping ratio {zeta!r} is not the case's {ZETA} (κ = {kappa:.3g})"
     v0, h, steps = 0.7, 2e-3, 400
     holes = [f"v_{n}" for n in data["hole_names"]]
     got = _run(unpacked, steps, h, holes, initial_mode=1, initial_modal_velocity=v0)

@@ -162,6 +162,13 @@ def check_first_screen(report: str, folder) -> None:
     the same row and of the run's own FRF files; verdicts from Γ and η_bed."""
     import json
 
+    from beam_host.case import default_case
+    from beam_host.dampers.dem_tables import matching_table
+    from beam_host.experiments.reading import dem_verdict
+    from damper_fmu.component import read_table
+
+    table = read_table(matching_table(default_case()))
+    assert "Outside the DEM table" not in report, "a rig peak outside the shipped table"
     for excited in ("P6", "P5"):
         rows = _table_after(report, f"### Excited at {excited}")
         # the default rig has a shipped DEM table: all three models
@@ -192,8 +199,9 @@ def check_first_screen(report: str, folder) -> None:
             assert percent == pytest.approx(100 * (1 - pk["a_p"] / pk["a_f"]), abs=0.006), r
             assert db == pytest.approx(20 * math.log10(pk["a_f"] / pk["a_p"]), abs=0.006), r
             # the verdict follows from the same row's Gamma and eta_bed
-            if model == "DEM table":
-                want = "trusted"
+            if model == "DEM table":      # inside the table, its error small: reference
+                want = dem_verdict(table, gamma, f_p)
+                assert want != "extrapolated", f"a rig peak outside the shipped table: {r}"
             elif model == "paper's model":
                 want = "locked bed" if gamma < 1 else \
                     ("outside the bound" if eta > 0.5 else "trusted")
@@ -201,6 +209,11 @@ def check_first_screen(report: str, folder) -> None:
                 want = "locked bed" if gamma < 1 or eta == 0 else \
                     ("outside the bound" if eta > 4 / math.pi else "trusted")
             assert r[11] == want, f"verdict {r[11]!r}, Γ {gamma}, η_bed {eta}: {want!r}"
+            # the gas's share of the bed's damping: none in the paper's dashpot
+            if model == "paper's model":
+                assert r[12] == "–", r
+            else:
+                assert 0 <= float(r[12]) <= 100, r
 
 
 def check_peak_shift_trend(report: str) -> None:

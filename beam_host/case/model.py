@@ -311,11 +311,8 @@ def validate(case: Case) -> Case:
     if case.particle_set not in case.particle_sets:
         raise CaseError("particles.set", case.particle_set,
                         f"one of {', '.join(case.particle_sets)}")
-    if not PACKING.ok(case.packing_ratio):
+    if not case.holes and not PACKING.ok(case.packing_ratio):    # else each hole's checks it
         raise CaseError("particles.packing_ratio", case.packing_ratio, PACKING.allowed)
-    for i, h in enumerate(case.holes):
-        if h.packing_ratio is not None and not PACKING.ok(h.packing_ratio):
-            raise CaseError(f"holes[{i}].packing_ratio", h.packing_ratio, PACKING.allowed)
     case = _check_locations(case)
     if case.coupling not in COUPLINGS:
         raise CaseError("simulation.coupling", case.coupling, f"one of {', '.join(COUPLINGS)}")

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from damper_fmu.component import acceleration_ratio
-from damper_fmu.describing import inertia_ratio
+from damper_fmu.describing import gas_share, inertia_ratio
 
 from beam_host.case import Case
 from beam_host.errors import InputError
@@ -95,6 +95,9 @@ class PeakDiagnostic:
         Γ = V ω / g [-]: below 1 a real bed rests on the bottom.
     eta_bed : float
         η_bed = c / (m_p ω) [-] (at most 0.5 for a dashpot on a free mass).
+    gas_share : float or None
+        The gas's share of the hole's dissipation there [-] (0 for the paper's
+        model, None for a table without one).
     """
 
     mode: int
@@ -104,12 +107,13 @@ class PeakDiagnostic:
     velocity_amplitude: float
     gamma: float
     eta_bed: float
+    gas_share: float | None = None
 
     def row(self) -> dict:
         """As summary.json's ``peak_diagnostics`` hold it."""
         return dict(mode=self.mode, point=self.point, frequency=self.frequency,
                     hole=self.hole, velocity_amplitude=self.velocity_amplitude,
-                    gamma=self.gamma, eta_bed=self.eta_bed)
+                    gamma=self.gamma, eta_bed=self.eta_bed, gas_share=self.gas_share)
 
 
 @dataclass
@@ -346,7 +350,8 @@ def _peak_diagnostics(case: Case, rows, freqs, V_l, discretization, runtime) -> 
         p = case.dampers[j]
         V = float(speeds[f][j])
         out.append(PeakDiagnostic(r.mode, r.point, f, j + 1, V,
-                                  acceleration_ratio(V, f, p.gravity), inertia_ratio(p, V, f)))
+                                  acceleration_ratio(V, f, p.gravity), inertia_ratio(p, V, f),
+                                  gas_share(p, V, f)))
     return out
 
 

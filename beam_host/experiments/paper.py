@@ -27,7 +27,8 @@ from beam_host.dampers.dem_tables import matching_table
 from beam_host.experiments.free import compute_free, first_two_frequencies
 from beam_host.experiments.frf import FrfResult, compute_frf, sweep_frequencies
 from beam_host.solvers.peaks import BAND
-from beam_host.experiments.reading import MODEL_NAMES, accelerance_peak_ratio, verdict, zeta_from_peaks
+from beam_host.experiments.reading import MODEL_NAMES, accelerance_peak_ratio, dem_verdict, \
+    verdict, zeta_from_peaks
 from beam_host.experiments.studies import DEFAULT_VALUES, StudyResult, run_study
 from beam_host.runtime import own
 
@@ -248,14 +249,19 @@ class PaperRun:
 
 #: The first screen's rows' keys, headline_<point>.csv's columns.
 HEADLINE_KEYS = ("mode", "point", "model", "a_f", "frequency_empty", "a_p",
-                 "frequency_loaded", "drop_percent", "drop_db", "gamma", "eta_bed", "verdict")
+                 "frequency_loaded", "drop_percent", "drop_db", "gamma", "eta_bed", "verdict",
+                 "gas_share")
 
 
-def headline_rows(result: FrfResult, bed_model: int, points) -> list:
+def headline_rows(result: FrfResult, bed_model: int, points, table=None,
+                  gravity: float = 9.81) -> list:
     """The first screen's rows of one FRF result (dicts of :data:`HEADLINE_KEYS`):
     per mode and point in ``points`` (names), the refined empty and loaded peaks,
-    the drop in % and dB, Γ and η_bed at the loaded peak and the verdict
-    (:mod:`beam_host.experiments.reading`)."""
+    the drop in % and dB, Γ and η_bed at the loaded peak, the verdict
+    (:mod:`beam_host.experiments.reading`) and the gas's share of the bed's
+    damping there (blank, ``None``, where no gas acts). With ``table`` (the DEM
+    table's :class:`~damper_fmu.component.DescribingTable`) the DEM's rows get
+    :func:`~beam_host.experiments.reading.dem_verdict`'s verdict."""
     rows = []
     for pk in result.peaks:
         if pk.point_name not in points:
@@ -265,8 +271,10 @@ def headline_rows(result: FrfResult, bed_model: int, points) -> list:
                          a_f=pk.a_f, frequency_empty=pk.frequency_empty,
                          a_p=pk.a_p, frequency_loaded=pk.frequency_loaded,
                          drop_percent=pk.reduction_percent, drop_db=pk.reduction_db,
-                         gamma=d.gamma, eta_bed=d.eta_bed,
-                         verdict=verdict(bed_model, d.gamma, d.eta_bed)))
+                         gamma=d.gamma, eta_bed=d.eta_bed, gas_share=d.gas_share,
+                         verdict=dem_verdict(table, d.gamma, pk.frequency_loaded, gravity)
+                         if bed_model == 2 and table is not None
+                         else verdict(bed_model, d.gamma, d.eta_bed)))
     return rows
 
 

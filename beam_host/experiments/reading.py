@@ -38,11 +38,13 @@ from damper_fmu.component import acceleration_ratio
 from damper_fmu.describing import inertia_ratio
 from damper_fmu.component.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, evaluate
 
-__all__ = ["drop_percent", "drop_db", "verdict", "VERDICTS", "MODEL_NAMES",
+__all__ = ["drop_percent", "drop_db", "eta_against_bounds", "gas_percent", "verdict", "dem_verdict", "VERDICTS", "MODEL_NAMES",
            "verdict_sentence", "DEM_AGREEMENT_DB", "dem_support", "outside_table", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak", "Validity"]
 
-#: The verdicts, in the order the report explains them.
-VERDICTS = ("trusted", "outside the bound", "locked bed")
+#: The verdicts, in the order the report explains them (the closed forms' first,
+#: then a DEM table's: :func:`dem_verdict`).
+VERDICTS = ("trusted", "outside the bound", "locked bed", "reference", "extrapolated",
+            "not converged")
 #: bed_model -> the model's name in the report.
 MODEL_NAMES = {0: "paper's model", 1: "bouncing bed", 2: "DEM table"}
 
@@ -51,6 +53,22 @@ def drop_percent(a_f: float, a_p: float) -> float:
     """The peak's drop [%]: 100 (1 - a_p / a_f), a_f the peak without powder and
     a_p with it (any one unit, e.g. (m/s²)/N)."""
     return 100.0 * (1.0 - a_p / a_f)
+
+
+def eta_against_bounds(eta: float) -> str:
+    """η_bed as the report prints it, with the bound it breaks: 0.5 (a free mass on
+    any dashpot), 4/π (a perfectly plastic bed striking twice a cycle)."""
+    if eta > ETA_PLASTIC_IMPACT:
+        return f"{eta:.2f} (> 4/π)"
+    if eta > ETA_FREE_MASS:
+        return f"{eta:.2f} (> 0.5)"
+    return f"{eta:.2f}"
+
+
+def gas_percent(share) -> str:
+    """The gas's share of a peak's bed damping as the report prints it [%] ("–"
+    where no gas acts: ``None``)."""
+    return "–" if share is None else f"{100 * share:.0f}"
 
 
 def drop_db(a_f: float, a_p: float) -> float:
@@ -84,6 +102,35 @@ def verdict(bed_model: int, gamma: float, eta_bed: float) -> str:
     raise ValueError(f"bed_model = {bed_model!r}: 0, 1 or 2")
 
 
+def dem_verdict(table, gamma: float, frequency: float, gravity: float = 9.81) -> str:
+    """A DEM table's verdict on one predicted peak (damper-model.md section 10.1).
+
+    "reference" where the peak lies inside the table (its frequencies and that
+    frequency's Γ range) and the table's total error there, std_error +
+    coarse_error, moves the peak by less than :data:`DEM_AGREEMENT_DB` (the peak
+    scales at most as 1/c, so the bound is 20 log10(1 + error/c)); "extrapolated"
+    outside the table; "not converged" where the error is larger or unknown (no
+    ``coarse_error``: a single grain size).
+
+    Parameters
+    ----------
+    table : DescribingTable
+    gamma : float
+        Γ at the peak [-] (V = Γ g / ω).
+    frequency : float
+        The loaded peak's frequency [Hz].
+    gravity : float
+        g [m/s²].
+    """
+    v = gamma * gravity / (2.0 * math.pi * frequency)
+    if table.lookup(v, frequency)[2]:
+        return "extrapolated"
+    error = table.relative_error(v, frequency)
+    if error is None or 20.0 * math.log10(1.0 + error) >= DEM_AGREEMENT_DB:
+        return "not converged"
+    return "reference"
+
+
 def verdict_sentence(bed_model: int, verdicts) -> str:
     """One sentence on a model's peaks: how many are trusted, and what to do."""
     verdicts = list(verdicts)
@@ -91,9 +138,14 @@ def verdict_sentence(bed_model: int, verdicts) -> str:
     locked, outside = verdicts.count("locked bed"), verdicts.count("outside the bound")
     name = MODEL_NAMES[bed_model][0].upper() + MODEL_NAMES[bed_model][1:]
     if bed_model == 2:
-        return (f"{name}: the reference at all {n} peaks, a many-body DEM of this hole's "
-                "powder (coarse-grained; its error is the table's statistical error plus the "
-                "coarse-graining's, docs/validation.md).")
+        if "trusted" in verdicts:       # no table to judge by: a measured one, say
+            return f"{name}: taken as the reference at all {n} peaks."
+        ref = verdicts.count("reference")
+        return (f"{name}: the reference at {ref} of {n} peaks (inside the table, its "
+                f"statistical plus coarse-graining error below {DEM_AGREEMENT_DB:g} dB of "
+                f"effect on the peak); {verdicts.count('extrapolated')} extrapolated (outside "
+                f"the table), {verdicts.count('not converged')} not converged (a larger or "
+                "unknown error). A many-body DEM of this hole's powder, docs/validation.md.")
     if bed_model == 0:
         tail = ("; where it is not trusted it claims more damping than the powder's inertia "
                 "allows (η_bed > 0.5) or damping where a real bed rests (Γ < 1): calibrate "
@@ -186,10 +238,17 @@ def dem_support(rows) -> str:
     ``a_p``): per peak, a model agrees when its loaded peak is within
     :data:`DEM_AGREEMENT_DB` of the DEM table's. The DEM supports the model
     that agrees at the most peaks (on a tie, the one whose worst peak is
-    nearer). One sentence."""
-    dem = {(r["mode"], r["point"]): r["a_p"] for r in rows if r["model"] == MODEL_NAMES[2]}
-    if not dem:
+    nearer). Only the DEM's peaks whose verdict (when the rows have one) is
+    "reference" count: an extrapolated or unconverged table decides nothing. One
+    sentence."""
+    tabled = [r for r in rows if r["model"] == MODEL_NAMES[2]]
+    if not tabled:
         return ""
+    dem = {(r["mode"], r["point"]): r["a_p"] for r in tabled
+           if r.get("verdict", "reference") in ("reference", "trusted")}
+    if not dem:
+        return ("Against the DEM table: none of its peaks is inside the table with a small "
+                "enough error, so the DEM decides nothing here.")
     parts, agrees, worst_of = [], {}, {}
     for model in (0, 1):
         name = MODEL_NAMES[model]

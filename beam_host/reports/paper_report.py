@@ -27,27 +27,17 @@ from beam_host.experiments.paper import FREE_PACKINGS, HEADLINE_KEYS, MAP_GAMMAS
     PaperRun, _progress, _tag, compute_paper, findings, headline_rows, mode1_peak_shift
 from beam_host.solvers.peaks import BAND
 from beam_host.reports.plots import finish_figure, pyplot
-from beam_host.experiments.reading import MODEL_NAMES, accelerance_peak_ratio, dem_support, outside_table, \
-    validity_at_peak, verdict_sentence
+from beam_host.experiments.reading import MODEL_NAMES, accelerance_peak_ratio, dem_support, \
+    eta_against_bounds, gas_percent, outside_table, validity_at_peak, verdict_sentence
 from beam_host.reports.study_report import write_study
 
 __all__ = ["write_paper", "run_paper", "SECTIONS"]
 
 
-def _against_bounds(eta: float) -> str:
-    """eta_bed with the bound it breaks: 0.5 (a free mass on any dashpot), 4/pi (a
-    perfectly plastic bed striking twice a cycle)."""
-    if eta > ETA_PLASTIC_IMPACT:
-        return f"{eta:.2f} (> 4/π)"
-    if eta > ETA_FREE_MASS:
-        return f"{eta:.2f} (> 0.5)"
-    return f"{eta:.2f}"
-
-
 #: The first screen's columns in report.md.
 HEADLINE_COLUMNS = ("mode", "point", "model", "empty peak [(m/s²)/N]", "at [Hz]",
                     "loaded peak [(m/s²)/N]", "at [Hz]", "drop [%]", "drop [dB]", "Γ",
-                    "η_bed", "verdict")
+                    "η_bed", "verdict", "gas [%]")
 
 
 def _shown(path: str) -> str:
@@ -88,7 +78,9 @@ def _headline_section(run: PaperRun, out: Path) -> str:
             "peak, for the hole that moves most. Verdicts (rules in “Reading the results” "
             "below): *trusted*; *outside the bound* (the paper's model above η_bed = 0.5, "
             "more than any dashpot on a free mass can absorb; the bed above 4/π); *locked "
-            "bed* (Γ < 1, or no headspace: a real bed moves with the wall).", ""]
+            "bed* (Γ < 1, or no headspace: a real bed moves with the wall). The DEM table's: "
+            "*reference* (inside the table, its total error below 3 dB of effect on the peak), "
+            "*extrapolated* (outside it), *not converged* (a larger or unknown error).", ""]
     if plan.table:
         text += [f"The DEM table: `{_shown(plan.table)}`"
                  + (" (shipped with the tool for this hole and powder)"
@@ -106,7 +98,7 @@ def _headline_section(run: PaperRun, out: Path) -> str:
         for model in plan.models:
             res = run.headline[(excited, model)]
             write_frf(out / f"headline_{excited.lower()}_{MODEL_KEYS[model]}", res)
-            got = headline_rows(res, model, points)
+            got = headline_rows(res, model, points, grid, plan.tungsten.damper.gravity)
             rows += got
             verdicts[model] = [r["verdict"] for r in got]
             results_of[model] = res
@@ -125,7 +117,7 @@ def _headline_section(run: PaperRun, out: Path) -> str:
                         f"{r['frequency_empty']:.3f} | {r['a_p']:.3f} | "
                         f"{r['frequency_loaded']:.3f} | {r['drop_percent']:.2f} | "
                         f"{r['drop_db']:.2f} | {r['gamma']:.3f} | {r['eta_bed']:.3f} | "
-                        f"{r['verdict']} |")
+                        f"{r['verdict']} | {gas_percent(r['gas_share'])} |")
         text += [""] + [verdict_sentence(model, v) for model, v in verdicts.items()]
         if grid is not None:
             text += ["", dem_support(rows)]
@@ -257,7 +249,7 @@ def _frf_section(run: PaperRun, out: Path) -> str:
                 text.append(f"| {s.name} | {s.excited} | {s.packing:g} | "
                             f"{1000 * res.total_particle_mass:.1f} | {mode} | "
                             + " | ".join(cells) + f" | {pk[6].delta_a_per_mass:.0f} | "
-                            f"{d.gamma:.2f} | {_against_bounds(d.eta_bed)} |")
+                            f"{d.gamma:.2f} | {eta_against_bounds(d.eta_bed)} |")
         figures += [f"![FRF {s.name} {s.excited} {s.packing:g}]({s.key}/frf.png)", "",
                     f"*Inertance at P1…P6, {s.case.describe()}, harmonic balance. Data: "
                     f"[{s.key}/frf.csv]({s.key}/frf.csv), "
@@ -364,7 +356,7 @@ def _findings_section(run: PaperRun, out: Path) -> str:
         above = solid and row.value > RANDOM_CLOSE_PACKING
         text.append(f"| {row.value:g} | {v.V:.4f} | {v.gamma:.2f} | "
                     f"{v.x_c:.3f} | {v.x_f:.3f} | {'yes' if v.clamped else 'no'} | "
-                    f"{_against_bounds(v.eta_bed)} | {'yes' if above else 'no'} |")
+                    f"{eta_against_bounds(v.eta_bed)} | {'yes' if above else 'no'} |")
     return "\n".join(text + [""])
 
 
@@ -419,7 +411,7 @@ def _bed_section(run: PaperRun, out: Path) -> str:
         hs = headspace(case.dampers[0])
         text.append(f"| {r.value:g} | {1000 * hs:.2f} | {r.peak.a_p:.2f} | "
                     f"{r.peak.delta_a:.1f} | {b.peak.a_p:.2f} | {b.peak.delta_a:.1f} | "
-                    f"{v.gamma:.1f} | {_against_bounds(v.eta_bed)} |")
+                    f"{v.gamma:.1f} | {eta_against_bounds(v.eta_bed)} |")
     rows = run.bed_map
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))

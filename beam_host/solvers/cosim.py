@@ -151,14 +151,19 @@ class Master:
 
     def advance(self, n: int, h: float, load=None, amplitude: float = 0.0,
                 frequency: float = 10.0, damper_frequency: float | None = None,
-                record: bool = True, phase_origin: float = 0.0) -> Segment | None:
+                record: bool = True, phase_origin: float = 0.0,
+                waveform=None) -> Segment | None:
         """Advance n steps of h from the current time t0: t_k = t0 + k h.
 
         Parameters
         ----------
         load : ndarray (ndof,), optional
             Spatial load vector; the load is
-            ``amplitude sin(2 pi frequency (t - phase_origin)) load``.
+            ``amplitude sin(2 pi frequency (t - phase_origin)) load``, or with
+            ``waveform`` ``waveform[k] load`` at t_k.
+        waveform : array (n+1,), optional
+            The load's time history at t_0 ... t_n [N per unit of ``load``] (a random
+            excitation), instead of the sine.
         frequency : float
             Drive frequency [Hz].
         damper_frequency : float, optional
@@ -176,8 +181,16 @@ class Master:
         f_in = frequency if damper_frequency is None else damper_frequency
         zero = np.zeros(s.ndof)
 
+        if waveform is not None and len(waveform) != n + 1:
+            raise ValueError(f"waveform: {len(waveform)} samples, not n + 1 = {n + 1}")
+        samples = None if waveform is None else np.asarray(waveform, dtype=float)
+
         def force(t):
-            return zero if load is None else amplitude * math.sin(w * (t - phase_origin)) * load
+            if load is None:
+                return zero
+            if samples is not None:                 # t = t0 + k h
+                return samples[int(round((t - t0) / h))] * load
+            return amplitude * math.sin(w * (t - phase_origin)) * load
 
         u, v, a = self.u, self.v, self.a
         recorder = Recorder(s, n, t0, h) if record else None

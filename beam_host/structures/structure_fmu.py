@@ -23,8 +23,10 @@ from xml.etree.ElementTree import Element, SubElement
 import numpy as np
 import scipy.linalg
 
-from damper_fmu.build import BuildError, _pythonfmu, stage_binaries, write_fmu
+from damper_fmu.build import BuildError, _pythonfmu, declare_capabilities, stage_binaries, \
+    write_fmu
 from damper_fmu.component import UNITS as DEFINED
+from damper_fmu.component import state as state_module
 
 from beam_host.structures.modal_step import ModalModel
 from beam_host.structures.reduction import reduce
@@ -35,10 +37,13 @@ __all__ = ["MODEL", "modal_data", "build_structure_fmu", "DEFAULT_FMAX"]
 MODEL = "Structure"
 SLAVE_MODULE = "nopd_structure_slave"
 MODAL_MODULE = "nopd_structure_modal"
+#: The damper's FMU-state module, shipped as the structure's own top-level module.
+STATE_MODULE = "nopd_structure_state"
 EXPORT_LIB = "libnopd_structure_pythonfmu.so"
 #: The highest frequency of interest [Hz] when the case names none (run's sweep).
 DEFAULT_FMAX = 450.0
 HERE = Path(__file__).resolve().parent
+STATE = Path(state_module.__file__)
 UNITS = {"F_": "N", "v_": "m/s", "a_": "m/s2", "rigid_mass_": "kg", "excitation_amplitude": "N",
          "excitation_frequency": "Hz", "frequency": "Hz", "energy": "J"}
 
@@ -69,6 +74,7 @@ def _stage(resources: Path, data: dict) -> None:
     resources.mkdir(parents=True)
     shutil.copy2(HERE / "structure_slave.py", resources / f"{SLAVE_MODULE}.py")
     shutil.copy2(HERE / "modal_step.py", resources / f"{MODAL_MODULE}.py")
+    shutil.copy2(STATE, resources / f"{STATE_MODULE}.py")
     (resources / "slavemodule.txt").write_text(SLAVE_MODULE)
     runtime = resources / "pythonfmu"
     runtime.mkdir()
@@ -83,6 +89,7 @@ def _model_description(resources: Path):
     name, root = get_model_description(resources / f"{SLAVE_MODULE}.py", SLAVE_MODULE, MODEL)
     if name != MODEL:
         raise BuildError(f"slave model name is {name!r}, expected {MODEL!r}")
+    declare_capabilities(root)
     unit_defs = Element("UnitDefinitions")        # right after CoSimulation (schema order)
     for unit in sorted(set(UNITS.values())):
         SubElement(SubElement(unit_defs, "Unit", name=unit), "BaseUnit",

@@ -9,14 +9,18 @@ parameters ``excitation_amplitude`` [N], ``excitation_frequency`` [Hz] and
 ``rigid_mass_<hole>`` [kg], and an initial condition: a free decay of basis
 vector ``initial_mode`` (1-based; 0 at rest) at modal velocity
 ``initial_modal_velocity`` [√kg·m/s]; the output ``energy`` [J] is the energy
-stored (for the energy balance of tests/test_structure_fmu.py). Standard library only. Inside the FMU
-this file is the top-level module ``nopd_structure_slave`` and the model is
-``nopd_structure_modal``.
+stored (for the energy balance of tests/test_structure_fmu.py). Its FMU state
+(:mod:`damper_fmu.component.state`) is the parameters, the inputs, the modal
+state and the outputs. Standard library only. Inside the FMU this file is the
+top-level module ``nopd_structure_slave``, the model is ``nopd_structure_modal``
+and the state module ``nopd_structure_state``.
 """
 
+import hashlib
 import json
 import math
 import os
+import sys
 
 from pythonfmu import DefaultExperiment, Fmi2Causality, Fmi2Slave, Fmi2Variability, \
     Integer, Real
@@ -24,15 +28,19 @@ from pythonfmu.enums import Fmi2Status
 
 try:  # imported as beam_host.structures.structure_slave
     from beam_host.structures.modal_step import ModalModel
+    from damper_fmu.component.state import SavedState
 except ImportError:  # the FMU's top-level slave module
     from nopd_structure_modal import ModalModel
+    from nopd_structure_state import SavedState
 
 #: The structure's data file in resources/.
 DATA = "structure.json"
 
 
-class Structure(Fmi2Slave):
+class Structure(SavedState, Fmi2Slave):
     """A linear structure in modal coordinates, stepped exactly (zero-order hold)."""
+
+    _state_modules = (ModalModel.__module__,)
 
     author = "NOPD damper project"
     license = "MIT"
@@ -89,6 +97,22 @@ class Structure(Fmi2Slave):
             description="The internal sine's frequency, excitation_frequency, for the "
             "dampers' frequency inputs [Hz]", getter=lambda: self.excitation_frequency))
         self._model = None
+        self._parameters = [name for name, _, _ in params]
+        self._tag = None
+
+    def _saved_names(self) -> tuple:
+        inputs = [f"F_{h}" for h in self._holes] + ["F_excitation"]
+        return tuple(self._parameters + inputs) + ("_model", "_out")
+
+    def _state_tag(self) -> str:
+        """The model and what this FMU was built from: its structure and its code."""
+        if self._tag is None:
+            digest = hashlib.sha256(json.dumps(self._data, sort_keys=True).encode())
+            for module in (__name__, ModalModel.__module__):
+                with open(sys.modules[module].__file__, "rb") as f:
+                    digest.update(f.read())
+            self._tag = f"{type(self).__name__} {digest.hexdigest()[:20]}"
+        return self._tag
 
     def _forces(self):
         return [getattr(self, f"F_{h}") for h in self._holes]

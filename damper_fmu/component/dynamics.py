@@ -12,6 +12,7 @@ import math
 from typing import NamedTuple
 
 from .bed import BedState, advance
+from .gas import VALIDITY_FRACTION, diffusion_ratio, diffusion_time, drag
 from .table import read_table, setup_mismatch
 from .model import ETA_FREE_MASS, DamperParameters, ParameterError, coefficients, eta_bed, \
     evaluate, headspace, janssen_coefficient, janssen_exponent, particle_mass, rigid_mass, \
@@ -306,8 +307,12 @@ class BedCore(_Core):
     inputs; the force is the bed's step-averaged force on the structure less
     its weight, -m (u(t+h) - u(t)) / h. The damping outputs are an
     equivalent dashpot c = 2 P / V^2, P the mean dissipated power over the
-    last period (the impact losses) and V the wall's velocity amplitude; they
-    are diagnostics, the force is the coupling. With ``start_velocity`` the
+    last period (the impact losses and, with ``gas_drag = 1``, the gas's
+    porous piston: damper-model.md section 11) and V the wall's velocity
+    amplitude; they are diagnostics, the force is the coupling. The energy output
+    is the impacts' and the gas's dissipation; ``gas_energy`` the gas's alone.
+    One warning when the gas's pressure diffuses too slowly for the porous
+    piston's quasi-static reading. With ``start_velocity`` the
     wall's velocity is linear from it to ``velocity`` over the step (the
     monolithic reference, which knows the step's end).
     """
@@ -317,7 +322,9 @@ class BedCore(_Core):
         self._bed = BedState()
         self._previous = None          # (velocity input, step) of the last step
         self._losses = AmplitudeEstimator()   # mean square of sqrt(loss/h): mean power
+        self._gas = drag(params)       # the porous piston (zero with gas_drag 0)
         self.work = 0.0                # of the wall on the bed [J], for energy checks
+        self.gas_energy = 0.0          # of it dissipated by the gas [J]
 
     def _compute(self, t, h, velocity, frequency, start_velocity=None):
         p = self.params
@@ -330,14 +337,15 @@ class BedCore(_Core):
                 self._bed.u = velocity        # at rest on the wall at the start
         else:
             v0, accel = velocity, (velocity - self._previous[0]) / self._previous[1]
-        res = advance(self._bed, h, v0, accel, p)
+        res = advance(self._bed, h, v0, accel, p, self._gas)
         m = self.particle_mass
         force = -m * (res.end.u - self._bed.u) / h
-        mean_power, l_token = self._losses.peek(t, h, math.sqrt(res.loss / h), 1.0 / f)
+        dissipated = res.loss + res.gas               # the impacts' and the gas's
+        mean_power, l_token = self._losses.peek(t, h, math.sqrt(dissipated / h), 1.0 / f)
         mean_power = 0.5 * mean_power * mean_power
         c = 2.0 * mean_power / (amp * amp) if amp > 0.0 else 0.0
-        energy = self._energy + res.loss
-        outputs = DamperOutputs(force, 0.0, force, c, 0.0, c, c, 0.0, amp, f, res.loss / h,
+        energy = self._energy + dissipated
+        outputs = DamperOutputs(force, 0.0, force, c, 0.0, c, c, 0.0, amp, f, dissipated / h,
                                 energy, 0.0, 0.0, 1.0, eta_bed(c, m, f))
 
         def commit():
@@ -345,10 +353,17 @@ class BedCore(_Core):
             self._losses.commit(l_token)
             self._bed, self._previous = res.end, (velocity, h)
             self._energy, self.work = energy, self.work + res.work
+            self.gas_energy += res.gas
             self.outputs = outputs
             if p.lid == 1 and self.headspace <= 0.0:
                 self._warn_once("locked", "no headspace above the bed (packing fills the "
                                 "hole): the bed is locked to the wall and dissipates nothing")
+            if self._gas.linear > 0.0 and diffusion_ratio(p, f) > VALIDITY_FRACTION:
+                self._warn_once("diffusion", f"the gas's pressure diffuses through the bed in "
+                                f"{diffusion_time(p):.3g} s, {diffusion_ratio(p, f):.2g} of "
+                                f"the period at f = {f:.4g} Hz (the porous piston holds while "
+                                f"it is below {VALIDITY_FRACTION:g}): its drag is "
+                                "overestimated here")
 
         return outputs, commit
 

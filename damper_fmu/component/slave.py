@@ -17,6 +17,7 @@ try:  # imported as damper_fmu.component.slave
     from .dynamics import StepRejected, make_core
     from .interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, SWITCHES
     from .model import DamperParameters
+    from .state import SavedState
     from .table import TableError, read_table
 except ImportError:  # the FMU's top-level slave module
     from nopd_particle_damper import __version__
@@ -24,14 +25,23 @@ except ImportError:  # the FMU's top-level slave module
     from nopd_particle_damper.interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, \
         SWITCHES
     from nopd_particle_damper.model import DamperParameters
+    from nopd_particle_damper.state import SavedState
     from nopd_particle_damper.table import TableError, read_table
 
 #: The table embedded by ``python -m damper_fmu build --table`` (in resources/).
 EMBEDDED_TABLE = "table.csv"
+#: The package the physics is imported from here (its classes make the state).
+PHYSICS = make_core.__module__.rpartition(".")[0]
 
 
-class ParticleDamper(Fmi2Slave):
-    """One powder-filled hole: equivalent viscous damping split bottom/wall."""
+class ParticleDamper(SavedState, Fmi2Slave):
+    """One powder-filled hole: equivalent viscous damping split bottom/wall.
+
+    Its FMU state (:mod:`.state`) is the parameters, the inputs and the core:
+    estimators, bed, wall history and table alike.
+    """
+
+    _state_modules = (PHYSICS,)
 
     author = "NOPD damper project"
     license = "MIT"
@@ -89,6 +99,26 @@ class ParticleDamper(Fmi2Slave):
             self.log(message, Fmi2Status.warning)
         for message in params.warnings():
             self.log(message, Fmi2Status.warning)
+
+    def _saved_names(self) -> tuple:
+        return tuple(DamperParameters.names()) + tuple(INPUTS) + ("_core",)
+
+    def _state_tag(self) -> str:
+        """The model and what it was built from (BUILD_ID beside the physics in the
+        FMU; the package's version when run from the source tree)."""
+        tag = getattr(type(self), "_tag", None)
+        if tag is None:
+            import os
+            import sys
+
+            here = os.path.dirname(os.path.abspath(sys.modules[make_core.__module__].__file__))
+            try:
+                with open(os.path.join(here, "BUILD_ID")) as f:
+                    build = f.read().strip()
+            except OSError:
+                build = f"source {__version__}"
+            tag = type(self)._tag = f"{type(self).__name__} {build}"
+        return tag
 
     def _table(self, params):
         """bed_model 2's table: ``table_file``, else the one embedded in resources/."""

@@ -77,11 +77,13 @@ def _weights(grid, x) -> tuple:
 
 class _Frequency:
     """One table frequency's rows: log V, c and m_eff, by increasing V (at one
-    frequency, log V and log Γ differ by a constant, and c and η by a factor)."""
+    frequency, log V and log Γ differ by a constant, and c and η by a factor), and
+    the gas's share of the dissipation where the table has it."""
 
-    __slots__ = ("frequency", "w", "log_v", "damping", "added_mass", "amplitudes")
+    __slots__ = ("frequency", "w", "log_v", "damping", "added_mass", "amplitudes", "gas",
+                 "errors")
 
-    def __init__(self, frequency, amplitudes, damping, added_mass):
+    def __init__(self, frequency, amplitudes, damping, added_mass, gas=None, errors=None):
         order = sorted(range(len(amplitudes)), key=lambda k: amplitudes[k])
         self.frequency = frequency
         self.w = 2.0 * math.pi * frequency
@@ -89,6 +91,14 @@ class _Frequency:
         self.log_v = tuple(math.log(v) for v in self.amplitudes)
         self.damping = tuple(damping[k] for k in order)
         self.added_mass = tuple(added_mass[k] for k in order)
+        self.gas = None if gas is None else tuple(gas[k] for k in order)
+        self.errors = None if errors is None else tuple(errors[k] for k in order)
+
+    def share(self, values, amplitude: float):
+        """A column's value at ``amplitude``, linear in log V between the rows."""
+        j, t, _ = _weights(self.log_v, math.log(amplitude)) if amplitude > 0.0 \
+            else (0, 0.0, True)
+        return values[j] if t == 0.0 else (1.0 - t) * values[j] + t * values[j + 1]
 
     def at(self, amplitude: float) -> tuple:
         """(c, m_eff, outside) at velocity amplitude ``amplitude`` here (the rows'
@@ -110,8 +120,9 @@ class DescribingTable:
     Parameters
     ----------
     rows : dict
-        frequency [Hz] -> (amplitudes [m/s], damping [N·s/m], added_mass [kg]),
-        three sequences of one length.
+        frequency [Hz] -> (amplitudes [m/s], damping [N·s/m], added_mass [kg]
+        [, gas share [1] or None [, (std_error, coarse_error) [N·s/m] pairs or None]]),
+        sequences of one length.
     source : str
         Where the table came from (for messages).
     setup : dict, optional
@@ -124,6 +135,29 @@ class DescribingTable:
         self._log_f = tuple(math.log(f) for f in self.frequencies)
         self.source = source
         self.setup = setup
+
+    def gas_share(self, amplitude: float, frequency: float) -> float | None:
+        """The gas's share of the dissipation at (V, f), linear in log Γ at the nearest
+        table frequency (None if the table has no ``gas_share`` column)."""
+        row = self._nearest(frequency)
+        if row.gas is None:
+            return None
+        return row.share(row.gas, amplitude * frequency / row.frequency)
+
+    def _nearest(self, frequency: float) -> _Frequency:
+        return min(self._rows, key=lambda r: abs(math.log(r.frequency / frequency)))
+
+    def relative_error(self, amplitude: float, frequency: float) -> float | None:
+        """The table's total error (``std_error`` + ``coarse_error``) over c at (V, f),
+        linear in log Γ at the nearest table frequency; None where the table has no
+        ``coarse_error`` (a single grain size: not converged) or c is 0 there."""
+        row = self._nearest(frequency)
+        if row.errors is None:
+            return None
+        v = amplitude * frequency / row.frequency
+        c = row.share(row.damping, v)
+        total = row.share([a + b for a, b in row.errors], v)
+        return total / c if c > 0.0 else None
 
     def amplitudes(self, frequency: float) -> tuple:
         """The velocity amplitudes [m/s] of one table frequency's rows."""
@@ -183,6 +217,9 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
             raise TableError(f"{source}, row {header_row}: no column {name!r} (a table has "
                              f"{', '.join(REQUIRED)})")
     col = {name: header.index(name) for name in REQUIRED}
+    share = header.index("gas_share") if "gas_share" in header else None
+    stat = header.index("std_error") if "std_error" in header else None
+    coarse = header.index("coarse_error") if "coarse_error" in header else None
     points = {}
     for n, r in rows[1:]:
         if len(r) != len(header):
@@ -195,16 +232,25 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
         if (f, v) in points:
             raise TableError(f"{source}, row {n}: the point f = {f!r} Hz, V = {v!r} m/s "
                              f"again (first in row {points[(f, v)][2]})")
-        points[(f, v)] = (c, m, n)
+        optional = []
+        for index, name in ((share, "gas_share"), (stat, "std_error"), (coarse, "coarse_error")):
+            cell = r[index].strip() if index is not None else ""
+            optional.append(_cell(source, n, name, cell, False) if cell else None)
+        points[(f, v)] = (c, m, n, optional)
     if not points:
         raise TableError(f"{source}: no data rows")
     by_f = {}
-    for (f, v), (c, m, _) in points.items():
-        a, cs, ms = by_f.setdefault(f, ([], [], []))
+    for (f, v), (c, m, _, (gas, se, ce)) in points.items():
+        a, cs, ms, gs, es = by_f.setdefault(f, ([], [], [], [], []))
         a.append(v)
         cs.append(c)
         ms.append(m)
-    return DescribingTable(by_f, source, _setup(text.splitlines()))
+        gs.append(gas)
+        es.append(None if se is None or ce is None else (se, ce))
+    rows = {f: (a, cs, ms, None if any(g is None for g in gs) else gs,
+                None if any(e is None for e in es) else es)
+            for f, (a, cs, ms, gs, es) in by_f.items()}
+    return DescribingTable(rows, source, _setup(text.splitlines()))
 
 
 def read_table(path) -> DescribingTable:

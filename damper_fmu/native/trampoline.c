@@ -39,6 +39,9 @@
  * fmi2ExitInitializationMode fails as it always did (damper-model.md: for an
  * importer that carries on regardless), never silently with the old value.
  *
+ * The FMU state. fmi2GetFMUstate ... fmi2DeSerializeFMUstate are forwarded with
+ * the checks pythonfmu lacks (see "the FMU state" at the end).
+ *
  * The exit of the importer. pythonfmu 0.7.0 keeps its interpreter state in
  * a static std::shared_ptr and resets it again in a destructor function,
  * finalizePythonInterpreter. At exit() the C++ static destructors run first
@@ -374,6 +377,13 @@ static fmi2Status check_range(fmi2Component c, const nopd_bound *table, size_t n
 #define NOPD_CHECKED(X) \
     X(fmi2SetReal, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Real x[]), (c, v, n, x)) \
     X(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Integer x[]), (c, v, n, x))
+#define NOPD_STATE(X) \
+    X(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s)) \
+    X(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s)) \
+    X(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s)) \
+    X(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *n), (c, s, n)) \
+    X(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n), (c, s, b, n)) \
+    X(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s), (c, b, n, s))
 #define NOPD_FORWARDED(X) \
     X(fmi2SetDebugLogging, (fmi2Component c, fmi2Boolean a, size_t n, const fmi2String b[]), (c, a, n, b)) \
     X(fmi2SetupExperiment, (fmi2Component c, fmi2Boolean a, fmi2Real b, fmi2Real d, fmi2Boolean e, fmi2Real f), (c, a, b, d, e, f)) \
@@ -387,12 +397,6 @@ static fmi2Status check_range(fmi2Component c, const nopd_bound *table, size_t n
     X(fmi2GetString, (fmi2Component c, const fmi2ValueReference v[], size_t n, fmi2String x[]), (c, v, n, x)) \
     X(fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Boolean x[]), (c, v, n, x)) \
     X(fmi2SetString, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2String x[]), (c, v, n, x)) \
-    X(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s)) \
-    X(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate s), (c, s)) \
-    X(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *s), (c, s)) \
-    X(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate s, size_t *n), (c, s, n)) \
-    X(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n), (c, s, b, n)) \
-    X(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s), (c, b, n, s)) \
     X(fmi2GetDirectionalDerivative, (fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz, const fmi2Real dz[], fmi2Real du[]), (c, u, nu, z, nz, dz, du)) \
     X(fmi2SetRealInputDerivatives, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Integer o[], const fmi2Real x[]), (c, v, n, o, x)) \
     X(fmi2GetRealOutputDerivatives, (fmi2Component c, const fmi2ValueReference v[], size_t n, const fmi2Integer o[], fmi2Real x[]), (c, v, n, o, x)) \
@@ -407,6 +411,7 @@ static fmi2Status check_range(fmi2Component c, const nopd_bound *table, size_t n
 #define NOPD_POINTER(name, params, args) static fmi2Status (*p_##name) params;
 NOPD_FORWARDED(NOPD_POINTER)
 NOPD_CHECKED(NOPD_POINTER)
+NOPD_STATE(NOPD_POINTER)
 static fmi2Component (*p_fmi2Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String,
                                           const fmi2CallbackFunctions *, fmi2Boolean,
                                           fmi2Boolean);
@@ -460,6 +465,7 @@ static int load(void)
 #define NOPD_LOOKUP(name, params, args) *(void **)&p_##name = dlsym(g_export, #name);
     NOPD_FORWARDED(NOPD_LOOKUP)
     NOPD_CHECKED(NOPD_LOOKUP)
+    NOPD_STATE(NOPD_LOOKUP)
     *(void **)&p_fmi2Instantiate = dlsym(g_export, "fmi2Instantiate");
     *(void **)&p_fmi2FreeInstance = dlsym(g_export, "fmi2FreeInstance");
     if (p_fmi2Instantiate == NULL || p_fmi2FreeInstance == NULL) {
@@ -570,3 +576,83 @@ EXPORT fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference v[], 
     EXPORT fmi2Status name params { return p_##name ? p_##name args : fmi2Error; }
 NOPD_FORWARDED(NOPD_DEFINE)
 
+
+/* ---- the FMU state (damper_fmu/component/state.py) ----
+ * pythonfmu 0.7.0 reports any Python exception in these calls as fmi2Fatal, writes
+ * a fresh state over a given one (FMI 2.0: a given *s is to be updated), copies
+ * `n` bytes out of a serialized state whatever its length, and hands any bytes to
+ * Python. Here a given state is freed before the new one is taken, the size is
+ * checked, and bytes that do not begin with the state's magic and this model's
+ * name are refused with fmi2Error before Python sees them. */
+#define NOPD_STATE_MAGIC "NOPD-FMU-STATE"      /* then a NUL, the model's name, a space */
+
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    if (p_fmi2GetFMUstate == NULL || p_fmi2FreeFMUstate == NULL || s == NULL) return fmi2Error;
+    if (*s != NULL) {
+        fmi2Status freed = p_fmi2FreeFMUstate(c, s);
+        *s = NULL;
+        if (freed > fmi2Warning) return freed;
+    }
+    return p_fmi2GetFMUstate(c, s);
+}
+
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
+{
+    if (p_fmi2SetFMUstate == NULL) return fmi2Error;
+    if (s == NULL) {
+        log_for(c, fmi2Error, NOPD_MODEL " FMU: fmi2SetFMUstate: the state is NULL (take one "
+                "with fmi2GetFMUstate or fmi2DeSerializeFMUstate)");
+        return fmi2Error;
+    }
+    return p_fmi2SetFMUstate(c, s);
+}
+
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
+{
+    if (p_fmi2FreeFMUstate == NULL) return fmi2Error;
+    if (s == NULL || *s == NULL) return fmi2OK;          /* FMI 2.0: nothing to free */
+    fmi2Status status = p_fmi2FreeFMUstate(c, s);
+    *s = NULL;
+    return status;
+}
+
+EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n)
+{
+    if (p_fmi2SerializedFMUstateSize == NULL || s == NULL || n == NULL) return fmi2Error;
+    return p_fmi2SerializedFMUstateSize(c, s, n);
+}
+
+EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
+{
+    if (p_fmi2SerializeFMUstate == NULL || p_fmi2SerializedFMUstateSize == NULL || s == NULL
+            || b == NULL)
+        return fmi2Error;
+    size_t needed = 0;
+    fmi2Status status = p_fmi2SerializedFMUstateSize(c, s, &needed);
+    if (status > fmi2Warning) return status;
+    if (n < needed) {
+        char message[256];
+        snprintf(message, sizeof message, NOPD_MODEL " FMU: fmi2SerializeFMUstate: %zu bytes "
+                 "given, the state needs %zu (fmi2SerializedFMUstateSize)", n, needed);
+        log_for(c, fmi2Error, message);
+        return fmi2Error;
+    }
+    return p_fmi2SerializeFMUstate(c, s, b, needed);
+}
+
+EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n,
+                                          fmi2FMUstate *s)
+{
+    if (p_fmi2DeSerializeFMUstate == NULL || s == NULL) return fmi2Error;
+    static const char prefix[] = NOPD_STATE_MAGIC "\0" NOPD_MODEL " ";
+    size_t need = sizeof prefix - 1;              /* the magic, its NUL, the name, the space */
+    if (b == NULL || n < need || memcmp(b, prefix, need) != 0) {
+        char message[256];
+        snprintf(message, sizeof message, NOPD_MODEL " FMU: fmi2DeSerializeFMUstate: %zu "
+                 "bytes that are not a serialized state of a " NOPD_MODEL " FMU", n);
+        log_for(c, fmi2Error, message);
+        return fmi2Error;
+    }
+    return p_fmi2DeSerializeFMUstate(c, b, n, s);
+}

@@ -5,7 +5,11 @@
 Standard library and fmpy only (it runs under other CPythons that do not have
 this project): prints one JSON object with the interpreter's version, the
 outputs after every step (repr of each float, so that results compare bit for
-bit) and the FMU's log.
+bit) and the FMU's log. Halfway it rolls a step back as a master would (the
+FMU's state taken and serialized, the step taken, the state set back and the
+step taken again, then the bytes deserialized and the step taken a third
+time) and reports whether the three agree bit for bit and whether bytes that
+are no state were refused ("state").
 """
 
 import json
@@ -35,7 +39,7 @@ def main(path, steps, h, amplitude, frequency, bed_model=None):
     unzipdir = extract(path)
     slave = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir,
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName="hole")
-    rows = []
+    rows, state = [], None
     try:
         slave.instantiate(callbacks=callbacks, loggingOn=True)
         slave.setupExperiment(startTime=0.0)
@@ -44,17 +48,44 @@ def main(path, steps, h, amplitude, frequency, bed_model=None):
         if bed_model is not None:
             slave.setInteger([vr["bed_model"]], [bed_model])
         slave.exitInitializationMode()
-        for n in range(steps):
-            t = n * h
+        def step(t):
             slave.setReal([vr["velocity"], vr["frequency"]],
                           [amplitude * math.sin(2 * math.pi * frequency * t), frequency])
             slave.doStep(t, h)
-            rows.append([repr(x) for x in slave.getReal([vr[o] for o in OUTPUTS])])
+            return [repr(x) for x in slave.getReal([vr[o] for o in OUTPUTS])]
+
+        for n in range(steps):
+            if n == steps // 2:
+                saved = slave.getFMUState()
+                data = slave.serializeFMUState(saved)
+                first = step(n * h)
+                slave.setFMUState(saved)
+                second = step(n * h)
+                again = slave.deserializeFMUState(data)
+                slave.setFMUState(again)
+                try:
+                    slave.deserializeFMUState(b"not an FMU state")
+                    refused = False
+                except Exception:
+                    refused = True
+                slave.freeFMUState(saved)
+                slave.freeFMUState(again)
+                third = step(n * h)
+                state = {"bytes": len(data), "repeated": first == second == third,
+                         "garbage_refused": refused}
+                rows.append(third)
+                continue
+            rows.append(step(n * h))
         slave.terminate()
         slave.freeInstance()
+    except Exception:
+        for status, message in log:        # what the FMU said before the failure
+            print(f"LOG {status} {message}", file=sys.stderr)
+        raise
     finally:
         shutil.rmtree(unzipdir, ignore_errors=True)
-    print(json.dumps({"python": list(sys.version_info[:3]), "rows": rows, "log": log}))
+    print(json.dumps({"python": list(sys.version_info[:3]), "rows": rows, "log": log,
+                      "state": state}))
 
 
 if __name__ == "__main__":

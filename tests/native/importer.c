@@ -8,13 +8,20 @@
  * seconds with velocity(t_n) = VELOCITY * sin(2 pi FREQUENCY t_n) and the
  * frequency input FREQUENCY, and prints every output after each step with
  * 17 significant digits. Log messages go to stdout as "LOG <status> <text>".
- * Exit status: 0 done, 3 fmi2Instantiate returned NULL, 4 a call failed.
+ * Halfway it rolls one step back as a master would: takes the FMU's state and
+ * serializes it, steps, restores the state and steps again, then deserializes
+ * the bytes and steps a third time; the three outputs must agree bit for bit
+ * ("state <bytes> ok"), and bytes that are no state must be refused with
+ * fmi2Error ("state garbage refused"). The run then continues as without the
+ * rollback. Exit status: 0 done, 3 fmi2Instantiate returned NULL, 4 a call
+ * failed, 5 a restored state did not continue bit for bit.
  */
 #include <dlfcn.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 typedef void *fmi2Component;
 typedef unsigned int fmi2ValueReference;
@@ -51,6 +58,8 @@ int main(int argc, char **argv)
     GET(fmi2Instantiate) GET(fmi2SetupExperiment) GET(fmi2EnterInitializationMode)
     GET(fmi2ExitInitializationMode) GET(fmi2SetReal) GET(fmi2GetReal) GET(fmi2DoStep)
     GET(fmi2Terminate) GET(fmi2FreeInstance) GET(fmi2GetVersion)
+    GET(fmi2GetFMUstate) GET(fmi2SetFMUstate) GET(fmi2FreeFMUstate)
+    GET(fmi2SerializedFMUstateSize) GET(fmi2SerializeFMUstate) GET(fmi2DeSerializeFMUstate)
     fmi2Component (*instantiate)(const char *, int, const char *, const char *,
                                  const callbacks_t *, int, int) = fmi2Instantiate_p;
     fmi2Status (*setup)(fmi2Component, int, double, double, int, double) = fmi2SetupExperiment_p;
@@ -64,6 +73,13 @@ int main(int argc, char **argv)
     fmi2Status (*terminate)(fmi2Component) = fmi2Terminate_p;
     void (*free_instance)(fmi2Component) = fmi2FreeInstance_p;
     const char *(*version)(void) = fmi2GetVersion_p;
+    fmi2Status (*get_state)(fmi2Component, void **) = fmi2GetFMUstate_p;
+    fmi2Status (*set_state)(fmi2Component, void *) = fmi2SetFMUstate_p;
+    fmi2Status (*free_state)(fmi2Component, void **) = fmi2FreeFMUstate_p;
+    fmi2Status (*state_size)(fmi2Component, void *, size_t *) = fmi2SerializedFMUstateSize_p;
+    fmi2Status (*serialize)(fmi2Component, void *, char *, size_t) = fmi2SerializeFMUstate_p;
+    fmi2Status (*deserialize)(fmi2Component, const char *, size_t, void **) =
+        fmi2DeSerializeFMUstate_p;
     printf("version %s\n", version());
 
     callbacks_t cb = {logger, calloc, free, NULL, NULL};
@@ -84,8 +100,33 @@ int main(int argc, char **argv)
     for (int n = 0; n < steps; ++n) {
         double t = n * h;
         double u[2] = {amplitude * sin(2.0 * M_PI * frequency * t), frequency};
-        if (set_real(c, in, 2, u) > 1 || do_step(c, t, h, 1) > 1) return 4;
-        if (get_real(c, out, (size_t)nout, values) > 1) return 4;
+        if (n == steps / 2) {              /* roll this step back twice */
+            void *state = NULL, *again = NULL;
+            size_t size = 0;
+            double first[64], second[64];
+            if (get_state(c, &state) > 1 || state_size(c, state, &size) > 1) return 4;
+            char *bytes = malloc(size);
+            if (!bytes || serialize(c, state, bytes, size) > 1) return 4;
+            if (set_real(c, in, 2, u) > 1 || do_step(c, t, h, 1) > 1
+                || get_real(c, out, (size_t)nout, first) > 1) return 4;
+            if (set_state(c, state) > 1 || set_real(c, in, 2, u) > 1 || do_step(c, t, h, 1) > 1
+                || get_real(c, out, (size_t)nout, second) > 1) return 4;
+            if (memcmp(first, second, (size_t)nout * sizeof(double))) return 5;
+            if (deserialize(c, bytes, size, &again) > 1 || set_state(c, again) > 1) return 4;
+            printf("state %zu ok\n", size);
+            char garbage[] = "not an FMU state";
+            void *none = NULL;
+            if (deserialize(c, garbage, sizeof garbage, &none) != 3 || none != NULL) return 5;
+            printf("state garbage refused\n");
+            if (free_state(c, &state) > 1 || free_state(c, &again) > 1) return 4;
+            free(bytes);
+            if (set_real(c, in, 2, u) > 1 || do_step(c, t, h, 1) > 1) return 4;
+            if (get_real(c, out, (size_t)nout, values) > 1) return 4;
+            if (memcmp(first, values, (size_t)nout * sizeof(double))) return 5;
+        } else {
+            if (set_real(c, in, 2, u) > 1 || do_step(c, t, h, 1) > 1) return 4;
+            if (get_real(c, out, (size_t)nout, values) > 1) return 4;
+        }
         printf("step %d", n);
         for (int i = 0; i < nout; ++i) printf(" %.17g", values[i]);
         printf("\n");

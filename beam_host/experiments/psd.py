@@ -1,0 +1,97 @@
+"""A one-sided power spectral density S(f) as a random excitation's input: a flat
+band or a CSV of ``frequency,psd`` (host-and-cosim.md section 10)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from beam_host.errors import InputError
+
+__all__ = ["Psd"]
+
+
+@dataclass(frozen=True)
+class Psd:
+    """A one-sided PSD S(f) given at ascending frequencies, log–log interpolated
+    between them (linearly where a level is 0), zero outside.
+
+    Attributes
+    ----------
+    frequency : ndarray (k,)
+        [Hz], > 0, strictly ascending.
+    level : ndarray (k,)
+        [N²/Hz] (force) or [(m/s²)²/Hz] (base), ≥ 0, not all 0.
+    source : str
+        Where it came from (for messages and random.json).
+    """
+
+    frequency: np.ndarray
+    level: np.ndarray
+    source: str
+
+    @property
+    def band(self) -> tuple:
+        return float(self.frequency[0]), float(self.frequency[-1])
+
+    def __call__(self, f) -> np.ndarray:
+        f = np.asarray(f, dtype=float)
+        out = np.zeros_like(f)
+        inside = (f >= self.frequency[0]) & (f <= self.frequency[-1])
+        x = f[inside]
+        j = np.clip(np.searchsorted(self.frequency, x, side="right") - 1, 0,
+                    len(self.frequency) - 2)
+        f0, f1 = self.frequency[j], self.frequency[j + 1]
+        s0, s1 = self.level[j], self.level[j + 1]
+        t = np.log(x / f0) / np.log(f1 / f0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            loglog = np.exp((1 - t) * np.log(s0) + t * np.log(s1))
+        out[inside] = np.where((s0 > 0) & (s1 > 0), loglog, (1 - t) * s0 + t * s1)
+        return out
+
+    @classmethod
+    def flat(cls, f1: float, f2: float, level: float) -> "Psd":
+        """S = ``level`` on [f1, f2], 0 outside (``--band F1,F2 --level S``)."""
+        for name, value in (("--band", f1), ("--band", f2)):
+            if not (math.isfinite(value) and value > 0):
+                raise InputError(name, value, "> 0 [Hz]")
+        if not f2 > f1:
+            raise InputError("--band", f"{f1:g},{f2:g}", "F1 < F2 [Hz]")
+        if not (math.isfinite(level) and level > 0):
+            raise InputError("--level", level, "> 0 [N²/Hz, or (m/s²)²/Hz for --input base]")
+        return cls(np.array([f1, f2], dtype=float), np.array([level, level], dtype=float),
+                   f"flat {f1:g}-{f2:g} Hz at {level:g}")
+
+    @classmethod
+    def read(cls, path) -> "Psd":
+        """A CSV of ``frequency`` [Hz] and ``psd`` columns (``#`` lines are comments)."""
+        path = Path(path)
+        try:
+            lines = [line for line in path.read_text().splitlines()
+                     if line.strip() and not line.lstrip().startswith("#")]
+        except (OSError, UnicodeDecodeError) as err:
+            raise InputError("--psd", str(path), f"a readable CSV file ({err})") from None
+        rows = list(csv.reader(lines))
+        if not rows or [c.strip() for c in rows[0]][:2] != ["frequency", "psd"]:
+            raise InputError("--psd", str(path), "a CSV whose header is frequency,psd")
+        f, s = [], []
+        for n, row in enumerate(rows[1:], start=2):
+            try:
+                a, b = float(row[0]), float(row[1])
+            except (ValueError, IndexError):
+                raise InputError("--psd", f"{path} row {n}", "two numbers: frequency,psd") \
+                    from None
+            if not (math.isfinite(a) and a > 0) or (f and a <= f[-1]):
+                raise InputError("--psd", f"{path} row {n} frequency {row[0]}",
+                                 "> 0 [Hz] and above the row before")
+            if not (math.isfinite(b) and b >= 0):
+                raise InputError("--psd", f"{path} row {n} psd {row[1]}", ">= 0")
+            f.append(a)
+            s.append(b)
+        if len(f) < 2 or max(s) == 0:
+            raise InputError("--psd", str(path), "at least two rows and a level above 0")
+        return cls(np.array(f), np.array(s), str(path))

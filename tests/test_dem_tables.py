@@ -1,0 +1,88 @@
+"""The shipped DEM tables and the verdict they earn (damper-model.md section 10.1).
+
+- the default rig's tables cover its four modes (≤ 11 to ≥ 415 Hz), dense at
+  lift-off (at least 3 rows with 0.8 ≤ Γ ≤ 3 at every frequency), extrapolated
+  in grain size with a coarse_error on every row;
+- the DEM's verdict on a peak: "reference" inside the table with a total error
+  below 3 dB of effect, "extrapolated" outside it, "not converged" with a
+  larger or unknown error;
+- a table used for another packing than its setup header's is refused, one
+  line naming the field and both values.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import subprocess
+import sys
+
+import pytest
+
+from beam_host.case import default_case
+from beam_host.dampers.dem_tables import matching_table, shipped_tables
+from beam_host.experiments.reading import DEM_AGREEMENT_DB, dem_verdict, verdict_sentence
+from damper_fmu.component import read_table
+from damper_fmu.component.table import parse_table
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(line for line in fh if not line.startswith("#")))
+
+
+@pytest.mark.parametrize("name", ["default-rig-p0.40", "default-rig-p0.57"])
+def test_a_shipped_table_covers_the_rigs_modes_dense_at_lift_off(name):
+    path = next(p for p in shipped_tables() if p.parent.name == name)
+    table = read_table(path)
+    assert table.frequencies[0] <= 11.0 and table.frequencies[-1] >= 415.0, \
+        f"{name}: {table.frequencies} Hz does not span the rig's modes (12-413 Hz)"
+    rows = _rows(path)
+    assert "coarse_error" in rows[0], f"{name}: no coarse_error column"
+    for f in table.frequencies:
+        mine = [r for r in rows if float(r["frequency"]) == f]
+        lift_off = [r for r in mine if 0.8 <= float(r["gamma"]) <= 3.0]
+        assert len(lift_off) >= 3, f"{name}, {f} Hz: {len(lift_off)} rows with 0.8 <= Γ <= 3"
+        for r in mine:
+            assert r["coarse_error"] != "" and float(r["coarse_error"]) >= 0.0, \
+                f"{name}, {f} Hz, Γ {r['gamma']}: coarse_error {r['coarse_error']!r}"
+    setup = table.setup
+    assert len(setup["grain_diameters"]) >= 2, f"{name}: one grain size, not converged"
+
+
+def _table(coarse: float | None):
+    """c = 0.1 N s/m at 10 and 100 Hz over Γ 0.5-5; std_error 0.002."""
+    head = "frequency,velocity_amplitude,damping,added_mass,std_error" \
+        + (",coarse_error" if coarse is not None else "")
+    lines = [head]
+    for f in (10.0, 100.0):
+        for gamma in (0.5, 1.0, 2.0, 5.0):
+            v = gamma * 9.81 / (2 * math.pi * f)
+            lines.append(f"{f},{v},0.1,0.006,0.002" + (f",{coarse}" if coarse is not None else ""))
+    return parse_table("\n".join(lines) + "\n", "hand-made")
+
+
+def test_the_dem_is_the_reference_only_inside_its_table_with_a_small_error():
+    # 3 dB of effect: a total error of 10^(3/20) - 1 = 41 % of c
+    limit = 0.1 * (10 ** (DEM_AGREEMENT_DB / 20) - 1) - 0.002
+    small, large = _table(0.5 * limit), _table(1.01 * limit)
+    assert dem_verdict(small, 1.5, 30.0) == "reference"
+    assert dem_verdict(small, 8.0, 30.0) == "extrapolated", "Γ above the table's"
+    assert dem_verdict(small, 1.5, 200.0) == "extrapolated", "f above the table's"
+    assert dem_verdict(large, 1.5, 30.0) == "not converged", "the error is too large"
+    assert dem_verdict(_table(None), 1.5, 30.0) == "not converged", "no coarse_error"
+    text = verdict_sentence(2, ["reference", "extrapolated", "not converged", "reference"])
+    assert "reference at 2 of 4" in text and "1 extrapolated" in text \
+        and "1 not converged" in text, text
+
+
+def test_a_table_made_for_another_packing_is_refused(tmp_path):
+    table = matching_table(default_case())
+    assert table.parent.name == "default-rig-p0.40", table
+    done = subprocess.run([sys.executable, "-m", "beam_host", "modes", "--bed-model", "2",
+                           "--table", str(table), "--packing", "0.57", "--backend",
+                           "inprocess"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 2, (done.returncode, done.stdout, done.stderr)
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert "packing_ratio" in lines[0] and "0.57" in lines[0] and "0.4" in lines[0], lines[0]

@@ -1,0 +1,159 @@
+"""Random vibration (host-and-cosim.md section 10): the RMS response to a PSD.
+
+- a one-mode modal structure under a flat band: the empty RMS is the closed
+  form √∫|H|²S df (scipy's adaptive quadrature, independent of the method's
+  grid): to the grid's accuracy by statistical linearisation, to the time
+  stepping's by the multisine realisations (one whole period: no statistical
+  error for a linear structure);
+- the bouncing bed in its hole: the two methods' loaded RMS in the band agree
+  within 25 % (a bed's impacts add harmonics above the band, reported apart);
+- the files: % and dB follow from the RMS values, the seeds' spread reported,
+  a parallel run equal to the serial one digit for digit; bad inputs exit 2
+  with one line.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import scipy.integrate
+
+import beam_host as bh
+from beam_host.experiments.psd import Psd
+from beam_host.experiments.random_response import compute_random, multisine
+
+F_N, ZETA, SHAPE_H = 30.0, 0.01, 3.0
+BAND, LEVEL = (10.0, 100.0), 0.02          # Γ_rms of the hole about 1.3
+EPS = np.finfo(float).eps
+
+
+def _case_file(tmp_path, bed_model: int = 1):
+    """One mode (F_N, ZETA), shape 1/√kg at the tip T and SHAPE_H at the hole H (the
+    hole's effective mass 1/9 kg, the powder's about 1 g per cm of depth)."""
+    (tmp_path / "shapes.csv").write_text(f"location,mode_1\nH,{SHAPE_H}\nT,1.0\n")
+    path = tmp_path / "case.toml"
+    path.write_text(
+        f'[structure]\nkind = "modal"\nfrequencies = [{F_N}]\ndamping_ratios = [{ZETA}]\n'
+        'shapes = "shapes.csv"\n[measurement]\npoints = ["T"]\n[excitation]\npoint = "T"\n'
+        '[[holes]]\nlocation = "H"\ndiameter = 0.01\ndepth = 0.012\n'
+        f'[damper]\nbed_model = {bed_model}\n[simulation]\nbackend = "inprocess"\n'
+        'step = 2e-4\n')                   # 50 steps a period at the band's top
+    return path
+
+
+@pytest.fixture(scope="module")
+def one_mode(tmp_path_factory):
+    return bh.load_case(_case_file(tmp_path_factory.mktemp("one_mode")))
+
+
+def _closed_form(level: float) -> float:
+    """√∫ |ω²/(ω_n² − ω² + 2iζω_nω)|² S df over the band (unit modal mass, T excited
+    and measured)."""
+    wn = 2 * math.pi * F_N
+
+    def integrand(f):
+        w = 2 * math.pi * f
+        return w ** 4 / abs(wn * wn - w * w + 2j * ZETA * wn * w) ** 2 * level
+
+    value, error = scipy.integrate.quad(integrand, *BAND, points=[F_N], limit=500,
+                                        epsabs=0.0, epsrel=1e-12)
+    return math.sqrt(value)
+
+
+@pytest.fixture(scope="module")
+def linearized(one_mode):
+    return compute_random(one_mode, Psd.flat(*BAND, LEVEL), "linearized")
+
+
+@pytest.fixture(scope="module")
+def time_domain(one_mode):
+    return compute_random(one_mode, Psd.flat(*BAND, LEVEL), "time", seeds=2, duration=3.4)
+
+
+def test_a_multisine_has_the_psds_mean_square():
+    psd = Psd.flat(5.0, 50.0, 0.3)
+    x = multisine(psd, 20000, 1e-3, 7)               # Δf = 0.05 Hz: 901 lines in the band
+    df = 0.05
+    lines = np.arange(100, 1001) * df
+    want = float(np.sum(psd(lines)) * df)
+    # the mean square of the inverse FFT: round-off ~ ε √N per sample
+    assert np.mean(x * x) == pytest.approx(want, rel=1e3 * EPS), "the multisine's mean square"
+
+
+def test_linearized_empty_rms_is_the_closed_form(linearized):
+    want = _closed_form(LEVEL)
+    # the trapezoidal rule at half the half-bandwidth: e^(-4π) ~ 3e-6 on the peak,
+    # the band's ends O(df²)
+    np.testing.assert_allclose(linearized.rms_empty, [want], rtol=5e-3,
+                               err_msg="linearized empty RMS vs √∫|H|²S df")
+
+
+def test_time_domain_empty_rms_is_the_closed_form(time_domain):
+    want = _closed_form(LEVEL)
+    # one whole period of the multisine (no statistical error for a linear
+    # structure); generalized-α's period error (ωh)²/12 ~ 1e-4 at 30 Hz and the
+    # transient's e^-6 left, well inside 5 %
+    np.testing.assert_allclose(time_domain.rms_empty, [want], rtol=0.05,
+                               err_msg="time-domain empty RMS vs √∫|H|²S df")
+    np.testing.assert_allclose(time_domain.broadband_empty, time_domain.rms_empty, rtol=1e-3,
+                               err_msg="a linear structure has nothing outside the band")
+
+
+def test_the_bouncing_bed_lowers_the_rms_alike_by_both_methods(linearized, time_domain):
+    drop = 1 - linearized.rms_loaded[0] / linearized.rms_empty[0]
+    assert drop > 0.2, f"the bed lowers the RMS by only {100 * drop:.1f} %: it proves nothing"
+    np.testing.assert_allclose(time_domain.rms_loaded, linearized.rms_loaded, rtol=0.25,
+                               err_msg="the bed's loaded RMS in the band: time vs linearized")
+    assert time_domain.broadband_loaded[0] > time_domain.rms_loaded[0], \
+        "the impacts' harmonics above the band"
+    assert linearized.iterations > 1, linearized.iterations
+
+
+def _cli(args, timeout=600):
+    return subprocess.run([sys.executable, "-m", "beam_host", "random", *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_the_files_report_consistent_percent_and_db(tmp_path):
+    case = _case_file(tmp_path)
+    done = _cli(["--case", case, "--band", "10,100", "--level", LEVEL, "--method", "time",
+                 "--duration", 1.0, "--seeds", 2, "--workers", 2, "--out", tmp_path / "par"])
+    assert done.returncode == 0, done.stderr
+    serial = _cli(["--case", case, "--band", "10,100", "--level", LEVEL, "--method", "time",
+                   "--duration", 1.0, "--seeds", 2, "--workers", 1, "--out", tmp_path / "ser"])
+    assert serial.returncode == 0, serial.stderr
+    info = json.loads((tmp_path / "par" / "random.json").read_text())
+    assert info == json.loads((tmp_path / "ser" / "random.json").read_text()), \
+        "a parallel run is the serial one digit for digit"
+    rms = info["rms"]["T"]
+    assert rms["reduction_percent"] == pytest.approx(100 * (1 - rms["loaded"] / rms["empty"]),
+                                                     rel=1e-12), rms
+    assert rms["reduction_db"] == pytest.approx(20 * math.log10(rms["empty"] / rms["loaded"]),
+                                                rel=1e-12), rms
+    assert info["seeds"] == 2 and info["rms_seed_spread"] == rms["seed_spread"] > 0, info
+    assert info["method"] == "time" and info["band"] == [10.0, 100.0], info
+    header = (tmp_path / "par" / "random.csv").read_text().splitlines()[0]
+    assert header == "frequency,psd_T_empty,psd_T_loaded", header
+    assert (tmp_path / "par" / "random.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("args,names", [
+    (["--band", "100,10", "--level", "0.1"], "--band"),
+    (["--band", "10,100", "--level", "-1"], "--level"),
+    (["--psd", "PSD"], "--psd"),
+    (["--band", "10,100"], "--level"),
+])
+def test_bad_inputs_exit_2_with_one_line(tmp_path, args, names):
+    (tmp_path / "PSD").write_text("this is, not a psd\n1,2\n")
+    args = [str(tmp_path / "PSD") if a == "PSD" else a for a in args]
+    done = _cli(["--case", _case_file(tmp_path), *args, "--out", tmp_path / "out"])
+    assert done.returncode == 2, (done.returncode, done.stderr)
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and names in lines[0], done.stderr
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir()), \
+        "nothing written"
