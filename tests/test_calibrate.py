@@ -107,10 +107,11 @@ def test_recovers_known_knobs_through_the_fmu_and_the_toml_reproduces_the_fit(tm
 
 def test_a_bouncing_bed_fitted_as_a_dashpot_leaves_a_residual_far_above_the_noise():
     # the data: bed_model = 1 (rests below Gamma = 1, flies above); the model fitted:
-    # the paper's dashpot. No (I_2D, kappa) makes a dashpot a bouncing bed.
+    # the paper's dashpot. No (I_2D, kappa) makes a dashpot a bouncing bed (the dry
+    # bed: its describing functions are shared by every frequency, the gas's are not)
     base = bh.default_case().with_options(backend="inprocess")
-    data = synthetic(base.with_options(bed_model=1), around_modes_1_and_2(6), (0.2, 2.0),
-                     points=("P4", "P6"))
+    data = synthetic(base.with_options(bed_model=1, gas_drag=0), around_modes_1_and_2(6),
+                     (0.2, 2.0), points=("P4", "P6"))
     cal = calibrate(base, data)
     assert cal.residual_rms > 5 * NOISE_LOG10, \
         f"residual {cal.residual_rms:.4f} is not far above the noise {NOISE_LOG10:.4f}"
@@ -118,8 +119,12 @@ def test_a_bouncing_bed_fitted_as_a_dashpot_leaves_a_residual_far_above_the_nois
 
 def test_fits_the_beds_restitution_with_bed_model_1():
     # mode 1 at 0.1 and 1 N: Gamma from below 1 to about 3, where the bed's
-    # describing function is regular (at larger Gamma it turns chaotic and rough)
-    base = bh.default_case().with_options(backend="inprocess").with_options(bed_model=1)
+    # describing function is regular (at larger Gamma it turns chaotic and rough).
+    # The dry bed: the fit is what is tested, and the gas's describing functions,
+    # nodes per frequency as well as per Gamma, cost 2.5x the CPU (257 against
+    # 102 s, measured once, when the fit with the gas gave e_b 0.419 against 0.422)
+    base = bh.default_case().with_options(backend="inprocess").with_options(bed_model=1,
+                                                                            gas_drag=0)
     true_e = 0.45
     data = synthetic(base.with_options(bed_restitution=true_e), np.linspace(11.0, 12.6, 6),
                      (0.1, 1.0), bed_steps=512)

@@ -111,5 +111,7 @@ def test_rayleigh_damping_gives_zeta_at_both_of_its_modes():
         "C0 is not diagonal in the undamped modes"
     a = 2 * case.zeta * w[0] * w[3] / (w[0] + w[3])
     b = 2 * case.zeta / (w[0] + w[3])
-    np.testing.assert_allclose(zeta[:10], a / (2 * w[:10]) + b * w[:10] / 2, rtol=1e-9,
+    # each mode's ratio carries the eigen-solve's 10 ε (w_max/w_k)², largest at mode 1
+    np.testing.assert_allclose(zeta[:10], a / (2 * w[:10]) + b * w[:10] / 2,
+                               rtol=10 * EPS * (w[-1] / w[0]) ** 2,
                                err_msg="zeta_k of a M + b K")

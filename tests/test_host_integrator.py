@@ -10,6 +10,7 @@ from beam_host.case import default_case
 from beam_host.experiments.free import free_vibration
 from beam_host.runtime import Runtime
 from beam_host.solvers.integrator import GeneralizedAlpha, discrete_phase
+from beam_host.structures.structure import assemble
 
 
 @pytest.mark.parametrize("wh", [0.01, 0.3, 1.0, 3.0])
@@ -90,5 +91,10 @@ def test_work_balance_is_exact_for_average_acceleration_without_dampers():
     case = dataclasses.replace(default_case(), rho_inf=1.0)
     fv = free_vibration(case, "empty", duration=0.5)
     total = fv.final_energy + fv.structural_dissipation
-    assert total == pytest.approx(fv.initial_energy, rel=1e-9), \
+    # exact in exact arithmetic; each step's solve carries ε × the condition of its
+    # matrix M + β h² K (β = 1/4), summed over the steps at worst
+    s = assemble(case, "empty")
+    kappa = np.linalg.cond(s.M + 0.25 * case.step ** 2 * s.K)
+    steps = len(fv.time) - 1
+    assert total == pytest.approx(fv.initial_energy, rel=steps * np.finfo(float).eps * kappa), \
         "trapezoidal energy identity: initial = final + h sum vm.C0.vm"

@@ -25,20 +25,20 @@ import scipy.integrate
 
 import beam_host as bh
 from beam_host.experiments.psd import Psd
-from beam_host.experiments.random_response import compute_random, multisine
+from beam_host.experiments.random_response import compute_random, linear_response, multisine
 
 F_N, ZETA, SHAPE_H = 30.0, 0.01, 3.0
 BAND, LEVEL = (10.0, 100.0), 0.02          # Γ_rms of the hole about 1.3
 EPS = np.finfo(float).eps
 
 
-def _case_file(tmp_path, bed_model: int = 1):
-    """One mode (F_N, ZETA), shape 1/√kg at the tip T and SHAPE_H at the hole H (the
-    hole's effective mass 1/9 kg, the powder's about 1 g per cm of depth)."""
+def _case_file(tmp_path, bed_model: int = 1, zeta: float = ZETA):
+    """One mode (F_N, ``zeta``), shape 1/√kg at the tip T and SHAPE_H at the hole H
+    (the hole's effective mass 1/9 kg, the powder's about 1 g per cm of depth)."""
     (tmp_path / "shapes.csv").write_text(f"location,mode_1\nH,{SHAPE_H}\nT,1.0\n")
     path = tmp_path / "case.toml"
     path.write_text(
-        f'[structure]\nkind = "modal"\nfrequencies = [{F_N}]\ndamping_ratios = [{ZETA}]\n'
+        f'[structure]\nkind = "modal"\nfrequencies = [{F_N}]\ndamping_ratios = [{zeta}]\n'
         'shapes = "shapes.csv"\n[measurement]\npoints = ["T"]\n[excitation]\npoint = "T"\n'
         '[[holes]]\nlocation = "H"\ndiameter = 0.01\ndepth = 0.012\n'
         f'[damper]\nbed_model = {bed_model}\n[simulation]\nbackend = "inprocess"\n'
@@ -120,11 +120,13 @@ def _cli(args, timeout=600):
 
 
 def test_the_files_report_consistent_percent_and_db(tmp_path):
-    case = _case_file(tmp_path)
-    done = _cli(["--case", case, "--band", "10,100", "--level", LEVEL, "--method", "time",
+    # ζ 0.05: a transient of six time constants is 0.6 s (the files are tested here);
+    # five times the level keeps the hole's Γ_rms about 1.3, where the bed is nonlinear
+    case = _case_file(tmp_path, zeta=0.05)
+    done = _cli(["--case", case, "--band", "10,100", "--level", 5 * LEVEL, "--method", "time",
                  "--duration", 1.0, "--seeds", 2, "--workers", 2, "--out", tmp_path / "par"])
     assert done.returncode == 0, done.stderr
-    serial = _cli(["--case", case, "--band", "10,100", "--level", LEVEL, "--method", "time",
+    serial = _cli(["--case", case, "--band", "10,100", "--level", 5 * LEVEL, "--method", "time",
                    "--duration", 1.0, "--seeds", 2, "--workers", 1, "--out", tmp_path / "ser"])
     assert serial.returncode == 0, serial.stderr
     info = json.loads((tmp_path / "par" / "random.json").read_text())
@@ -157,3 +159,31 @@ def test_bad_inputs_exit_2_with_one_line(tmp_path, args, names):
     assert len(lines) == 1 and names in lines[0], done.stderr
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir()), \
         "nothing written"
+
+
+def test_a_base_input_moves_the_beam_as_its_clamp_below_its_first_mode():
+    """--input base on the built-in beam: the structure relative to the clamp under
+    −M r a_b (r the rigid translation), the response absolute. Against a direct dense
+    solve of (K − ω²M + iωC0) X = −M r at the grid's frequencies, to round-off ×
+    the condition of the solve; far below the first mode the tip follows the clamp
+    (|a/a_b|² → 1, the static deflection's (ω/ω1)² correction)."""
+    import scipy.linalg
+
+    case = bh.default_case()
+    psd = Psd.flat(0.5, 30.0, 1.0)
+    grid, acc, _ = linear_response(case, "empty", psd, input_="base")
+    s = bh.assemble(case, "empty")
+    r = np.zeros(s.ndof)
+    r[0::2] = 1.0
+    picks = np.searchsorted(grid, [0.5, 5.0, 11.0, 12.09, 20.0])
+    for i in picks:
+        w = 2 * math.pi * grid[i]
+        D = s.K - w * w * s.M + 1j * w * s.C0
+        X = scipy.linalg.solve(D, -s.M @ r)
+        want = np.abs(-w * w * (s.points.T @ X) + s.points.T @ r) ** 2
+        kappa = np.linalg.cond(D)
+        np.testing.assert_allclose(acc[i], want, rtol=100 * EPS * kappa,
+                                   err_msg=f"base transmissibility² at {grid[i]:.3f} Hz")
+    f1 = s.natural_frequencies(1)[0][0]
+    assert abs(acc[0, -1] - 1) < 10 * (0.5 / f1) ** 2, \
+        f"|a_tip/a_b|² = {acc[0, -1]} at 0.5 Hz: the tip does not follow the clamp"

@@ -230,7 +230,9 @@ def test_with_the_bouncing_bed_the_steady_amplitude_is_within_half_a_percent(tmp
     host's default run's within 0.5 %. The bed's force is inertial while it
     rests, and a Jacobi master applies it a step late: the masters' scheme
     needs half the host's step for 0.5 % (docs/host.md)."""
-    case = default_case().with_options(bed_model=1).with_options(zeta=0.03)
+    # the dry bed: what is compared is the SSP's master against the host's (the gas
+    # only makes every step dearer, in both)
+    case = default_case().with_options(bed_model=1, gas_drag=0).with_options(zeta=0.03)
     h = case.step / 2
     pytest.importorskip("libcosimpy", reason="libcosimpy is not installed (test extras)")
     # prepared for h: the FMU steps with the host's exp(G h) (scipy's), so what is

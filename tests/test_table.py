@@ -319,8 +319,9 @@ def test_harmonic_balance_with_a_table_matches_its_stepped_sine_near_mode_1(tabl
     case = default_case().with_options(backend="inprocess").with_options(
         bed_model=2, table=str(table_csv))
     freqs = np.array([11.0, 12.0, 13.0])
-    hb = compute_frf(case, freqs, "hb")
-    td = compute_frf(case, freqs, "cosim")
+    # the three frequencies themselves (no peak refinement: the grid values compare)
+    hb = compute_frf(case, freqs, "hb", refine=False)
+    td = compute_frf(case, freqs, "cosim", refine=False)
     a, b = np.abs(td.H_loaded[:, 5]), np.abs(hb.H_loaded[:, 5])
     np.testing.assert_allclose(a, b, rtol=0.05, err_msg="stepped sine vs harmonic balance")
 

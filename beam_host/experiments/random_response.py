@@ -74,6 +74,8 @@ RAYLEIGH_NODES = 10
 TRANSIENT_TIME_CONSTANTS = 6.0
 #: Welch's segments: T/8 long, half overlapping.
 WELCH_DIVISIONS = 8
+#: The linear response's frequencies per batch (bounds the memory to a few MB).
+CHUNK = 1024
 
 
 @dataclass(frozen=True)
@@ -207,37 +209,43 @@ class _Linear:
             self.hole_base = np.zeros(structure.holes.shape[1])
             self.point_base = np.zeros(structure.points.shape[1])
 
-    def _solve(self, rhs):
-        """D(ω)⁻¹ rhs for every grid frequency; rhs (k, n, c)."""
-        iw = 1j * self.w
+    def _solve(self, w, rhs):
+        """D(ω)⁻¹ rhs at the frequencies ``w`` [rad/s]; rhs (k, n, c)."""
+        iw = 1j * w
         if self._diag:
-            d = self._w2[None, :] - (self.w ** 2)[:, None] + iw[:, None] * np.diag(self._C)
+            d = self._w2[None, :] - (w ** 2)[:, None] + iw[:, None] * np.diag(self._C)
             return rhs / d[:, :, None]
         out = np.empty_like(rhs)
-        for i in range(len(self.w)):
-            D = np.diag(self._w2) - self.w[i] ** 2 * np.eye(len(self._w2)) + iw[i] * self._C
+        for i in range(len(w)):
+            D = np.diag(self._w2) - w[i] ** 2 * np.eye(len(self._w2)) + iw[i] * self._C
             out[i] = np.linalg.solve(D, rhs[i])
         return out
 
     def response(self, z) -> tuple:
         """(acceleration per unit input (k, p), hole velocity per unit input (k, m))
-        with impedances ``z`` (k, m) complex."""
-        iw = 1j * self.w
+        with impedances ``z`` (k, m) complex; :data:`CHUNK` frequencies at a time."""
+        parts = [self._response(self.w[k:k + CHUNK], z[k:k + CHUNK])
+                 for k in range(0, len(self.w), CHUNK)]
+        return np.concatenate([a for a, _ in parts]), np.concatenate([v for _, v in parts])
+
+    def _response(self, w, z) -> tuple:
+        """The Woodbury form of D X = load − Ψ z (iω Ψᵀ X + base velocity): the
+        structure's solves once, then an m × m system per frequency."""
+        iw = 1j * w
+        k, m = len(w), self.Psi.shape[1]
         vb = self.hole_base[None, :] / iw[:, None]                  # the base's velocity
-        rhs = np.broadcast_to(self.load, (len(self.w), len(self.load))).astype(complex)
+        rhs = np.broadcast_to(self.load, (k, len(self.load))).astype(complex)
         rhs = rhs - (self.Psi[None, :, :] * (z * vb)[:, None, :]).sum(axis=2)
-        m = self.Psi.shape[1]
-        Y = self._solve(np.concatenate([rhs[:, :, None],
-                                        np.broadcast_to(self.Psi, (len(self.w),) + self.Psi.shape)
-                                        .astype(complex)], axis=2))
+        Y = self._solve(w, np.concatenate(
+            [rhs[:, :, None], np.broadcast_to(self.Psi, (k,) + self.Psi.shape)], axis=2))
         y, Z = Y[:, :, 0], Y[:, :, 1:]
         Pty = np.einsum("nm,kn->km", self.Psi, y)
         PtZ = np.einsum("nm,knj->kmj", self.Psi, Z)
         d = iw[:, None] * z                                         # (k, m)
         A = np.eye(m)[None] + d[:, :, None] * PtZ
-        q = np.linalg.solve(A, (d * Pty)[:, :, None])[:, :, 0] if m else np.zeros((len(iw), 0))
+        q = np.linalg.solve(A, (d * Pty)[:, :, None])[:, :, 0] if m else np.zeros((k, 0))
         X = y - np.einsum("knj,kj->kn", Z, q)
-        acc = -(self.w ** 2)[:, None] * np.einsum("np,kn->kp", self.R, X) + self.point_base
+        acc = -(w ** 2)[:, None] * np.einsum("np,kn->kp", self.R, X) + self.point_base
         vel = iw[:, None] * np.einsum("nm,kn->km", self.Psi, X) + vb
         return acc, vel
 
@@ -292,15 +300,13 @@ def _linearized(case, psd: Psd, input_: str, r, tol: float = 1e-4,
     acc, vel = lin.response(np.zeros((len(grid), m), dtype=complex))
     sv = np.abs(vel) ** 2 * s[:, None]
     sigma, fbar = _rms(grid, sv), _mean_frequency(grid, sv)
-    iterations, z = 0, np.zeros(m, dtype=complex)
+    iterations, change = 0, math.inf
     while iterations < max_iterations:
         iterations += 1
         z_new = np.zeros(m, dtype=complex)
-        for j in range(m):
+        for j in range(m):                  # hole j at its own mean frequency
             for uq, wq in zip(u, weights):
-                amplitudes = np.full(m, 1e-9)
-                amplitudes[j] = sigma[j] * math.sqrt(2.0 * uq)
-                z_new[j] += wq * curve(amplitudes, float(fbar[j]))[j]
+                z_new[j] += wq * curve(sigma * math.sqrt(2.0 * uq), float(fbar[j]))[j]
         # c + i ω m_eff at every grid frequency, from z at the mean frequency
         c, meff = z_new.real, z_new.imag / (2 * math.pi * fbar)
         zz = c[None, :] + 1j * lin.w[:, None] * meff[None, :]
@@ -309,7 +315,6 @@ def _linearized(case, psd: Psd, input_: str, r, tol: float = 1e-4,
         new_sigma, fbar = _rms(grid, sv), _mean_frequency(grid, sv)
         change = np.max(np.abs(new_sigma / sigma - 1.0))
         sigma = np.sqrt(sigma * new_sigma)            # geometric under-relaxation
-        z = z_new
         if change < tol:
             break
     else:
@@ -317,7 +322,6 @@ def _linearized(case, psd: Psd, input_: str, r, tol: float = 1e-4,
                       f"iterations (last change {change:.2g})")
     psd_l = np.abs(acc) ** 2 * s[:, None]
     rms_l = _rms(grid, psd_l)
-    del z
     return RandomResult(grid, psd_e, psd_l, _rms(grid, psd_e), rms_l, rms_l[None, :],
                         sigma, tuple(case.point_names), "linearized", input_, psd.band, 1,
                         iterations, None, None, float(grid[1] - grid[0]), psd.source)
@@ -443,6 +447,9 @@ def compute_random(case, psd: Psd, method: str = "linearized", input_: str = "fo
         raise InputError("--method", method, f"one of {', '.join(RANDOM_METHODS)}")
     if input_ not in RANDOM_INPUTS:
         raise InputError("--input", input_, f"one of {', '.join(RANDOM_INPUTS)}")
+    if input_ == "base" and case.imported:
+        raise InputError("--input", "base", "force for an imported structure (its clamp is "
+                         "not in the model); base only for the built-in beam")
     if input_ == "base" and method == "time":
         raise InputError("--input", "base", "with --method linearized (the time domain takes "
                          "a force PSD)")

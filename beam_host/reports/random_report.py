@@ -62,7 +62,16 @@ def random_figure(path: Path, result: RandomResult) -> Path:
 
 def write_random(out: Path, result: RandomResult) -> list:
     """random.csv (``frequency``, ``psd_<point>_empty``, ``psd_<point>_loaded``),
-    random.json and random.png into ``out``."""
+    random.json and random.png.
+
+    Parameters
+    ----------
+    out : path
+        The folder [-]; made if missing.
+    result : RandomResult
+        What :func:`beam_host.experiments.random_response.compute_random` returned
+        (RMS [m/s²], PSDs [(m/s²)²/Hz], frequency [Hz]).
+    """
     out = Path(out)
     header = ["frequency"] + [f"psd_{n}_{c}" for n in result.point_names
                               for c in ("empty", "loaded")]
