@@ -229,11 +229,7 @@ def _independent_c(p: DamperParameters, V: float, f: float, periods: int = 30,
     return 2.0 * power / (V * V)
 
 
-#: The FMU's steps a period in the ratio test.
-RATIO_STEPS = 1000
-
-
-def _fmu_c(fmu_path, params: dict, V: float, f: float, steps: int = RATIO_STEPS,
+def _fmu_c(fmu_path, params: dict, V: float, f: float, steps: int = 2000,
            periods: int = 30, warmup: int = 12) -> float:
     """c = 2 P / V² from the FMU's energy output over ``periods`` after ``warmup``."""
     from damper_fmu.fmi import ExtractedFmu, FmuInstance
@@ -255,12 +251,11 @@ def _fmu_c(fmu_path, params: dict, V: float, f: float, steps: int = RATIO_STEPS,
 def test_through_the_fmu_the_gas_changes_c_as_the_spec_model_does(fmu_path, diameter):
     """The default rig's hole and powder at packing 0.40, bed_model 1: the ratio of c
     with gas to c without at 11.64 Hz 0.2 m/s (Γ 1.5), 11.64 Hz 3.5 m/s (Γ 26) and
-    75 Hz 0.1 m/s, the FMU (N = 1000 steps a period) against the independent
+    75 Hz 0.1 m/s, the FMU (2000 steps a period) against the independent
     implementation above. They differ by the FMU's stepping alone: its wall
     acceleration is held over each step, from the last two velocity inputs, an
-    O(1/N) = 1e-3 departure from the sine's; 4/N allows four of it (measured at
-    N = 2000: 0.05 % at most, ratios 0.775, 1.012, 2.60 for 0.3 mm, 0.228, 1.100,
-    11.1 for 0.1 mm)."""
+    O(1/N) = 5e-4 departure from the sine's; 2e-3 allows four of it (measured: 0.05 %
+    at most, ratios 0.775, 1.012, 2.60 for 0.3 mm, 0.228, 1.100, 11.1 for 0.1 mm)."""
     base = dict(bed_model=1, packing_ratio=0.4, particle_diameter=diameter)
     for f, V in ((11.64, 0.2), (11.64, 3.5), (75.0, 0.1)):
         fmu = _fmu_c(fmu_path, dict(base, gas_drag=1), V, f) / \
@@ -268,7 +263,7 @@ def test_through_the_fmu_the_gas_changes_c_as_the_spec_model_does(fmu_path, diam
         p = DamperParameters(**base)
         ref = _independent_c(replace(p, gas_drag=1), V, f) / \
             _independent_c(replace(p, gas_drag=0), V, f)
-        assert abs(fmu / ref - 1) < 4.0 / RATIO_STEPS, \
+        assert abs(fmu / ref - 1) < 2e-3, \
             f"d {diameter}, {f} Hz, {V} m/s: ratio {fmu:.4f} FMU, {ref:.4f} independent"
 
 

@@ -159,14 +159,20 @@ def _modes(structure):
     return np.sqrt(np.maximum(w2, 0.0)), phi, phi.T @ structure.C0 @ phi
 
 
+def _decay_rates(structure, band: tuple) -> np.ndarray:
+    """ζ_n ω_n [1/s] of the modes within a factor 2 of ``band`` [Hz] (half the modal
+    damping c_n = 2 ζ_n ω_n): each one's half-bandwidth ζ f is this over 2π."""
+    w, _, C = _modes(structure)
+    f = w / (2 * math.pi)
+    near = (f > band[0] / 2) & (f < 2 * band[1])
+    return np.diag(C)[near] / 2
+
+
 def analysis_grid(structure, band: tuple, max_points: int = 400_000) -> np.ndarray:
     """The linearized method's uniform grid over ``band`` [Hz]: spacing half the
     smallest ζ_n f_n of the modes within a factor 2 of the band (every point of a
     resonance's half-power width resolved; at most ``max_points``)."""
-    w, _, C = _modes(structure)
-    f = w / (2 * math.pi)
-    near = (f > band[0] / 2) & (f < 2 * band[1])
-    widths = np.diag(C)[near] / (4 * math.pi)        # ζ f = c / (4π), c = 2ζω
+    widths = 2.0 * _decay_rates(structure, band) / (4 * math.pi)    # ζ f = c / (4π)
     width = widths.min() if widths.size else (band[1] - band[0]) / 1000
     df = max(width / 2, (band[1] - band[0]) / max_points)
     n = int(math.ceil((band[1] - band[0]) / df)) + 1
@@ -380,11 +386,7 @@ def _realisation(runtime, case, configuration: str, psd: Psd, seed: int, step: f
 
 
 def _time(case, psd: Psd, seeds: int, duration: float | None, r) -> RandomResult:
-    empty = assemble(case, "empty")
-    w, _, C = _modes(empty)
-    f = w / (2 * math.pi)
-    near = (f > psd.band[0] / 2) & (f < 2 * psd.band[1])
-    zw = np.diag(C)[near] / 2                                  # ζ ω
+    zw = _decay_rates(assemble(case, "empty"), psd.band)        # ζ ω
     lightest = zw.min() if zw.size else 2 * math.pi * psd.band[0]
     h = float(case.step)
     if duration is None:                       # Δf = half the lightest half-bandwidth ζ f

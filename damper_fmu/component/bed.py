@@ -117,18 +117,14 @@ def advance(state: BedState, h: float, v0: float, a: float, p: DamperParameters,
     m, g, e = particle_mass(p), p.gravity, p.bed_restitution
     H = headspace(p) if p.lid == 1 else _NEVER
     g_e = g + a
-    st = state.copy()
-    loss = work = 0.0
+    st, work, r = _start(state, m, v0)
+    loss = 0.0
     impacts = 0
-    if st.mode != FLIGHT:                   # in contact: follow the wall's input
-        work += m * (v0 - st.u) * 0.5 * (st.u + v0)
-        st.u = v0
-    r = st.u - v0
     t = 0.0
     for _ in range(_MAX_EVENTS):
         rem = h - t
         vw = v0 + a * t
-        if st.mode == BOTTOM and g_e >= 0.0 or st.mode == LID and g_e <= 0.0 or H <= 0.0:
+        if _rests(st, g_e, H):
             # rests (or locked without headspace): contact force m g_e over the rest
             work += m * g_e * (vw * rem + 0.5 * a * rem * rem)
             r, t = 0.0, h
@@ -154,6 +150,24 @@ def advance(state: BedState, h: float, v0: float, a: float, p: DamperParameters,
     st.x += v0 * h + 0.5 * a * h * h
     st.u = v0 + a * h + r
     return BedStep(loss, work, impacts, st)
+
+
+def _start(state: BedState, m: float, v0: float) -> tuple:
+    """The step's start: (a copy of the bed, the wall's work so far, the relative
+    velocity). A bed in contact follows the wall's input v0, the work of that
+    correction counted."""
+    st = state.copy()
+    work = 0.0
+    if st.mode != FLIGHT:                   # in contact: follow the wall's input
+        work += m * (v0 - st.u) * 0.5 * (st.u + v0)
+        st.u = v0
+    return st, work, st.u - v0
+
+
+def _rests(st: BedState, g_e: float, H: float) -> bool:
+    """Whether the bed stays where it is for the rest of the step: on the bottom
+    pressed by g_e ≥ 0, against the lid by g_e ≤ 0, or locked without headspace."""
+    return st.mode == BOTTOM and g_e >= 0.0 or st.mode == LID and g_e <= 0.0 or H <= 0.0
 
 
 def _rebound(st: BedState, m: float, e: float, g_e: float, H: float, h: float, t: float,
@@ -219,23 +233,19 @@ def _advance_gas(state: BedState, h: float, v0: float, a: float, p: DamperParame
     m, g, e = particle_mass(p), p.gravity, p.bed_restitution
     H = headspace(p) if p.lid == 1 else _NEVER
     g_e = g + a
-    st = state.copy()
-    loss = work = lost = 0.0
+    st, work, r = _start(state, m, v0)
+    loss = lost = 0.0
     impacts = 0
     scale = _TAIL_DRAG * m * (v0 * v0 + (g_e * h) ** 2)
 
     def negligible(w, tail):         # the tail summed as the dry bed's: the drag's
         return (gas.linear + gas.quadratic * w) * w * w * tail < scale   # work is nothing
 
-    if st.mode != FLIGHT:                   # in contact: follow the wall's input
-        work += m * (v0 - st.u) * 0.5 * (st.u + v0)
-        st.u = v0
-    r = st.u - v0
     t = 0.0
     for _ in range(_MAX_EVENTS):
         rem = h - t
         vw = v0 + a * t
-        if st.mode == BOTTOM and g_e >= 0.0 or st.mode == LID and g_e <= 0.0 or H <= 0.0:
+        if _rests(st, g_e, H):
             work += m * g_e * (vw * rem + 0.5 * a * rem * rem)
             r, t = 0.0, h
             break
