@@ -149,6 +149,9 @@ def test_the_files_report_consistent_percent_and_db(tmp_path):
     (["--band", "10,100", "--level", "-1"], "--level"),
     (["--psd", "PSD"], "--psd"),
     (["--band", "10,100"], "--level"),
+    # too short a period, with the paper's model: refused before its warning
+    (["--band", "10,100", "--level", "0.1", "--method", "time", "--duration", "0.001",
+      "--bed-model", "0"], "--duration"),
 ])
 def test_bad_inputs_exit_2_with_one_line(tmp_path, args, names):
     (tmp_path / "PSD").write_text("this is, not a psd\n1,2\n")

@@ -291,6 +291,7 @@ def _warn_paper_model(case) -> None:
 
 def _linearized(case, psd: Psd, input_: str, r, tol: float = 1e-4,
                 max_iterations: int = 200) -> RandomResult:
+    _warn_paper_model(case)
     curve = r.damping_curve(case)
     empty = assemble(case, "empty")
     loaded = assemble(case, "loaded", curve.rigid_masses)
@@ -399,6 +400,7 @@ def _time(case, psd: Psd, seeds: int, duration: float | None, r) -> RandomResult
         raise InputError("--duration", duration, f">= {1.0 / (psd.band[1] - psd.band[0]):g} s "
                          "(one line of the multisine inside the band)")
     transient = int(math.ceil(TRANSIENT_TIME_CONSTANTS / lightest / h))
+    _warn_paper_model(case)                  # the inputs are good: the work starts
     grid, _, sv = linear_response(case, "empty", psd)
     damper_frequency = float(_mean_frequency(grid, sv)[0]) if sv.shape[1] else 10.0
     jobs = [(case, c, psd, 1000 + s, h, transient, samples, damper_frequency)
@@ -459,7 +461,6 @@ def compute_random(case, psd: Psd, method: str = "linearized", input_: str = "fo
         raise InputError("--seeds", seeds, "an integer >= 1")
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise InputError("--duration", duration, "> 0 [s]")
-    _warn_paper_model(case)
     with own(runtime) as r:
         if method == "linearized":
             return _linearized(case, psd, input_, r)
