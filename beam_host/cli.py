@@ -7,8 +7,9 @@ when it runs. Before any work this module checks the output folder and the FMU
 (building the default FMU on first use), turns the options into a case and opens
 the :class:`beam_host.runtime.Runtime`. Bad options, case files or damper
 parameters end the command with status 2 and one line naming the field, its value
-and what is allowed; an unreachable cluster with status 3; results are written
-only when the whole computation has succeeded, each file atomically.
+and what is allowed; an unreachable cluster, or a disk that cannot take the
+results (full, read-only), with status 3; results are written only when the
+whole computation has succeeded, each file atomically.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ from beam_host.dampers.bank import DamperError
 from beam_host.errors import InputError
 from beam_host.experiments.design import PICKS
 from beam_host.experiments.frf import DWELLS, METHODS
-from beam_host.experiments.random_response import RANDOM_INPUTS, RANDOM_METHODS
+from beam_host.experiments.random_response import DEFAULT_SEEDS, RANDOM_INPUTS, RANDOM_METHODS
 from beam_host.experiments.studies import DEFAULT_VALUES, STUDIES
 from beam_host.experiments.time_history import INTEGRATORS
 from beam_host.commands.options import band as _band, choice as _choice, fit_names as _fit_names, \
@@ -228,7 +229,9 @@ def _add_random(p) -> None:
                         help="a flat PSD from F1 to F2 [Hz] (with --level)")
     source.add_argument("--psd", type=Path, metavar="CSV", help="the PSD: a CSV of frequency "
                         "[Hz], psd (log-log interpolated, zero outside)")
-    p.add_argument("--level", type=float, help="the flat band's level [N²/Hz], or "
+    p.add_argument("--level", type=_number("--level", lambda x: x > 0,
+                                           "> 0 [N²/Hz, or (m/s²)²/Hz with --input base]"),
+                   help="the flat band's level [N²/Hz], or "
                    "[(m/s²)²/Hz] with --input base")
     p.add_argument("--input", type=_choice("--input", RANDOM_INPUTS), default="force",
                    help="force (at the excitation point) | base (the clamp's acceleration, "
@@ -240,7 +243,7 @@ def _add_random(p) -> None:
                    help="time: the measured period of each realisation [s] (default: "
                    "1/df, df half the lightest mode's zeta f)")
     p.add_argument("--seeds", type=_number("--seeds", lambda n: n >= 1, "an integer >= 1", int),
-                   default=4, help="time: realisations (4)")
+                   help=f"time: realisations ({DEFAULT_SEEDS})")
 
 
 # ---------------------------------------------------------------------------
@@ -303,7 +306,7 @@ COMMANDS = (
             jobs=lambda a: a.population or 8),
     Command("random", "the RMS response to a random excitation's PSD, empty and loaded "
             "(time-domain realisations or statistical linearisation)", _add_random,
-            writes=True, jobs=lambda a: 2 * a.seeds if a.method == "time" else 0),
+            writes=True, jobs=lambda a: 2 * (a.seeds or DEFAULT_SEEDS) if a.method == "time" else 0),
 )
 _BY_NAME = {c.name: c for c in COMMANDS}
 
@@ -431,6 +434,11 @@ def main(argv=None) -> int:
         return 2
     except (CouplingError, ClusterUnreachable) as err:
         print(f"{prefix} {err}", file=sys.stderr)
+        return 3
+    except OSError as err:          # the disk, not the input: full, gone, read-only
+        where = f"'{err.filename}'" if err.filename else "a result file"
+        print(f"{prefix} {where} could not be written ({err.strerror or err}); nothing "
+              "half-written is left", file=sys.stderr)
         return 3
     except KeyboardInterrupt:
         print(f"python -m beam_host {args.command}: interrupted; no results written",

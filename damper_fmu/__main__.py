@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shlex
 import sys
 from pathlib import Path
@@ -38,18 +39,23 @@ def _parameter(text: str) -> tuple:
         raise argparse.ArgumentTypeError(f"--set {text!r}: {value!r} is not {kind}")
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
-    return value
+def _positive(flag: str, unit: str = ""):
+    """A finite number > 0 for ``flag`` (its unit in the message)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = float("nan")
+        if not 0.0 < value < float("inf"):
+            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: a finite number > 0"
+                                             + (f" [{unit}]" if unit else ""))
+        return value
+    return parse
 
 
-def _count(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return value
+def _count(flag: str):
+    """An integer >= 1 for ``flag``."""
+    return _at_least(flag, 1)
 
 
 def cmd_build(args) -> int:
@@ -106,10 +112,7 @@ def cmd_dem(args) -> int:
     prefix = "python -m damper_fmu dem: error:"
     try:
         params = dict(args.parameters)
-        settings = DemSettings(modulus=args.modulus, cycles=args.cycles,
-                               max_cycles=args.max_cycles, warmup=args.warmup, mpi=args.mpi,
-                               steps_per_contact=args.steps_per_contact, fill=args.fill,
-                               rel_error=args.rel_error, pours=args.pours, gas=args.gas)
+        settings = _settings(args)
         p = DamperParameters(**params)
         diameters = args.grain_diameter or [p.particle_diameter]
         for d in diameters:
@@ -137,9 +140,30 @@ def cmd_dem(args) -> int:
         print("python -m damper_fmu dem: interrupted; the runs done are in dem.json (a "
               "rerun keeps them)", file=sys.stderr)
         return 130
+    except OSError as err:
+        print(f"{prefix} '{err.filename or args.out}' could not be written "
+              f"({err.strerror or err}); the runs done are in dem.json (a rerun keeps "
+              "them)", file=sys.stderr)
+        return 3
     for path in paths:
         print(path)
     return 0
+
+
+def _settings(args) -> DemSettings:
+    """The DEM settings of the options; a bad one named by its flag, as typed."""
+    try:
+        return DemSettings(modulus=args.modulus, cycles=args.cycles,
+                           max_cycles=args.max_cycles, warmup=args.warmup, mpi=args.mpi,
+                           steps_per_contact=args.steps_per_contact, fill=args.fill,
+                           rel_error=args.rel_error, pours=args.pours, gas=args.gas)
+    except DemError as err:
+        if err.setting is None:
+            raise
+        text = str(err)
+        for name in DemSettings.__dataclass_fields__:
+            text = re.sub(rf"(?<![\w-]){name}(?![\w-])", "--" + name.replace("_", "-"), text)
+        raise DemError(text) from None
 
 
 def _add_dem(sub) -> None:
@@ -163,7 +187,7 @@ def _add_dem(sub) -> None:
                     metavar="D[,D...]", help="the simulated grains' diameter [m] "
                     "(coarse-graining; default the powder's); several: a convergence run, "
                     "extrapolated to the powder's diameter")
-    dm.add_argument("--modulus", type=_positive, default=5e9,
+    dm.add_argument("--modulus", type=_positive("--modulus", "Pa"), default=5e9,
                     help="Young's modulus of the contacts [Pa] (5e9; overlaps are reported)")
     dm.add_argument("--fill", choices=("mass", "height"), default="mass",
                     help="mass: the powder's mass of grains (default); height: as many "
@@ -179,15 +203,18 @@ def _add_dem(sub) -> None:
     dm.add_argument("--rel-error", type=_fraction("--rel-error"), default=0.02,
                     help="stop a point when its batch-means error is below this fraction of "
                     "|c| (0.02)")
-    dm.add_argument("--pours", type=_count, default=1, help="independent pours per point: "
+    dm.add_argument("--pours", type=_count("--pours"), default=1,
+                    help="independent pours per point: "
                     "std_error includes their spread (1)")
     dm.add_argument("--gas", type=int, choices=(0, 1), help="the gas's porous piston on the "
                     "grains (default: as gas_drag)")
     dm.add_argument("--warmup", type=_at_least("--warmup", 0), default=3,
                     help="cycles before measuring (3)")
-    dm.add_argument("--workers", type=_count, help="local processes (default: one per core)")
+    dm.add_argument("--workers", type=_count("--workers"),
+                    help="local processes (default: one per core)")
     dm.add_argument("--scheduler", metavar="ADDRESS", help="a dask.distributed scheduler")
-    dm.add_argument("--mpi", type=_count, default=1, help="MPI ranks per LAMMPS run (1)")
+    dm.add_argument("--mpi", type=_count("--mpi"), default=1,
+                    help="MPI ranks per LAMMPS run (1)")
     dm.add_argument("--progress", action="store_true", help="a progress bar also when "
                     "stderr is not a terminal")
     dm.set_defaults(func=cmd_dem)
@@ -239,14 +266,16 @@ def main(argv=None) -> int:
     ch.add_argument("--fmu", type=Path, help="the FMU (default: the built one, built on "
                     "first use)")
     ch.add_argument("--out", type=Path, required=True, help="output directory")
-    ch.add_argument("--fmin", type=_positive, default=5.0, help="lowest frequency [Hz] (5)")
-    ch.add_argument("--fmax", type=_positive, default=500.0, help="highest frequency [Hz] (500)")
-    ch.add_argument("--nf", type=_count, default=7, help="number of frequencies (7)")
-    ch.add_argument("--vmin", type=_positive, default=1e-4,
+    ch.add_argument("--fmin", type=_positive("--fmin", "Hz"), default=5.0,
+                    help="lowest frequency [Hz] (5)")
+    ch.add_argument("--fmax", type=_positive("--fmax", "Hz"), default=500.0,
+                    help="highest frequency [Hz] (500)")
+    ch.add_argument("--nf", type=_count("--nf"), default=7, help="number of frequencies (7)")
+    ch.add_argument("--vmin", type=_positive("--vmin", "m/s"), default=1e-4,
                     help="lowest velocity amplitude [m/s] (1e-4)")
-    ch.add_argument("--vmax", type=_positive, default=1.0,
+    ch.add_argument("--vmax", type=_positive("--vmax", "m/s"), default=1.0,
                     help="highest velocity amplitude [m/s] (1)")
-    ch.add_argument("--nv", type=_count, default=25, help="number of amplitudes (25)")
+    ch.add_argument("--nv", type=_count("--nv"), default=25, help="number of amplitudes (25)")
     ch.add_argument("--set", dest="parameters", type=_parameter, action="append", default=[],
                     metavar="NAME=VALUE", help="an FMU parameter, e.g. packing_ratio=0.8")
     _add_dem(sub)

@@ -128,8 +128,9 @@ class DemSettings:
     gas: int | None = None
 
     def __post_init__(self):
-        checks = [("grain_diameter", self.grain_diameter is None or self.grain_diameter > 0,
-                   "> 0 [m]"), ("modulus", self.modulus > 0, "> 0 [Pa]"),
+        checks = [("grain_diameter", self.grain_diameter is None
+                   or 0 < self.grain_diameter < math.inf, "finite, > 0 [m]"),
+                  ("modulus", 0 < self.modulus < math.inf, "finite, > 0 [Pa]"),
                   ("poisson", 0 <= self.poisson < 0.5, "0 <= poisson < 0.5"),
                   ("cycles", self.cycles >= 2, "an integer >= 2"),
                   ("max_cycles", self.max_cycles >= self.cycles, "an integer >= cycles "
@@ -145,7 +146,9 @@ class DemSettings:
                   ("gas", self.gas in (None, 0, 1), "0 or 1")]
         for name, ok, allowed in checks:
             if not ok:
-                raise DemError(f"{name} = {getattr(self, name)!r}: {allowed}")
+                err = DemError(f"{name} = {getattr(self, name)!r}: {allowed}")
+                err.setting = name
+                raise err
 
     def gas_on(self, p: DamperParameters) -> bool:
         return bool(p.gas_drag if self.gas is None else self.gas)

@@ -33,7 +33,13 @@ _MONTHS = {m: i for i, m in enumerate(("Jan", "Feb", "Mar", "Apr", "May", "Jun",
 
 
 class DemError(RuntimeError):
-    """A DEM run that could not be done: no engine, an engine error, a bad setting."""
+    """A DEM run that could not be done: no engine, an engine error, a bad setting.
+
+    ``setting`` names the :class:`damper_fmu.dem.DemSettings` field of a bad
+    setting (None otherwise), so that a command line can name its flag.
+    """
+
+    setting: str | None = None
 
 
 def find_lammps() -> Path:

@@ -17,6 +17,11 @@ it. The outputs, rewritten as runs finish:
   (blank with a single size: not converged);
 - ``dem.png`` (η = c/(m_p ω) against Γ beside the closed forms) and, with
   several sizes, ``convergence.png`` (c against d/D), at the end.
+
+Until the last point is in, ``table.csv`` and ``convergence.csv`` carry ``#
+partial: K of N points`` and ``dem.json`` ``"partial": true`` (a killed run's
+files say so; every table reader refuses a partial table). A ``table.csv`` or
+``dem.json`` in ``out`` that cannot be read is an error, never overwritten.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ from .dem_engine import engine_version
 from .component.bed import describing_function
 from .component.model import DamperParameters, evaluate, particle_mass
 from .dem_stats import extrapolate
-from .results import atomic_path, write_csv, write_json
+from .results import atomic_path, output_lock, write_csv, write_json
 
 __all__ = ["TABLE_COLUMNS", "CONVERGENCE_COLUMNS", "read_done", "read_setup", "points",
            "run_table", "dem_figure"]
@@ -49,7 +54,7 @@ CONVERGENCE_COLUMNS = ("frequency", "velocity_amplitude", "grain_diameter", "gra
                        "bulk_packing", "headspace", "mass_scale", "converged")
 
 #: The header lines of a table.csv that say how it was made ("# key: value").
-_MADE_BY, _SETUP = "made by", "setup"
+_MADE_BY, _SETUP, _PARTIAL = "made by", "setup", "partial"
 
 
 def points(frequencies, amplitudes=None, gammas=None, gravity: float = 9.81) -> list:
@@ -78,17 +83,32 @@ def _header(command: str, setup: dict) -> list:
             f"{_SETUP}: {json.dumps(setup, sort_keys=True)}"]
 
 
+def _unreadable(path: Path, err: Exception) -> DemError:
+    why = (err.strerror if isinstance(err, OSError) and err.strerror
+           else "not UTF-8 text" if isinstance(err, UnicodeDecodeError)
+           else f"not what dem writes: {err}")
+    return DemError(f"--out {str(path.parent)!r}: its {path.name} cannot be read ({why}); "
+                    "move it away, or give another --out")
+
+
 def read_setup(path: Path) -> dict | None:
-    """The ``# setup:`` header of a table.csv (None if it has none)."""
+    """The ``# setup:`` header of a table.csv (None if it has none); a file that
+    cannot be read or whose header does not parse is a DemError naming it."""
     path = Path(path)
     if not path.exists():
         return None
-    with open(path) as f:
-        for line in f:
-            if line.startswith(f"# {_SETUP}: "):
-                return json.loads(line[len(f"# {_SETUP}: "):])
-            if not line.startswith("#"):
-                break
+    try:
+        with open(path, encoding="utf-8") as f:
+            for line in f:
+                if line.startswith(f"# {_SETUP}: "):
+                    setup = json.loads(line[len(f"# {_SETUP}: "):])
+                    if not isinstance(setup, dict):
+                        raise ValueError("its setup line is not a JSON object")
+                    return setup
+                if not line.startswith("#"):
+                    break
+    except (OSError, ValueError) as err:          # UnicodeDecodeError is a ValueError
+        raise _unreadable(path, err) from None
     return None
 
 
@@ -97,10 +117,15 @@ def read_done(path: Path) -> tuple:
     path = Path(path)
     if not path.exists():
         return {}, None
-    with open(path, newline="") as f:
-        reader = csv.DictReader(line for line in f if not line.startswith("#"))
-        rows = {(float(r["frequency"]), float(r["velocity_amplitude"])): r for r in reader}
-    return rows, read_setup(path)
+    setup = read_setup(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(line for line in f if not line.startswith("#"))
+            rows = {(float(r["frequency"]), float(r["velocity_amplitude"])): r
+                    for r in reader}
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise _unreadable(path, err) from None
+    return rows, setup
 
 
 def _check_setup(path: Path, found, wanted: dict) -> None:
@@ -157,10 +182,13 @@ def _load_pours(out: Path, diameters, seeds) -> dict:
         for seed in seeds:
             meta, data = _pour_files(out, d, seed)
             if meta.exists() and data.exists():
-                info = json.loads(meta.read_text())
-                restart = data.read_bytes()
-                if hashlib.sha256(restart).hexdigest() == info.pop("sha256", None):
-                    found[(d, seed)] = Pour(restart=restart, **info)
+                try:            # a damaged pour is poured again (each is written atomically)
+                    info = json.loads(meta.read_text())
+                    restart = data.read_bytes()
+                    if hashlib.sha256(restart).hexdigest() == info.pop("sha256", None):
+                        found[(d, seed)] = Pour(restart=restart, **info)
+                except (OSError, ValueError, TypeError, AttributeError):
+                    continue
     return found
 
 
@@ -182,9 +210,11 @@ def _previous_runs(path: Path, setup: dict) -> dict:
     if not path.exists():
         return {}
     try:
-        info = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return {}
+        info = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(info, dict):
+            raise ValueError("not a JSON object")
+    except (OSError, ValueError) as err:        # never overwrite runs it may hold
+        raise _unreadable(path, err) from None
     if info.get("setup") != setup:
         return {}
     return {_key(r["frequency"], r["velocity_amplitude"], r["grain_diameter"], r["seed"]): r
@@ -271,9 +301,12 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list | Non
     -------
     list of Path
         The files written.
-    """
-    import warnings
 
+    Raises
+    ------
+    OutputError
+        If another command is writing into ``out`` now (its lock is held).
+    """
     p = DamperParameters(**params)
     diameters = sorted({float(d) for d in (diameters or [settings.grain_diameter
                                                          or p.particle_diameter])},
@@ -283,7 +316,16 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list | Non
     if settings.steps_per_contact is None:
         settings = replace(settings, steps_per_contact=steps_per_contact(
             p, replace(settings, grain_diameter=diameters[-1])))
-    run = _TableRun(Path(out), params, settings, diameters, command)
+    with output_lock(out):
+        return _run_table(Path(out), p, params, settings, diameters, frequencies, amplitudes,
+                          gammas, workers, scheduler, progress, command, warn)
+
+
+def _run_table(out, p, params, settings, diameters, frequencies, amplitudes, gammas, workers,
+               scheduler, progress, command, warn) -> list:
+    import warnings
+
+    run = _TableRun(out, params, settings, diameters, command)
     grid = points(frequencies, amplitudes, gammas, p.gravity)
     todo = [(f, v, d, s) for d in diameters for f, v in grid for s in run.seeds
             if _key(f, v, d, s) not in run.runs]
@@ -327,22 +369,29 @@ class _TableRun:
             for problem in point.problems():
                 warn(f"f = {f:g} Hz, V = {v:g} m/s, d = {1e3 * d:g} mm, seed {s}: {problem}")
             self.runs[_key(f, v, d, s)] = dict(point.to_dict(), seed=s)
-            self.write()
+            self.write(partial=True)
             if progress is not None:
                 progress.update(1)
 
-    def write(self) -> list:
-        """dem.json, convergence.csv and table.csv from the runs so far."""
+    def write(self, partial: bool = False) -> list:
+        """dem.json, convergence.csv and table.csv from the runs so far; ``partial``
+        (the command has not finished): marked so in each (``# partial: K of N
+        points``, and ``partial``, ``points_done``, ``points`` in dem.json), so that
+        no reader takes them for whole."""
         convergence, table, _ = _rows(self.p, self.grid, self.diameters, self.seeds, self.runs)
+        comments = list(self.comments)
+        if partial:
+            comments.append(f"{_PARTIAL}: {len(table)} of {len(self.grid)} points")
         info = dict(command=self.command, engine=engine_version(), setup=self.setup,
+                    partial=partial, points_done=len(table), points=len(self.grid),
                     powder_mass=particle_mass(self.p),
                     pours=[{k: v for k, v in asdict(b).items() if k != "restart"}
                            for _, b in sorted(self.beds.items())],
                     runs=[self.runs[k] for k in sorted(self.runs)])
         return [write_json(self.out / "dem.json", info),
                 write_csv(self.out / "convergence.csv", list(CONVERGENCE_COLUMNS),
-                          convergence, self.comments),
-                write_csv(self.out / "table.csv", list(TABLE_COLUMNS), table, self.comments)]
+                          convergence, comments),
+                write_csv(self.out / "table.csv", list(TABLE_COLUMNS), table, comments)]
 
     def finish(self) -> list:
         paths = self.write()

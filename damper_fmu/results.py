@@ -18,7 +18,10 @@ from contextlib import contextmanager
 from pathlib import Path
 
 __all__ = ["atomic_path", "write_csv", "write_json", "check_output_dir", "OutputError",
-           "file_mode"]
+           "file_mode", "output_lock", "LOCK_NAME"]
+
+#: The lock file a command that writes into a folder as it goes holds there.
+LOCK_NAME = ".nopd.lock"
 
 
 class OutputError(ValueError):
@@ -73,6 +76,34 @@ def check_output_dir(path, option: str = "--out") -> Path:
             except OSError:
                 pass
     return path
+
+
+@contextmanager
+def output_lock(path, option: str = "--out"):
+    """Hold ``path``'s lock (``LOCK_NAME`` in it, an exclusive ``flock``) while the
+    block runs: a second command writing into the same folder at once gets an
+    :class:`OutputError` naming ``option`` instead of overwriting the first's
+    results. The lock goes with the process (a killed run holds none)."""
+    import fcntl
+
+    path = Path(path)
+    path.mkdir(parents=True, exist_ok=True)
+    fh = open(path / LOCK_NAME, "a+")
+    try:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            raise OutputError(f"{option} = '{path}': {holder} is writing into it now; wait "
+                              "for it to finish, or give another folder") from None
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"process {os.getpid()}\n")
+        fh.flush()
+        yield path
+    finally:
+        fh.close()
 
 
 @contextmanager

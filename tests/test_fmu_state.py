@@ -112,6 +112,34 @@ def test_bytes_that_are_not_a_state_are_refused_and_the_instance_carries_on(fmu)
         _run(a, 50, 10)                                  # still alive
 
 
+def test_a_refused_state_is_fmi2Error_and_the_unchanged_instance_steps_on(fmu):
+    """fmi2SetFMUstate's own status for a truncated state is fmi2Error (3), not
+    pythonfmu's fmi2Fatal (4): the docs promise an unchanged instance, and a
+    conforming master abandons the run after Fatal. The continuation after the
+    refusal is bit for bit the one of an instance that was never offered it."""
+    from damper_fmu.fmi import _c_function
+
+    params = _damper_parameters(1)
+    with FmuInstance(fmu, "reference") as ref:
+        ref.initialize(0.0, **params)
+        want = _run(ref, 0, 200)
+    with FmuInstance(fmu, "refusing") as a:
+        a.initialize(0.0, **params)
+        first = _run(a, 0, 100)
+        state = a.get_state()
+        data = a.serialize(state)
+        a.free_state(state)
+        bad = a.deserialize(data[:-10])
+        status = _c_function(a.slave, "fmi2SetFMUstate")(a.slave.component, bad)
+        errors = a.messages(3)
+        rest = _run(a, 100, 100)
+        a.free_state(bad)
+    assert status == 3, f"fmi2SetFMUstate returned {status}, not fmi2Error (3): {errors}"
+    assert any("does not load" in m for m in errors), f"no reason logged: {errors}"
+    np.testing.assert_array_equal(np.vstack([first, rest]), want,
+                                  err_msg="the instance changed after a refused state")
+
+
 @pytest.mark.parametrize("cut", ["tag", "payload"])
 def test_a_truncated_state_is_refused_at_set(fmu, cut):
     """The header's right, the rest is cut short (in the tag, in the pickle):

@@ -190,3 +190,27 @@ def test_a_base_input_moves_the_beam_as_its_clamp_below_its_first_mode():
     f1 = s.natural_frequencies(1)[0][0]
     assert abs(acc[0, -1] - 1) < 10 * (0.5 / f1) ** 2, \
         f"|a_tip/a_b|² = {acc[0, -1]} at 0.5 Hz: the tip does not follow the clamp"
+
+
+def test_a_psd_file_with_a_byte_order_mark_reads_as_without(tmp_path):
+    """A spreadsheet's UTF-8 CSV starts with a BOM: the same PSD as without."""
+    text = "frequency,psd\n10,0.01\n100,0.02\n"
+    (tmp_path / "plain.csv").write_text(text)
+    (tmp_path / "bom.csv").write_bytes(b"\xef\xbb\xbf" + text.encode())
+    plain, bom = Psd.read(tmp_path / "plain.csv"), Psd.read(tmp_path / "bom.csv")
+    f = np.geomspace(10, 100, 7)
+    np.testing.assert_array_equal(bom(f), plain(f), err_msg="a BOM changed the PSD")
+
+
+def test_the_time_domain_warns_where_its_step_under_resolves_the_band(one_mode):
+    """Nyquist 2500 Hz at the case's 2e-4 s: a band to 300 Hz has 16.7 steps a period
+    at its top (below 20): a warning that names the step and the fix, before any
+    work (the duration is refused right after it, so nothing runs)."""
+    with pytest.warns(UserWarning, match=r"--step 0\.0002 s gives 16\.7 steps a period"):
+        with pytest.raises(bh.InputError, match="--duration"):
+            compute_random(one_mode, Psd.flat(10.0, 300.0, LEVEL), "time", duration=1e9)
+
+
+def test_the_linearized_method_says_it_ignores_duration_and_seeds(one_mode):
+    with pytest.warns(UserWarning, match="--duration and --seeds apply to --method time"):
+        compute_random(one_mode, Psd.flat(*BAND, LEVEL), "linearized", seeds=3, duration=2.0)

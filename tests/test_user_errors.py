@@ -71,12 +71,25 @@ def _inputs(tmp: Path, fmu_path: Path) -> dict:
     (tmp / "measured_ok.csv").write_text("force,frequency,P6\n1,10,1\n1,11,2\n1,12,3\n")
     (tmp / "table_ok.csv").write_text("frequency,velocity_amplitude,damping,added_mass\n"
                                       "10,0.1,1,0.001\n10,1,2,0.001\n")
+    table = "frequency,velocity_amplitude,damping,added_mass\n10,0.1,1,0.001\n"
+    for name, header in BAD_TABLE_HEADERS.items():
+        (tmp / f"table_{name}.csv").write_text(header + "\n" + table)
+    (tmp / "gas_viscosity.toml").write_text("[damper]\ngas_viscosity = 100\n")
+    (tmp / "gas_density.toml").write_text("[damper]\ngas_density = 1e10\n")
     for name, table in DESIGN_TABLES.items():
         (tmp / f"design_{name}.toml").write_text(f"[design]\n{table}\n")
     return {"fmu": fmu_path}
 
 
 FAST = ["--backend", "inprocess"]
+#: Tables whose header lines must stop a reader (issue: nothing silently partial).
+BAD_TABLE_HEADERS = {
+    "setup_json": '# setup: {"parameters": {"hole_diameter": 0.008',
+    "setup_list": "# setup: [1, 2]",
+    "setup_parameters": '# setup: {"parameters": "hole_diameter=0.008"}',
+    "partial": "# partial: 1 of 4 points",
+}
+RANDOM_TIME = ["random", "--method", "time", *FAST]
 
 #: [design] tables that cannot be designed (design_<name>.toml)
 DESIGN_TABLES = {"packing": "packing = [0.1, 1.2]", "depth": "depth = [0.005, 0.02]",
@@ -232,6 +245,27 @@ CASES = [
      "--measured = "),
     ("calibrate-restitution-paper", ["calibrate", "--measured", "{tmp}/measured_ok.csv",
                                      "--fit", "bed_restitution", *FAST], "bed_restitution"),
+    ("random-band-above-nyquist", [*RANDOM_TIME, "--band", "20000,30000", "--level", "0.1",
+                                   "--duration", "0.0128", "--seeds", "1"],
+     "--band = '20000,30000': a band below the step's Nyquist frequency 5000 Hz"),
+    ("random-step-under-band", [*RANDOM_TIME, "--band", "10,450", "--level", "0.1",
+                                "--step", "1e-2"], "Nyquist frequency 50 Hz (--step 0.01 s)"),
+    ("random-duration-huge", [*RANDOM_TIME, "--band", "10,450", "--level", "0.1",
+                              "--duration", "1e12"], "--duration = 1000000000000.0: at most"),
+    ("random-band-no-level", ["random", "--band", "10,450", *FAST], "needs --level"),
+    ("random-level-text", ["random", "--band", "10,450", "--level", "x", *FAST],
+     "--level = 'x'"),
+    ("table-setup-not-json", ["case", "--bed-model", "2", "--table",
+                              "{tmp}/table_setup_json.csv"], "not valid JSON"),
+    ("table-setup-list", ["case", "--bed-model", "2", "--table", "{tmp}/table_setup_list.csv"],
+     "not an object"),
+    ("table-setup-parameters-text", ["case", "--bed-model", "2", "--table",
+                                     "{tmp}/table_setup_parameters.csv"], "not an object"),
+    ("table-partial", ["case", "--bed-model", "2", "--table", "{tmp}/table_partial.csv"],
+     "1 of 4 points"),
+    ("damper-gas-viscosity", ["case", "--case", "{tmp}/gas_viscosity.toml"],
+     "gas_viscosity"),
+    ("damper-gas-density", ["case", "--case", "{tmp}/gas_density.toml"], "gas_density"),
 ]
 
 #: The damper tools' errors: (id, command line, text).
@@ -260,6 +294,22 @@ DAMPER_CASES = [
                       "0.1", "--cycles", "1"], "cycles = 1"),
     ("characterize-fmu-folder", ["characterize", "--out", "{tmp}/c", "--fmu",
                                  "{tmp}/a_folder"], "a folder, not an FMU file"),
+    ("characterize-fmin-text", ["characterize", "--out", "{tmp}/c", "--fmin", "abc"],
+     "--fmin = 'abc': a finite number > 0 [Hz]"),
+    ("characterize-nf-text", ["characterize", "--out", "{tmp}/c", "--nf", "many"],
+     "--nf = many: an integer >= 1"),
+    ("dem-modulus-inf", ["dem", "--out", "{tmp}/d", "--frequencies", "75", "--amplitudes",
+                         "0.1", "--modulus", "inf"], "--modulus = 'inf': a finite number > 0"),
+    ("dem-max-cycles-below-cycles", ["dem", "--out", "{tmp}/d", "--frequencies", "75",
+                                     "--amplitudes", "0.1", "--max-cycles", "4"],
+     "--max-cycles = 4: an integer >= --cycles (8)"),
+    ("dem-set-gas-viscosity", ["dem", "--out", "{tmp}/d", "--frequencies", "75",
+                               "--amplitudes", "0.1", "--set", "gas_viscosity=100"],
+     "gas_viscosity = 100.0 is not allowed: 0 <= gas_viscosity <= 0.0001"),
+    ("build-table-setup-list", ["build", "--out", "{tmp}/b", "--table",
+                                "{tmp}/table_setup_list.csv"], "not an object"),
+    ("build-table-partial", ["build", "--out", "{tmp}/b", "--table",
+                             "{tmp}/table_partial.csv"], "1 of 4 points"),
 ]
 
 

@@ -11,7 +11,9 @@ from beam_host.reports.random_report import write_random
 def run(args, runtime) -> int:
     if args.band is not None:
         if args.level is None:
-            raise InputError("--level", None, "a level > 0 with --band")
+            raise InputError("--band", ",".join(f"{f:g}" for f in args.band),
+                             "needs --level S, the flat band's level > 0 [N²/Hz, or "
+                             "(m/s²)²/Hz with --input base]")
         psd = Psd.flat(args.band[0], args.band[1], args.level)
     else:
         if args.level is not None:

@@ -100,12 +100,17 @@ class Archive:
             self._known[design_key(ev.design)] = ev
         if self.path is not None and new:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            with open(self.path, "a") as f:
-                for ev in new:
-                    f.write(json.dumps(dict(tag=self.tag, design=ev.design,
-                                            objectives=list(ev.objectives),
-                                            constraints=list(ev.constraints),
-                                            extra=ev.extra)) + "\n")
+            text = "".join(json.dumps(dict(tag=self.tag, design=ev.design,
+                                           objectives=list(ev.objectives),
+                                           constraints=list(ev.constraints),
+                                           extra=ev.extra)) + "\n" for ev in new)
+            with open(self.path, "a+b") as f:
+                f.seek(0, 2)
+                if f.tell() > 0:                # a line cut by a kill: end it first
+                    f.seek(-1, 2)
+                    if f.read(1) != b"\n":
+                        text = "\n" + text
+                f.write(text.encode())          # one write: whole lines, appended
                 f.flush()
 
 

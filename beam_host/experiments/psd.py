@@ -71,10 +71,11 @@ class Psd:
         """A CSV of ``frequency`` [Hz] and ``psd`` columns (``#`` lines are comments)."""
         path = Path(path)
         try:
-            lines = [line for line in path.read_text().splitlines()
+            lines = [line for line in path.read_text(encoding="utf-8-sig").splitlines()
                      if line.strip() and not line.lstrip().startswith("#")]
         except (OSError, UnicodeDecodeError) as err:
-            raise InputError("--psd", str(path), f"a readable CSV file ({err})") from None
+            why = err.strerror if isinstance(err, OSError) else f"not UTF-8 text: byte {err.start}"
+            raise InputError("--psd", str(path), f"a readable CSV file ({why})") from None
         rows = list(csv.reader(lines))
         if not rows or [c.strip() for c in rows[0]][:2] != ["frequency", "psd"]:
             raise InputError("--psd", str(path), "a CSV whose header is frequency,psd")

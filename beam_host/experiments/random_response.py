@@ -74,6 +74,13 @@ RAYLEIGH_NODES = 10
 TRANSIENT_TIME_CONSTANTS = 6.0
 #: Welch's segments: T/8 long, half overlapping.
 WELCH_DIVISIONS = 8
+#: The most steps of one realisation's measured period (memory: the response at
+#: every point is kept, 8 bytes a sample).
+MAX_SAMPLES = 4_000_000
+#: The time domain's realisations when none are asked for.
+DEFAULT_SEEDS = 4
+#: Fewer steps a period than this at the band's top: a warning.
+STEPS_PER_PERIOD = 20
 #: The linear response's frequencies per batch (bounds the memory to a few MB).
 CHUNK = 1024
 
@@ -386,13 +393,40 @@ def _realisation(runtime, case, configuration: str, psd: Psd, seed: int, step: f
     return rms, f, p, broadband
 
 
+def _check_step(psd: Psd, h: float) -> None:
+    """The time domain resolves the band: below the step's Nyquist frequency 1/(2h),
+    else an InputError naming the band's source and the step; a warning where the
+    band's top has fewer than STEPS_PER_PERIOD steps a period (the integrator's
+    period error there, (ωh)²/12 for the trapezoidal family, is then above 3 %)."""
+    nyquist = 0.5 / h
+    source = "--band" if psd.source.startswith("flat ") else "--psd"
+    if psd.band[1] >= nyquist:
+        raise InputError(source, f"{psd.band[0]:g},{psd.band[1]:g}" if source == "--band"
+                         else psd.source, f"a band below the step's Nyquist frequency "
+                         f"{nyquist:g} Hz (--step {h:g} s) for --method time; --step <= "
+                         f"{1.0 / (psd.band[1] * STEPS_PER_PERIOD):g} s resolves it")
+    per_period = 1.0 / (psd.band[1] * h)
+    if per_period < STEPS_PER_PERIOD:
+        warnings.warn(f"--step {h:g} s gives {per_period:.3g} steps a period at the band's "
+                      f"top ({psd.band[1]:g} Hz): the time domain's response there is off "
+                      f"by about {100 * (2 * math.pi / per_period) ** 2 / 12:.2g} % in "
+                      f"frequency; --step <= {1.0 / (psd.band[1] * STEPS_PER_PERIOD):g} s "
+                      f"gives {STEPS_PER_PERIOD}")
+
+
 def _time(case, psd: Psd, seeds: int, duration: float | None, r) -> RandomResult:
     zw = _decay_rates(assemble(case, "empty"), psd.band)        # ζ ω
     lightest = zw.min() if zw.size else 2 * math.pi * psd.band[0]
     h = float(case.step)
+    _check_step(psd, h)
+    given = duration is not None
     if duration is None:                       # Δf = half the lightest half-bandwidth ζ f
         duration = 1.0 / (lightest / (2 * math.pi) / 2)
     samples = int(round(duration / h))
+    if samples > MAX_SAMPLES:
+        raise InputError("--duration", duration if given else f"{duration:.4g} (its default, "
+                         f"from the lightest mode's damping)", f"at most {MAX_SAMPLES * h:g} "
+                         f"s ({MAX_SAMPLES:.0e} steps of {h:g} s) for --method time")
     if samples < 16 * WELCH_DIVISIONS:
         raise InputError("--duration", duration, f">= {16 * WELCH_DIVISIONS * h:g} s "
                          f"({16 * WELCH_DIVISIONS} steps of {h:g} s)")
@@ -424,7 +458,7 @@ def _time(case, psd: Psd, seeds: int, duration: float | None, r) -> RandomResult
 
 
 def compute_random(case, psd: Psd, method: str = "linearized", input_: str = "force",
-                   seeds: int = 4, duration: float | None = None,
+                   seeds: int | None = None, duration: float | None = None,
                    runtime=None) -> RandomResult:
     """The RMS response of ``case``, empty and loaded, to ``psd``.
 
@@ -439,8 +473,10 @@ def compute_random(case, psd: Psd, method: str = "linearized", input_: str = "fo
         "linearized" or "time" (module docstring).
     input_ : str
         "force" or "base" (the built-in beam, linearized).
-    seeds : int
-        Time: the realisations (each run empty and loaded).
+    seeds : int, optional
+        Time: the realisations (each run empty and loaded; default 4).
+        ``seeds`` and ``duration`` given to the linearized method: a warning
+        that it ignores them.
     duration : float, optional
         Time: the measured period T [s] (default: 1/Δf with Δf half the lightest
         mode's ζ f).
@@ -457,11 +493,18 @@ def compute_random(case, psd: Psd, method: str = "linearized", input_: str = "fo
     if input_ == "base" and method == "time":
         raise InputError("--input", "base", "with --method linearized (the time domain takes "
                          "a force PSD)")
-    if not (isinstance(seeds, int) and seeds >= 1):
+    if seeds is not None and not (isinstance(seeds, int) and seeds >= 1):
         raise InputError("--seeds", seeds, "an integer >= 1")
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise InputError("--duration", duration, "> 0 [s]")
+    if method == "linearized":
+        ignored = [flag for flag, value in (("--duration", duration), ("--seeds", seeds))
+                   if value is not None]
+        if ignored:
+            warnings.warn(f"{' and '.join(ignored)} apply to --method time only; the "
+                          "linearized method has no realisations and ignores "
+                          + ("them" if len(ignored) > 1 else "it"))
     with own(runtime) as r:
         if method == "linearized":
             return _linearized(case, psd, input_, r)
-        return _time(case, psd, seeds, duration, r)
+        return _time(case, psd, DEFAULT_SEEDS if seeds is None else seeds, duration, r)

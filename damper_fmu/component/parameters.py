@@ -102,8 +102,9 @@ PARAMETER_INFO = {
     "hole_diameter": _real("m", "Hole (cavity) diameter d = D", "hole_diameter", 0.0,
                            open_lo=True),
     "hole_depth": _real("m", "Hole (cavity) depth h", "hole_depth", 0.0, open_lo=True),
-    "gas_density": _real("kg/m3", "Density of the gas between particles rho_g",
-                         "gas_density", 0.0),
+    "gas_density": _real("kg/m3", "Density of the gas between particles rho_g (air at 20 C "
+                         "and 1 atm: 1.204; no gas below 100 bar is denser than 100)",
+                         "gas_density", 0.0, 100.0),
     "gravity": _real("m/s2", "Gravitational acceleration g along the hole axis", "gravity",
                      0.0, open_lo=True),
     "coefficient_set": _switch(
@@ -139,7 +140,8 @@ PARAMETER_INFO = {
         "Gas in the hole (bed_model 1): 1 = the Darcy-Ergun drag of the air flowing through "
         "a bed moving relative to the hole (a porous piston), 0 = a dry bed", "gas_drag"),
     "gas_viscosity": _real("Pa.s", "Dynamic viscosity mu of the gas in the hole (air at 20 C: "
-                           "1.81e-5)", "gas_viscosity", 0.0),
+                           "1.81e-5; gases lie within 0.8e-5..7e-5 up to 1000 K)",
+                           "gas_viscosity", 0.0, 1e-4),
 }
 
 

@@ -17,9 +17,9 @@ digest of what the FMU was built from, :meth:`SavedState._state_tag`), a NUL and
 the pickle. The FMU's binary (``damper_fmu/native/trampoline.c``) refuses bytes
 without ``MAGIC`` and the model's name with ``fmi2Error`` before Python sees
 them; here a tag of another build, or a pickle that does not load, is refused at
-``fmi2SetFMUstate``. Only the FMU's own classes and plain data are unpickled
-(:class:`_OwnClasses`): bytes that name any other callable are refused, never
-run. Standard library and pythonfmu only.
+``fmi2SetFMUstate`` (``fmi2Error``, the instance unchanged). Only the FMU's own
+classes and plain data are unpickled (:class:`_OwnClasses`): bytes that name any
+other callable are refused, never run. Standard library and pythonfmu only.
 """
 
 from __future__ import annotations
@@ -98,7 +98,9 @@ class SavedState:
             values = self._restored(state)
         except StateError as err:
             # pythonfmu reports a raised exception as fmi2Fatal (its only error
-            # path for these calls) and releases its objects: survive that.
+            # path for these calls) and releases its objects: survive that. The
+            # FMU's binary sees this error message (it names fmi2SetFMUstate) and
+            # returns fmi2Error: the instance is unchanged and may step on.
             self.log(str(err), Fmi2Status.error)
             self._survive_double_release()
             raise

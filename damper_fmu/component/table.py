@@ -22,7 +22,12 @@ neither m_p nor g.)
 **A table is one hole's.** ``python -m damper_fmu dem`` writes a ``# setup:``
 header with the damper parameters it was made for; :func:`setup_mismatch` names
 the first of the hole's, powder's, packing's and gas's that differ from
-another hole's.
+another hole's. A setup line that does not parse is an error, never a skipped
+check.
+
+**A table is whole or refused.** A command that writes a table as it goes marks
+it with ``# partial: K of N points`` until it finishes (interfaces.md, round 5);
+:func:`parse_table` refuses such a table, naming how many points it holds.
 """
 
 from __future__ import annotations
@@ -190,21 +195,42 @@ class DescribingTable:
                 + ", ".join(f"{gammas(r)} at {r.frequency:g} Hz" for r in self._rows))
 
 
-def _setup(lines) -> dict | None:
+def _header(lines, source: str) -> tuple:
+    """(the ``# setup:`` header's object or None, the ``# partial:`` line's text or
+    None) from a table's leading comment lines. A setup line that is not a JSON object
+    whose ``parameters`` (if any) is an object is a TableError: a check skipped
+    silently would let another hole's table through."""
+    setup, partial = None, None
     for line in lines:
-        text = line.strip()
+        text = line.strip().lstrip("\ufeff")
         if not text.startswith("#"):
             break
-        if text.startswith("# setup: "):
+        if text.startswith("# setup:"):
+            body = text[len("# setup:"):].strip()
             try:
-                return json.loads(text[len("# setup: "):])
-            except ValueError:
-                return None
-    return None
+                setup = json.loads(body)
+            except ValueError as err:
+                raise TableError(f"{source}: its '# setup:' line is not valid JSON ({err}); "
+                                 "it says which hole and powder the table is for: repair it "
+                                 "or remake the table") from None
+            if not isinstance(setup, dict) or not isinstance(setup.get("parameters", {}),
+                                                             dict):
+                raise TableError(f"{source}: its '# setup:' line is not an object with "
+                                 "'parameters' an object of the damper's parameters: repair "
+                                 "it or remake the table")
+        elif text.startswith("# partial:"):
+            partial = text[len("# partial:"):].strip()
+    return setup, partial
 
 
 def parse_table(text: str, source: str = "table") -> DescribingTable:
     """The table in CSV ``text`` (raises TableError naming the row and column)."""
+    if text.startswith("\ufeff"):
+        text = text[1:]                      # a UTF-8 byte-order mark (a spreadsheet's)
+    setup, partial = _header(text.splitlines(), source)
+    if partial is not None:
+        raise TableError(f"{source}: a partial table ({partial}): the command that writes "
+                         "it has not finished; rerun it with the same --out to complete it")
     reader = csv.reader(io.StringIO(text))
     rows = [(n, r) for n, r in enumerate(reader, start=1)
             if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]
@@ -250,17 +276,20 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
     rows = {f: (a, cs, ms, None if any(g is None for g in gs) else gs,
                 None if any(e is None for e in es) else es)
             for f, (a, cs, ms, gs, es) in by_f.items()}
-    return DescribingTable(rows, source, _setup(text.splitlines()))
+    return DescribingTable(rows, source, setup)
 
 
 def read_table(path) -> DescribingTable:
     """:func:`parse_table` of a file (an unreadable file is a TableError)."""
     try:
-        with open(path, newline="") as fh:
+        with open(path, newline="", encoding="utf-8") as fh:
             text = fh.read()
     except OSError as err:
         raise TableError(f"table_file = {str(path)!r}: cannot be read "
                          f"({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise TableError(f"table_file = {str(path)!r}: not a UTF-8 text file (byte "
+                         f"{err.start}); a table is a CSV file") from None
     return parse_table(text, str(path))
 
 

@@ -319,19 +319,33 @@ static const nopd_bound *bound_of(const nopd_bound *table, size_t n, fmi2ValueRe
     return NULL;
 }
 
-/* Each live instance's callbacks and name, for the range messages. */
-typedef struct { fmi2Component c; const fmi2CallbackFunctions *f; char name[128]; } nopd_instance;
+/* Each live instance's callbacks and name, for the range messages, and its relay:
+ * the callbacks pythonfmu is given, whose logger passes every message on to the
+ * importer's and notes a refused FMU state (see "the FMU state"). */
+typedef struct {
+    fmi2CallbackFunctions mine;            /* given to pythonfmu */
+    const fmi2CallbackFunctions *theirs;   /* the importer's */
+    volatile int refused;                  /* a state refusal logged in this call */
+} nopd_relay;
+typedef struct {
+    fmi2Component c;
+    const fmi2CallbackFunctions *f;
+    nopd_relay *relay;
+    char name[128];
+} nopd_instance;
 #define NOPD_INSTANCES 1024
 static nopd_instance g_instances[NOPD_INSTANCES];
 static pthread_mutex_t g_instances_lock = PTHREAD_MUTEX_INITIALIZER;
 
-static void remember(fmi2Component c, const fmi2CallbackFunctions *f, fmi2String name)
+static void remember(fmi2Component c, const fmi2CallbackFunctions *f, nopd_relay *relay,
+                     fmi2String name)
 {
     pthread_mutex_lock(&g_instances_lock);
     for (size_t i = 0; i < NOPD_INSTANCES; ++i) {
         if (g_instances[i].c == NULL) {
             g_instances[i].c = c;
             g_instances[i].f = f;
+            g_instances[i].relay = relay;
             snprintf(g_instances[i].name, sizeof g_instances[i].name, "%s", name ? name : "");
             break;
         }
@@ -339,12 +353,53 @@ static void remember(fmi2Component c, const fmi2CallbackFunctions *f, fmi2String
     pthread_mutex_unlock(&g_instances_lock);
 }
 
-static void forget(fmi2Component c)
+/* Forgets c; returns its relay (to be freed once pythonfmu has let the instance go). */
+static nopd_relay *forget(fmi2Component c)
 {
+    nopd_relay *relay = NULL;
     pthread_mutex_lock(&g_instances_lock);
     for (size_t i = 0; i < NOPD_INSTANCES; ++i)
-        if (g_instances[i].c == c) g_instances[i].c = NULL;
+        if (g_instances[i].c == c) {
+            g_instances[i].c = NULL;
+            relay = g_instances[i].relay;
+            g_instances[i].relay = NULL;
+        }
     pthread_mutex_unlock(&g_instances_lock);
+    return relay;
+}
+
+static nopd_relay *relay_of(fmi2Component c)
+{
+    nopd_relay *relay = NULL;
+    pthread_mutex_lock(&g_instances_lock);
+    for (size_t i = 0; i < NOPD_INSTANCES; ++i)
+        if (g_instances[i].c == c) relay = g_instances[i].relay;
+    pthread_mutex_unlock(&g_instances_lock);
+    return relay;
+}
+
+/* The text the Python side logs when it refuses a state (component/state.py). */
+#define NOPD_STATE_REFUSED "fmi2SetFMUstate"
+
+/* pythonfmu's logger calls: formatted, then passed on to the importer's logger. */
+static void relay_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                      fmi2String category, fmi2String message, ...)
+{
+    nopd_relay *relay = (nopd_relay *)env;
+    char text[8192], escaped[2 * sizeof text];
+    va_list ap;
+    va_start(ap, message);
+    vsnprintf(text, sizeof text, message ? message : "", ap);
+    va_end(ap);
+    if (status == fmi2Error && strstr(text, NOPD_STATE_REFUSED) != NULL) relay->refused = 1;
+    size_t j = 0;
+    for (size_t i = 0; text[i] != '\0' && j + 2 < sizeof escaped; ++i) {
+        if (text[i] == '%') escaped[j++] = '%';
+        escaped[j++] = text[i];
+    }
+    escaped[j] = '\0';
+    relay->theirs->logger(relay->theirs->componentEnvironment, name, status, category,
+                          escaped);
 }
 
 static void log_for(fmi2Component c, fmi2Status status, const char *message);
@@ -518,16 +573,27 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
         snprintf(message, sizeof message, NOPD_MODEL " FMU: using Python %s", g_python);
         log_to(f, name, fmi2OK, message);
     }
-    fmi2Component c = p_fmi2Instantiate(name, type, guid, resources, f, visible, logging);
-    if (c != NULL) remember(c, f, name);
+    nopd_relay *relay = NULL;
+    if (f != NULL && f->logger != NULL && (relay = calloc(1, sizeof *relay)) != NULL) {
+        relay->theirs = f;
+        relay->mine = *f;
+        relay->mine.logger = relay_log;
+        relay->mine.componentEnvironment = relay;
+        relay->mine.stepFinished = NULL;     /* not asynchronous: never called */
+    }
+    fmi2Component c = p_fmi2Instantiate(name, type, guid, resources,
+                                        relay != NULL ? &relay->mine : f, visible, logging);
+    if (c != NULL) remember(c, f, relay, name);
+    else free(relay);
     return c;
 }
 
 EXPORT void fmi2FreeInstance(fmi2Component c)
 {
     if (c == NULL) return;
-    forget(c);
+    nopd_relay *relay = forget(c);
     if (p_fmi2FreeInstance != NULL) p_fmi2FreeInstance(c);
+    free(relay);
 }
 
 static void log_for(fmi2Component c, fmi2Status status, const char *message)
@@ -583,7 +649,11 @@ NOPD_FORWARDED(NOPD_DEFINE)
  * `n` bytes out of a serialized state whatever its length, and hands any bytes to
  * Python. Here a given state is freed before the new one is taken, the size is
  * checked, and bytes that do not begin with the state's magic and this model's
- * name are refused with fmi2Error before Python sees them. */
+ * name are refused with fmi2Error before Python sees them. A state Python refuses
+ * at fmi2SetFMUstate (another build's, truncated, damaged, naming a foreign
+ * callable) raises there after an error-level message naming the call, with the
+ * instance unchanged: the relay notes the message, and fmi2SetFMUstate returns
+ * fmi2Error rather than pythonfmu's fmi2Fatal. */
 #define NOPD_STATE_MAGIC "NOPD-FMU-STATE"      /* then a NUL, the model's name, a space */
 
 EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
@@ -605,7 +675,14 @@ EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
                 "with fmi2GetFMUstate or fmi2DeSerializeFMUstate)");
         return fmi2Error;
     }
-    return p_fmi2SetFMUstate(c, s);
+    nopd_relay *relay = relay_of(c);
+    if (relay != NULL) relay->refused = 0;
+    fmi2Status status = p_fmi2SetFMUstate(c, s);
+    /* pythonfmu reports any exception as fmi2Fatal. A state the model refused
+     * (logged as an error naming fmi2SetFMUstate) left the instance unchanged:
+     * that is fmi2Error, and the master may go on with the instance. */
+    if (status == fmi2Fatal && relay != NULL && relay->refused) return fmi2Error;
+    return status;
 }
 
 EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
