@@ -1,6 +1,7 @@
 """Damper tools: ``python -m damper_fmu build [--out DIR]``,
 ``python -m damper_fmu characterize [--fmu PATH] --out DIR`` and
-``python -m damper_fmu dem --out DIR --frequencies F,... --amplitudes V,...``.
+``python -m damper_fmu dem --out DIR --frequencies F,... --amplitudes V,...`` and
+``python -m damper_fmu measured --out DIR --dwells PATH [--empty PATH]``.
 
 Errors end with status 2 and one line naming what is wrong.
 """
@@ -166,6 +167,49 @@ def _settings(args) -> DemSettings:
         raise DemError(text) from None
 
 
+def cmd_measured(args) -> int:
+    from .measured import MeasurementError, write_measured      # numpy, scipy, pyuff
+
+    prefix = "python -m damper_fmu measured: error:"
+    try:
+        params = dict(args.parameters)
+        DamperParameters(**params)
+        check_output_dir(args.out)
+        paths = write_measured(args.out, params, args.dwells, args.empty, args.settle,
+                               command="python -m damper_fmu " + shlex.join(args.argv))
+    except (ParameterError, MeasurementError, OutputError) as err:
+        print(f"{prefix} {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f"{prefix} '{err.filename or args.out}' could not be written "
+              f"({err.strerror or err})", file=sys.stderr)
+        return 3
+    for path in paths:
+        print(path)
+    return 0
+
+
+def _add_measured(sub) -> None:
+    ms = sub.add_parser("measured", help="a describing-function table from a damper "
+                        "measured on a shaker (effective masses, or force and acceleration "
+                        "time histories per dwell)")
+    ms.add_argument("--out", type=Path, required=True, help="output directory (table.csv, "
+                    "measured.json)")
+    ms.add_argument("--dwells", type=Path, required=True, metavar="PATH",
+                    help="the container with its powder: a CSV (or UFF 58) of effective "
+                    "masses frequency,velocity_amplitude,mass_real,mass_imag, or a folder of "
+                    "time histories, one file per dwell (CSV time,force,acceleration, or "
+                    "UFF 58)")
+    ms.add_argument("--empty", type=Path, metavar="PATH", help="the empty container, "
+                    "measured the same way at the same frequencies (subtracted)")
+    ms.add_argument("--settle", type=_positive("--settle", "s"), help="the settling time "
+                    "skipped in each time history [s] (default: a quarter of the record)")
+    ms.add_argument("--set", dest="parameters", type=_parameter, action="append", default=[],
+                    metavar="NAME=VALUE", help="the hole's and powder's damper parameter (FMU "
+                    "name), as for dem: the table is bound to them")
+    ms.set_defaults(func=cmd_measured)
+
+
 def _add_dem(sub) -> None:
     dm = sub.add_parser("dem", help="a describing-function table of one hole's powder by "
                         "DEM (LAMMPS)")
@@ -279,12 +323,13 @@ def main(argv=None) -> int:
     ch.add_argument("--set", dest="parameters", type=_parameter, action="append", default=[],
                     metavar="NAME=VALUE", help="an FMU parameter, e.g. packing_ratio=0.8")
     _add_dem(sub)
+    _add_measured(sub)
     args = parser.parse_args(argv)
     if args.command == "build":
         return cmd_build(args)
-    if args.command == "dem":
+    if args.command in ("dem", "measured"):
         args.argv = list(sys.argv[1:] if argv is None else argv)
-        return cmd_dem(args)
+        return cmd_dem(args) if args.command == "dem" else cmd_measured(args)
     return cmd_characterize(args, parser)
 
 

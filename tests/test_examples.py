@@ -96,6 +96,30 @@ def _rollback_master(fmu_path) -> list:
     return [(r"E_half = ([-\d.e]+) J", energy, 6), (r"repeated bit for bit: (True)", None, 0)]
 
 
+def _shaker_table() -> list:
+    """The known powder (a dashpot c(V) and a mass) and the rig's peak with a table
+    written straight from it at the dwells' nominal (f, V), not reduced from
+    time histories."""
+    import importlib.util
+    import tempfile
+
+    spec = importlib.util.spec_from_file_location("shaker_table", EXAMPLES / "shaker_table.py")
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    rows = ["frequency,velocity_amplitude,damping,added_mass"]
+    rows += [f"{f!r},{v!r},{ex.C0 + ex.C1 * v!r},{ex.MASS!r}" for f in ex.FREQS
+             for v in ex.AMPS]
+    with tempfile.TemporaryDirectory() as tmp:
+        table = Path(tmp) / "truth.csv"
+        table.write_text("\n".join(rows) + "\n")
+        case = bh.default_case().with_options(backend="inprocess", bed_model=2,
+                                              table=str(table))
+        a_p, f_p = ex.peak(case)
+    return [(r"c = ([\d.]+) N s/m", ex.C0 + ex.C1 * 0.02, 3),
+            (r"m_eff = ([\d.]+) g", 1e3 * ex.MASS, 4), (r"a_p = ([\d.]+)", a_p, 4),
+            (r"a_p = [\d.]+ \(m/s2\)/N at ([\d.]+) Hz", f_p, 4)]
+
+
 def _calibrate_synthetic() -> list:
     return [(r"kappa = ([\d.]+)", 0.3, 4)]
 
@@ -106,6 +130,7 @@ REFERENCES = {"fmu_alone.py": _fmu_alone, "frf_paper_case.py": _frf_paper_case,
               "plate_modal.py": _plate_modal, "packing_study.py": _packing_study,
               "cosim_time_domain.py": _cosim_time_domain,
               "calibrate_synthetic.py": _calibrate_synthetic,
+              "shaker_table.py": _shaker_table,
               "rollback_master.py": _rollback_master}
 
 
@@ -127,7 +152,7 @@ def test_example_prints_the_independent_value_its_header_states(name, tmp_path, 
     path = EXAMPLES / name
     header = " ".join(path.read_text().split('"""')[1].split())
     args = [str(fmu_path)] if name in ("fmu_alone.py", "rollback_master.py") else \
-        [str(tmp_path)] if name == "calibrate_synthetic.py" else []
+        [str(tmp_path)] if name in ("calibrate_synthetic.py", "shaker_table.py") else []
     done = subprocess.run([sys.executable, str(path), *args], capture_output=True, text=True,
                           cwd=tmp_path, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]

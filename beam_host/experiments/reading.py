@@ -43,8 +43,8 @@ __all__ = ["drop_percent", "drop_db", "eta_against_bounds", "gas_percent", "verd
 
 #: The verdicts, in the order the report explains them (the closed forms' first,
 #: then a DEM table's: :func:`dem_verdict`).
-VERDICTS = ("trusted", "outside the bound", "locked bed", "reference", "extrapolated",
-            "not converged")
+VERDICTS = ("trusted", "outside the bound", "locked bed", "reference", "measured",
+            "extrapolated", "not converged")
 #: bed_model -> the model's name in the report.
 MODEL_NAMES = {0: "paper's model", 1: "bouncing bed", 2: "DEM table"}
 
@@ -110,7 +110,10 @@ def dem_verdict(table, gamma: float, frequency: float, gravity: float = 9.81) ->
     coarse_error, moves the peak by less than :data:`DEM_AGREEMENT_DB` (the peak
     scales at most as 1/c, so the bound is 20 log10(1 + error/c)); "extrapolated"
     outside the table; "not converged" where the error is larger or unknown (no
-    ``coarse_error``: a single grain size).
+    ``coarse_error``: a single grain size). A table measured on a shaker
+    (``python -m damper_fmu measured``: its setup says ``"source": "measured"``)
+    is "measured" inside it, where its statistical error (the repeated dwells'
+    ``std_error``, if any) is below the same bound: it has no coarse-graining.
 
     Parameters
     ----------
@@ -125,6 +128,11 @@ def dem_verdict(table, gamma: float, frequency: float, gravity: float = 9.81) ->
     v = gamma * gravity / (2.0 * math.pi * frequency)
     if table.lookup(v, frequency)[2]:
         return "extrapolated"
+    if (table.setup or {}).get("source") == "measured":
+        error = table.statistical_error(v, frequency)
+        if error is not None and 20.0 * math.log10(1.0 + error) >= DEM_AGREEMENT_DB:
+            return "not converged"
+        return "measured"
     error = table.relative_error(v, frequency)
     if error is None or 20.0 * math.log10(1.0 + error) >= DEM_AGREEMENT_DB:
         return "not converged"
@@ -138,8 +146,14 @@ def verdict_sentence(bed_model: int, verdicts) -> str:
     locked, outside = verdicts.count("locked bed"), verdicts.count("outside the bound")
     name = MODEL_NAMES[bed_model][0].upper() + MODEL_NAMES[bed_model][1:]
     if bed_model == 2:
-        if "trusted" in verdicts:       # no table to judge by: a measured one, say
+        if "trusted" in verdicts:       # no table to judge by
             return f"{name}: taken as the reference at all {n} peaks."
+        if "measured" in verdicts:
+            return (f"{name}: measured on a shaker at {verdicts.count('measured')} of {n} "
+                    f"peaks (inside the table, its repeat spread below {DEM_AGREEMENT_DB:g} "
+                    f"dB of effect on the peak); {verdicts.count('extrapolated')} "
+                    f"extrapolated (outside the table), {verdicts.count('not converged')} "
+                    "with a larger spread.")
         ref = verdicts.count("reference")
         return (f"{name}: the reference at {ref} of {n} peaks (inside the table, its "
                 f"statistical plus coarse-graining error below {DEM_AGREEMENT_DB:g} dB of "
@@ -245,7 +259,7 @@ def dem_support(rows) -> str:
     if not tabled:
         return ""
     dem = {(r["mode"], r["point"]): r["a_p"] for r in tabled
-           if r.get("verdict", "reference") in ("reference", "trusted")}
+           if r.get("verdict", "reference") in ("reference", "measured", "trusted")}
     if not dem:
         return ("Against the DEM table: none of its peaks is inside the table with a small "
                 "enough error, so the DEM decides nothing here.")

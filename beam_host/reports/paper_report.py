@@ -446,6 +446,10 @@ SECTIONS = (_headline_section, _reading_section, _free_section, _frf_section,
 def write_paper(out: Path, run: PaperRun) -> Path:
     """Every section's files in ``out``, then report.md; returns the report's path.
 
+    An earlier run's report.md is removed first, so that a run killed while it
+    writes never leaves a folder of this run's files under another run's report
+    (a folder without report.md is incomplete).
+
     Parameters
     ----------
     out : path
@@ -455,6 +459,8 @@ def write_paper(out: Path, run: PaperRun) -> Path:
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    report_path = out / "report.md"
+    report_path.unlink(missing_ok=True)
     plan, case = run.plan, run.plan.tungsten
     sections = [build(run, out) for build in SECTIONS]
     head = ["# NOPD particle damping: the paper's cases", "",
@@ -464,7 +470,6 @@ def write_paper(out: Path, run: PaperRun) -> Path:
             f"Computed in {run.elapsed:.0f} s.", "",
             "Units: accelerations m/s², inertance (m/s²)/N, masses as stated. Assumptions "
             "and methods: docs/host.md, docs/damper-model.md, docs/validation.md.", ""]
-    report_path = out / "report.md"
     with atomic_path(report_path) as tmp:
         tmp.write_text("\n".join(head + sections) + "\n")
     return report_path

@@ -86,9 +86,10 @@ class _Frequency:
     the gas's share of the dissipation where the table has it."""
 
     __slots__ = ("frequency", "w", "log_v", "damping", "added_mass", "amplitudes", "gas",
-                 "errors")
+                 "errors", "std_errors")
 
-    def __init__(self, frequency, amplitudes, damping, added_mass, gas=None, errors=None):
+    def __init__(self, frequency, amplitudes, damping, added_mass, gas=None, errors=None,
+                 std_errors=None):
         order = sorted(range(len(amplitudes)), key=lambda k: amplitudes[k])
         self.frequency = frequency
         self.w = 2.0 * math.pi * frequency
@@ -98,6 +99,7 @@ class _Frequency:
         self.added_mass = tuple(added_mass[k] for k in order)
         self.gas = None if gas is None else tuple(gas[k] for k in order)
         self.errors = None if errors is None else tuple(errors[k] for k in order)
+        self.std_errors = None if std_errors is None else tuple(std_errors[k] for k in order)
 
     def share(self, values, amplitude: float):
         """A column's value at ``amplitude``, linear in log V between the rows."""
@@ -126,8 +128,8 @@ class DescribingTable:
     ----------
     rows : dict
         frequency [Hz] -> (amplitudes [m/s], damping [N·s/m], added_mass [kg]
-        [, gas share [1] or None [, (std_error, coarse_error) [N·s/m] pairs or None]]),
-        sequences of one length.
+        [, gas share [1] or None [, (std_error, coarse_error) [N·s/m] pairs or None
+        [, std_error [N·s/m] or None]]]), sequences of one length.
     source : str
         Where the table came from (for messages).
     setup : dict, optional
@@ -163,6 +165,17 @@ class DescribingTable:
         c = row.share(row.damping, v)
         total = row.share([a + b for a, b in row.errors], v)
         return total / c if c > 0.0 else None
+
+    def statistical_error(self, amplitude: float, frequency: float) -> float | None:
+        """The table's ``std_error`` over c at (V, f), linear in log Γ at the nearest
+        table frequency; None where a row there has none (a single dwell, or a
+        table without the column) or c is 0."""
+        row = self._nearest(frequency)
+        if row.std_errors is None:
+            return None
+        v = amplitude * frequency / row.frequency
+        c = row.share(row.damping, v)
+        return row.share(row.std_errors, v) / c if c > 0.0 else None
 
     def amplitudes(self, frequency: float) -> tuple:
         """The velocity amplitudes [m/s] of one table frequency's rows."""
@@ -267,15 +280,17 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
         raise TableError(f"{source}: no data rows")
     by_f = {}
     for (f, v), (c, m, _, (gas, se, ce)) in points.items():
-        a, cs, ms, gs, es = by_f.setdefault(f, ([], [], [], [], []))
+        a, cs, ms, gs, es, ss = by_f.setdefault(f, ([], [], [], [], [], []))
         a.append(v)
         cs.append(c)
         ms.append(m)
         gs.append(gas)
         es.append(None if se is None or ce is None else (se, ce))
+        ss.append(se)
     rows = {f: (a, cs, ms, None if any(g is None for g in gs) else gs,
-                None if any(e is None for e in es) else es)
-            for f, (a, cs, ms, gs, es) in by_f.items()}
+                None if any(e is None for e in es) else es,
+                None if any(x is None for x in ss) else ss)
+            for f, (a, cs, ms, gs, es, ss) in by_f.items()}
     return DescribingTable(rows, source, setup)
 
 
