@@ -306,7 +306,8 @@ COMMANDS = (
             jobs=lambda a: a.population or 8),
     Command("random", "the RMS response to a random excitation's PSD, empty and loaded "
             "(time-domain realisations or statistical linearisation)", _add_random,
-            writes=True, jobs=lambda a: 2 * (a.seeds or DEFAULT_SEEDS) if a.method == "time" else 0),
+            writes=True,
+            jobs=lambda a: 2 * (a.seeds or DEFAULT_SEEDS) if a.method == "time" else 0),
 )
 _BY_NAME = {c.name: c for c in COMMANDS}
 

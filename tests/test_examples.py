@@ -120,6 +120,16 @@ def _shaker_table() -> list:
             (r"a_p = [\d.]+ \(m/s2\)/N at ([\d.]+) Hz", f_p, 4)]
 
 
+def _op2_part() -> list:
+    """The f06's printed first eigenvalue of the same run, 456.6603 Hz (CYCLES)."""
+    if subprocess.run([sys.executable, "-c", "import pyNastran"]).returncode != 0:
+        pytest.skip('no pyNastran: python -m pip install --no-deps "pyNastran==1.4.1" '
+                    "cpylog docopt-ng")
+    f06 = (EXAMPLES.parent / "tests" / "data" / "fe" / "beam_modes.f06").read_text()
+    cycles = float(re.search(r"^\s+1\s+1\s+\S+\s+\S+\s+(\S+)", f06, re.M).group(1))
+    return [(r"mode 1: ([\d.]+) Hz", cycles, 7), (r"frf.uff: (4) records", None, 0)]
+
+
 def _calibrate_synthetic() -> list:
     return [(r"kappa = ([\d.]+)", 0.3, 4)]
 
@@ -130,7 +140,7 @@ REFERENCES = {"fmu_alone.py": _fmu_alone, "frf_paper_case.py": _frf_paper_case,
               "plate_modal.py": _plate_modal, "packing_study.py": _packing_study,
               "cosim_time_domain.py": _cosim_time_domain,
               "calibrate_synthetic.py": _calibrate_synthetic,
-              "shaker_table.py": _shaker_table,
+              "shaker_table.py": _shaker_table, "op2_part.py": _op2_part,
               "rollback_master.py": _rollback_master}
 
 
@@ -150,14 +160,15 @@ def _agrees(printed: str, value: float, digits: int) -> bool:
 @pytest.mark.parametrize("name", sorted(REFERENCES))
 def test_example_prints_the_independent_value_its_header_states(name, tmp_path, fmu_path):
     path = EXAMPLES / name
+    references = REFERENCES[name](fmu_path) if name == "rollback_master.py" \
+        else REFERENCES[name]()               # first: it may skip (a reader missing)
     header = " ".join(path.read_text().split('"""')[1].split())
     args = [str(fmu_path)] if name in ("fmu_alone.py", "rollback_master.py") else \
-        [str(tmp_path)] if name in ("calibrate_synthetic.py", "shaker_table.py") else []
+        [str(tmp_path)] if name in ("calibrate_synthetic.py", "shaker_table.py",
+                                    "op2_part.py") else []
     done = subprocess.run([sys.executable, str(path), *args], capture_output=True, text=True,
                           cwd=tmp_path, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    references = REFERENCES[name](fmu_path) if name == "rollback_master.py" \
-        else REFERENCES[name]()
     for pattern, value, digits in references:
         match = re.search(pattern, done.stdout)
         assert match, f"{name}: no {pattern!r} in its output:\n{done.stdout}"

@@ -14,17 +14,21 @@ from __future__ import annotations
 import functools
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from beam_host.case.fe_files import DIRECTIONS, UNITS, file_units, read_full, read_modes, \
+    unit_scales
 from beam_host.errors import CaseError, DataFileError, no_extra, read_csv
 
 __all__ = ["KINDS", "StructureSpec", "parse_structure", "read_shapes", "read_locations",
            "read_matrix", "fingerprint"]
 
-KINDS = ("beam", "modal", "matrices")
+KINDS = ("beam", "modal", "matrices", "nastran", "ansys", "uff")
+#: The kinds read from an FE program's or a modal analyser's file (beam_host.case.fe_files).
+FILE_KINDS = ("nastran", "ansys", "uff")
 SYMMETRY_TOL = 1e-10
 
 
@@ -43,17 +47,79 @@ class StructureSpec:
     frequencies: tuple = ()
     damping_ratios: tuple | None = None
     fmax: float = 450.0
+    #: a file kind's locations as (node id, direction 1..3 = X..Z), in name order
+    nodes: tuple = ()
+    #: a file kind's unit system (a UNITS name, or ((length|mass|time, scale), ...))
+    units: object = None
+    #: a file kind's rigid-body modes: "refuse" (the default) or "keep" (at 0 Hz)
+    rigid_modes: str = "refuse"
+    #: "mass" where the file's shapes are mass-normalised and it gives no masses
+    normalisation: str | None = None
 
     def file(self, key: str) -> str | None:
         return dict(self.files).get(key)
 
+    def uff_node(self, name: str) -> tuple:
+        """(node, direction) of location ``name`` (:meth:`Case.uff_node`)."""
+        i = self.location_names.index(name)
+        return self.nodes[i] if self.nodes else (i + 1, 3)
+
     @property
     def locations_file(self) -> str:
+        if self.kind in FILE_KINDS or (self.kind == "matrices" and self.nodes):
+            return "[structure.locations]"
         return Path(self.file("shapes" if self.kind == "modal" else "locations")).name
+
+    def file_modes(self):
+        """A file kind's :class:`beam_host.case.fe_files.FileModes` (read once)."""
+        path = self.file("file")
+        units = self.units
+        masses = self.file("full")
+        return read_modes(self.kind, path, units,
+                          tuple((n, node, d) for n, (node, d) in zip(self.location_names,
+                                                                     self.nodes)),
+                          self.fmax, self.rigid_modes, self.normalisation, self.fingerprint,
+                          masses)
+
+    def full_matrices(self) -> tuple:
+        """A .full matrices structure's (M [kg], K [N/m], dof table) in SI."""
+        return read_full(self.file("full"), self.units, self.fingerprint)
+
+    def full_dofs(self) -> np.ndarray:
+        """A .full structure's locations as indices of its free DOFs (a CaseError
+        naming a location whose node and direction is not one of them)."""
+        _, K, dofs = self.full_matrices()
+        index = {(int(n), int(c)): i for i, (n, c) in enumerate(dofs)}
+        out = []
+        for name, (node, d) in zip(self.location_names, self.nodes):
+            if (node, d - 1) not in index:
+                raise CaseError(f"structure.locations.{name}", [node, "XYZ"[d - 1]],
+                                f"not a free DOF of {Path(self.file('full')).name} (a node "
+                                f"it lacks, or one constrained in {'XYZ'[d - 1]}; it has "
+                                f"{len(dofs)} free DOFs)")
+            out.append(index[(node, d - 1)])
+        return np.array(out)
 
     def to_table(self) -> dict:
         """The [structure] table (absolute paths) that gives this spec back."""
         table = {"kind": self.kind, **dict(self.files)}
+        if self.nodes:
+            table["locations"] = {n: [node, "XYZ"[d - 1]]
+                                  for n, (node, d) in zip(self.location_names, self.nodes)}
+        if self.units is not None:
+            table["units"] = dict(self.units) if isinstance(self.units, tuple) else self.units
+        if self.kind in FILE_KINDS:
+            table["fmax"] = self.fmax
+            if self.rigid_modes != "refuse":
+                table["rigid_modes"] = self.rigid_modes
+            if self.normalisation is not None:
+                table["normalisation"] = self.normalisation
+            if self.damping_ratios is not None:
+                table["damping_ratios"] = list(self.damping_ratios)
+            return table
+        if self.file("full"):
+            table["fmax"] = self.fmax
+            return table
         if self.kind == "modal":
             table["frequencies"] = list(self.frequencies)
             if self.damping_ratios is not None:
@@ -204,11 +270,111 @@ def read_matrix(path: str, fingerprint):
     return A
 
 
+def _locations(table: dict) -> tuple:
+    """([structure.locations] names, ((node, direction 1..3), ...))."""
+    locs = table.get("locations")
+    if not isinstance(locs, dict) or not locs:
+        raise CaseError("structure.locations", locs, 'a table of name = [node id, "X" | "Y" '
+                        '| "Z"] (e.g. H1 = [1042, "Z"])')
+    names, nodes = [], []
+    for name, value in locs.items():
+        ok = isinstance(value, list) and len(value) == 2 and isinstance(value[0], int) \
+            and not isinstance(value[0], bool) and value[0] > 0 \
+            and isinstance(value[1], str) and value[1].upper() in DIRECTIONS
+        if not ok:
+            raise CaseError(f"structure.locations.{name}", value, '[node id > 0, "X" | "Y" | '
+                            '"Z"] (a direction of the model\'s global frame)')
+        names.append(name)
+        nodes.append((value[0], DIRECTIONS[value[1].upper()]))
+    return tuple(names), tuple(nodes)
+
+
+def _fmax(table: dict) -> float:
+    fmax = table.get("fmax", 450.0)
+    if isinstance(fmax, bool) or not isinstance(fmax, (int, float)) or not fmax > 0 \
+            or not math.isfinite(fmax):
+        raise CaseError("structure.fmax", fmax, "> 0 [Hz]: the highest frequency of interest")
+    return float(fmax)
+
+
+def _file_structure(kind: str, table: dict, base_dir: Path) -> StructureSpec:
+    """A [structure] of an FE program's file (beam_host.case.fe_files)."""
+    no_extra(table, "structure", ("kind", "file", "units", "fmax", "locations",
+                                   "rigid_modes", "normalisation", "damping_ratios", "full"))
+    path = _path(table, "file", base_dir)
+    full = _path(table, "full", base_dir, required=False) if kind == "ansys" else None
+    if kind != "ansys" and "full" in table:
+        raise CaseError("structure.full", table["full"], "only with kind = \"ansys\" (the "
+                        ".full of the .rst's run, for its generalised masses)")
+    units = table.get("units")
+    if units is None:
+        units = _file_units(kind, path)
+    else:
+        unit_scales(units, "structure.units")
+    rigid = table.get("rigid_modes", "refuse")
+    if rigid not in ("refuse", "keep"):
+        raise CaseError("structure.rigid_modes", rigid, '"refuse" (the default) or "keep" '
+                        "(rigid-body modes at 0 Hz)")
+    norm = table.get("normalisation")
+    if norm not in (None, "mass"):
+        raise CaseError("structure.normalisation", norm, '"mass": the shapes are '
+                        "mass-normalised (where the file gives no generalised masses)")
+    names, nodes = _locations(table)
+    fmax = _fmax(table)
+    files = (("file", path),) + ((("full", full),) if full else ())
+    units = _hashable(units)
+    spec = StructureSpec(kind, files, fingerprint([path, full]), names, fmax=fmax,
+                         nodes=nodes, units=units, rigid_modes=rigid, normalisation=norm)
+    modes = spec.file_modes()                  # read and checked now, once
+    ratios = _real_list(table, "damping_ratios", lambda v, i, vs: v >= 0,
+                        "a damping ratio >= 0", required=False)
+    if ratios is not None and len(ratios) != len(modes.frequencies):
+        raise CaseError("structure.damping_ratios", list(ratios), f"one per kept mode: "
+                        f"{len(modes.frequencies)} values (the modes below 2 fmax)")
+    return replace(spec, frequencies=modes.frequencies, damping_ratios=ratios)
+
+
+def _full_structure(table: dict, base_dir: Path) -> StructureSpec:
+    """kind = "matrices" from an MAPDL .full (its M and K), locations by node."""
+    no_extra(table, "structure", ("kind", "full", "units", "locations", "fmax"))
+    path = _path(table, "full", base_dir)
+    units = table.get("units")
+    if units is None:
+        raise CaseError("structure.units", None, f"{Path(path).name}: a .full does not say "
+                        f"its units: give them, one of {', '.join(UNITS)}, or {{length, mass, "
+                        "time}} in m, kg, s")
+    unit_scales(units, "structure.units")
+    names, nodes = _locations(table)
+    spec = StructureSpec("matrices", (("full", path),), fingerprint([path]), names,
+                         fmax=_fmax(table), nodes=nodes, units=_hashable(units))
+    spec.full_dofs()                           # read and checked now, once
+    return spec
+
+
+def _hashable(units):
+    """A units table as sorted (name, scale) pairs (a spec is a cache key)."""
+    return tuple(sorted(units.items())) if isinstance(units, dict) else units
+
+
+def _file_units(kind: str, path: str):
+    """The units a file states itself (UFF 164, an .rst's header), else a CaseError:
+    Nastran files have none."""
+    found = file_units(kind, path)
+    if found is None:
+        raise CaseError("structure.units", None, f"{Path(path).name} does not say its units"
+                        f"{' (Nastran files never do)' if kind == 'nastran' else ''}: give "
+                        f"them, one of {', '.join(UNITS)}, or {{length, mass, time}} in m, "
+                        "kg, s")
+    return found
+
+
 def parse_structure(table: dict, base_dir: Path) -> StructureSpec:
     """Read and check the files of a [structure] table (module docstring)."""
     kind = table.get("kind")
     if kind not in KINDS:
         raise CaseError("structure.kind", kind, f"one of {', '.join(KINDS)}")
+    if kind in FILE_KINDS:
+        return _file_structure(kind, table, base_dir)
     if kind == "modal":
         no_extra(table, "structure", ("kind", "frequencies", "damping_ratios", "shapes"))
         freqs = _real_list(table, "frequencies",
@@ -224,6 +390,8 @@ def parse_structure(table: dict, base_dir: Path) -> StructureSpec:
         fp = fingerprint([shapes])
         names, _ = read_shapes(shapes, len(freqs), fp)
         return StructureSpec("modal", (("shapes", shapes),), fp, names, freqs, ratios)
+    if "full" in table:
+        return _full_structure(table, base_dir)
     no_extra(table, "structure", ("kind", "mass", "stiffness", "damping", "locations",
                                    "fmax"))
     files = {key: _path(table, key, base_dir, key != "damping")

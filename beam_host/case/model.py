@@ -171,6 +171,15 @@ class Case:
         the FMU's ``fmi2SetReal``/``SetInteger``/``SetString`` take it)."""
         return asdict(self.dampers[i])
 
+    def uff_node(self, name: str) -> tuple:
+        """(node, direction) of a location in UFF terms (direction 1..3 = +X..+Z):
+        the built-in beam's P<k> is node k along +Z (its bending direction); an
+        imported structure's location its node and direction in the file, or,
+        for a modal CSV or matrices, its 1-based row in the locations' file, +Z."""
+        if self.structure is None:
+            return self.point_names.index(name) + 1, 3
+        return self.structure.uff_node(name)
+
     def point_index(self, point, name: str = "point") -> int:
         """The 1-based index of measurement point ``point`` (its number or its name).
 

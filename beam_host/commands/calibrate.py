@@ -9,7 +9,10 @@ from beam_host.reports.calibration_report import write_calibration
 
 def run(args, runtime) -> int:
     case = args.case_
-    measurement = read_measurement(args.measured, case.point_names)
+    nodes = {(node, abs(direction)): name for name in case.point_names
+             for node, direction in [case.uff_node(name)]}
+    measurement = read_measurement(args.measured, case.point_names, nodes,
+                                   case.uff_node(case.excite_name))
     fit = args.fit or default_fit(case)
     check_calibration(case, measurement, fit)     # before the bar
     with runtime.bar(desc="calibrate", unit="model") as bar:

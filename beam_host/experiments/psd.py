@@ -1,5 +1,6 @@
 """A one-sided power spectral density S(f) as a random excitation's input: a flat
-band or a CSV of ``frequency,psd`` (host-and-cosim.md section 10)."""
+band, a CSV of ``frequency,psd``, or a UFF 58 PSD record (a vibration
+controller's profile; host-and-cosim.md sections 10, 11)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from beam_host.errors import InputError
+from beam_host.files import G0, UffError, read_58
 
 __all__ = ["Psd"]
 
@@ -28,11 +30,15 @@ class Psd:
         [N²/Hz] (force) or [(m/s²)²/Hz] (base), ≥ 0, not all 0.
     source : str
         Where it came from (for messages and random.json).
+    quantity : str or None
+        "force" or "acceleration" where the file says which (a UFF record's
+        units), else None.
     """
 
     frequency: np.ndarray
     level: np.ndarray
     source: str
+    quantity: str | None = None
 
     @property
     def band(self) -> tuple:
@@ -67,9 +73,46 @@ class Psd:
                    f"flat {f1:g}-{f2:g} Hz at {level:g}")
 
     @classmethod
+    def read_uff(cls, path) -> "Psd":
+        """The one PSD record (UFF 58 function type 9 or 2) of a UFF file: its level
+        in its label's units (g²/Hz, (m/s²)²/Hz, N²/Hz) turned into SI, the 0 Hz
+        line dropped."""
+        try:
+            records = read_58(path)
+        except UffError as err:
+            raise InputError("--psd", str(path), str(err).split(": ", 1)[-1]) from None
+        psds = [(k, r) for k, r in enumerate(records, start=1) if r.get("func_type") in (2, 9)]
+        if len(psds) != 1:
+            raise InputError("--psd", str(path), f"one UFF 58 PSD record (function type 9, or "
+                             f"2: an auto-spectrum); it has {len(psds)} among its "
+                             f"{len(records)} dataset-58 records")
+        k, r = psds[0]
+        where = f"{path} record {k}"
+        label = str(r.get("ordinate_axis_units_lab", "")).strip()
+        quantity, scale = _psd_units(label, where)
+        f = np.asarray(r.get("x", ()), float)
+        s = np.real(np.asarray(r.get("data", ()), complex)) * scale
+        if f.size != s.size or f.size < 2 or not (np.all(np.isfinite(f))
+                                                  and np.all(np.isfinite(s))):
+            raise InputError("--psd", where, "finite frequencies and levels, two or more")
+        if np.any(np.diff(f) <= 0):
+            raise InputError("--psd", where, "ascending frequencies")
+        keep = f > 0
+        if np.any(s < 0):
+            raise InputError("--psd", where, "levels >= 0")
+        if keep.sum() < 2 or not np.any(s[keep] > 0):
+            raise InputError("--psd", where, "at least two frequencies above 0 Hz and a level "
+                             "above 0")
+        return cls(f[keep], s[keep], f"{path} ({r.get('id1', '').strip() or 'PSD'}, {label})",
+                   quantity)
+
+    @classmethod
     def read(cls, path) -> "Psd":
-        """A CSV of ``frequency`` [Hz] and ``psd`` columns (``#`` lines are comments)."""
+        """A CSV of ``frequency`` [Hz] and ``psd`` columns (``#`` lines are comments),
+        or a UFF file (``.uff``, ``.unv``: :meth:`read_uff`)."""
         path = Path(path)
+        if path.suffix.lower() in (".uff", ".unv"):
+            return cls.read_uff(path)
         try:
             lines = [line for line in path.read_text(encoding="utf-8-sig").splitlines()
                      if line.strip() and not line.lstrip().startswith("#")]
@@ -96,3 +139,17 @@ class Psd:
         if len(f) < 2 or max(s) == 0:
             raise InputError("--psd", str(path), "at least two rows and a level above 0")
         return cls(np.array(f), np.array(s), str(path))
+
+
+def _psd_units(label: str, where: str) -> tuple:
+    """("force" | "acceleration", the factor to SI) of a PSD's units label: g²/Hz
+    (also as written without the ², or with a mangled byte), (m/s²)²/Hz, N²/Hz."""
+    text = label.lower().replace(" ", "").replace("^", "").replace("**", "")
+    if text.startswith("g") and text.endswith("/hz"):
+        return "acceleration", G0 ** 2
+    if text.startswith(("(m/s2)2", "(m/s²)²", "m2/s4", "(m/s2)²")) and text.endswith("/hz"):
+        return "acceleration", 1.0
+    if text.startswith("n") and text.endswith("/hz"):
+        return "force", 1.0
+    raise InputError("--psd", where, f"a PSD in g²/Hz, (m/s²)²/Hz or N²/Hz; its units label "
+                     f"is {label!r}")

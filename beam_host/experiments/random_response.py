@@ -493,6 +493,13 @@ def compute_random(case, psd: Psd, method: str = "linearized", input_: str = "fo
     if input_ == "base" and method == "time":
         raise InputError("--input", "base", "with --method linearized (the time domain takes "
                          "a force PSD)")
+    wanted = "acceleration" if input_ == "base" else "force"
+    if psd.quantity is not None and psd.quantity != wanted:
+        article = "an" if psd.quantity[0] in "aeiou" else "a"
+        fix = ("--input base (the clamp's acceleration)" if wanted == "force"
+               else "a force PSD in N²/Hz")
+        raise InputError("--psd", psd.source, f"{article} {psd.quantity} PSD, while --input "
+                         f"{input_} takes a {wanted} PSD: {fix}")
     if seeds is not None and not (isinstance(seeds, int) and seeds >= 1):
         raise InputError("--seeds", seeds, "an integer >= 1")
     if duration is not None and not (math.isfinite(duration) and duration > 0):

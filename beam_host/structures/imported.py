@@ -4,11 +4,13 @@ matrices reduced.
 :func:`modal_model` gives the model of a :class:`beam_host.case.imported.StructureSpec`
 (the [structure] table's files, read and checked by the case), cached per spec:
 
-- modal: q the modal coordinates, M = I, K = diag(omega_k^2),
+- modal (and the FE files' modes, :mod:`beam_host.case.fe_files`): q the modal
+  coordinates, M = I, K = diag(omega_k^2),
   C0 = diag(2 zeta_k omega_k), and the attachment vector of a location its
   row of mass-normalised shapes (phi_k at that location);
 - matrices: the reduction of :mod:`beam_host.structures.reduction` (modes below
-  2 fmax and a static correction), C0 = T^T C T from the damping matrix, or
+  2 fmax and a static correction; an MAPDL .full's M and K alike), C0 = T^T C T
+  from the damping matrix, or
   Rayleigh from [damping] as for the beam; a location's attachment vector is
   the row of T at its DOF.
 
@@ -27,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from beam_host.case.imported import StructureSpec, fingerprint as _fingerprint, \
+from beam_host.case.imported import FILE_KINDS, StructureSpec, fingerprint as _fingerprint, \
     read_locations as _read_locations, read_matrix as _read_matrix, read_shapes as _read_shapes
 from beam_host.structures.reduction import REDUCTION_TOL, reduce
 
@@ -51,17 +53,25 @@ class ModalModel:
 @functools.lru_cache(maxsize=4)
 def modal_model(spec: StructureSpec) -> ModalModel:
     """The spec's model in modal (or reduced) coordinates (module docstring)."""
-    if spec.kind == "modal":
-        names, shapes = _read_shapes(spec.file("shapes"), len(spec.frequencies),
-                                     _fingerprint([spec.file("shapes")]))
+    if spec.kind == "modal" or spec.kind in FILE_KINDS:
+        if spec.kind == "modal":
+            names, shapes = _read_shapes(spec.file("shapes"), len(spec.frequencies),
+                                         _fingerprint([spec.file("shapes")]))
+            locations = dict(zip(names, shapes))
+        else:
+            locations = {n: v.copy() for n, v in spec.file_modes().shapes.items()}
         w = 2 * math.pi * np.asarray(spec.frequencies)
         C0 = None if spec.damping_ratios is None else \
             np.diag(2 * np.asarray(spec.damping_ratios) * w)
-        return ModalModel(w * w, C0, dict(zip(names, shapes)))
-    M = _read_matrix(spec.file("mass"), _fingerprint([spec.file("mass")]))
-    K = _read_matrix(spec.file("stiffness"), _fingerprint([spec.file("stiffness")]))
-    names, dofs = _read_locations(spec.file("locations"), K.shape[0],
-                                  _fingerprint([spec.file("locations")]))
+        return ModalModel(w * w, C0, locations)
+    if spec.file("full"):
+        M, K, _ = spec.full_matrices()
+        names, dofs = spec.location_names, spec.full_dofs()
+    else:
+        M = _read_matrix(spec.file("mass"), _fingerprint([spec.file("mass")]))
+        K = _read_matrix(spec.file("stiffness"), _fingerprint([spec.file("stiffness")]))
+        names, dofs = _read_locations(spec.file("locations"), K.shape[0],
+                                      _fingerprint([spec.file("locations")]))
     red = reduce(K, M, dofs, spec.fmax)
     if red.change >= REDUCTION_TOL and red.basis.shape[1] < K.shape[0]:
         settled = "no second block to compare" if math.isinf(red.change) else \

@@ -119,7 +119,7 @@ def _assemble_imported(case: Case, configuration: str, masses) -> Structure:
     M, K = np.eye(len(w2)), np.diag(w2)
     if model.C0 is not None:
         C0 = model.C0.copy()
-    elif case.structure.kind == "modal":
+    elif case.structure.kind != "matrices":      # modal, or an FE file's modes
         C0 = np.diag(2 * case.zeta * np.sqrt(w2))
     else:
         f = np.sort(np.sqrt(np.maximum(w2, 0))) / (2 * math.pi)
