@@ -239,7 +239,8 @@ def _add_random(p) -> None:
     p.add_argument("--method", type=_choice("--method", RANDOM_METHODS), default="linearized",
                    help="linearized (statistical linearisation, seconds) | time "
                    "(co-simulated realisations, the reference)")
-    p.add_argument("--duration", type=_number("--duration", lambda x: x > 0, "> 0 [s]"),
+    p.add_argument("--duration", type=_number("--duration", lambda x: 0 < x <= 3600,
+                                              "0 < duration <= 3600 [s]"),
                    help="time: the measured period of each realisation [s] (default: "
                    "1/df, df half the lightest mode's zeta f)")
     p.add_argument("--seeds", type=_number("--seeds", lambda n: n >= 1, "an integer >= 1", int),

@@ -291,9 +291,12 @@ def _table(path: Path) -> list:
 
 
 def measure_point(p: DamperParameters, bed: Pour, frequency: float, amplitude: float,
-                  settings: DemSettings | None = None, keep: Path | None = None) -> DemPoint:
+                  settings: DemSettings | None = None, keep: Path | None = None,
+                  history: bool = False) -> DemPoint:
     """One pour's describing function at ``frequency`` [Hz] and the wall's velocity
-    amplitude ``amplitude`` [m/s], from the poured ``bed`` (steps 2 and 3)."""
+    amplitude ``amplitude`` [m/s], from the poured ``bed`` (steps 2 and 3). With
+    ``keep`` and ``history``, the folder also keeps every measured step's Σf
+    (``history_<chunk>.txt``: step, Σf [N]), a synthetic shaker test's record."""
     s = settings or DemSettings()
     if not (frequency > 0 and amplitude > 0 and math.isfinite(frequency)
             and math.isfinite(amplitude)):
@@ -324,7 +327,7 @@ def measure_point(p: DamperParameters, bed: Pour, frequency: float, amplitude: f
             warm = s.warmup * per_cycle if chunk == 0 else 0
             log = run_engine(chunk_script(hole, laws, d, dt, lid, point, source,
                                           f"point{tag}.restart", warm, todo * per_cycle,
-                                          tag, max(1, spc // 5)),
+                                          tag, max(1, spc // 5), history),
                              folder, s.mpi, f"chunk{tag}.in")
             cycles += _table(folder / f"cycles_{tag}.txt")
             ends += _table(folder / f"ends_{tag}.txt")

@@ -95,7 +95,7 @@ print "DONE"
 
 def chunk_script(hole: dict, laws: tuple, d: float, dt: float, lid: bool, point: dict,
                  restart_in: str, restart_out: str, warmup_steps: int, steps: int,
-                 tag: str, overlap_every: int) -> str:
+                 tag: str, overlap_every: int, history: bool = False) -> str:
     """One chunk of a point: from ``restart_in`` (the pour, or the last chunk), run
     ``warmup_steps`` unmeasured, then ``steps`` measured (whole cycles), write
     ``restart_out``. Per cycle, ``cycles_<tag>.txt``: step, ⟨Σf cos ωt⟩, ⟨Σf sin ωt⟩
@@ -105,7 +105,8 @@ def chunk_script(hole: dict, laws: tuple, d: float, dt: float, lid: bool, point:
     gas's dissipated power over M); at each cycle's end, ``ends_<tag>.txt``:
     step, KE, rotational KE, the grains' centre of mass z and v_z; in the log, the
     line OVERLAPS: the largest overlaps [m] sampled every ``overlap_every`` steps
-    (grain-grain, floor, lid, side).
+    (grain-grain, floor, lid, side). With ``history``, ``history_<tag>.txt``: step
+    and Σf at every measured step (a shaker test's force record, tests).
 
     ``point``: w [rad/s], V [m/s], per_cycle [steps], first (bool: time from 0),
     gas1, gas2 (A H a / m_p, A H b / m_p)."""
@@ -132,6 +133,8 @@ def chunk_script(hole: dict, laws: tuple, d: float, dt: float, lid: bool, point:
     histograms = "".join(
         f"fix o{i} all ave/histo {overlap_every} 1 {overlap_every} 0 1 1 v_{name} mode scalar "
         "ave running\n" for i, name in enumerate(("ogrid", "ofloor", "olid", "oside"), 1))
+    record = (f'fix hist all ave/time 1 1 1 c_fsum file history_{tag}.txt format " %.17g"\n'
+              if history else "")
     return f"""\
 # A chunk of a point of damper_fmu.dem: f = {w / (2 * math.pi)!r} Hz, V = {V!r} m/s
 read_restart {restart_in}
@@ -156,7 +159,7 @@ variable ofloor equal {0.5 * d!r}-c_zmin
 variable olid equal c_zmax+{0.5 * d - h!r}
 variable oside equal c_rmax+{0.5 * d - R!r}
 thermo {n}
-{warm}fix cyc all ave/time 1 {n} {n} v_fc v_fn v_pm c_ke{" v_pg" if gas else ""} file cycles_{tag}.txt format " %.17g"
+{warm}{record}fix cyc all ave/time 1 {n} {n} v_fc v_fn v_pm c_ke{" v_pg" if gas else ""} file cycles_{tag}.txt format " %.17g"
 fix ends all ave/time {n} 1 {n} c_ke c_er v_zc v_vc file ends_{tag}.txt format " %.17g"
 {histograms}run {steps}
 print "OVERLAPS $(f_o1[4]:%.9g) $(f_o2[4]:%.9g) $(f_o3[4]:%.9g) $(f_o4[4]:%.9g)"

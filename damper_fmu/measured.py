@@ -490,12 +490,8 @@ def write_measured(out, params: dict, dwells_path, empty_path=None, settle=None,
                 f"setup: {json.dumps(setup, sort_keys=True)}"]
     details = [dict(frequency=d.frequency, velocity_amplitude=d.velocity_amplitude,
                     mass_real=d.mass.real, mass_imag=d.mass.imag,
-                    harmonic_share=d.harmonic_share, source=d.source, empty=False)
-               for d in dwells] + \
-              [dict(frequency=d.frequency, velocity_amplitude=d.velocity_amplitude,
-                    mass_real=d.mass.real, mass_imag=d.mass.imag,
-                    harmonic_share=d.harmonic_share, source=d.source, empty=True)
-               for d in (empty or [])]
+                    harmonic_share=d.harmonic_share, source=d.source, empty=is_empty)
+               for group, is_empty in ((dwells, False), (empty or [], True)) for d in group]
     with output_lock(out):
         return [write_csv(Path(out) / "table.csv", list(MEASURED_COLUMNS), rows, comments),
                 write_json(Path(out) / "measured.json", dict(command=command, setup=setup,

@@ -117,9 +117,13 @@ def test_a_dem_killed_after_its_first_point_leaves_a_partial_table_that_is_refus
     assert json.loads((out / "dem.json").read_text())["partial"] is False
 
 
-def test_a_dem_table_or_dem_json_it_cannot_read_is_one_line_and_left_alone(tmp_path, lammps):
+def test_a_dem_table_or_dem_json_it_cannot_read_is_one_line_and_left_alone(tmp_path, lammps,
+                                                                          capsys):
     """--out holding a corrupt, non-UTF-8 or directory table.csv, or a corrupt
-    dem.json: status 2, one line naming the file, the file untouched."""
+    dem.json: status 2, one line naming the file, the file untouched (in this
+    process: the engine is checked once)."""
+    import damper_fmu.__main__ as damper_cli
+
     cases = {"json": ("table.csv", "# setup: {not json\nfrequency\n".encode()),
              "utf8": ("table.csv", b"# setup: \xff\xfe\x00\n"),
              "folder": ("table.csv", None),
@@ -131,7 +135,9 @@ def test_a_dem_table_or_dem_json_it_cannot_read_is_one_line_and_left_alone(tmp_p
             (out / file).mkdir()
         else:
             (out / file).write_bytes(content)
-        done = _python("damper_fmu", *DEM, "--out", out)
+        status = damper_cli.main([*DEM, "--out", str(out)])
+        err = capsys.readouterr().err
+        done = subprocess.CompletedProcess([], status, "", err)
         _one_error_line(done, 2, file, "cannot be read")
         if content is not None:
             assert (out / file).read_bytes() == content, f"{name}: {file} was changed"

@@ -16,7 +16,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import re
 import shutil
 import subprocess
 import sys
@@ -233,7 +232,6 @@ def test_a_uff55_modal_frf_summed_by_hand_is_the_hosts_empty_frf(tmp_path, capsy
     raw = pyuff.UFF(str(DATA / "uff55_translation.uff")).read_sets()
     f = np.arange(5, 16.0001, 0.25)
     w = 2 * np.pi * f
-    node = {(1, 1): "H1", (2, 2): "H2", (3, 3): "P1", (2, 1): "P2"}
 
     def phi(n, d):
         return np.array([np.real(r[f"r{d}"][list(r["node_nums"]).index(n)]) for r in raw])

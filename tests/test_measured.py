@@ -342,3 +342,41 @@ def test_a_measured_table_is_bound_to_its_hole_and_its_verdict_says_measured(sha
     assert dem_verdict(table, 3.0, 75.0) == "measured"
     assert dem_verdict(table, 3.0, 20.0) == "extrapolated"
     assert abs(particle_mass(P) - table.setup["powder_mass"]) == 0.0
+
+
+def test_a_shaker_test_of_one_dem_point_recovers_the_dems_c_and_added_mass(tmp_path):
+    """One DEM point (27 grains of 3 mm, 75 Hz, Γ 3, no gas: seconds), its every
+    measured step's total force on the grains Σf kept. The walls' force on the
+    grains is Σf + M (g + a_w) (the drive is in the wall's frame), so the shaker's
+    force on a container of 50 g is F = m_c a + Σf + M (g + a) (Newton, the
+    grains' force on the wall the opposite): with noise 60 dB below each signal,
+    reduced by the command's fit, c and m_eff are the DEM's own (its per-cycle
+    Fourier sums, averaged over the cycles its statistics keep) within 3 %."""
+    dem = pytest.importorskip("damper_fmu.dem")
+    try:
+        dem.check_engine()
+    except dem.DemError as err:          # pragma: no cover - depends on the machine
+        pytest.skip(f"no usable LAMMPS: {err}")
+    from damper_fmu.measured import reduce_dwell
+
+    p = DamperParameters(packing_ratio=0.4)
+    f = 75.0
+    v = 3.0 * p.gravity / (2 * math.pi * f)
+    s = dem.DemSettings(grain_diameter=3e-3, warmup=4, gas=0, cycles=12, max_cycles=12)
+    bed = dem.pour(p, s)
+    point = dem.measure_point(p, bed, f, v, s, keep=tmp_path, history=True)
+    rows = np.vstack([np.loadtxt(path, comments="#", ndmin=2)
+                      for path in sorted(tmp_path.glob("history_*.txt"))])
+    t = rows[:, 0] * point.time_step
+    w = 2 * math.pi * f
+    a = v * w * np.cos(w * t)
+    mass = point.grains * point.grain_mass
+    force = CONTAINER * a + point.mass_scale * (rows[:, 1] + mass * (p.gravity + a))
+    rng = np.random.default_rng(3)
+    force = force + rng.normal(0, 1e-3 * np.sqrt(np.mean(force ** 2)), t.size)
+    noisy = a + rng.normal(0, 1e-3 * np.sqrt(np.mean(a ** 2)), t.size)
+    d = reduce_dwell(t, force, noisy, "DEM point", frequency=f, settle=0.0)
+    empty = CONTAINER + 0j
+    c, m = -w * (d.mass - empty).imag, (d.mass - empty).real
+    assert abs(c - point.damping) <= 0.03 * point.damping, (c, point.damping)
+    assert abs(m - point.added_mass) <= 0.03 * abs(point.added_mass), (m, point.added_mass)

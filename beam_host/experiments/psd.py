@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -58,6 +59,28 @@ class Psd:
             loglog = np.exp((1 - t) * np.log(s0) + t * np.log(s1))
         out[inside] = np.where((s0 > 0) & (s1 > 0), loglog, (1 - t) * s0 + t * s1)
         return out
+
+    def check_step(self, h: float, steps_per_period: int = 20) -> None:
+        """A time-domain realisation at step ``h`` [s] resolves the band: its top below
+        the Nyquist frequency 1/(2h), else an InputError naming the band's source
+        and the step; a warning where the top has fewer than ``steps_per_period``
+        steps a period (the integrator's period error there, (ωh)²/12 for the
+        trapezoidal family, is then above 3 % at 20)."""
+        nyquist = 0.5 / h
+        source = "--band" if self.source.startswith("flat ") else "--psd"
+        top = self.band[1]
+        fix = f"--step <= {1.0 / (top * steps_per_period):g} s"
+        if top >= nyquist:
+            raise InputError(source, f"{self.band[0]:g},{top:g}" if source == "--band"
+                             else self.source, f"a band below the step's Nyquist frequency "
+                             f"{nyquist:g} Hz (--step {h:g} s) for --method time; {fix} "
+                             "resolves it")
+        per_period = 1.0 / (top * h)
+        if per_period < steps_per_period:
+            warnings.warn(f"--step {h:g} s gives {per_period:.3g} steps a period at the band's "
+                          f"top ({top:g} Hz): the time domain's response there is off by "
+                          f"about {100 * (2 * math.pi / per_period) ** 2 / 12:.2g} % in "
+                          f"frequency; {fix} gives {steps_per_period}")
 
     @classmethod
     def flat(cls, f1: float, f2: float, level: float) -> "Psd":

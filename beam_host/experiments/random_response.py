@@ -393,32 +393,11 @@ def _realisation(runtime, case, configuration: str, psd: Psd, seed: int, step: f
     return rms, f, p, broadband
 
 
-def _check_step(psd: Psd, h: float) -> None:
-    """The time domain resolves the band: below the step's Nyquist frequency 1/(2h),
-    else an InputError naming the band's source and the step; a warning where the
-    band's top has fewer than STEPS_PER_PERIOD steps a period (the integrator's
-    period error there, (ωh)²/12 for the trapezoidal family, is then above 3 %)."""
-    nyquist = 0.5 / h
-    source = "--band" if psd.source.startswith("flat ") else "--psd"
-    if psd.band[1] >= nyquist:
-        raise InputError(source, f"{psd.band[0]:g},{psd.band[1]:g}" if source == "--band"
-                         else psd.source, f"a band below the step's Nyquist frequency "
-                         f"{nyquist:g} Hz (--step {h:g} s) for --method time; --step <= "
-                         f"{1.0 / (psd.band[1] * STEPS_PER_PERIOD):g} s resolves it")
-    per_period = 1.0 / (psd.band[1] * h)
-    if per_period < STEPS_PER_PERIOD:
-        warnings.warn(f"--step {h:g} s gives {per_period:.3g} steps a period at the band's "
-                      f"top ({psd.band[1]:g} Hz): the time domain's response there is off "
-                      f"by about {100 * (2 * math.pi / per_period) ** 2 / 12:.2g} % in "
-                      f"frequency; --step <= {1.0 / (psd.band[1] * STEPS_PER_PERIOD):g} s "
-                      f"gives {STEPS_PER_PERIOD}")
-
-
 def _time(case, psd: Psd, seeds: int, duration: float | None, r) -> RandomResult:
     zw = _decay_rates(assemble(case, "empty"), psd.band)        # ζ ω
     lightest = zw.min() if zw.size else 2 * math.pi * psd.band[0]
     h = float(case.step)
-    _check_step(psd, h)
+    psd.check_step(h, STEPS_PER_PERIOD)
     given = duration is not None
     if duration is None:                       # Δf = half the lightest half-bandwidth ζ f
         duration = 1.0 / (lightest / (2 * math.pi) / 2)
