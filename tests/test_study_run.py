@@ -242,7 +242,9 @@ def _as_from_a_terminal() -> None:
 
 def test_interrupted_run_leaves_no_report_and_no_truncated_file(tmp_path, fmu_path):
     """Interrupted while it writes its files: the files written are whole, none is
-    half-written, and there is no report."""
+    half-written, and there is no report: an earlier run's report.md in the folder
+    is gone too (the new files must not sit under an old report)."""
+    (tmp_path / "report.md").write_text("# an earlier run's report\n")
     proc = subprocess.Popen([sys.executable, "-m", "beam_host", "run", "--quick", "--fmu",
                              str(fmu_path), "--out", str(tmp_path)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
