@@ -46,6 +46,7 @@ import numpy as np
 from .component.model import DamperParameters, particle_mass
 from .dem_table import TABLE_COLUMNS
 from .results import output_lock, write_csv, write_json
+from .uff import UffError, read_58
 
 __all__ = ["MeasurementError", "Dwell", "fundamental", "read_dwell", "read_masses",
            "read_dwells", "reduce_table", "write_measured", "MEASURED_COLUMNS",
@@ -237,15 +238,11 @@ def _columns(path: Path, text: str, wanted: tuple, alternatives: dict) -> dict:
 
 
 def _uff_sets(path: Path) -> list:
-    import pyuff
-
+    """The file's dataset-58 records (:func:`damper_fmu.uff.read_58`)."""
     try:
-        sets = pyuff.UFF(str(path)).read_sets()
-    except Exception as err:           # pyuff raises what its parsing meets
-        raise MeasurementError(f"{path}: not a readable UFF file ({type(err).__name__}: "
-                               f"{err})") from None
-    sets = [sets] if isinstance(sets, dict) else list(sets)
-    return [s for s in sets if s.get("type") == 58]
+        return read_58(path)
+    except UffError as err:
+        raise MeasurementError(str(err)) from None
 
 
 def _is_uff(path: Path) -> bool:
