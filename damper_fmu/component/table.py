@@ -86,10 +86,10 @@ class _Frequency:
     the gas's share of the dissipation where the table has it."""
 
     __slots__ = ("frequency", "w", "log_v", "damping", "added_mass", "amplitudes", "gas",
-                 "errors", "std_errors")
+                 "std_errors", "coarse_errors")
 
-    def __init__(self, frequency, amplitudes, damping, added_mass, gas=None, errors=None,
-                 std_errors=None):
+    def __init__(self, frequency, amplitudes, damping, added_mass, gas=None, std_errors=None,
+                 coarse_errors=None):
         order = sorted(range(len(amplitudes)), key=lambda k: amplitudes[k])
         self.frequency = frequency
         self.w = 2.0 * math.pi * frequency
@@ -98,8 +98,9 @@ class _Frequency:
         self.damping = tuple(damping[k] for k in order)
         self.added_mass = tuple(added_mass[k] for k in order)
         self.gas = None if gas is None else tuple(gas[k] for k in order)
-        self.errors = None if errors is None else tuple(errors[k] for k in order)
         self.std_errors = None if std_errors is None else tuple(std_errors[k] for k in order)
+        self.coarse_errors = None if coarse_errors is None else \
+            tuple(coarse_errors[k] for k in order)
 
     def share(self, values, amplitude: float):
         """A column's value at ``amplitude``, linear in log V between the rows."""
@@ -128,8 +129,8 @@ class DescribingTable:
     ----------
     rows : dict
         frequency [Hz] -> (amplitudes [m/s], damping [N·s/m], added_mass [kg]
-        [, gas share [1] or None [, (std_error, coarse_error) [N·s/m] pairs or None
-        [, std_error [N·s/m] or None]]]), sequences of one length.
+        [, gas share [1] or None [, std_error [N·s/m] or None [, coarse_error
+        [N·s/m] or None]]]), sequences of one length.
     source : str
         Where the table came from (for messages).
     setup : dict, optional
@@ -154,28 +155,29 @@ class DescribingTable:
     def _nearest(self, frequency: float) -> _Frequency:
         return min(self._rows, key=lambda r: abs(math.log(r.frequency / frequency)))
 
+    def _relative(self, amplitude: float, frequency: float, columns: tuple) -> float | None:
+        """The sum of ``columns`` (per-row sequences, None if a row lacks one) over c
+        at (V, f), linear in log Γ at the nearest table frequency; None where one
+        is missing there or c is 0."""
+        row = self._nearest(frequency)
+        parts = [getattr(row, name) for name in columns]
+        if any(p is None for p in parts):
+            return None
+        v = amplitude * frequency / row.frequency
+        c = row.share(row.damping, v)
+        total = row.share([sum(x) for x in zip(*parts)], v)
+        return total / c if c > 0.0 else None
+
     def relative_error(self, amplitude: float, frequency: float) -> float | None:
         """The table's total error (``std_error`` + ``coarse_error``) over c at (V, f),
         linear in log Γ at the nearest table frequency; None where the table has no
         ``coarse_error`` (a single grain size: not converged) or c is 0 there."""
-        row = self._nearest(frequency)
-        if row.errors is None:
-            return None
-        v = amplitude * frequency / row.frequency
-        c = row.share(row.damping, v)
-        total = row.share([a + b for a, b in row.errors], v)
-        return total / c if c > 0.0 else None
+        return self._relative(amplitude, frequency, ("std_errors", "coarse_errors"))
 
     def statistical_error(self, amplitude: float, frequency: float) -> float | None:
-        """The table's ``std_error`` over c at (V, f), linear in log Γ at the nearest
-        table frequency; None where a row there has none (a single dwell, or a
-        table without the column) or c is 0."""
-        row = self._nearest(frequency)
-        if row.std_errors is None:
-            return None
-        v = amplitude * frequency / row.frequency
-        c = row.share(row.damping, v)
-        return row.share(row.std_errors, v) / c if c > 0.0 else None
+        """The table's ``std_error`` over c at (V, f), as :meth:`relative_error`; None
+        where a row there has none (a single dwell, or no such column) or c is 0."""
+        return self._relative(amplitude, frequency, ("std_errors",))
 
     def amplitudes(self, frequency: float) -> tuple:
         """The velocity amplitudes [m/s] of one table frequency's rows."""
@@ -280,17 +282,15 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
         raise TableError(f"{source}: no data rows")
     by_f = {}
     for (f, v), (c, m, _, (gas, se, ce)) in points.items():
-        a, cs, ms, gs, es, ss = by_f.setdefault(f, ([], [], [], [], [], []))
-        a.append(v)
-        cs.append(c)
-        ms.append(m)
-        gs.append(gas)
-        es.append(None if se is None or ce is None else (se, ce))
-        ss.append(se)
-    rows = {f: (a, cs, ms, None if any(g is None for g in gs) else gs,
-                None if any(e is None for e in es) else es,
-                None if any(x is None for x in ss) else ss)
-            for f, (a, cs, ms, gs, es, ss) in by_f.items()}
+        for column, value in zip(by_f.setdefault(f, ([], [], [], [], [], [])),
+                                 (v, c, m, gas, se, ce)):
+            column.append(value)
+
+    def whole(column):              # an optional column counts where every row has it
+        return None if any(x is None for x in column) else column
+
+    rows = {f: (a, cs, ms, whole(gs), whole(ss), whole(es))
+            for f, (a, cs, ms, gs, ss, es) in by_f.items()}
     return DescribingTable(rows, source, setup)
 
 
