@@ -542,3 +542,26 @@ def test_a_bad_measured_uff_is_one_line_status_2(tmp_path, capsys, what, needle)
     lines = err.strip().splitlines()
     assert status == 2 and len(lines) == 1 and needle in lines[0], err
     assert set(tmp_path.rglob("*")) == before, "something was written"
+
+
+def test_a_missing_reader_is_named_with_the_command_that_installs_it(tmp_path, capsys,
+                                                                     monkeypatch):
+    """pyNastran hidden from the OP2 reader's child process (a package of that name
+    without its op2 module first on PYTHONPATH), ansys-mapdl-reader hidden in this
+    one: one line each, naming how to install it, status 2."""
+    fake = tmp_path / "hide" / "pyNastran"
+    fake.mkdir(parents=True)
+    (fake / "__init__.py").write_text("")
+    monkeypatch.setenv("PYTHONPATH", f"{fake.parent}:{ROOT}")
+    shutil.copy(DATA / "beam_modes_m1.op2", tmp_path)
+    status, _, err = _run(capsys, "modes", "--case", _case(tmp_path, NASTRAN))
+    lines = err.strip().splitlines()
+    assert status == 2 and len(lines) == 1, err
+    assert 'pip install --no-deps "pyNastran==1.4.1" cpylog docopt-ng' in lines[0], lines
+    monkeypatch.setitem(sys.modules, "ansys.mapdl.reader", None)
+    table = ('[structure]\nkind = "ansys"\nfile = "beam_modes_m1.op2"\nunits = "SI"\n'
+             'normalisation = "mass"\n[structure.locations]\nH1 = [1, "Z"]\nH2 = [2, "Z"]\n'
+             'P1 = [3, "Z"]\nP2 = [4, "Z"]\n')
+    status, _, err = _run(capsys, "modes", "--case", _case(tmp_path, table))
+    lines = err.strip().splitlines()
+    assert status == 2 and len(lines) == 1 and 'pip install -e ".[ansys]"' in lines[0], err

@@ -166,6 +166,10 @@ def _nastran(path: str) -> tuple:
             raise DataFileError(path, None, None, lines[-1])
         with np.load(out) as data:
             d = {k: data[k] for k in data.files}
+    if not int(d["has_geometry"]):
+        warnings.warn(f"{Path(path).name} holds no geometry (PARAM,POST wrote none): its grids' "
+                      "output frames (CD) cannot be checked, the shapes are taken as given, in "
+                      "the basic frame")
     nodes = {int(n): d["shapes"][:, i, :] for i, n in enumerate(d["nids"])}
     return d["cycles"], d["generalized_mass"], nodes
 
