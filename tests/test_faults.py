@@ -239,3 +239,19 @@ def test_a_full_disk_is_one_line_and_status_3_with_nothing_half_written(tmp_path
     assert not [f for f in files if f.endswith(".partial") or "/." in f], files
     for name, size in files.items():
         assert size > 0, f"{name} is empty"
+
+
+def test_a_run_killed_while_it_computes_leaves_nothing_that_looks_whole(tmp_path, fmu_path):
+    """`run` computes everything before it writes (report.md last): killed a few
+    seconds in, its folder holds no report, no temporary file and no half-written
+    one; an earlier run's report.md, if any, goes only once the new files are being
+    written (tests/test_study_run.py's interrupted run checks that side)."""
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "beam_host", "run", "--quick", "--fmu",
+                             str(fmu_path), "--out", str(out)], cwd=ROOT,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    started = time.monotonic()
+    _kill_when(proc, lambda: time.monotonic() - started > 4.0)
+    left = sorted(p.name for p in out.rglob("*")) if out.exists() else []
+    assert "report.md" not in left, left
+    assert not [n for n in left if n.endswith(".partial")], left
