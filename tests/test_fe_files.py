@@ -321,35 +321,73 @@ def beam_round_trip(tmp_path_factory):
     return cases, freqs, names, shapes, ratios
 
 
-def test_the_beam_out_and_back_as_uff55_gives_its_frequencies_and_frfs(beam_round_trip):
-    """Frequencies to UFF 55's 6 digits (5e-6); the empty and loaded FRFs 1–450 Hz
-    at the six points within what that rounding allows. Each modal term
-    φ_p φ_e ω²/Δ_k (Δ_k = ω_k² − ω² + 2iζ_kω_kω) moves by 5e-6 per rounded
-    factor, and by 5e-6 · 2ω_k²/|Δ_k| through its frequency (a resonance of
+def _assert_round_trip(case, freqs, ratios, names, shapes, eps: float, what: str) -> None:
+    """The imported ``case`` against the built-in beam: frequencies to ``eps``, the
+    empty and loaded FRFs 1–450 Hz at the six points within what a relative
+    rounding ``eps`` of every stored number allows. Each modal term
+    φ_p φ_e ω²/Δ_k (Δ_k = ω_k² − ω² + 2iζ_kω_kω) moves by ``eps`` per rounded
+    factor, and by eps · 2ω_k²/|Δ_k| through its frequency (a resonance of
     half-width ζ shifts by δ/ζ): the bound is 4 × the sum of those over the modes,
     over |H| (large where the terms cancel, at an antiresonance). The loaded
     structure adds the powder's mass at the holes, a small change of the same
-    terms: its bound is the empty one's."""
-    cases, freqs, names, shapes, ratios = beam_round_trip
+    terms: its bound is the empty one's, scaled by the loaded |H|."""
     base = bh.default_case().with_options(backend="inprocess")
-    np.testing.assert_allclose(cases["SI"].structure.frequencies, freqs, rtol=UFF55,
-                               err_msg="frequencies")
+    np.testing.assert_allclose(case.structure.frequencies, freqs, rtol=eps,
+                               err_msg=f"{what}: frequencies")
     f = np.arange(1.0, 451.0, 1.0)
     ref = bh.compute_frf(base, f, "hb", refine=False)
-    out = bh.compute_frf(cases["SI"], f, "hb", refine=False)
+    out = bh.compute_frf(case, f, "hb", refine=False)
     w, wk = 2 * np.pi * f[:, None], 2 * np.pi * freqs[None, :]
     delta = np.abs(wk ** 2 - w ** 2 + 2j * ratios[None, :] * wk * w)
     excite = shapes[names.index("P6")]
     for j, point in enumerate(ref.point_names):
         terms = np.abs(shapes[names.index(point)] * excite)[None, :] * w ** 2 / delta
-        rounding = 4 * UFF55 * np.sum(terms * (3 + 2 * wk ** 2 / delta), axis=1)
+        rounding = 4 * eps * np.sum(terms * (3 + 2 * wk ** 2 / delta), axis=1)
         for state in ("H_empty", "H_loaded"):
             a, b = getattr(ref, state)[:, j], getattr(out, state)[:, j]
             err = np.abs(b - a)
             bound = rounding * np.maximum(1.0, np.abs(a) / np.abs(ref.H_empty[:, j]))
             worst = int(np.argmax(err / bound))
             assert np.all(err <= bound), \
-                f"{state} {point}: {err[worst]:.3g} at {f[worst]} Hz, bound {bound[worst]:.3g}"
+                f"{what}, {state} {point}: {err[worst]:.3g} at {f[worst]} Hz, bound " \
+                f"{bound[worst]:.3g}"
+
+
+def test_the_beam_out_and_back_as_uff55_gives_its_frequencies_and_frfs(beam_round_trip):
+    """UFF 55 stores E13.5: 6 digits, a relative rounding of 5e-6 (1e-8 is out of
+    this format's reach); every shape NORM=MAX-scaled with its modal mass given."""
+    cases, freqs, names, shapes, ratios = beam_round_trip
+    _assert_round_trip(cases["SI"], freqs, ratios, names, shapes, UFF55, "UFF 55")
+
+
+def test_the_beam_out_and_back_as_an_op2_written_by_pynastran(beam_round_trip, tmp_path,
+                                                             capsys):
+    """The beam's 80 modes written as an OP2 by pyNastran's own writer
+    (tests/op2_writer.py, on the grids of a real OP2) and imported back. OP2
+    eigenvectors and their headers' eigenvalues are single precision: a rounding
+    of 2^-24 = 6e-8 (1e-8 is out of reach here too). pyNastran writes no
+    eigenvalue table (LAMA): without `normalisation = "mass"` that OP2 is refused,
+    its generalised masses unknown; with it, the FRFs within the rounding's bound."""
+    _pynastran()
+    cases, freqs, names, shapes, ratios = beam_round_trip
+    np.savez(tmp_path / "modes.npz", frequencies=freqs, shapes=shapes)
+    done = subprocess.run([sys.executable, str(Path(__file__).parent / "op2_writer.py"),
+                           str(DATA / "beam_modes_m1.op2"), str(tmp_path / "modes.npz"),
+                           str(tmp_path / "beam.op2")], capture_output=True, text=True,
+                          cwd=ROOT, env={**__import__("os").environ, "PYTHONPATH": str(ROOT)})
+    assert done.returncode == 0, done.stderr[-2000:]
+    locations = "".join(f'{n} = [{i + 1}, "Z"]\n' for i, n in enumerate(names))
+    table = ('[structure]\nkind = "nastran"\nfile = "beam.op2"\nunits = "SI"\n'
+             f"fmax = {float(freqs.max())!r}\ndamping_ratios = {json.dumps(list(ratios))}\n"
+             "[structure.locations]\n" + locations)
+    points = [n for n in names if n.startswith("P")]
+    holes = [n for n in names if n.startswith("H")]
+    path = _case(tmp_path, table, points=points, holes=holes, excite="P6")
+    status, _, err = _run(capsys, "modes", "--case", path)
+    assert status == 2 and "no eigenvalue table (LAMA)" in err, err
+    path = _case(tmp_path, table.replace('units = "SI"', 'units = "SI"\nnormalisation = "mass"'),
+                 points=points, holes=holes, excite="P6")
+    _assert_round_trip(bh.load_case(path), freqs, ratios, names, shapes, 2.0 ** -24, "OP2")
 
 
 def test_a_model_in_inch_pounds_gives_the_same_si_answer(beam_round_trip):

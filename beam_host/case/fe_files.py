@@ -152,7 +152,7 @@ def _need(kind: str):
 # The readers
 # ---------------------------------------------------------------------------
 
-def _nastran(path: str) -> tuple:
+def _nastran(path: str, normalisation: str | None) -> tuple:
     """(cycles, generalised masses, nodes) of an OP2, read in a child process
     (:mod:`beam_host.case.op2_reader`)."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -170,8 +170,15 @@ def _nastran(path: str) -> tuple:
         warnings.warn(f"{Path(path).name} holds no geometry (PARAM,POST wrote none): its grids' "
                       "output frames (CD) cannot be checked, the shapes are taken as given, in "
                       "the basic frame")
+    gm = d["generalized_mass"]
+    if not int(d["has_lama"]):
+        if normalisation != "mass":
+            raise DataFileError(path, None, None, "no eigenvalue table (LAMA) in it, so no "
+                                "generalised masses: say normalisation = \"mass\" if its "
+                                "shapes are mass-normalised (EIGRL's default NORM=MASS)")
+        gm = np.ones(gm.size)
     nodes = {int(n): d["shapes"][:, i, :] for i, n in enumerate(d["nids"])}
-    return d["cycles"], d["generalized_mass"], nodes
+    return d["cycles"], gm, nodes
 
 
 def _ansys(path: str, full: str | None, normalisation: str | None) -> tuple:
@@ -288,7 +295,7 @@ def read_modes(kind: str, path: str, units, locations: tuple, fmax: float,
     """
     scales = unit_scales(dict(units) if isinstance(units, tuple) else units, "structure.units")
     if kind == "nastran":
-        cycles, gm, nodes = _nastran(path)
+        cycles, gm, nodes = _nastran(path, normalisation)
     elif kind == "ansys":
         cycles, gm, nodes = _ansys(path, full, normalisation)
     else:

@@ -12,7 +12,9 @@ file and writes what the host needs to ``OUT.npz``:
   coordinate systems; ``transformed`` says whether the file had the geometry to
   do so, 0 when every CD is basic);
 - ``cycles`` the frequencies [1/time unit] and ``generalized_mass`` per mode,
-  from the eigenvalue table (LAMA), in the model's units;
+  from the eigenvalue table (LAMA), in the model's units; an OP2 without one
+  (``has_lama`` 0; pyNastran's own writer leaves it out) gives the frequencies
+  of the eigenvectors' headers and generalised masses 0 (unknown);
 - ``format`` (msc / nx / optistruct), ``wtmass`` (PARAM,WTMASS, already applied
   by Nastran to the masses and the eigenvalues).
 
@@ -42,10 +44,15 @@ def _fail(message: str) -> None:
     sys.exit(4)
 
 
-def read(path: str) -> dict:
+def restore_numpy1_names() -> None:
+    """Put back, in this process, the numpy 1 names pyNastran 1.4.1 uses."""
     for old, new in _NUMPY1_NAMES.items():
         if not hasattr(np, old):
             setattr(np, old, getattr(np, new))
+
+
+def read(path: str) -> dict:
+    restore_numpy1_names()
     try:
         from pyNastran.op2.op2_geom import read_op2_geom
     except ImportError:
@@ -72,12 +79,18 @@ def read(path: str) -> dict:
         _fail(problem)
     vectors = [v for v in op2.eigenvectors.values()]
     tables = [e for e in op2.eigenvalues.values() if hasattr(e, "generalized_mass")]
-    if not vectors or not tables:
+    if not vectors:
         what = ", ".join(sorted({type(r).__name__ for r in op2.displacements.values()})) \
             if getattr(op2, "displacements", None) else "no displacement results"
-        _fail(f"no normal modes in it (no eigenvectors and real eigenvalue table: a "
-              f"static or other solution; it holds {what}); give the OP2 of a SOL 103 run")
-    ev, lama = vectors[0], tables[0]
+        _fail(f"no normal modes in it (no eigenvectors: a static or other solution; it "
+              f"holds {what}); give the OP2 of a SOL 103 run")
+    ev = vectors[0]
+    if tables:              # the eigenvalue table (LAMA): frequencies and generalised masses
+        cycles = np.asarray(tables[0].cycles, dtype=float)
+        masses = np.asarray(tables[0].generalized_mass, dtype=float)
+    else:                   # none (an OP2 a program wrote without it): the vectors' headers
+        cycles = np.sqrt(np.abs(np.asarray(ev.eigns, dtype=float))) / (2.0 * np.pi)
+        masses = np.zeros(cycles.size)
     transformed = 0
     cds = {int(n.cd) for n in op2.nodes.values()} if op2.nodes else set()
     if cds - {0}:
@@ -89,8 +102,7 @@ def read(path: str) -> dict:
     return dict(nids=np.asarray(ev.node_gridtype[grid, 0], dtype=np.int64),
                 shapes=np.asarray(ev.data[:, grid, :3], dtype=float),
                 modes=np.asarray(ev.modes, dtype=np.int64),
-                cycles=np.asarray(lama.cycles, dtype=float),
-                generalized_mass=np.asarray(lama.generalized_mass, dtype=float),
+                cycles=cycles, generalized_mass=masses, has_lama=np.int64(bool(tables)),
                 transformed=np.int64(transformed),
                 has_geometry=np.int64(bool(op2.nodes)),
                 unknown_frames=np.int64(bool(not op2.nodes)),
