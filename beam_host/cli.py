@@ -428,7 +428,8 @@ def main(argv=None) -> int:
             return _dispatch(command, args)
     except InputError as err:
         flag = option_name(err.name)
-        text = f"{flag} = {err.value!r}: {err.allowed}" if flag != err.name else str(err)
+        text = str(err) if flag == err.name else f"{flag}: {err.allowed}" \
+            if err.value is None else f"{flag} = {err.value!r}: {err.allowed}"
         print(f"{prefix} {text}", file=sys.stderr)
         return 2
     except (DamperError, ParameterError, FmuError, OutputError, FileNotFoundError) as err:

@@ -14,7 +14,9 @@ class InputError(ValueError):
 
     def __init__(self, name: str, value: object, allowed: str):
         self.name, self.value, self.allowed = name, value, allowed
-        super().__init__(f"{name} = {value!r}: {allowed}")
+        # a value not given at all is named by its field alone
+        super().__init__(f"{name}: {allowed}" if value is None else f"{name} = {value!r}: "
+                         f"{allowed}")
 
 
 class CaseError(InputError):

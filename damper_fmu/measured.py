@@ -365,9 +365,10 @@ def _checked(path: Path, dwells: list) -> list:
     return dwells
 
 
-def read_dwells(path, settle: float | None = None) -> list:
+def read_dwells(path, settle: float | None = None, flag: str = "--dwells") -> list:
     """The dwells of ``path``: a folder of time-history files (one dwell each,
-    ``*.csv``, ``*.uff``, ``*.unv``, by name), or a file of effective masses."""
+    ``*.csv``, ``*.uff``, ``*.unv``, by name), or a file of effective masses
+    (``flag`` names the option in messages)."""
     path = Path(path)
     if path.is_dir():
         files = sorted(p for p in path.iterdir()
@@ -377,7 +378,7 @@ def read_dwells(path, settle: float | None = None) -> list:
                                    "*.unv) in it")
         return [read_dwell(p, settle) for p in files]
     if not path.exists():
-        raise MeasurementError(f"{path}: no such file or folder")
+        raise MeasurementError(f"{flag} = '{path}': no such file or folder")
     return read_masses(path)
 
 
@@ -472,7 +473,7 @@ def write_measured(out, params: dict, dwells_path, empty_path=None, settle=None,
     """
     p = DamperParameters(**params)
     dwells = read_dwells(dwells_path, settle)
-    empty = read_dwells(empty_path, settle) if empty_path is not None else None
+    empty = read_dwells(empty_path, settle, "--empty") if empty_path is not None else None
     rows = reduce_table(p, dwells, empty)
     files = {"dwells": str(dwells_path), "dwells_sha256": _digest(Path(dwells_path))}
     if empty_path is not None:

@@ -72,6 +72,9 @@ class FileModes:
         Rigid-body modes kept [-].
     dropped : int
         Modes of the file above 2 fmax, not kept [-].
+    warning : str or None
+        Said when the model is used (not while the case is checked): the file's
+        modes stop below fmax.
     """
 
     frequencies: tuple
@@ -79,6 +82,7 @@ class FileModes:
     shapes: dict
     rigid: int
     dropped: int
+    warning: str | None = None
 
 
 def unit_scales(units, where: str) -> tuple:
@@ -95,7 +99,7 @@ def unit_scales(units, where: str) -> tuple:
                 and set(units) <= {"length", "mass", "time"}:
             return scales
     raise CaseError(where, units, f"one of {', '.join(UNITS)}, or a table {{length, mass, "
-                    "time}} of the model unit's size in m, kg and s")
+                    "time} of the model unit's size in m, kg and s")
 
 
 def _modal(path: str, cycles, gm, nodes: dict, locations: dict, scales, fmax: float,
@@ -119,9 +123,8 @@ def _modal(path: str, cycles, gm, nodes: dict, locations: dict, scales, fmax: fl
                             " Hz), a free-free model: constrain it, or keep them at 0 Hz with "
                             '[structure] rigid_modes = "keep"')
     keep = hz <= 2.0 * fmax
-    if hz.max() < fmax:
-        warnings.warn(f"{Path(path).name}: its modes stop at {hz.max():.6g} Hz, below fmax = "
-                      f"{fmax:g} Hz: the response above misses the modes not computed")
+    short = (f"{Path(path).name}: its modes stop at {hz.max():.6g} Hz, below fmax = {fmax:g} "
+             "Hz: the response above misses the modes not computed") if hz.max() < fmax else None
     if not keep.any():
         raise DataFileError(path, None, None, f"no mode below 2 fmax = {2 * fmax:g} Hz (the "
                             f"first is {hz.min():.6g} Hz)")
@@ -136,7 +139,7 @@ def _modal(path: str, cycles, gm, nodes: dict, locations: dict, scales, fmax: fl
         shapes[name] = np.asarray(nodes[node], float)[keep, direction - 1] * scale
     freqs = np.where(rigid[keep], 0.0, hz[keep])
     return FileModes(tuple(map(float, freqs)), tuple(map(float, cycles[keep])), shapes,
-                     int(rigid[keep].sum()), int((~keep).sum()))
+                     int(rigid[keep].sum()), int((~keep).sum()), short)
 
 
 def _need(kind: str):

@@ -80,33 +80,35 @@ def _read_uff_measurement(path: Path, point_names, nodes: dict, excitation) -> M
         node, direction = int(r.get("rsp_node", 0)), int(r.get("rsp_dir", 0))
         name = nodes.get((node, abs(direction)))
         if name is None:
-            raise MeasurementError(path, k, None, f"the response node {node} "
+            raise MeasurementError(path, None, None, f"record {k}: the response node {node} "
                                    f"{_dir_name(direction)} is no measurement point of the "
                                    f"case ({known})")
         if excitation is not None:
             ref = (int(r.get("ref_node", 0)), abs(int(r.get("ref_dir", 0))))
             if ref != (excitation[0], abs(excitation[1])):
-                raise MeasurementError(path, k, None, f"excited at node {ref[0]} "
+                raise MeasurementError(path, None, None, f"record {k}: excited at node {ref[0]} "
                                        f"{_dir_name(ref[1])}; the case excites node "
                                        f"{excitation[0]} {_dir_name(excitation[1])}")
         try:
             f, h = accelerance(r, where)
             force = force_level(r, where)
         except UffError as err:
-            raise MeasurementError(path, k, None, str(err).split(": ", 1)[-1]) from None
+            why = str(err).split(": ", 1)[-1]
+            raise MeasurementError(path, None, None, f"record {k}: {why}") from None
         level = by_level.setdefault(force, {})
         if name in level:
-            raise MeasurementError(path, k, None, f"a second record of {name} at force "
-                                   f"{force!r} N (the first is record {level[name][0]})")
+            raise MeasurementError(path, None, None, f"record {k}: a second record of {name} "
+                                   f"at force {force!r} N (the first is record "
+                                   f"{level[name][0]})")
         level[name] = (k, f, np.abs(h))
     points = tuple(n for n in point_names if any(n in lv for lv in by_level.values()))
     levels = []
     for force, level in sorted(by_level.items()):
         freqs = np.unique(np.concatenate([f for _, f, _ in level.values()]))
         if freqs.size < 3:
-            raise MeasurementError(path, min(k for k, _, _ in level.values()), "frequency",
-                                   f"force {force!r} N has {freqs.size} frequencies; at "
-                                   "least 3 are needed")
+            first = min(k for k, _, _ in level.values())
+            raise MeasurementError(path, None, None, f"record {first}: force {force!r} N has "
+                                   f"{freqs.size} frequencies; at least 3 are needed")
         if freqs[0] <= 0:
             raise MeasurementError(path, None, "frequency", "a frequency of 0 Hz: every "
                                    "frequency must be > 0")

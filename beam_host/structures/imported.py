@@ -59,7 +59,10 @@ def modal_model(spec: StructureSpec) -> ModalModel:
                                          _fingerprint([spec.file("shapes")]))
             locations = dict(zip(names, shapes))
         else:
-            locations = {n: v.copy() for n, v in spec.file_modes().shapes.items()}
+            modes = spec.file_modes()
+            if modes.warning:
+                warnings.warn(modes.warning)
+            locations = {n: v.copy() for n, v in modes.shapes.items()}
         w = 2 * math.pi * np.asarray(spec.frequencies)
         C0 = None if spec.damping_ratios is None else \
             np.diag(2 * np.asarray(spec.damping_ratios) * w)
