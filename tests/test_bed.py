@@ -156,6 +156,7 @@ def steady_loss(gamma: float, n: int, f: float = 12.0) -> float:
     return (outs[-1].energy - outs[10 * n - 1].energy) / 10
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gamma", [2.0, 3.0])
 def test_the_dissipation_converges_at_second_order_in_h(gamma):
     """Impacts fall between grid points at phases that change with h, so single

@@ -40,6 +40,7 @@ def test_the_structure_carries_rigid_mass_not_particle_mass(case):
                                   err_msg="the bed's inertia is inside the FMU")
 
 
+@pytest.mark.slow
 def test_below_gamma_1_beds_ride_as_rigid_masses_and_converge_to_the_reference(case):
     """0.05 N at 30 Hz: Gamma ~ 0.016 at the holes. The beds dissipate nothing;
     the co-simulation (the bed's force held over the step in the implicit
@@ -68,6 +69,7 @@ def test_below_gamma_1_beds_ride_as_rigid_masses_and_converge_to_the_reference(c
                                err_msg="beds at rest vs the rigidly loaded beam")
 
 
+@pytest.mark.slow
 def test_with_impacts_the_co_simulation_converges_as_the_step_shrinks(case):
     """1 N at 11.8 Hz (Gamma ~ 30 at the tip): the beds fly and strike. The
     interval-mode monolithic iteration has no fixed point when an impact falls
@@ -103,6 +105,7 @@ def test_beds_heavier_than_the_structure_at_the_hole_are_reported_not_run(case):
 
 @pytest.mark.parametrize("freqs,bound,gas", [([11.0, 11.76, 12.5], 0.10, True),
                                              ([74.0, 75.67, 77.0], 0.10, False)])
+@pytest.mark.slow
 def test_harmonic_balance_with_the_describing_function_matches_the_stepped_sine(
         case, freqs, bound, gas):
     """Near the first two peaks |H| at the tip by harmonic balance (the bed's
@@ -120,6 +123,7 @@ def test_harmonic_balance_with_the_describing_function_matches_the_stepped_sine(
                                err_msg="hb vs stepped sine with beds")
 
 
+@pytest.mark.slow
 def test_free_and_frf_cosim_with_beds_through_the_fmu(fmu_path, tmp_path):
     base = [sys.executable, "-m", "beam_host"]
     done = subprocess.run(base + ["free", "--bed-model", "1", "--duration", "1.1", "--fmu",

@@ -57,6 +57,7 @@ def around_modes_1_and_2(per_mode: int) -> np.ndarray:
     return np.concatenate([np.linspace(11.3, 12.3, per_mode), np.linspace(73.5, 75.0, per_mode)])
 
 
+@pytest.mark.slow
 def test_recovers_known_knobs_through_the_fmu_and_the_toml_reproduces_the_fit(tmp_path,
                                                                                fmu_path):
     # I_2D is seen only through the friction series' curvature in V (at small V
@@ -105,6 +106,7 @@ def test_recovers_known_knobs_through_the_fmu_and_the_toml_reproduces_the_fit(tm
     assert (tmp_path / "out" / "calibration.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_a_bouncing_bed_fitted_as_a_dashpot_leaves_a_residual_far_above_the_noise():
     # the data: bed_model = 1 (rests below Gamma = 1, flies above); the model fitted:
     # the paper's dashpot. No (I_2D, kappa) makes a dashpot a bouncing bed (the dry
@@ -117,6 +119,7 @@ def test_a_bouncing_bed_fitted_as_a_dashpot_leaves_a_residual_far_above_the_nois
         f"residual {cal.residual_rms:.4f} is not far above the noise {NOISE_LOG10:.4f}"
 
 
+@pytest.mark.slow
 def test_fits_the_beds_restitution_with_bed_model_1():
     # mode 1 at 0.1 and 1 N: Gamma from below 1 to about 3, where the bed's
     # describing function is regular (at larger Gamma it turns chaotic and rough).

@@ -35,6 +35,7 @@ def params(**changes) -> DamperParameters:
     return DamperParameters(**changes)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("gamma", [1.5, 2.0, 3.0])
 def test_one_grain_without_a_lid_dissipates_as_the_bouncing_bed(gamma):
     """Two implementations of one physics: a grain on a vibrated floor (DEM,
@@ -146,6 +147,7 @@ def test_the_statistical_error_shrinks_with_more_cycles(bouncing):
     assert long < short, f"std error {short:.4g} over 4 cycles, {long:.4g} over 16"
 
 
+@pytest.mark.slow
 def test_the_dem_command_writes_a_table_and_resumes(tmp_path):
     import damper_fmu.__main__ as cli
     from damper_fmu.dem_table import CONVERGENCE_COLUMNS, TABLE_COLUMNS
@@ -187,6 +189,7 @@ def test_the_dem_command_writes_a_table_and_resumes(tmp_path):
     assert (tmp_path / "dem.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_a_convergence_run_extrapolates_to_the_powder_with_its_coarse_error(tmp_path):
     """Three sizes of one point: a convergence.csv row per size and a table row
     extrapolated to the powder's 0.3 mm, with coarse_error > 0 and not below a
@@ -268,6 +271,7 @@ def test_a_doubtful_point_says_why(bouncing):
         missed.problems()
 
 
+@pytest.mark.slow
 def test_the_points_on_a_dask_cluster_and_on_two_processes_equal_the_serial_ones(tmp_path):
     """Every point is an independent LAMMPS run: the table is the same wherever the
     points run (serial, --workers 2, --scheduler)."""
@@ -344,8 +348,8 @@ def test_fill_height_keeps_the_real_bed_and_scales_the_forces_by_the_mass():
      "hole; at most 200000"),
     (["--grain-diameter", "6e-3"], 2, "grain_diameter = 0.006: below half the hole's"),
     (["--rel-error", "1.5"], 2, "--rel-error = '1.5': a number between 0 and 1"),
-    (["--scheduler", "tcp://127.0.0.1:9"], 3, "--scheduler tcp://127.0.0.1:9: no Dask "
-     "scheduler answers there"),
+    pytest.param(["--scheduler", "tcp://127.0.0.1:9"], 3, "--scheduler tcp://127.0.0.1:9: "
+                 "no Dask scheduler answers there", marks=pytest.mark.slow),  # its 10 s timeout
 ])
 def test_bad_dem_inputs_end_in_one_line_before_any_run(tmp_path, capsys, argv, code, needle):
     import damper_fmu.__main__ as cli
@@ -361,6 +365,7 @@ def test_bad_dem_inputs_end_in_one_line_before_any_run(tmp_path, capsys, argv, c
     assert not out.exists(), "a refused run wrote its folder"
 
 
+@pytest.mark.slow
 def test_the_gas_lowers_the_dems_damping_at_lift_off_as_it_lowers_the_beds():
     """The rig's hole and powder at 11.64 Hz, 0.2 m/s (Γ 1.5), with and without the
     porous piston (damper-model.md section 11): the gas holds the bed back as it

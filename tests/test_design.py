@@ -87,6 +87,7 @@ GAP_FREQUENCY, GAP_GAMMA = 75.0, 20.0
 GAP_BOUNDS = (0.5e-3, 5e-3)
 
 
+@pytest.mark.slow
 def test_the_optimal_gap_of_a_bouncing_bed_matches_a_brute_force_grid():
     grid = np.linspace(*GAP_BOUNDS, 200)
     values = np.array([_gap_objective(s) for s in grid])
@@ -124,6 +125,7 @@ def _grid_front(case, runtime):
     return space, settings, non_dominated(evaluations)
 
 
+@pytest.mark.slow
 def test_the_front_is_within_2_percent_of_an_exhaustive_grid_in_a_quarter_of_its_cost():
     case = one_hole()
     with Runtime() as runtime:
@@ -162,6 +164,7 @@ def _front(result):
     return [(ev.design, ev.objectives) for ev in result.front]
 
 
+@pytest.mark.slow
 def test_a_parallel_run_gives_the_serial_front(fmu_path):
     case = default_case()                       # through the FMU, one instance per hole
     with Runtime(fmu_path) as runtime:
@@ -181,6 +184,7 @@ def test_a_parallel_run_gives_the_serial_front(fmu_path):
     assert _front(inprocess) == _front(serial), "the in-process front differs from the FMU's"
 
 
+@pytest.mark.slow
 def test_an_interrupted_run_resumes_from_its_evaluations(tmp_path):
     case = one_hole()
     log = tmp_path / "evaluations.jsonl"

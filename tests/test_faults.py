@@ -73,6 +73,7 @@ def lammps():
         pytest.skip(f"no usable LAMMPS: {err}")
 
 
+@pytest.mark.slow
 def test_a_dem_killed_after_its_first_point_leaves_a_partial_table_that_is_refused(
         tmp_path, lammps):
     out = tmp_path / "dem"
@@ -117,6 +118,7 @@ def test_a_dem_killed_after_its_first_point_leaves_a_partial_table_that_is_refus
     assert json.loads((out / "dem.json").read_text())["partial"] is False
 
 
+@pytest.mark.slow
 def test_a_dem_table_or_dem_json_it_cannot_read_is_one_line_and_left_alone(tmp_path, lammps,
                                                                           capsys):
     """--out holding a corrupt, non-UTF-8 or directory table.csv, or a corrupt
@@ -159,6 +161,7 @@ def test_two_dem_runs_into_one_folder_at_once_the_second_is_refused(tmp_path, la
     assert sorted(p.name for p in out.iterdir()) == [".nopd.lock", "table.csv"]
 
 
+@pytest.mark.slow
 def test_a_design_killed_mid_search_resumes_from_its_evaluations(tmp_path):
     out = tmp_path / "design"
     args = ["design", "--backend", "inprocess", "--evaluations", "32", "--population", "8",
@@ -176,6 +179,7 @@ def test_a_design_killed_mid_search_resumes_from_its_evaluations(tmp_path):
     assert (out / "pareto.csv").exists() and (out / "design.json").exists()
 
 
+@pytest.mark.slow
 def test_a_dask_worker_killed_mid_sweep_changes_nothing(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     args = ["study", "packing", "--values", "0.3,0.4,0.5,0.6,0.7,0.8", "--modes", "1",

@@ -360,6 +360,7 @@ def test_the_beam_out_and_back_as_uff55_gives_its_frequencies_and_frfs(beam_roun
     _assert_round_trip(cases["SI"], freqs, ratios, names, shapes, UFF55, "UFF 55")
 
 
+@pytest.mark.slow
 def test_the_beam_out_and_back_as_an_op2_written_by_pynastran(beam_round_trip, tmp_path,
                                                              capsys):
     """The beam's 80 modes written as an OP2 by pyNastran's own writer
@@ -455,20 +456,30 @@ def _measured_uff(path: Path, data, form: str, binary: int) -> None:
     _write_uff(path, records)
 
 
+@pytest.fixture(scope="module")
+def synthetic_zeta():
+    """(the case, the synthetic measurement, ζ0 fitted from it as the CSV gives it)."""
+    from beam_host.experiments.calibration import calibrate
+    from test_calibrate import around_modes_1_and_2, synthetic
+
+    base = bh.default_case().with_options(backend="inprocess")
+    data = synthetic(base.with_options(zeta=0.0071), around_modes_1_and_2(10), (0.5,),
+                     points=("P4", "P6"))
+    return base, data, calibrate(base, data, fit=("zeta",)).fitted["zeta"][0]
+
+
 @pytest.mark.parametrize("form,binary", [("accelerance", 1), ("mobility", 1),
                                          ("accelerance", 0), ("mobility", 0)])
-def test_calibrate_from_uff58_recovers_the_csvs_knobs(tmp_path, form, binary):
+def test_calibrate_from_uff58_recovers_the_csvs_knobs(tmp_path, synthetic_zeta, form,
+                                                      binary):
     """Synthetic |H| (the model at ζ0 = 0.0071, 2 % noise) as the CSV and as UFF 58
     (accelerance in m/s², mobility in mm/s, binary and ASCII): the measurement
     read back equals the CSV's, to the double (binary) or to E13.5's 6 digits
     (ASCII), and the fitted ζ0 to 1e-6 (binary) or to the rounding's effect on the
     fit, the rounding over √N of the 40 values (ASCII)."""
     from beam_host.experiments.calibration import calibrate, read_measurement
-    from test_calibrate import around_modes_1_and_2, synthetic
 
-    base = bh.default_case().with_options(backend="inprocess")
-    data = synthetic(base.with_options(zeta=0.0071), around_modes_1_and_2(10), (0.5,),
-                     points=("P4", "P6"))
+    base, data, ref = synthetic_zeta
     _measured_uff(tmp_path / "m.uff", data, form, binary)
     got = read_measurement(tmp_path / "m.uff", base.point_names)
     assert got.points == data.points and len(got.levels) == 1
@@ -476,7 +487,6 @@ def test_calibrate_from_uff58_recovers_the_csvs_knobs(tmp_path, form, binary):
     for p in data.points:
         np.testing.assert_allclose(got.levels[0].magnitude[p], data.levels[0].magnitude[p],
                                    rtol=tol, err_msg=f"{form}, binary {binary}: {p}")
-    ref = calibrate(base, data, fit=("zeta",)).fitted["zeta"][0]
     fit = calibrate(base, got, fit=("zeta",)).fitted["zeta"][0]
     bound = 1e-6 if binary else UFF55 / math.sqrt(40) * 10
     assert abs(fit / ref - 1) <= bound, f"zeta {fit} against the CSV's {ref}"

@@ -176,6 +176,7 @@ def _heap_errors(report: str) -> list:
             and ("ParticleDamper.so" in b or "libnopd_pythonfmu.so" in b)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("importer_kind", ["fmpy", "C"])
 def test_the_importer_exits_without_a_heap_error(importer_kind, fmu_path, importer, unpacked):
     """pythonfmu 0.7.0 resets its interpreter state after that state's static

@@ -247,6 +247,7 @@ def _fmu_c(fmu_path, params: dict, V: float, f: float, steps: int = 2000,
     return 2.0 * (e1 - e0) / (periods / f) / (V * V)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("diameter", [3e-4, 1e-4])
 def test_through_the_fmu_the_gas_changes_c_as_the_spec_model_does(fmu_path, diameter):
     """The default rig's hole and powder at packing 0.40, bed_model 1: the ratio of c

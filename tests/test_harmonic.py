@@ -69,6 +69,7 @@ def peaks(freqs, mag, windows):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("packing", [0.40, 0.80])
 def test_hb_and_cosim_peaks_agree_on_the_loaded_beam(packing):
     """Envelope mode in the time domain, instantaneous c_eq(V, f) in hb: same peaks.

@@ -35,6 +35,7 @@ def test_case_prints_the_effective_case_as_toml():
     assert case.with_options(packing_ratio=0.4, particle_set="tungsten") == default_case()
 
 
+@pytest.mark.slow
 def test_free_writes_its_files(fmu_path, tmp_path):
     done = run("free", "--fmu", fmu_path, "--out", tmp_path, "--duration", "1.1")
     assert done.returncode == 0, done.stderr
@@ -58,6 +59,7 @@ def test_free_writes_its_files(fmu_path, tmp_path):
     assert rows == 11_001, "1.1 s at 1e-4 s: t0 .. t0 + 11000 h"
 
 
+@pytest.mark.slow
 def test_frf_cosim_writes_its_files(tmp_path):
     done = run("frf", "--backend", "inprocess", "--fmin", "10", "--fmax", "14", "--df", "1",
                "--out", tmp_path)

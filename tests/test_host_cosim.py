@@ -43,6 +43,7 @@ def test_time_is_t0_plus_n_h():
     assert master.t == n * 3e-4
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("coupling,order", [("implicit", 1.0), ("explicit", 1.0)])
 def test_couplings_converge_to_the_monolithic_reference(coupling, order):
     case = default_case()
@@ -70,6 +71,7 @@ def test_monolithic_reference_raises_when_it_does_not_converge():
         Monolithic.MAX_ITERATIONS = old
 
 
+@pytest.mark.slow
 def test_default_step_loaded_tip_frf_peak_within_half_percent_of_reference():
     case = default_case()
     freqs = [11.8, 12.0, 12.2]          # around the loaded peak (12.0 Hz on a 0.2 Hz grid)

@@ -52,6 +52,7 @@ def test_damping_vs_amplitude_is_exact_for_a_damped_oscillation_beside_a_second_
     assert envelope.min() < curve[-1, 0] < curve[0, 0] < 3.0, (curve[0], curve[-1])
 
 
+@pytest.mark.slow
 def test_free_decay_damping_against_amplitude_empty_constant_loaded_falling():
     case = default_case().with_options(backend="inprocess")
     result = compute_free(case, 2.0)
@@ -89,6 +90,7 @@ def _bands(f_fine, mag_fine):
     return bands
 
 
+@pytest.mark.slow
 def test_empty_stepped_sine_matches_the_direct_solve():
     """The stepped sine is the discrete steady state of the time stepping, to
     round-off (eps cond); that differs from the continuous direct solve by the
@@ -129,6 +131,7 @@ def test_empty_stepped_sine_matches_the_direct_solve():
     assert checked > 150, f"only {checked} points outside the half-power bands"
 
 
+@pytest.mark.slow
 def test_loaded_peak_drops_and_shifts_as_mass_and_damping_say():
     """The loaded stepped sine equals the linear beam with c_eq(V_j, f) at the holes.
 

@@ -113,6 +113,7 @@ def test_the_bouncing_bed_on_the_exported_beam_gives_the_built_in_results(export
                                err_msg="bed_model = 1, free vibration: imported vs built-in")
 
 
+@pytest.mark.slow
 def test_the_exported_beam_runs_free_and_the_cosimulation_through_the_fmu(exported, fmu_path,
                                                                          tmp_path):
     # the same linear system in other coordinates: generalized-alpha is invariant
@@ -243,6 +244,7 @@ def test_the_sparse_reduction_matches_a_direct_sparse_solve(tmp_path):
             assert err < 1e-4, f"damping={damping}: {err:.3g} at {fr:g} Hz"
 
 
+@pytest.mark.slow
 def test_free_frf_study_calibrate_on_an_imported_plate(tmp_path):
     path = plate.write_matrices_case(tmp_path / "plate", 40, 30, 8)
     case = bh.load_case(path).with_options(backend="inprocess")

@@ -2,6 +2,7 @@
 
 import math
 
+import pytest
 from hypothesis import given, settings, strategies as st
 
 from damper_fmu.component.dynamics import DamperCore
@@ -41,6 +42,7 @@ steps = st.lists(st.tuples(velocities, log_uniform(0.01, 1e4), log_uniform(1e-6,
                  min_size=1, max_size=12)
 
 
+@pytest.mark.slow
 @settings(max_examples=1500, deadline=None)
 @given(parameters(), steps)
 def test_outputs_dissipate_split_and_stay_finite(p, seq):

@@ -93,6 +93,7 @@ def test_linearized_empty_rms_is_the_closed_form(linearized):
                                err_msg="linearized empty RMS vs √∫|H|²S df")
 
 
+@pytest.mark.slow
 def test_time_domain_empty_rms_is_the_closed_form(time_domain):
     want = _closed_form(LEVEL)
     # one whole period of the multisine (no statistical error for a linear
@@ -104,6 +105,7 @@ def test_time_domain_empty_rms_is_the_closed_form(time_domain):
                                err_msg="a linear structure has nothing outside the band")
 
 
+@pytest.mark.slow
 def test_the_bouncing_bed_lowers_the_rms_alike_by_both_methods(linearized, time_domain):
     drop = 1 - linearized.rms_loaded[0] / linearized.rms_empty[0]
     assert drop > 0.2, f"the bed lowers the RMS by only {100 * drop:.1f} %: it proves nothing"
@@ -119,6 +121,7 @@ def _cli(args, timeout=600):
                           capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.mark.slow
 def test_the_files_report_consistent_percent_and_db(tmp_path):
     # ζ 0.05: a transient of six time constants is 0.6 s (the files are tested here);
     # five times the level keeps the hole's Γ_rms about 1.3, where the bed is nonlinear

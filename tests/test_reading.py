@@ -146,6 +146,7 @@ def test_written_files_honour_the_umask(tmp_path, mask, want):
     assert not wrong, f"under umask {oct(mask)} expected {oct(want)}: {wrong}"
 
 
+@pytest.mark.slow
 def test_progress_bars_only_on_a_terminal_or_when_asked(tmp_path):
     args = [sys.executable, "-m", "beam_host", "frf", "--method", "hb", "--fmax", "20",
             "--backend", "inprocess"]

@@ -34,6 +34,7 @@ def counted(monkeypatch):
     return counts
 
 
+@pytest.mark.slow
 def test_a_cosim_frf_opens_the_fmu_once_and_each_hole_once(tmp_path, fmu_path, counted):
     status = cli.main(["frf", "--method", "cosim", "--fmin", "20", "--fmax", "24", "--df", "1",
                        "--workers", "1", "--fmu", str(fmu_path), "--out", str(tmp_path)])

@@ -89,6 +89,7 @@ def test_co_simulation_reproduces_the_predicted_steady_state(case):
                                err_msg="measured vs predicted hole velocities")
 
 
+@pytest.mark.slow
 def test_seeded_equals_the_rigs_protocol_within_the_dwell_tolerance(case):
     freqs = np.arange(10.0, 14.01, 1.0)          # the heavily damped first mode
     seeded = stepped_sine(case, "loaded", freqs, Protocol("seeded"))
@@ -124,6 +125,7 @@ class CountingRuntime(Runtime):
         return super().map(fn, jobs, progress, sizes)
 
 
+@pytest.mark.slow
 def test_sweep_in_pieces_over_a_pool_equals_the_serial_sweep(fmu_path):
     """FMU backend: pieces start from fresh or reset instances; same digits."""
     case = default_case()

@@ -146,6 +146,7 @@ def check(rig):
                      masters=("ecospy", "libcosim", "container"))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("master", ["ecospy", "libcosim", "container"])
 def test_a_master_runs_the_ssp_as_the_host_does_over_2_s(check, master):
     run = next(r for r in check.runs if r.master == master)
@@ -194,6 +195,7 @@ def _steady(case, integrator: str, h: float, stop: float, periods: int = 6, **kw
     return steady_amplitude(run, list(case.point_names).index("P6"), periods)
 
 
+@pytest.mark.slow
 def test_the_ssps_steady_amplitude_is_the_hosts_default_runs_within_their_errors():
     """The paper's model, 2 s at 11.5 Hz from rest (its transient is gone in 1 s).
 
@@ -219,6 +221,7 @@ def test_the_ssps_steady_amplitude_is_the_hosts_default_runs_within_their_errors
         f"{100 * (jacobi / alpha - 1):.3g} % (stated {100 * bound:.3g} %)"
 
 
+@pytest.mark.slow
 def test_with_the_bouncing_bed_the_steady_amplitude_is_within_half_a_percent(tmp_path):
     """The bed (bed_model 1) at 11.5 Hz, Γ about 2.4 at the holes once steady
     (above 1, so flying and striking, from 0.17 s on). The beam's damping is

@@ -71,6 +71,7 @@ def test_study_writes_csv_and_figure(tmp_path, kind, values, rows):
     assert_figure(tmp_path / "study.png", min_size=(1000, 400))
 
 
+@pytest.mark.slow
 def test_study_trends(tmp_path):
     """Higher packing and density lower the loaded peak; a larger D/h raises it."""
     for kind, values, falls in (("packing", "0.4,0.7", True), ("density", "7858,17000", True),
@@ -84,6 +85,7 @@ def test_study_trends(tmp_path):
         assert (a_p[1] < a_p[0]) == falls, (kind, a_p)
 
 
+@pytest.mark.slow
 def test_run_quick_writes_a_complete_report(tmp_path, fmu_path, monkeypatch, capsys):
     """In this process, serially, so that the damping curves can be counted: one
     per distinct damper configuration (the runtime keeps them)."""
@@ -240,6 +242,7 @@ def _as_from_a_terminal() -> None:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
+@pytest.mark.slow
 def test_interrupted_run_leaves_no_report_and_no_truncated_file(tmp_path, fmu_path):
     """Interrupted while it writes its files: the files written are whole, none is
     half-written, and there is no report: an earlier run's report.md in the folder
@@ -277,6 +280,7 @@ def test_interrupted_run_leaves_no_report_and_no_truncated_file(tmp_path, fmu_pa
         assert len(rows) > 1 and len({len(r) for r in rows}) == 1, f"{path} is truncated"
 
 
+@pytest.mark.slow
 def test_study_over_a_process_pool_equals_the_serial_run(tmp_path):
     outs = {}
     for workers in (1, 2):
@@ -288,6 +292,7 @@ def test_study_over_a_process_pool_equals_the_serial_run(tmp_path):
     assert outs[1] == outs[2], "parallel study differs from the serial one"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method,fmax,modes", [("hb", 450.0, 3), ("cosim", 14.0, 1)])
 def test_frf_and_study_report_the_same_refined_peaks(method, fmax, modes):
     # a zeta0 = 0.003 mode is 0.07 Hz wide: on a 1 Hz grid only a refined peak is its top

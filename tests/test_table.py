@@ -309,6 +309,7 @@ def test_a_malformed_table_is_refused_by_build_and_by_the_host(tmp_path, capsys)
     assert not (tmp_path / "o").exists() and not (tmp_path / "f").exists()
 
 
+@pytest.mark.slow
 def test_harmonic_balance_with_a_table_matches_its_stepped_sine_near_mode_1(table_csv):
     """The table's describing function in harmonic balance against the time-domain
     co-simulation (the FMU's force with its second-order backward-difference wall
