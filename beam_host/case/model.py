@@ -109,7 +109,7 @@ class PointMass:
 class Case:
     """A validated case. ``damper`` is the [damper] table, every hole's shared damper
     settings; ``dampers[i]`` is hole i's :class:`DamperParameters`, built from it and
-    checked once by :func:`beam_host.case.validate.validate`."""
+    checked once by :func:`beam_host.case.model.validate`."""
 
     beam: Beam
     holes: tuple

@@ -151,7 +151,7 @@ class Structure(SavedState, Fmi2Slave):
         """pythonfmu 0.7.0 releases the class, this instance and the log queue when
         an exception escapes and again in fmi2FreeInstance, which would crash the
         importer: one extra, unowned reference to each makes the second release
-        harmless (as damper_fmu/slave.py does; docs/damper-model.md)."""
+        harmless (as damper_fmu/component/slave.py does; docs/damper-model.md)."""
         import ctypes
 
         for obj in (type(self), self, self.log_queue):
