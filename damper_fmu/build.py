@@ -89,7 +89,10 @@ class _Installed:
             raise BuildError(f"pythonfmu {dist.version}: no package folder at {self.root}")
 
 
-def _pythonfmu() -> _Installed:
+def installed_pythonfmu() -> _Installed:
+    """The installed pythonfmu (``__version__``, ``root``: its package folder), read
+    from its distribution without importing it; a BuildError if it is missing. The
+    Structure FMU's build uses it too."""
     return _Installed()
 
 
@@ -97,7 +100,7 @@ def build_id() -> str:
     """A digest of everything the FMU is made of: the component's modules (the
     runtime package and the slave), the trampoline, this builder, pythonfmu's version
     and the package's."""
-    digest = hashlib.sha256(f"{__version__} pythonfmu {_pythonfmu().__version__}".encode())
+    digest = hashlib.sha256(f"{__version__} pythonfmu {installed_pythonfmu().__version__}".encode())
     for path in sorted(COMPONENT.glob("*.py")) + [TRAMPOLINE, Path(__file__)]:
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.hexdigest()[:20]
@@ -114,7 +117,7 @@ def declare_capabilities(root: Element) -> Element:
 def stage_resources(resources: Path) -> None:
     """Copy the component (its slave as the top-level module, the rest as the runtime
     package) and pythonfmu's runtime to resources/."""
-    pythonfmu = _pythonfmu()
+    pythonfmu = installed_pythonfmu()
     pkg = resources / RUNTIME_PACKAGE
     pkg.mkdir(parents=True)
     for path in sorted(COMPONENT.glob("*.py")):
@@ -370,7 +373,7 @@ def build(out_dir: Path, portable: bool = True, table: Path | None = None) -> Pa
         If it cannot be built (no pythonfmu, a failing compiler, not Linux, a
         malformed table).
     """
-    pythonfmu = _pythonfmu()
+    pythonfmu = installed_pythonfmu()
     if table is not None:
         try:
             read_table(table)

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.component.model import RANDOM_CLOSE_PACKING
+from damper_fmu.component import RANDOM_CLOSE_PACKING
 
 from beam_host.case import Case, case_to_toml
 from beam_host.errors import CaseError, InputError

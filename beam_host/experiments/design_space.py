@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from damper_fmu.component.model import headspace, particle_mass
+from damper_fmu.component import headspace, particle_mass
 
 from beam_host.case import Case, read_toml
 from beam_host.errors import CaseError, InputError, no_extra

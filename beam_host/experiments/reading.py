@@ -36,7 +36,7 @@ import numpy as np
 
 from damper_fmu.component import acceleration_ratio
 from damper_fmu.describing import inertia_ratio
-from damper_fmu.component.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, evaluate
+from damper_fmu.component import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, evaluate
 
 __all__ = ["drop_percent", "drop_db", "eta_against_bounds", "gas_percent", "verdict", "dem_verdict", "VERDICTS", "MODEL_NAMES",
            "verdict_sentence", "DEM_AGREEMENT_DB", "dem_support", "outside_table", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak", "Validity"]

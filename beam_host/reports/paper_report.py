@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from damper_fmu.component import read_table
-from damper_fmu.component.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING, headspace
+from damper_fmu.component import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING, \
+    headspace
 from beam_host.files import atomic_path, write_csv, write_json
 
 from beam_host.case import Case

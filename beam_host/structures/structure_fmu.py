@@ -23,8 +23,8 @@ from xml.etree.ElementTree import Element, SubElement
 import numpy as np
 import scipy.linalg
 
-from damper_fmu.build import BuildError, _pythonfmu, declare_capabilities, stage_binaries, \
-    write_fmu
+from damper_fmu.build import BuildError, declare_capabilities, installed_pythonfmu, \
+    stage_binaries, write_fmu
 from damper_fmu.component import UNITS as DEFINED
 from damper_fmu.component import state as state_module
 
@@ -78,7 +78,7 @@ def _stage(resources: Path, data: dict) -> None:
     (resources / "slavemodule.txt").write_text(SLAVE_MODULE)
     runtime = resources / "pythonfmu"
     runtime.mkdir()
-    for src in _pythonfmu().root.glob("*.py"):
+    for src in installed_pythonfmu().root.glob("*.py"):
         shutil.copy2(src, runtime / src.name)
     (resources / "structure.json").write_text(json.dumps(data))
 
@@ -145,5 +145,5 @@ def build_structure_fmu(case, out_dir, fmax: float | None = None, prepared=()) -
         stage = Path(tmp) / "fmu"
         _stage(stage / "resources", data)
         xml = _model_description(stage / "resources")
-        stage_binaries(stage, _pythonfmu(), True, MODEL, EXPORT_LIB, xml)
+        stage_binaries(stage, installed_pythonfmu(), True, MODEL, EXPORT_LIB, xml)
         return write_fmu(stage, xml, target)

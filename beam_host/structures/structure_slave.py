@@ -28,7 +28,7 @@ from pythonfmu.enums import Fmi2Status
 
 try:  # imported as beam_host.structures.structure_slave
     from beam_host.structures.modal_step import ModalModel
-    from damper_fmu.component.state import SavedState
+    from damper_fmu.component import SavedState
 except ImportError:  # the FMU's top-level slave module
     from nopd_structure_modal import ModalModel
     from nopd_structure_state import SavedState
