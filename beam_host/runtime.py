@@ -27,6 +27,7 @@ import sys
 from dataclasses import dataclass
 
 from damper_fmu.closing import Closing
+from damper_fmu.jobs import as_completed
 from damper_fmu.fmi import ExtractedFmu
 from damper_fmu.fmu_file import FmuBlob, check_fmu, locate_fmu
 
@@ -147,33 +148,23 @@ class Runtime(Closing):
                     progress.update(size)
             return results
         spec = self.spec()
+        client = None
         if self.scheduler is not None:
-            return self._dask_map(fn, jobs, spec, progress, sizes)
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(max_workers=min(self.workers, len(jobs))) as pool:
-            futures = [pool.submit(_in_worker, spec, fn, job) for job in jobs]
-            results = []
-            for future, size in zip(futures, sizes):
-                results.append(future.result())
-                if progress is not None:
-                    progress.update(size)
-            return results
-
-    def _dask_map(self, fn, jobs, spec, progress, sizes):
-        try:
-            from dask.distributed import Client, as_completed
-        except ImportError:
-            raise RuntimeError("--scheduler needs dask.distributed "
-                               "(pip install 'dask[distributed]')") from None
-        if self._client is None:
-            self._client = Client(self.scheduler)
-        futures = [self._client.submit(_in_worker, spec, fn, job, pure=False) for job in jobs]
-        if progress is not None:
-            size = {future.key: n for future, n in zip(futures, sizes)}
-            for future in as_completed(futures):
-                progress.update(size[future.key])
-        return self._client.gather(futures)
+            try:
+                from dask.distributed import Client
+            except ImportError:
+                raise RuntimeError("--scheduler needs dask.distributed "
+                                   "(pip install 'dask[distributed]')") from None
+            if self._client is None:
+                self._client = Client(self.scheduler)
+            client = self._client
+        results = [None] * len(jobs)
+        for i, result in as_completed(_in_worker, [(spec, fn, job) for job in jobs],
+                                      self.workers, client=client):
+            results[i] = result
+            if progress is not None:
+                progress.update(sizes[i])
+        return results
 
     def bar(self, **kwargs):
         """A tqdm progress bar (``total``, ``desc``, ``unit``, ...), shown as the

@@ -39,6 +39,7 @@ from .dem_engine import engine_version
 from .component.bed import describing_function
 from .component.model import DamperParameters, evaluate, particle_mass
 from .dem_stats import extrapolate
+from .jobs import as_completed
 from .results import atomic_path, output_lock, write_csv, write_json
 
 __all__ = ["TABLE_COLUMNS", "CONVERGENCE_COLUMNS", "read_done", "read_setup", "points",
@@ -149,25 +150,14 @@ def _point_job(params: dict, settings: DemSettings, bed: Pour, f: float, v: floa
 
 
 def _map(jobs: list, workers: int, scheduler: str | None):
-    """(key, result) as each job (key, function, args) finishes."""
-    if scheduler is not None:
-        from dask.distributed import Client, as_completed
+    """(key, result) as each job (key, function, args) finishes (damper_fmu.jobs)."""
+    calls = [(fn, args) for _, fn, args in jobs]
+    for i, result in as_completed(_call, calls, workers, scheduler):
+        yield jobs[i][0], result
 
-        with Client(scheduler, timeout=10) as client:
-            futures = {client.submit(fn, *args, pure=False): key for key, fn, args in jobs}
-            for future in as_completed(futures):
-                yield futures[future], future.result()
-        return
-    if workers <= 1 or len(jobs) <= 1:
-        for key, fn, args in jobs:
-            yield key, fn(*args)
-        return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
-        futures = {pool.submit(fn, *args): key for key, fn, args in jobs}
-        for future in as_completed(futures):
-            yield futures[future], future.result()
+def _call(fn, args):
+    return fn(*args)
 
 
 def _pour_files(out: Path, d: float, seed: int) -> tuple:
