@@ -13,8 +13,9 @@ from __future__ import annotations
 
 from damper_fmu.results import OutputError, atomic_path, check_output_dir, file_mode, \
     write_csv, write_json
-from damper_fmu.uff import G0, UffError, accelerance, force_level, read_58, write_frf_uff
+from damper_fmu.uff import G0, UffError, accelerance, force_level, is_uff, read_58, \
+    write_frf_uff
 
 __all__ = ["OutputError", "atomic_path", "check_output_dir", "file_mode", "write_csv",
            "write_json", "write_frf_uff", "read_58", "accelerance", "force_level",
-           "UffError", "G0"]
+           "UffError", "G0", "is_uff"]

@@ -46,7 +46,7 @@ import numpy as np
 from .component.model import DamperParameters, particle_mass
 from .dem_table import TABLE_COLUMNS
 from .results import output_lock, write_csv, write_json
-from .uff import UffError, read_58
+from .uff import UffError, is_uff, read_58
 
 __all__ = ["MeasurementError", "Dwell", "fundamental", "read_dwell", "read_masses",
            "read_dwells", "reduce_table", "write_measured", "MEASURED_COLUMNS",
@@ -245,17 +245,13 @@ def _uff_sets(path: Path) -> list:
         raise MeasurementError(str(err)) from None
 
 
-def _is_uff(path: Path) -> bool:
-    return path.suffix.lower() in (".uff", ".unv")
-
-
 def read_dwell(path, settle: float | None = None) -> Dwell:
     """One dwell's time histories: a CSV ``time,force,acceleration`` [s, N, m/s²]
     (an optional ``# frequency: F`` comment line gives f [Hz]; else it is
     estimated), or a UFF 58 file with a time record of the force (ordinate data
     type 13) and one of the acceleration (12)."""
     path = Path(path)
-    if _is_uff(path):
+    if is_uff(path):
         records = [s for s in _uff_sets(path) if s.get("func_type") == _UFF_TIME_RESPONSE]
         by_type = {}
         for s in records:
@@ -297,7 +293,7 @@ def read_masses(path) -> list:
     11 or 12)."""
     path = Path(path)
     out = []
-    if _is_uff(path):
+    if is_uff(path):
         sets = _uff_sets(path)
         records = [s for s in sets if s.get("func_type") == _UFF_FRF
                    and s.get("ordinate_spec_data_type") == _UFF_FORCE

@@ -23,7 +23,7 @@ import numpy as np
 
 from .results import atomic_path
 
-__all__ = ["UffError", "read_58", "accelerance", "force_level", "write_frf_uff",
+__all__ = ["UffError", "is_uff", "read_58", "accelerance", "force_level", "write_frf_uff",
            "LENGTH_UNITS", "FORCE_UNITS", "DATA_TYPES"]
 
 #: UFF data types this tool reads or writes.
@@ -38,6 +38,11 @@ G0 = 9.80665                    # m/s²: a "g" in an acceleration label
 
 class UffError(ValueError):
     """A UFF file or record that cannot be used: names the file and the record."""
+
+
+def is_uff(path) -> bool:
+    """Whether ``path`` names a UFF file by its suffix (.uff, .unv)."""
+    return Path(path).suffix.lower() in (".uff", ".unv")
 
 
 def read_58(path) -> list:

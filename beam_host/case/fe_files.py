@@ -87,7 +87,10 @@ class FileModes:
 
 def unit_scales(units, where: str) -> tuple:
     """(length [m], mass [kg], time [s]) of ``units``: a :data:`UNITS` name or a
-    table ``{length = .., mass = .., time = ..}`` of scale factors."""
+    table ``{length = .., mass = .., time = ..}`` of scale factors (or that table
+    as its sorted (name, scale) pairs, as a spec keeps it)."""
+    if isinstance(units, tuple):
+        units = dict(units)
     if isinstance(units, str) and units in UNITS:
         return UNITS[units]
     if isinstance(units, dict):
@@ -296,7 +299,7 @@ def read_modes(kind: str, path: str, units, locations: tuple, fmax: float,
     full : str, optional
         An MAPDL .rst's .full of the same run (its M gives the generalised masses).
     """
-    scales = unit_scales(dict(units) if isinstance(units, tuple) else units, "structure.units")
+    scales = unit_scales(units, "structure.units")
     if kind == "nastran":
         cycles, gm, nodes = _nastran(path, normalisation)
     elif kind == "ansys":
@@ -314,8 +317,7 @@ def read_full(path: str, units, fingerprint=None) -> tuple:
     """(M [kg], K [N/m], dof table (node, component 0..2)) of an MAPDL ``.full``:
     the free DOFs (the constrained ones, with zero rows, dropped), symmetric (the
     file keeps one triangle), in SI."""
-    length, mass, time = unit_scales(dict(units) if isinstance(units, tuple) else units,
-                                     "structure.units")
+    length, mass, time = unit_scales(units, "structure.units")
     M, K, dofs = _full_matrices(path)
     # a translation's stiffness is force/length = mass/time²; M in the mass unit
     return M * mass, K * (mass / time ** 2), dofs

@@ -72,14 +72,11 @@ class StructureSpec:
 
     def file_modes(self):
         """A file kind's :class:`beam_host.case.fe_files.FileModes` (read once)."""
-        path = self.file("file")
-        units = self.units
-        masses = self.file("full")
-        return read_modes(self.kind, path, units,
+        return read_modes(self.kind, self.file("file"), self.units,
                           tuple((n, node, d) for n, (node, d) in zip(self.location_names,
                                                                      self.nodes)),
                           self.fmax, self.rigid_modes, self.normalisation, self.fingerprint,
-                          masses)
+                          self.file("full"))
 
     def full_matrices(self) -> tuple:
         """A .full matrices structure's (M [kg], K [N/m], dof table) in SI."""

@@ -105,7 +105,6 @@ def read(path: str) -> dict:
                 cycles=cycles, generalized_mass=masses, has_lama=np.int64(bool(tables)),
                 transformed=np.int64(transformed),
                 has_geometry=np.int64(bool(op2.nodes)),
-                unknown_frames=np.int64(bool(not op2.nodes)),
                 format=np.str_(getattr(op2, "_nastran_format", "") or ""),
                 wtmass=np.float64(float(op2.params["WTMASS"].values[0])
                                   if "WTMASS" in op2.params else 1.0))

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from beam_host.errors import DataFileError, read_csv
-from beam_host.files import UffError, accelerance, force_level, read_58
+from beam_host.files import UffError, accelerance, force_level, is_uff, read_58
 
 __all__ = ["Level", "Measurement", "MeasurementError", "read_measurement"]
 
@@ -152,7 +152,7 @@ def read_measurement(path, point_names, nodes: dict | None = None,
         than three frequencies for a force level, the same frequency twice.
     """
     path = Path(path)
-    if path.suffix.lower() in (".uff", ".unv"):
+    if is_uff(path):
         if nodes is None:
             nodes = {(k, 3): name for k, name in enumerate(point_names, start=1)}
         return _read_uff_measurement(path, point_names, nodes, excitation)

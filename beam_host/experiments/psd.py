@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from beam_host.errors import InputError
-from beam_host.files import G0, UffError, read_58
+from beam_host.files import G0, UffError, is_uff, read_58
 
 __all__ = ["Psd"]
 
@@ -134,7 +134,7 @@ class Psd:
         """A CSV of ``frequency`` [Hz] and ``psd`` columns (``#`` lines are comments),
         or a UFF file (``.uff``, ``.unv``: :meth:`read_uff`)."""
         path = Path(path)
-        if path.suffix.lower() in (".uff", ".unv"):
+        if is_uff(path):
             return cls.read_uff(path)
         try:
             lines = [line for line in path.read_text(encoding="utf-8-sig").splitlines()

@@ -378,6 +378,18 @@ static nopd_relay *relay_of(fmi2Component c)
     return relay;
 }
 
+/* ``text`` with every '%' doubled into ``out`` (``size`` bytes, cut short to fit):
+ * an importer's logger takes its message as a printf format. */
+static void escape_percent(const char *text, char *out, size_t size)
+{
+    size_t j = 0;
+    for (size_t i = 0; text[i] != '\0' && j + 2 < size; ++i) {
+        if (text[i] == '%') out[j++] = '%';
+        out[j++] = text[i];
+    }
+    out[j] = '\0';
+}
+
 /* The text the Python side logs when it refuses a state (component/state.py). */
 #define NOPD_STATE_REFUSED "fmi2SetFMUstate"
 
@@ -392,12 +404,7 @@ static void relay_log(fmi2ComponentEnvironment env, fmi2String name, fmi2Status 
     vsnprintf(text, sizeof text, message ? message : "", ap);
     va_end(ap);
     if (status == fmi2Error && strstr(text, NOPD_STATE_REFUSED) != NULL) relay->refused = 1;
-    size_t j = 0;
-    for (size_t i = 0; text[i] != '\0' && j + 2 < sizeof escaped; ++i) {
-        if (text[i] == '%') escaped[j++] = '%';
-        escaped[j++] = text[i];
-    }
-    escaped[j] = '\0';
+    escape_percent(text, escaped, sizeof escaped);
     relay->theirs->logger(relay->theirs->componentEnvironment, name, status, category,
                           escaped);
 }
@@ -542,12 +549,7 @@ static void log_to(const fmi2CallbackFunctions *f, fmi2String name, fmi2Status s
         return;
     }
     static char escaped[2 * sizeof g_error];
-    size_t j = 0;
-    for (size_t i = 0; message[i] != '\0' && j + 2 < sizeof escaped; ++i) {
-        if (message[i] == '%') escaped[j++] = '%';
-        escaped[j++] = message[i];
-    }
-    escaped[j] = '\0';
+    escape_percent(message, escaped, sizeof escaped);
     f->logger(f->componentEnvironment, name ? name : "", status,
               status >= fmi2Error ? "logStatusError" : "logAll", escaped);
 }
