@@ -96,15 +96,16 @@ def cmd_characterize(args, parser) -> int:
     return 0
 
 
-def _numbers(flag: str):
+def _numbers(flag: str, unit: str = ""):
+    allowed = "comma-separated finite numbers > 0" + (f" [{unit}]" if unit else "")
+
     def parse(text: str) -> list:
         try:
             values = [float(v) for v in text.split(",") if v.strip()]
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: comma-separated numbers "
-                                             "> 0") from None
+            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: {allowed}") from None
         if not values or not all(v > 0 and v < float("inf") for v in values):
-            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: comma-separated numbers > 0")
+            raise argparse.ArgumentTypeError(f"{flag} = {text!r}: {allowed}")
         return values
     return parse
 
@@ -130,7 +131,8 @@ def cmd_dem(args) -> int:
             paths = run_table(args.out, params, args.frequencies, args.amplitudes, settings,
                               diameters, args.gammas, workers, args.scheduler, progress=bar,
                               command="python -m damper_fmu " + shlex.join(args.argv),
-                              warn=lambda text: bar.write(f"warning: {text}", file=sys.stderr))
+                              warn=lambda text: bar.write(f"warning: {text}", file=sys.stderr),
+                              moduli=args.modulus)
     except ClusterUnreachable as err:
         print(f"{prefix} {err}", file=sys.stderr)
         return 3
@@ -154,8 +156,9 @@ def cmd_dem(args) -> int:
 def _settings(args) -> DemSettings:
     """The DEM settings of the options; a bad one named by its flag, as typed."""
     try:
-        return DemSettings(modulus=args.modulus, cycles=args.cycles,
-                           max_cycles=args.max_cycles, warmup=args.warmup, mpi=args.mpi,
+        return DemSettings(modulus=min(args.modulus), cycles=args.cycles,
+                           max_cycles=args.max_cycles, warmup=args.warmup,
+                           max_warmup=args.max_warmup, filling=args.filling, mpi=args.mpi,
                            steps_per_contact=args.steps_per_contact, fill=args.fill,
                            rel_error=args.rel_error, pours=args.pours, gas=args.gas)
     except DemError as err:
@@ -231,8 +234,14 @@ def _add_dem(sub) -> None:
                     metavar="D[,D...]", help="the simulated grains' diameter [m] "
                     "(coarse-graining; default the powder's); several: a convergence run, "
                     "extrapolated to the powder's diameter")
-    dm.add_argument("--modulus", type=_positive("--modulus", "Pa"), default=5e9,
-                    help="Young's modulus of the contacts [Pa] (5e9; overlaps are reported)")
+    dm.add_argument("--modulus", type=_numbers("--modulus", "Pa"), default=[5e9],
+                    metavar="E[,E...]", help="Young's modulus of the contacts [Pa] (5e9); "
+                    "several: a ladder, the coarsest size run at each and the finer sizes "
+                    "at the softest that agrees with the stiffer ones (modulus_error), "
+                    "where the bed's contact resonance is below 50 f")
+    dm.add_argument("--filling", choices=("poured", "settled"), default="poured",
+                    help="poured: the grains fall in with their friction (default); "
+                    "settled: without it, dense as a tapped powder, then run with it")
     dm.add_argument("--fill", choices=("mass", "height"), default="mass",
                     help="mass: the powder's mass of grains (default); height: as many "
                     "poured, those above the real powder's bed height removed, the forces "
@@ -254,6 +263,9 @@ def _add_dem(sub) -> None:
                     "grains (default: as gas_drag)")
     dm.add_argument("--warmup", type=_at_least("--warmup", 0), default=3,
                     help="cycles before measuring (3)")
+    dm.add_argument("--max-warmup", type=_at_least("--max-warmup", 0), default=40,
+                    help="a point not steady is warmed up longer, to at most this many "
+                    "cycles, then flagged (40)")
     dm.add_argument("--workers", type=_count("--workers"),
                     help="local processes (default: one per core)")
     dm.add_argument("--scheduler", metavar="ADDRESS", help="a dask.distributed scheduler")

@@ -54,12 +54,16 @@ __all__ = ["DemSettings", "Pour", "DemPoint", "DemError", "find_lammps", "check_
            "engine_version", "grain_count", "check_grains", "pour", "run_point",
            "measure_point", "combine", "impact_speed", "drop_restitution", "steps_per_contact",
            "OVERLAP_LIMIT",
-           "STEADY_LIMIT", "POWER_LIMIT", "ETA_FLOOR", "MAX_GRAINS", "FILLS"]
+           "STEADY_LIMIT", "POWER_LIMIT", "ETA_FLOOR", "MAX_GRAINS", "FILLS", "FILLINGS",
+           "contact_resonance"]
 
 #: The most grains a point may have.
 MAX_GRAINS = 200_000
 #: How coarse grains fill the hole (DemSettings.fill).
 FILLS = ("mass", "height")
+#: How the powder was put in (DemSettings.filling): poured with its friction, or
+#: settled dense (poured without friction, as a tapped powder, then run with it).
+FILLINGS = ("poured", "settled")
 #: The steps per contact tried for the default, fewest first.
 STEP_LADDER = (10, 12, 15, 20, 25, 30, 40, 50, 60, 80, 100, 150, 200, 300)
 #: A wall impact's restitution is kept within this fraction of the asked.
@@ -85,6 +89,11 @@ class DemSettings:
         The most measured cycles (the cap) [-].
     warmup : int
         Cycles before the measurement [-].
+    max_warmup : int
+        The most warm-up cycles: a point not steady over its measured cycles
+        (:attr:`DemPoint.steady`) counts them as warm-up and is measured again,
+        until it is steady or its warm-up would pass this cap (then it is
+        flagged) [-].
     steps_per_contact : int, optional
         Time steps per Hertzian contact's duration at the fastest impact [-];
         default (None): :func:`steps_per_contact`.
@@ -109,6 +118,10 @@ class DemSettings:
     gas : int or None
         1: the gas's porous piston on the grains, 0: dry; None: as the
         parameters' ``gas_drag``.
+    filling : str
+        "poured": the grains fall in with their friction (a loosely poured
+        powder); "settled": they fall in without friction and settle dense (a
+        tapped powder), then every point runs with the friction.
     """
 
     grain_diameter: float | None = None
@@ -117,6 +130,7 @@ class DemSettings:
     cycles: int = 8
     max_cycles: int = 48
     warmup: int = 3
+    max_warmup: int = 40
     steps_per_contact: int | None = None
     rel_error: float = 0.02
     pours: int = 1
@@ -126,6 +140,7 @@ class DemSettings:
     grains: int | None = None
     fill: str = "mass"
     gas: int | None = None
+    filling: str = "poured"
 
     def __post_init__(self):
         checks = [("grain_diameter", self.grain_diameter is None
@@ -136,6 +151,8 @@ class DemSettings:
                   ("max_cycles", self.max_cycles >= self.cycles, "an integer >= cycles "
                    f"({self.cycles})"),
                   ("warmup", self.warmup >= 0, "an integer >= 0"),
+                  ("max_warmup", self.max_warmup >= self.warmup, "an integer >= warmup "
+                   f"({self.warmup})"),
                   ("steps_per_contact", self.steps_per_contact is None
                    or self.steps_per_contact >= 10, "an integer >= 10"),
                   ("rel_error", 0 < self.rel_error < 1, "0 < rel_error < 1"),
@@ -143,6 +160,7 @@ class DemSettings:
                   ("mpi", self.mpi >= 1, "an integer >= 1"),
                   ("grains", self.grains is None or self.grains >= 1, "an integer >= 1"),
                   ("fill", self.fill in FILLS, " or ".join(map(repr, FILLS))),
+                  ("filling", self.filling in FILLINGS, " or ".join(map(repr, FILLINGS))),
                   ("gas", self.gas in (None, 0, 1), "0 or 1")]
         for name, ok, allowed in checks:
             if not ok:
@@ -194,6 +212,27 @@ def hertz_contact_time(diameter: float, density: float, modulus: float, poisson:
     return 2.87 * (m * m / (0.5 * diameter * e_star ** 2 * speed)) ** 0.2
 
 
+def contact_resonance(p: DamperParameters, modulus: float, poisson: float) -> float:
+    """The first contact resonance f_c [Hz] of the hole's powder bed with Hertzian
+    contacts of ``modulus`` [Pa] and ``poisson`` [-] (damper-model.md section 10.2).
+
+    The bed, height H at solid fraction φ_b, is a column whose stiffness comes
+    from its grains' contacts under its own weight: at mid-depth the pressure is
+    P = ρ_p φ_b g H / 2, a grain's contact force F = P d², and a Hertzian
+    contact (R* = d/4, E* = E / (2 (1 − ν²))) there has the normal stiffness
+    k = 2 (E* √R*)^(2/3) (3F/4)^(1/3). The column's modulus M = k / d =
+    2 E*^(2/3) (3P/16)^(1/3) does not depend on d; its wave speed is
+    c = √(M / (ρ_p φ_b)) and the fixed–free column resonates at c / (4 H).
+    So f_c goes as E^(1/3): a soft contact law brings the bed's own resonance
+    down towards the drive.
+    """
+    phi, h = p.bulk_packing, bed_height(p)
+    pressure = p.particle_density * phi * p.gravity * h / 2.0
+    e_star = modulus / (2.0 * (1.0 - poisson ** 2))
+    m = 2.0 * e_star ** (2.0 / 3.0) * (3.0 * pressure / 16.0) ** (1.0 / 3.0)
+    return math.sqrt(m / (p.particle_density * phi)) / (4.0 * h)
+
+
 def check_grains(p: DamperParameters, s: DemSettings) -> None:
     """Refuse grains that do not fit the hole, or too many of them (DemError, one line)."""
     d = s.grain_diameter or p.particle_diameter
@@ -208,9 +247,10 @@ def check_grains(p: DamperParameters, s: DemSettings) -> None:
                        f"{MAX_GRAINS} (a grain diameter >= {smallest:.3g} m)")
 
 
-def _laws(p: DamperParameters, s: DemSettings) -> tuple:
-    return (contact_law(s.modulus, s.poisson, p.restitution, p.particle_friction),
-            contact_law(s.modulus, s.poisson, p.restitution, p.wall_friction))
+def _laws(p: DamperParameters, s: DemSettings, friction: bool = True) -> tuple:
+    on = 1.0 if friction else 0.0
+    return (contact_law(s.modulus, s.poisson, p.restitution, on * p.particle_friction),
+            contact_law(s.modulus, s.poisson, p.restitution, on * p.wall_friction))
 
 
 def _hole(p: DamperParameters) -> dict:
@@ -249,8 +289,9 @@ def pour(p: DamperParameters, settings: DemSettings | None = None, seed: int | N
     with tempfile.TemporaryDirectory(prefix="dem-pour-") as tmp:
         folder = Path(keep) if keep is not None else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
-        run_engine(pour_script(_hole(p), n, d, p.particle_density, seed, _laws(p, s), dt,
-                               trim), folder, s.mpi, "pour.in")
+        laws = _laws(p, s, friction=s.filling == "poured")
+        run_engine(pour_script(_hole(p), n, d, p.particle_density, seed, laws, dt, trim),
+                   folder, s.mpi, "pour.in")
         z = [float(line.split()[3]) for line in
              (folder / "bed.txt").read_text().splitlines()[9:] if line.strip()]
         restart = (folder / "pour.restart").read_bytes()
@@ -316,37 +357,49 @@ def measure_point(p: DamperParameters, bed: Pour, frequency: float, amplitude: f
     floor = ETA_FLOOR * m_p * w
     mass = bed.grains * p.particle_density * math.pi * d ** 3 / 6.0
     start = time.perf_counter()
-    cycles, ends, overlaps = [], [], []
+    warmed, steps = s.warmup, s.warmup * per_cycle
     with tempfile.TemporaryDirectory(prefix="dem-") as tmp:
         folder = Path(keep) if keep is not None else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "pour.restart").write_bytes(bed.restart)
-        source, chunk, todo = "pour.restart", 0, s.cycles
-        while True:
-            tag = str(chunk)
-            warm = s.warmup * per_cycle if chunk == 0 else 0
-            log = run_engine(chunk_script(hole, laws, d, dt, lid, point, source,
-                                          f"point{tag}.restart", warm, todo * per_cycle,
-                                          tag, max(1, spc // 5), history),
-                             folder, s.mpi, f"chunk{tag}.in")
-            cycles += _table(folder / f"cycles_{tag}.txt")
-            ends += _table(folder / f"ends_{tag}.txt")
-            found = re.search(r"^OVERLAPS (\S+) (\S+) (\S+) (\S+)", log, re.M)
-            overlaps.append([float(x) for x in found.groups()])
-            point["first"], source = False, f"point{tag}.restart"
-            if chunk > 0:
-                (folder / f"point{chunk - 1}.restart").unlink()
-            c = [-describing(row, amplitude, w, mass, bed.mass_scale).real for row in cycles]
-            stats = series_statistics(c, floor, s.rel_error, s.cycles)
-            target = s.rel_error * max(abs(stats.mean), floor)
-            done = (stats.std_error <= target and not stats.drifting
-                    and stats.used >= s.cycles)
-            if done or len(cycles) >= s.max_cycles:
+        source, chunk = "pour.restart", 0
+        while True:             # a measurement; again, after more warm-up, if not steady
+            cycles, ends, overlaps, todo, first = [], [], [], s.cycles, chunk
+            while True:
+                tag = str(chunk)
+                warm = s.warmup * per_cycle if chunk == 0 else 0
+                log = run_engine(chunk_script(hole, laws, d, dt, lid, point, source,
+                                              f"point{tag}.restart", warm, todo * per_cycle,
+                                              tag, max(1, spc // 5), history),
+                                 folder, s.mpi, f"chunk{tag}.in")
+                steps += todo * per_cycle
+                cycles += _table(folder / f"cycles_{tag}.txt")
+                ends += _table(folder / f"ends_{tag}.txt")
+                found = re.search(r"^OVERLAPS (\S+) (\S+) (\S+) (\S+)", log, re.M)
+                overlaps.append([float(x) for x in found.groups()])
+                point["first"], source = False, f"point{tag}.restart"
+                if chunk > 0:
+                    (folder / f"point{chunk - 1}.restart").unlink()
+                c = [-describing(row, amplitude, w, mass, bed.mass_scale).real
+                     for row in cycles]
+                stats = series_statistics(c, floor, s.rel_error, s.cycles)
+                target = s.rel_error * max(abs(stats.mean), floor)
+                done = (stats.std_error <= target and not stats.drifting
+                        and stats.used >= s.cycles)
+                chunk += 1
+                if done or len(cycles) >= s.max_cycles:
+                    break
+                todo = min(s.max_cycles - len(cycles),
+                           max(s.cycles // 2, len(cycles) // 2, 2))
+            result = condense(p, frequency, amplitude, bed, s, spc, dt, per_cycle, cycles,
+                              ends, overlaps, stats, done, time.perf_counter() - start, lid)
+            if result.steady or warmed + len(cycles) > s.max_warmup:
                 break
-            todo = min(s.max_cycles - len(cycles), max(s.cycles // 2, len(cycles) // 2, 2))
-            chunk += 1
-    return condense(p, frequency, amplitude, bed, s, spc, dt, per_cycle, cycles, ends,
-                    overlaps, stats, done, time.perf_counter() - start, lid)
+            warmed += len(cycles)               # those cycles were warm-up after all
+            if history:
+                for k in range(first, chunk):
+                    (folder / f"history_{k}.txt").unlink(missing_ok=True)
+    return replace(result, warmup_cycles=warmed, steps=steps)
 
 
 def run_point(p: DamperParameters, frequency: float, amplitude: float,

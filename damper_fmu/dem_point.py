@@ -67,6 +67,22 @@ class DemPoint:
     wall_time: float = 0.0
     mass_scale: float = 1.0    # the powder's mass over the simulated grains'
     rel_error: float = 0.02    # the error asked
+    warmup_cycles: int | None = None   # cycles run before the measured ones (None: unknown)
+    modulus: float | None = None       # the contact law's Young's modulus [Pa]
+
+    @property
+    def unsteadiness(self) -> float:
+        """The grains' energy change over the measured cycles, over the energy they
+        dissipated there (or over what η = ETA_FLOOR would dissipate, for a bed at
+        rest, which dissipates next to nothing) [-]."""
+        floor = math.pi * ETA_FLOOR * self.grains * self.grain_mass * self.mass_scale \
+            * self.velocity_amplitude ** 2 * (self.cycles - self.discarded)
+        return abs(self.energy_change) / max(self.energy_dissipated, floor)
+
+    @property
+    def steady(self) -> bool:
+        """Whether the energy changed by less than STEADY_LIMIT of the dissipation."""
+        return self.unsteadiness < STEADY_LIMIT
 
     def problems(self) -> list:
         """What makes this point doubtful (the dem command prints each as a warning)."""
@@ -79,15 +95,12 @@ class DemPoint:
         if worst >= OVERLAP_LIMIT:
             out.append(f"overlap {100 * worst:.1f} % of d >= {100 * OVERLAP_LIMIT:g} %: "
                        "raise --modulus")
-        # a bed at rest dissipates next to nothing: its energy is then measured
-        # against what eta = ETA_FLOOR would dissipate over the cycles
-        floor = math.pi * ETA_FLOOR * self.grains * self.grain_mass * self.mass_scale \
-            * self.velocity_amplitude ** 2 * (self.cycles - self.discarded)
-        scale = max(self.energy_dissipated, floor)
-        if abs(self.energy_change) >= STEADY_LIMIT * scale:
-            out.append(f"not steady: the energy changed by "
-                       f"{100 * abs(self.energy_change) / scale:.1f} % of the energy "
-                       "dissipated: more --warmup cycles")
+        if not self.steady:
+            warm = "" if self.warmup_cycles is None else \
+                f" after {self.warmup_cycles} warm-up cycles"
+            out.append(f"not steady{warm}: the energy changed by "
+                       f"{100 * self.unsteadiness:.1f} % of the energy dissipated: raise "
+                       "--max-warmup")
         if self.drifting:
             out.append(f"c drifts by {100 * self.drift:.0f} % over the last {self.cycles - self.discarded} "
                        f"cycles at the cap of {self.cycles}: more --max-cycles")
@@ -103,7 +116,7 @@ class DemPoint:
         return out
 
     def to_dict(self) -> dict:
-        return dict(asdict(self), problems=self.problems())
+        return dict(asdict(self), problems=self.problems(), steady=self.steady)
 
 
 def describing(row: list, amplitude: float, w: float, mass: float, scale: float) -> complex:

@@ -37,7 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["SeriesStats", "detect_period", "batch_error", "series_statistics",
-           "Extrapolation", "extrapolate", "MAX_PERIOD", "MIN_BLOCKS"]
+           "Extrapolation", "extrapolate", "ModulusChoice", "choose_modulus", "MAX_PERIOD",
+           "MIN_BLOCKS"]
 
 #: The longest period detected [cycles].
 MAX_PERIOD = 4
@@ -327,3 +328,69 @@ def extrapolate(sizes, values, errors, target: float) -> Extrapolation:
     coarse = max(spread, 0.25 * abs(cs[-1] - cs[-2]))
     return Extrapolation(value, std, coarse, order,
                          {name: v for name, (v, _) in candidates.items()})
+
+
+@dataclass(frozen=True)
+class ModulusChoice:
+    """The contact modulus a point's finer grain sizes run at (:func:`choose_modulus`).
+
+    index : int
+        Of the chosen modulus in the ladder.
+    modulus : float
+        The chosen modulus [Pa].
+    modulus_error : float
+        The estimated error of c at that modulus against the real one [same unit as c].
+    converged : bool
+        Whether some modulus met the criterion short of the stiffest, or the stiffest
+        is the real one.
+    """
+
+    index: int
+    modulus: float
+    modulus_error: float
+    converged: bool
+
+
+def choose_modulus(moduli, values, errors, floor: float, rel_error: float,
+                   real: float) -> ModulusChoice:
+    """The softest modulus of a ladder whose c agrees with every stiffer one's.
+
+    Parameters
+    ----------
+    moduli : sequence of float
+        The contact moduli run [Pa], ascending.
+    values, errors : sequence of float
+        c [N·s/m] and its standard error at each (the coarsest grain size's).
+    floor : float
+        The scale below which c counts as 0 (ETA_FLOOR m_p ω) [N·s/m].
+    rel_error : float
+        The error asked [-].
+    real : float
+        The powder's own modulus (``particle_modulus``) [Pa].
+
+    Notes
+    -----
+    Modulus i agrees with a stiffer j when |c_i − c_j| ≤ rel_error max(|c_j|,
+    floor) + √(σ_i² + σ_j²): within the error asked, plus their own noise (a
+    difference the statistics cannot resolve is not chased up the ladder). The
+    modulus error of the chosen i is its largest difference to a stiffer one; if
+    the stiffest run is softer than ``real``, the last step's change is added
+    (the stiffest's own distance to the real modulus, unmeasured, is taken as no
+    larger than it), and the choice is not converged unless some softer modulus
+    met the criterion.
+    """
+    e = [float(x) for x in moduli]
+    c = [float(x) for x in values]
+    s = [float(x) for x in errors]
+    if any(b <= a for a, b in zip(e, e[1:])):
+        raise ValueError(f"moduli = {e}: ascending, each once")
+    k = len(e) - 1
+    tail = abs(c[k] - c[k - 1]) if k >= 1 and e[k] < real * (1.0 - 1e-9) else 0.0
+    for i in range(k + 1):
+        diffs = [abs(c[i] - c[j]) for j in range(i + 1, k + 1)]
+        ok = all(d <= rel_error * max(abs(c[j]), floor) + math.hypot(s[i], s[j])
+                 for d, j in zip(diffs, range(i + 1, k + 1)))
+        if ok:
+            converged = i < k or tail == 0.0
+            return ModulusChoice(i, e[i], max(diffs, default=0.0) + tail, converged)
+    raise AssertionError("unreachable: the stiffest always agrees with itself")

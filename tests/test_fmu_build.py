@@ -18,7 +18,8 @@ PARAMETER_UNITS = {
     "restitution": "1", "particle_friction": "1", "wall_friction": "1",
     "strain_rate_invariant": "1/s2", "hole_diameter": "m", "hole_depth": "m",
     "gas_density": "kg/m3", "gravity": "m/s2", "damping_scale": "1", "bulk_packing": "1",
-    "bed_restitution": "1", "gas_viscosity": "Pa.s",
+    "bed_restitution": "1", "gas_viscosity": "Pa.s", "particle_modulus": "Pa",
+    "particle_poisson": "1",
 }
 SWITCHES = ("coefficient_set", "amplitude_mode", "frequency_source", "packing_definition",
             "bed_model", "lid", "gas_drag")

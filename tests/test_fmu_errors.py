@@ -19,7 +19,7 @@ OUT_OF_RANGE = {
     "gas_density": -1.0, "gravity": 0.0, "coefficient_set": 2, "amplitude_mode": -1,
     "frequency_source": 7, "damping_scale": 120.0, "packing_definition": 3,
     "bulk_packing": 0.8, "bed_model": 3, "bed_restitution": 1.0, "lid": -1,
-    "gas_drag": 2, "gas_viscosity": -1e-5,
+    "gas_drag": 2, "gas_viscosity": -1e-5, "particle_modulus": -1.0, "particle_poisson": 0.5,
 }
 
 

@@ -305,7 +305,7 @@ DAMPER_CASES = [
     ("characterize-nf-text", ["characterize", "--out", "{tmp}/c", "--nf", "many"],
      "--nf = many: an integer >= 1"),
     ("dem-modulus-inf", ["dem", "--out", "{tmp}/d", "--frequencies", "75", "--amplitudes",
-                         "0.1", "--modulus", "inf"], "--modulus = 'inf': a finite number > 0"),
+                         "0.1", "--modulus", "inf"], "--modulus = 'inf': comma-separated finite numbers > 0 [Pa]"),
     ("dem-max-cycles-below-cycles", ["dem", "--out", "{tmp}/d", "--frequencies", "75",
                                      "--amplitudes", "0.1", "--max-cycles", "4"],
      "--max-cycles = 4: an integer >= --cycles (8)"),

@@ -23,7 +23,7 @@ from beam_host.errors import CaseError, InputError, no_extra
 
 __all__ = ["Beam", "Hole", "PointMass", "Case", "validate", "shared_settings",
            "MEASUREMENT_POINTS", "POINT_NAMES", "BACKENDS", "COUPLINGS", "DAMPER_SHARED",
-           "SET_FIELDS", "PACKING"]
+           "SET_FIELDS", "SET_OPTIONAL", "PACKING"]
 
 #: P1..P6 at x = L i / 6 (P6 is the tip).
 MEASUREMENT_POINTS = 6
@@ -45,6 +45,9 @@ PACKING = PARAMETER_INFO["packing_ratio"]
 #: A powder set's keys ([particle_sets.NAME]).
 SET_FIELDS = ("particle_density", "particle_diameter", "restitution", "particle_friction",
               "wall_friction")
+#: ... and the keys a set may leave out (the material's elasticity: the DEM's contacts;
+#: a set without them takes the damper's defaults, tungsten's).
+SET_OPTIONAL = ("particle_modulus", "particle_poisson")
 
 
 def parameter_name(key: str) -> str:

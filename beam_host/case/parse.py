@@ -13,7 +13,7 @@ import math
 from pathlib import Path
 
 from beam_host.case.imported import parse_structure
-from beam_host.case.model import PACKING, POINT_NAMES, SET_FIELDS, Beam, Case, Hole, \
+from beam_host.case.model import PACKING, POINT_NAMES, SET_FIELDS, SET_OPTIONAL, Beam, Case, Hole, \
     PointMass, shared_settings, validate
 from beam_host.errors import CaseError, no_extra
 
@@ -112,11 +112,11 @@ def _parse_particle_sets(sets: dict) -> dict:
     no_extra(sets, "particle_sets", sets.keys() if isinstance(sets, dict) else ())
     particle_sets = {}
     for name, table in sets.items():
-        no_extra(table, f"particle_sets.{name}", SET_FIELDS)
+        no_extra(table, f"particle_sets.{name}", SET_FIELDS + SET_OPTIONAL)
         missing = [k for k in SET_FIELDS if k not in table]
         if missing:
             raise CaseError(f"particle_sets.{name}.{missing[0]}", None, "missing")
-        particle_sets[name] = {k: table[k] for k in SET_FIELDS}
+        particle_sets[name] = {k: table[k] for k in SET_FIELDS + SET_OPTIONAL if k in table}
     return particle_sets
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from damper_fmu.component import PARAMETER_INFO, DamperParameters
 
-from beam_host.case.model import DAMPER_SHARED, SET_FIELDS, parameter_name
+from beam_host.case.model import DAMPER_SHARED, SET_FIELDS, SET_OPTIONAL, parameter_name
 
 __all__ = ["DEFAULT_CASE_TOML"]
 
@@ -60,6 +60,8 @@ particle_diameter = 1e-3
 restitution = 0.55
 particle_friction = 0.4
 wall_friction = 0.35
+particle_modulus = 2.1e11
+particle_poisson = 0.29
 
 # Rayleigh damping of the empty beam: zeta at two of its modes.
 [damping]
@@ -112,7 +114,7 @@ def _default_toml() -> str:
     return DEFAULT_CASE_TOML_TEMPLATE.format(
         packing_ratio=defaults.packing_ratio, hole_diameter=defaults.hole_diameter,
         hole_depth=defaults.hole_depth, damper_section=damper,
-        tungsten=_default_lines(SET_FIELDS))
+        tungsten=_default_lines(SET_FIELDS + SET_OPTIONAL))
 
 
 #: The paper's rig as a case file: the beam and its holes as printed, every damper

@@ -139,6 +139,12 @@ PARAMETER_INFO = {
     "gas_drag": _switch(
         "Gas in the hole (bed_model 1): 1 = the Darcy-Ergun drag of the air flowing through "
         "a bed moving relative to the hole (a porous piston), 0 = a dry bed", "gas_drag"),
+    "particle_modulus": _real(
+        "Pa", "Young's modulus E_p of the grains' material (tungsten about 4.1e11, steel "
+        "2.1e11): the DEM's contacts converge to it (bed_model 2)", "particle_modulus",
+        1e6, 2e12),
+    "particle_poisson": _real("1", "Poisson's ratio nu_p of the grains' material",
+                              "particle_poisson", 0.0, 0.5, open_hi=True),
     "gas_viscosity": _real("Pa.s", "Dynamic viscosity mu of the gas in the hole (air at 20 C: "
                            "1.81e-5; gases lie within 0.8e-5..7e-5 up to 1000 K)",
                            "gas_viscosity", 0.0, 1e-4),
@@ -202,6 +208,8 @@ class DamperParameters:
     table_file: str = ""
     gas_drag: int = 1
     gas_viscosity: float = 1.81e-5
+    particle_modulus: float = 4.1e11
+    particle_poisson: float = 0.28
 
     def __post_init__(self):
         for name in PARAMETER_INFO:

@@ -47,7 +47,7 @@ REQUIRED = ("frequency", "velocity_amplitude", "damping", "added_mass")
 #: its packing and the gas (not the paper model's coefficients).
 SETUP_KEYS = ("hole_diameter", "hole_depth", "lid", "particle_density", "particle_diameter",
               "restitution", "particle_friction", "wall_friction", "packing_ratio",
-              "packing_definition", "bulk_packing", "gravity", "gas_drag")
+              "packing_definition", "bulk_packing", "gravity", "gas_drag", "particle_modulus")
 #: ... and with the gas on, also these.
 GAS_KEYS = ("gas_viscosity", "gas_density")
 

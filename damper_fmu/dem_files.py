@@ -1,0 +1,178 @@
+"""The files of a DEM table's folder that a rerun continues from: the pours'
+restarts (``pours/``) and the runs in ``dem.json``, kept when they were made for the
+same hole, powder and settings (or a compatible earlier version of them)."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+from .dem import DemError, DemPoint, Pour
+from .dem_engine import engine_version
+from .component.model import DamperParameters
+from .results import atomic_path, write_json
+
+#: The header lines of a table.csv that say how it was made ("# key: value").
+_MADE_BY, _SETUP, PARTIAL = "made by", "setup", "partial"
+
+__all__ = ["read_setup", "read_done", "header", "PARTIAL", "compatible", "previous_runs", "load_pours", "save_pour", "as_point", "run_key",
+           "unreadable"]
+
+
+def unreadable(path: Path, err: Exception) -> DemError:
+    why = (err.strerror if isinstance(err, OSError) and err.strerror
+           else "not UTF-8 text" if isinstance(err, UnicodeDecodeError)
+           else f"not what dem writes: {err}")
+    return DemError(f"--out {str(path.parent)!r}: its {path.name} cannot be read ({why}); "
+                    "move it away, or give another --out")
+
+
+def run_key(f: float, v: float, d: float, seed: int, modulus: float) -> tuple:
+    """A run's key: (f [Hz], V [m/s], d [m], seed, E [Pa])."""
+    return (float(f), float(v), float(d), int(seed), float(modulus))
+
+
+#: Settings added since a table's runs may have been made, with the value that
+#: reproduces how they were run then (max_warmup: an unsteady old run is redone).
+_NEW_SETTINGS = {"filling": "poured", "max_warmup": None}
+
+
+def compatible(found: dict, wanted: dict) -> list:
+    """The setup entries in which a table made earlier (``found``) differs from the
+    one asked now: [] when its runs are runs of this table. Parameters added since
+    count as equal at their defaults; a table from before the modulus ladder ran at
+    its ``settings.modulus``, one rung of the ladder."""
+    defaults = asdict(DamperParameters())
+    differ = [f"parameters.{k}" for k, v in wanted["parameters"].items()
+              if found.get("parameters", {}).get(k, defaults[k] if k in _NEW_PARAMETERS
+                                                 else None) != v]
+    settings = found.get("settings", {})
+    for k, v in wanted["settings"].items():
+        if k in settings:
+            same = settings[k] == v
+        else:
+            same = k in _NEW_SETTINGS and _NEW_SETTINGS[k] in (v, None)
+        if not same:
+            differ.append(f"settings.{k}")
+    if found.get("grain_diameters") != wanted["grain_diameters"]:
+        differ.append("grain diameters")
+    return differ
+
+
+#: Parameters added since a table's runs may have been made (they did not change them).
+_NEW_PARAMETERS = ("particle_modulus", "particle_poisson")
+
+
+def _run_modulus(found: dict) -> float | None:
+    """The modulus of a pre-ladder table's runs (its ``settings.modulus``)."""
+    return found.get("settings", {}).get("modulus")
+
+
+def header(command: str, setup: dict) -> list:
+    return [f"{_MADE_BY}: {command or '(the Python API)'}",
+            f"engine: {engine_version()}",
+            f"{_SETUP}: {json.dumps(setup, sort_keys=True)}"]
+
+
+def read_setup(path: Path) -> dict | None:
+    """The ``# setup:`` header of a table.csv (None if it has none); a file that
+    cannot be read or whose header does not parse is a DemError naming it."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    try:
+        with open(path, encoding="utf-8") as f:
+            for line in f:
+                if line.startswith(f"# {_SETUP}: "):
+                    setup = json.loads(line[len(f"# {_SETUP}: "):])
+                    if not isinstance(setup, dict):
+                        raise ValueError("its setup line is not a JSON object")
+                    return setup
+                if not line.startswith("#"):
+                    break
+    except (OSError, ValueError) as err:          # UnicodeDecodeError is a ValueError
+        raise unreadable(path, err) from None
+    return None
+
+
+def read_done(path: Path) -> tuple:
+    """The rows of a table.csv: ({(frequency, amplitude): {column: value}}, setup)."""
+    path = Path(path)
+    if not path.exists():
+        return {}, None
+    setup = read_setup(path)
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            reader = csv.DictReader(line for line in f if not line.startswith("#"))
+            rows = {(float(r["frequency"]), float(r["velocity_amplitude"])): r
+                    for r in reader}
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise unreadable(path, err) from None
+    return rows, setup
+
+
+def _pour_files(out: Path, d: float, seed: int) -> tuple:
+    """(the pour's details, its restart) in ``out/pours``."""
+    base = f"d{d!r}-seed{seed}"
+    return out / "pours" / f"{base}.json", out / "pours" / f"{base}.restart"
+
+
+def load_pours(out: Path, diameters, seeds) -> dict:
+    found = {}
+    for d in diameters:
+        for seed in seeds:
+            meta, data = _pour_files(out, d, seed)
+            if meta.exists() and data.exists():
+                try:            # a damaged pour is poured again (each is written atomically)
+                    info = json.loads(meta.read_text())
+                    restart = data.read_bytes()
+                    if hashlib.sha256(restart).hexdigest() == info.pop("sha256", None):
+                        found[(d, seed)] = Pour(restart=restart, **info)
+                except (OSError, ValueError, TypeError, AttributeError):
+                    continue
+    return found
+
+
+def save_pour(out: Path, bed: Pour) -> None:
+    meta, data = _pour_files(out, bed.grain_diameter, bed.seed)
+    with atomic_path(data) as tmp:
+        tmp.write_bytes(bed.restart)
+    info = {k: v for k, v in asdict(bed).items() if k != "restart"}
+    info["sha256"] = hashlib.sha256(bed.restart).hexdigest()
+    write_json(meta, info)
+
+
+def previous_runs(path: Path, setup: dict) -> dict:
+    """The runs a dem.json of a compatible setup holds: {(f, V, d, seed, E): details};
+    a run that was not steady and has no record of its warm-up (made before the
+    warm-up ran until steady) is left out, to be run again."""
+    if not path.exists():
+        return {}
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(info, dict):
+            raise ValueError("not a JSON object")
+    except (OSError, ValueError) as err:        # never overwrite runs it may hold
+        raise unreadable(path, err) from None
+    found = info.get("setup") or {}
+    if found != setup and compatible(found, setup):
+        return {}
+    runs = {}
+    for r in info.get("runs", []):
+        modulus = r.get("modulus") or _run_modulus(found)
+        if modulus is None:
+            continue
+        r = dict(r, modulus=modulus)
+        if r.get("warmup_cycles") is None and not as_point(r).steady:
+            continue
+        runs[run_key(r["frequency"], r["velocity_amplitude"], r["grain_diameter"], r["seed"],
+                  modulus)] = r
+    return runs
+
+
+def as_point(details: dict) -> DemPoint:
+    names = DemPoint.__dataclass_fields__
+    return DemPoint(**{k: v for k, v in details.items() if k in names})
