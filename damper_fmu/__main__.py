@@ -158,7 +158,8 @@ def _settings(args) -> DemSettings:
     try:
         return DemSettings(modulus=min(args.modulus), cycles=args.cycles,
                            max_cycles=args.max_cycles, warmup=args.warmup,
-                           max_warmup=args.max_warmup, filling=args.filling, mpi=args.mpi,
+                           max_warmup=args.max_warmup, filling=args.filling,
+                           pour_modulus=args.pour_modulus, mpi=args.mpi,
                            steps_per_contact=args.steps_per_contact, fill=args.fill,
                            rel_error=args.rel_error, pours=args.pours, gas=args.gas)
     except DemError as err:
@@ -239,6 +240,10 @@ def _add_dem(sub) -> None:
                     "several: a ladder, the coarsest size run at each and the finer sizes "
                     "at the softest that agrees with the stiffer ones (modulus_error), "
                     "where the bed's contact resonance is below 50 f")
+    dm.add_argument("--pour-modulus", type=_positive("--pour-modulus", "Pa"),
+                    help="the pour's contact modulus alone [Pa] (default: the softest "
+                    "--modulus); softer pours take longer steps, and each point settles "
+                    "its own modulus in the warm-up")
     dm.add_argument("--filling", choices=("poured", "settled"), default="poured",
                     help="poured: the grains fall in with their friction (default); "
                     "settled: without it, dense as a tapped powder, then run with it")

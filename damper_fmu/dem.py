@@ -122,6 +122,10 @@ class DemSettings:
         "poured": the grains fall in with their friction (a loosely poured
         powder); "settled": they fall in without friction and settle dense (a
         tapped powder), then every point runs with the friction.
+    pour_modulus : float, optional
+        The contact modulus of the pour alone [Pa] (default: ``modulus``): a
+        softer pour takes longer steps (the step goes as E^(-2/5)); each point
+        then restarts from it with its own modulus and settles in its warm-up.
     """
 
     grain_diameter: float | None = None
@@ -141,6 +145,7 @@ class DemSettings:
     fill: str = "mass"
     gas: int | None = None
     filling: str = "poured"
+    pour_modulus: float | None = None
 
     def __post_init__(self):
         checks = [("grain_diameter", self.grain_diameter is None
@@ -161,6 +166,8 @@ class DemSettings:
                   ("grains", self.grains is None or self.grains >= 1, "an integer >= 1"),
                   ("fill", self.fill in FILLS, " or ".join(map(repr, FILLS))),
                   ("filling", self.filling in FILLINGS, " or ".join(map(repr, FILLINGS))),
+                  ("pour_modulus", self.pour_modulus is None
+                   or 0 < self.pour_modulus < math.inf, "finite, > 0 [Pa]"),
                   ("gas", self.gas in (None, 0, 1), "0 or 1")]
         for name, ok, allowed in checks:
             if not ok:
@@ -277,6 +284,8 @@ def pour(p: DamperParameters, settings: DemSettings | None = None, seed: int | N
         A folder to keep LAMMPS's files in (default: a temporary one).
     """
     s = settings or DemSettings()
+    if s.pour_modulus is not None:
+        s = replace(s, modulus=s.pour_modulus)
     check_grains(p, s)
     d = s.grain_diameter or p.particle_diameter
     n = s.grains or grain_count(p, d)

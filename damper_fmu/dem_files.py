@@ -37,7 +37,8 @@ def run_key(f: float, v: float, d: float, seed: int, modulus: float) -> tuple:
 
 #: Settings added since a table's runs may have been made, with the value that
 #: reproduces how they were run then (max_warmup: an unsteady old run is redone).
-_NEW_SETTINGS = {"filling": "poured", "max_warmup": None}
+_ANY = object()
+_NEW_SETTINGS = {"filling": "poured", "pour_modulus": None, "max_warmup": _ANY}
 
 
 def compatible(found: dict, wanted: dict) -> list:
@@ -54,7 +55,7 @@ def compatible(found: dict, wanted: dict) -> list:
         if k in settings:
             same = settings[k] == v
         else:
-            same = k in _NEW_SETTINGS and _NEW_SETTINGS[k] in (v, None)
+            same = k in _NEW_SETTINGS and (_NEW_SETTINGS[k] is _ANY or _NEW_SETTINGS[k] == v)
         if not same:
             differ.append(f"settings.{k}")
     if found.get("grain_diameters") != wanted["grain_diameters"]:

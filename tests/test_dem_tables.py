@@ -21,7 +21,8 @@ import pytest
 
 from beam_host.case import default_case
 from beam_host.dampers.dem_tables import matching_table, shipped_tables
-from beam_host.experiments.reading import DEM_AGREEMENT_DB, dem_verdict, verdict_sentence
+from beam_host.experiments.reading import DEM_AGREEMENT_DB, dem_reason, dem_verdict, \
+    verdict_sentence
 from damper_fmu.component import read_table
 from damper_fmu.component.table import parse_table
 
@@ -50,15 +51,17 @@ def test_a_shipped_table_covers_the_rigs_modes_dense_at_lift_off(name):
     assert len(setup["grain_diameters"]) >= 2, f"{name}: one grain size, not converged"
 
 
-def _table(coarse: float | None):
-    """c = 0.1 N s/m at 10 and 100 Hz over Γ 0.5-5; std_error 0.002."""
-    head = "frequency,velocity_amplitude,damping,added_mass,std_error" \
-        + (",coarse_error" if coarse is not None else "")
-    lines = [head]
+def _table(coarse: float | None, modulus: float | None = 0.0, steady: int | None = None):
+    """c = 0.1 N s/m at 10 and 100 Hz over Γ 0.5-5; std_error 0.002; the optional
+    columns coarse_error, modulus_error, steady where given."""
+    extra = {"coarse_error": coarse, "modulus_error": modulus, "steady": steady}
+    extra = {k: x for k, x in extra.items() if x is not None}
+    lines = [",".join(["frequency", "velocity_amplitude", "damping", "added_mass",
+                       "std_error", *extra])]
     for f in (10.0, 100.0):
         for gamma in (0.5, 1.0, 2.0, 5.0):
             v = gamma * 9.81 / (2 * math.pi * f)
-            lines.append(f"{f},{v},0.1,0.006,0.002" + (f",{coarse}" if coarse is not None else ""))
+            lines.append(",".join([f"{f},{v},0.1,0.006,0.002", *map(str, extra.values())]))
     return parse_table("\n".join(lines) + "\n", "hand-made")
 
 
@@ -71,6 +74,18 @@ def test_the_dem_is_the_reference_only_inside_its_table_with_a_small_error():
     assert dem_verdict(small, 1.5, 200.0) == "extrapolated", "f above the table's"
     assert dem_verdict(large, 1.5, 30.0) == "not converged", "the error is too large"
     assert dem_verdict(_table(None), 1.5, 30.0) == "not converged", "no coarse_error"
+    # round 5: the modulus error counts as well, and so does the steady state
+    assert dem_verdict(_table(0.5 * limit, None), 1.5, 30.0) == "not converged", \
+        "no modulus_error: the modulus is not converged"
+    assert dem_reason(_table(0.5 * limit, None), 1.5, 30.0) == "modulus error unknown"
+    split = _table(0.5 * limit, 0.6 * limit)
+    assert dem_verdict(split, 1.5, 30.0) == "not converged", \
+        "each error below the bound, their sum above it"
+    assert dem_reason(split, 1.5, 30.0).startswith("modulus error 24 % of c"), \
+        dem_reason(split, 1.5, 30.0)
+    assert dem_verdict(_table(0.5 * limit, 0.0, steady=0), 1.5, 30.0) == "not converged", \
+        "an unsteady row is never the reference"
+    assert dem_verdict(_table(0.5 * limit, 0.0, steady=1), 1.5, 30.0) == "reference"
     text = verdict_sentence(2, ["reference", "extrapolated", "not converged", "reference"])
     assert "reference at 2 of 4" in text and "1 extrapolated" in text \
         and "1 not converged" in text, text

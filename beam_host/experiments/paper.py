@@ -27,8 +27,8 @@ from beam_host.dampers.dem_tables import matching_table
 from beam_host.experiments.free import compute_free, first_two_frequencies
 from beam_host.experiments.frf import FrfResult, compute_frf, sweep_frequencies
 from beam_host.solvers.peaks import BAND
-from beam_host.experiments.reading import MODEL_NAMES, accelerance_peak_ratio, dem_verdict, \
-    verdict, zeta_from_peaks
+from beam_host.experiments.reading import MODEL_NAMES, accelerance_peak_ratio, dem_reason, \
+    dem_verdict, verdict, zeta_from_peaks
 from beam_host.experiments.studies import DEFAULT_VALUES, StudyResult, run_study
 from beam_host.runtime import own
 
@@ -274,7 +274,10 @@ def headline_rows(result: FrfResult, bed_model: int, points, table=None,
                          gamma=d.gamma, eta_bed=d.eta_bed, gas_share=d.gas_share,
                          verdict=dem_verdict(table, d.gamma, pk.frequency_loaded, gravity)
                          if bed_model == 2 and table is not None
-                         else verdict(bed_model, d.gamma, d.eta_bed)))
+                         else verdict(bed_model, d.gamma, d.eta_bed),
+                         reason=dem_reason(table, d.gamma, pk.frequency_loaded, gravity)
+                         if bed_model == 2 and table is not None
+                         and (table.setup or {}).get("source") != "measured" else ""))
     return rows
 
 

@@ -38,7 +38,7 @@ from damper_fmu.component import acceleration_ratio
 from damper_fmu.describing import inertia_ratio
 from damper_fmu.component import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, evaluate
 
-__all__ = ["drop_percent", "drop_db", "eta_against_bounds", "gas_percent", "verdict", "dem_verdict", "VERDICTS", "MODEL_NAMES",
+__all__ = ["drop_percent", "drop_db", "eta_against_bounds", "gas_percent", "verdict", "dem_verdict", "dem_reason", "VERDICTS", "MODEL_NAMES",
            "verdict_sentence", "DEM_AGREEMENT_DB", "dem_support", "outside_table", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak", "Validity"]
 
 #: The verdicts, in the order the report explains them (the closed forms' first,
@@ -106,11 +106,13 @@ def dem_verdict(table, gamma: float, frequency: float, gravity: float = 9.81) ->
     """A DEM table's verdict on one predicted peak (damper-model.md section 10.1).
 
     "reference" where the peak lies inside the table (its frequencies and that
-    frequency's Γ range) and the table's total error there, std_error +
-    coarse_error, moves the peak by less than :data:`DEM_AGREEMENT_DB` (the peak
-    scales at most as 1/c, so the bound is 20 log10(1 + error/c)); "extrapolated"
-    outside the table; "not converged" where the error is larger or unknown (no
-    ``coarse_error``: a single grain size). A table measured on a shaker
+    frequency's Γ range), its rows there were steady, and the table's total
+    error there, std_error + coarse_error + modulus_error, moves the peak by less
+    than :data:`DEM_AGREEMENT_DB` (the peak scales at most as 1/c, so the bound
+    is 20 log10(1 + error/c)); "extrapolated" outside the table; "not converged"
+    where a row is unsteady or the error is larger or unknown (no
+    ``coarse_error``: a single grain size; no ``modulus_error``: one modulus,
+    not the powder's): :func:`dem_reason` says which. A table measured on a shaker
     (``python -m damper_fmu measured``: its setup says ``"source": "measured"``)
     is "measured" inside it, where its statistical error (the repeated dwells'
     ``std_error``, if any) is below the same bound: it has no coarse-graining.
@@ -133,10 +135,37 @@ def dem_verdict(table, gamma: float, frequency: float, gravity: float = 9.81) ->
         if error is not None and 20.0 * math.log10(1.0 + error) >= DEM_AGREEMENT_DB:
             return "not converged"
         return "measured"
-    error = table.relative_error(v, frequency)
-    if error is None or 20.0 * math.log10(1.0 + error) >= DEM_AGREEMENT_DB:
-        return "not converged"
-    return "reference"
+    return "not converged" if dem_reason(table, gamma, frequency, gravity) else "reference"
+
+
+def dem_reason(table, gamma: float, frequency: float, gravity: float = 9.81) -> str:
+    """Why a DEM table is not the reference at a peak inside it ("" where it is):
+    the rows there not steady, or the error that dominates (the largest of the
+    statistical, grain-size and modulus errors, or the first unknown), with its
+    size as a share of c, e.g. "modulus error 18 % of c".
+
+    Parameters
+    ----------
+    table : DescribingTable
+    gamma : float
+        Γ at the peak [-].
+    frequency : float
+        The loaded peak's frequency [Hz].
+    gravity : float
+        g [m/s²].
+    """
+    v = gamma * gravity / (2.0 * math.pi * frequency)
+    if table.steady_at(v, frequency) is False:
+        return "not steady at the warm-up cap"
+    parts = table.error_parts(v, frequency)
+    unknown = [name for name, x in parts.items() if x is None]
+    if unknown:
+        return f"{unknown[-1]} error unknown"
+    total = sum(parts.values())
+    if 20.0 * math.log10(1.0 + total) < DEM_AGREEMENT_DB:
+        return ""
+    name = max(parts, key=parts.get)
+    return f"{name} error {100 * parts[name]:.0f} % of c (total {100 * total:.0f} %)"
 
 
 def verdict_sentence(bed_model: int, verdicts) -> str:

@@ -86,10 +86,10 @@ class _Frequency:
     the gas's share of the dissipation where the table has it."""
 
     __slots__ = ("frequency", "w", "log_v", "damping", "added_mass", "amplitudes", "gas",
-                 "std_errors", "coarse_errors")
+                 "std_errors", "coarse_errors", "modulus_errors", "steady")
 
     def __init__(self, frequency, amplitudes, damping, added_mass, gas=None, std_errors=None,
-                 coarse_errors=None):
+                 coarse_errors=None, modulus_errors=None, steady=None):
         order = sorted(range(len(amplitudes)), key=lambda k: amplitudes[k])
         self.frequency = frequency
         self.w = 2.0 * math.pi * frequency
@@ -101,6 +101,9 @@ class _Frequency:
         self.std_errors = None if std_errors is None else tuple(std_errors[k] for k in order)
         self.coarse_errors = None if coarse_errors is None else \
             tuple(coarse_errors[k] for k in order)
+        self.modulus_errors = None if modulus_errors is None else \
+            tuple(modulus_errors[k] for k in order)
+        self.steady = None if steady is None else tuple(steady[k] for k in order)
 
     def share(self, values, amplitude: float):
         """A column's value at ``amplitude``, linear in log V between the rows."""
@@ -130,7 +133,8 @@ class DescribingTable:
     rows : dict
         frequency [Hz] -> (amplitudes [m/s], damping [N·s/m], added_mass [kg]
         [, gas share [1] or None [, std_error [N·s/m] or None [, coarse_error
-        [N·s/m] or None]]]), sequences of one length.
+        [N·s/m] or None [, modulus_error [N·s/m] or None [, steady (1/0) or
+        None]]]]]), sequences of one length.
     source : str
         Where the table came from (for messages).
     setup : dict, optional
@@ -169,10 +173,30 @@ class DescribingTable:
         return total / c if c > 0.0 else None
 
     def relative_error(self, amplitude: float, frequency: float) -> float | None:
-        """The table's total error (``std_error`` + ``coarse_error``) over c at (V, f),
-        linear in log Γ at the nearest table frequency; None where the table has no
-        ``coarse_error`` (a single grain size: not converged) or c is 0 there."""
-        return self._relative(amplitude, frequency, ("std_errors", "coarse_errors"))
+        """The table's total error (``std_error`` + ``coarse_error`` +
+        ``modulus_error``) over c at (V, f), linear in log Γ at the nearest table
+        frequency; None where one of them is unknown there (a single grain size, a
+        modulus not converged, or a table without the column) or c is 0."""
+        return self._relative(amplitude, frequency,
+                              ("std_errors", "coarse_errors", "modulus_errors"))
+
+    def error_parts(self, amplitude: float, frequency: float) -> dict:
+        """{"statistical", "grain size", "modulus": error over c, or None where
+        unknown} at (V, f), as :meth:`relative_error` (the verdict's reasons)."""
+        names = (("statistical", "std_errors"), ("grain size", "coarse_errors"),
+                 ("modulus", "modulus_errors"))
+        return {label: self._relative(amplitude, frequency, (column,))
+                for label, column in names}
+
+    def steady_at(self, amplitude: float, frequency: float) -> bool | None:
+        """Whether the rows bracketing V at the nearest table frequency were all
+        steady (None if the table has no ``steady`` column)."""
+        row = self._nearest(frequency)
+        if row.steady is None:
+            return None
+        v = amplitude * frequency / row.frequency
+        j, t, _ = _weights(row.log_v, math.log(v)) if v > 0.0 else (0, 0.0, True)
+        return bool(row.steady[j]) and (t == 0.0 or bool(row.steady[j + 1]))
 
     def statistical_error(self, amplitude: float, frequency: float) -> float | None:
         """The table's ``std_error`` over c at (V, f), as :meth:`relative_error`; None
@@ -261,6 +285,8 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
     share = header.index("gas_share") if "gas_share" in header else None
     stat = header.index("std_error") if "std_error" in header else None
     coarse = header.index("coarse_error") if "coarse_error" in header else None
+    modulus = header.index("modulus_error") if "modulus_error" in header else None
+    steady = header.index("steady") if "steady" in header else None
     points = {}
     for n, r in rows[1:]:
         if len(r) != len(header):
@@ -274,23 +300,23 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
             raise TableError(f"{source}, row {n}: the point f = {f!r} Hz, V = {v!r} m/s "
                              f"again (first in row {points[(f, v)][2]})")
         optional = []
-        for index, name in ((share, "gas_share"), (stat, "std_error"), (coarse, "coarse_error")):
+        for index, name in ((share, "gas_share"), (stat, "std_error"), (coarse, "coarse_error"),
+                            (modulus, "modulus_error"), (steady, "steady")):
             cell = r[index].strip() if index is not None else ""
             optional.append(_cell(source, n, name, cell, False) if cell else None)
         points[(f, v)] = (c, m, n, optional)
     if not points:
         raise TableError(f"{source}: no data rows")
     by_f = {}
-    for (f, v), (c, m, _, (gas, se, ce)) in points.items():
-        for column, value in zip(by_f.setdefault(f, ([], [], [], [], [], [])),
-                                 (v, c, m, gas, se, ce)):
+    for (f, v), (c, m, _, optional) in points.items():
+        for column, value in zip(by_f.setdefault(f, tuple([] for _ in range(8))),
+                                 (v, c, m, *optional)):
             column.append(value)
 
     def whole(column):              # an optional column counts where every row has it
         return None if any(x is None for x in column) else column
 
-    rows = {f: (a, cs, ms, whole(gs), whole(ss), whole(es))
-            for f, (a, cs, ms, gs, ss, es) in by_f.items()}
+    rows = {f: (a, cs, ms, *(whole(x) for x in rest)) for f, (a, cs, ms, *rest) in by_f.items()}
     return DescribingTable(rows, source, setup)
 
 
