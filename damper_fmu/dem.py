@@ -59,6 +59,9 @@ __all__ = ["DemSettings", "Pour", "DemPoint", "DemError", "find_lammps", "check_
 
 #: The most grains a point may have.
 MAX_GRAINS = 200_000
+#: Beds of more grains than this start on a lattice packed to their height, not at
+#: random places in a tall column (dem_script.pour_script: O(n), and a short fall).
+LATTICE_GRAINS = 2000
 #: How coarse grains fill the hole (DemSettings.fill).
 FILLS = ("mass", "height")
 #: How the powder was put in (DemSettings.filling): poured with its friction, or
@@ -299,8 +302,8 @@ def pour(p: DamperParameters, settings: DemSettings | None = None, seed: int | N
         folder = Path(keep) if keep is not None else Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         laws = _laws(p, s, friction=s.filling == "poured")
-        run_engine(pour_script(_hole(p), n, d, p.particle_density, seed, laws, dt, trim),
-                   folder, s.mpi, "pour.in")
+        run_engine(pour_script(_hole(p), n, d, p.particle_density, seed, laws, dt, trim,
+                               lattice=n > LATTICE_GRAINS), folder, s.mpi, "pour.in")
         z = [float(line.split()[3]) for line in
              (folder / "bed.txt").read_text().splitlines()[9:] if line.strip()]
         restart = (folder / "pour.restart").read_bytes()

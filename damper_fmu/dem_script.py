@@ -44,16 +44,42 @@ timestep {dt!r}
 """
 
 
+#: The spacing of a lattice start, in grain diameters (a simple cubic lattice of
+#: solid fraction π/6/1.1³ = 0.39, every grain clear of its neighbours).
+LATTICE_SPACING = 1.1
+
+
+def lattice_column(n: int, d: float, radius: float) -> float:
+    """The height [m] of a column of simple-cubic layers (spacing LATTICE_SPACING d,
+    inside radius − 0.55 d) that holds ``n`` grains, with one layer to spare."""
+    a = LATTICE_SPACING * d
+    r = radius - 0.55 * d
+    k = math.floor(r / a)
+    per_layer = sum(1 for i in range(-k, k + 1) for j in range(-k, k + 1)
+                    if (i * a) ** 2 + (j * a) ** 2 <= r * r)
+    return (math.ceil(n / per_layer) + 1) * a
+
+
 def pour_script(hole: dict, n: int, d: float, density: float, seed: int, laws: tuple,
-                dt: float, trim_height: float | None) -> str:
+                dt: float, trim_height: float | None, lattice: bool = False) -> str:
     """Pour ``n`` grains of diameter ``d`` into the open hole and let them settle (the
     run stops once their kinetic energy is tiny); with ``trim_height`` remove the
     grains whose centre is above it and settle again. Writes ``bed.txt`` (the
     grains' positions) and ``pour.restart``.
 
+    The grains start at random places in a column at a solid fraction of 0.15,
+    each clear of the others (LAMMPS checks each new grain against all the
+    others: O(n²)), or, with ``lattice``, on a simple cubic lattice packed to the
+    bed's height (:func:`lattice_column`), the grains beyond n removed at random
+    and every grain displaced at random by up to ±0.04 d (O(n): a large bed, and
+    a short fall).
+
     ``hole``: radius, depth [m]; ``laws``: (grain-grain, grain-wall) contact laws."""
     R, h, g = hole["radius"], hole["depth"], hole["gravity"]
-    column = max(h, n * math.pi * d ** 3 / 6.0 / (0.15 * math.pi * (R - d) ** 2)) + 2 * d
+    if lattice:
+        column = lattice_column(n, d, R) + 2 * d
+    else:
+        column = max(h, n * math.pi * d ** 3 / 6.0 / (0.15 * math.pi * (R - d) ** 2)) + 2 * d
     settle = max(0.05, 4.0 * math.sqrt(2.0 * column / g))
     steps = math.ceil(settle / dt)
     mass = density * math.pi * d ** 3 / 6.0
@@ -74,7 +100,8 @@ newton off
 region box block {-R - d!r} {R + d!r} {-R - d!r} {R + d!r} {-d!r} {column + d!r} units box
 create_box 1 box
 region column cylinder z 0 0 {R - 0.55 * d!r} {0.55 * d!r} {column - 0.55 * d!r} units box
-create_atoms 1 random {n} {seed} column overlap {1.02 * d!r} maxtry 1000 units box
+{_start(n, d, seed, column) if lattice else
+ f"create_atoms 1 random {n} {seed} column overlap {1.02 * d!r} maxtry 1000 units box"}
 set type 1 diameter {d!r} density {density!r}
 {_common(hole, laws[0], laws[1], dt, d, False)}fix grav all gravity {g!r} vector 0 0 -1
 compute ke all ke
@@ -166,6 +193,19 @@ print "OVERLAPS $(f_o1[4]:%.9g) $(f_o2[4]:%.9g) $(f_o3[4]:%.9g) $(f_o4[4]:%.9g)"
 write_restart {restart_out}
 print "DONE"
 """
+
+
+def _start(n: int, d: float, seed: int, column: float) -> str:
+    """Grains on a jittered simple cubic lattice in the region ``column``: the lattice's
+    points there, those beyond ``n`` deleted at random."""
+    a = LATTICE_SPACING * d
+    return (f"lattice sc {a!r}\n"
+            f"create_atoms 1 region column units box\n"
+            f"variable extra equal count(all)-{n}\n"
+            f"if \"${{extra}} > 0\" then \"delete_atoms random count ${{extra}} yes all "
+            f"NULL {seed}\"\n"
+            f"displace_atoms all random {0.04 * d!r} {0.04 * d!r} {0.04 * d!r} {seed + 1} "
+            "units box")
 
 
 def drop_script(d: float, density: float, speed: float, law: str, dt: float,
