@@ -19,7 +19,8 @@ import math
 from pathlib import Path
 
 from .component.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, DamperParameters
-from .results import atomic_path, write_csv
+from .figures import finish_figure, pyplot
+from .results import write_csv
 
 COLUMNS = ["frequency", "velocity_amplitude", "damping", "damping_bottom", "damping_lateral",
            "in_validity", "eta_bed", "gamma"]
@@ -73,10 +74,7 @@ def characterize(fmu_path: Path, frequencies: list, amplitudes: list,
 
 
 def plot(rows: list, path: Path, title: str) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
     freqs = sorted({r[0] for r in rows})
@@ -108,12 +106,7 @@ def plot(rows: list, path: Path, title: str) -> Path:
     for a in (ax, ax2):
         a.grid(True, which="both", alpha=0.3)
         a.legend(fontsize=7, ncol=2)
-    fig.suptitle(title)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return finish_figure(fig, path, title, dpi=120)
 
 
 def run(fmu_path: Path, out: Path, frequencies: list, amplitudes: list,

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from .component.bed import describing_function
 from .component.model import DamperParameters, evaluate, particle_mass
-from .results import atomic_path
+from .figures import finish_figure, pyplot
 
 __all__ = ["dem_figure", "convergence_figure"]
 
@@ -74,20 +74,8 @@ def convergence_figure(path: Path, p: DamperParameters, sizes: dict, rows: list)
 
 
 def _figure():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt.subplots(figsize=(7.5, 4.6))
+    return pyplot().subplots(figsize=(7.5, 4.6))
 
 
 def _save(fig, path: Path, title: str) -> Path:
-    import matplotlib.pyplot as plt
-
-    fig.suptitle(title)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return finish_figure(fig, path, title, dpi=110)

@@ -334,7 +334,7 @@ class _TableRun:
         no reader takes them for whole."""
         convergence, table, _ = _rows(self.p, self.settings, self.grid, self.diameters,
                                       self.moduli, self.seeds, self.runs)
-        comments = list(self.comments)
+        comments = list(self.comments) + [self.cost()]
         if partial:
             comments.append(f"{PARTIAL}: {len(table)} of {len(self.grid)} points")
         info = dict(command=self.command, engine=engine_version(), setup=self.setup,
@@ -347,6 +347,18 @@ class _TableRun:
                 write_csv(self.out / "convergence.csv", list(CONVERGENCE_COLUMNS),
                           convergence, comments),
                 write_csv(self.out / "table.csv", list(TABLE_COLUMNS), table, comments)]
+
+    def cost(self) -> str:
+        """The ``# cost:`` header line: the runs' and pours' time, and the stiffer
+        moduli's share of it."""
+        runs = sum(r.get("wall_time", 0.0) for r in self.runs.values())
+        stiffer = sum(r.get("wall_time", 0.0) for k, r in self.runs.items()
+                      if k[4] > self.moduli[0])
+        pours = sum(b.wall_time for b in self.beds.values())
+        ranks = self.settings.mpi
+        return (f"cost: {runs + pours:.0f} s of run time at {ranks} MPI rank(s) a run "
+                f"({pours:.0f} s pouring; {stiffer:.0f} s at the moduli above "
+                f"{self.moduli[0]:.3g} Pa)")
 
     def finish(self) -> list:
         paths = self.write()

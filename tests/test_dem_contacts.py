@@ -243,3 +243,28 @@ def _pour_script_of(dem, filling: str) -> str:
     finally:
         dem.pour_script = original
     return seen[-1]
+
+
+def test_a_large_bed_starts_on_a_lattice_packed_to_its_height(dem, monkeypatch):
+    """Beds above LATTICE_GRAINS start on a jittered simple cubic lattice (O(n), a
+    short fall) instead of random places in a tall column (O(n²)): lowered here to
+    pour 90 grains of 2 mm both ways. Both keep every grain, no two overlap by
+    more than the 2 % allowed, and they settle to the same bed height within two
+    grain diameters (a bed of 5 grains across: the wall orders it)."""
+    from damper_fmu import dem_script
+
+    p = DamperParameters(packing_ratio=0.4)
+    s = dem.DemSettings(grain_diameter=2e-3, gas=0)
+    column = dem_script.lattice_column(90, 2e-3, 5e-3)
+    assert column < 0.5 * dem._column(p, 90, 2e-3), "the lattice's column is the shorter"
+    random_start = dem.pour(p, s)
+    monkeypatch.setattr(dem, "LATTICE_GRAINS", 10)
+    lattice_start = dem.pour(p, s)
+    assert random_start.grains == lattice_start.grains == 90, \
+        (random_start.grains, lattice_start.grains)
+    assert abs(lattice_start.bed_height - random_start.bed_height) < 2 * 2e-3, \
+        (lattice_start.bed_height, random_start.bed_height)
+    r = dem.measure_point(p, lattice_start, 75.0, 3.0 * G / (2 * math.pi * 75.0),
+                          replace(s, cycles=2, max_cycles=2, warmup=1))
+    assert max(r.overlap_grains, r.overlap_walls) < dem.OVERLAP_LIMIT, \
+        (r.overlap_grains, r.overlap_walls)

@@ -7,41 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from beam_host.files import atomic_path
-
-
-def finish_figure(fig, path: Path, title: str | None = None, dpi: int = 110,
-                  title_size: float | None = None, margins: dict | None = None) -> Path:
-    """Give ``fig`` its overall title (if any), lay it out, save it atomically to
-    ``path`` (format from its suffix) and close it, so that no figure is left
-    open in a long run. ``margins`` (``subplots_adjust``'s) place the panels
-    instead of ``tight_layout``, which draws the whole figure once more to
-    measure it."""
-    plt = pyplot()
-    path = Path(path)
-    if title is not None:
-        fig.suptitle(title, fontsize=title_size)
-    if margins is None:
-        fig.tight_layout()
-    else:
-        fig.subplots_adjust(**margins)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=path.suffix.lstrip("."), dpi=dpi)
-    plt.close(fig)
-    return path
-
-
-def pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    # titles just above the axes: no figure here has tick labels on top, and the
-    # automatic placement measures every axis's ticks at each draw (a fifth of an
-    # FRF figure's time)
-    matplotlib.rcParams["axes.titley"] = 1.0
-    import matplotlib.pyplot as plt
-
-    return plt
+from damper_fmu.figures import finish_figure, pyplot
 
 
 def _log_ticks(ax) -> None:
