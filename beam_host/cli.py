@@ -25,9 +25,9 @@ from pathlib import Path
 
 from threadpoolctl import threadpool_limits
 
-from damper_fmu.cluster import ClusterUnreachable, check_scheduler
+from damper_fmu.tools.cluster import ClusterUnreachable, check_scheduler
 from damper_fmu.component import BED_MODELS, PARAMETER_INFO, ParameterError
-from damper_fmu.fmu_file import FmuError, ensure_fmu
+from damper_fmu.packaging.fmu_file import FmuError, ensure_fmu
 
 from beam_host.case import BACKENDS, COUPLINGS, load_case
 from beam_host.dampers.bank import DamperError

@@ -20,16 +20,14 @@ runtime's. It holds
 
 from __future__ import annotations
 
-import atexit
-import multiprocessing.util
 import os
 import sys
 from dataclasses import dataclass
 
-from damper_fmu.closing import Closing
-from damper_fmu.jobs import as_completed
-from damper_fmu.fmi import ExtractedFmu
-from damper_fmu.fmu_file import FmuBlob, check_fmu, locate_fmu
+from damper_fmu.tools.closing import Closing
+from damper_fmu.tools.jobs import as_completed, at_exit, connect
+from damper_fmu.importer.fmi import ExtractedFmu
+from damper_fmu.packaging.fmu_file import FmuBlob, check_fmu, locate_fmu
 
 from beam_host.dampers import BACKENDS, open_bank
 from beam_host.dampers.bank import DamperError, SharedBank
@@ -150,13 +148,8 @@ class Runtime(Closing):
         spec = self.spec()
         client = None
         if self.scheduler is not None:
-            try:
-                from dask.distributed import Client
-            except ImportError:
-                raise RuntimeError("--scheduler needs dask.distributed "
-                                   "(pip install 'dask[distributed]')") from None
             if self._client is None:
-                self._client = Client(self.scheduler)
+                self._client = connect(self.scheduler)
             client = self._client
         results = [None] * len(jobs)
         for i, result in as_completed(_in_worker, [(spec, fn, job) for job in jobs],
@@ -223,10 +216,8 @@ def close_worker_runtimes() -> None:
     _WORKER_RUNTIMES.clear()
 
 
-# at the end of the main process, and of a pool's worker (which ends by os._exit:
-# atexit would not run there, multiprocessing's finalizers do)
-atexit.register(close_worker_runtimes)
-multiprocessing.util.Finalize(None, close_worker_runtimes, exitpriority=10)
+# at the end of the main process, and of a pool's worker
+at_exit(close_worker_runtimes)
 
 
 class own(Closing):

@@ -38,7 +38,7 @@ def main(argv=None) -> int:
     from beam_host.experiments.design import DesignSettings, parse_design, run_design
     from beam_host.experiments.optimise import non_dominated
     from beam_host.runtime import Runtime
-    from damper_fmu.fmu_file import ensure_fmu
+    from damper_fmu.packaging.fmu_file import ensure_fmu
 
     ensure_fmu()                    # the default FMU, built on first use
 

@@ -53,7 +53,7 @@ from beam_host.solvers.harmonic import DampingCurve, harmonic_balance  # noqa: E
 from beam_host.runtime import Runtime                          # noqa: E402
 from beam_host.experiments.stepped import Protocol, stepped_sine           # noqa: E402
 from beam_host.structures.structure import assemble                       # noqa: E402
-from damper_fmu.fmu_file import ensure_fmu                     # noqa: E402
+from damper_fmu.packaging.fmu_file import ensure_fmu                     # noqa: E402
 
 
 def forced_run(case, backend, duration, h=1e-4, f=30.0, fmu=None) -> float:
@@ -181,7 +181,7 @@ def portable_vs_plain(case, dur) -> list:
     """(e) three interleaved pairs, trampoline FMU vs plain pythonfmu FMU."""
     import tempfile
 
-    from damper_fmu.build import build
+    from damper_fmu.packaging.build import build
 
     with tempfile.TemporaryDirectory() as tmp:
         portable = build(Path(tmp) / "portable")
@@ -298,7 +298,7 @@ _MEMORY = """
 import resource, sys, tempfile
 sys.path.insert(0, {root!r} + "/benchmarks")
 from run import _plate_costs
-from damper_fmu.fmu_file import ensure_fmu
+from damper_fmu.packaging.fmu_file import ensure_fmu
 with tempfile.TemporaryDirectory() as tmp:
     _plate_costs(tmp, 200, 100, 50, ensure_fmu(None), steps=20)
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)

@@ -59,7 +59,7 @@ def _host(case, integrator: str, steps: int, runtime) -> float:
 def main() -> int:
     import plate
 
-    from damper_fmu.fmu_file import ensure_fmu
+    from damper_fmu.packaging.fmu_file import ensure_fmu
 
     ensure_fmu()                        # the default damper FMU, built on first use
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

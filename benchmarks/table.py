@@ -28,7 +28,7 @@ def _table(path: Path) -> Path:
 
 
 def _steps(fmu, params: dict, n: int) -> float:
-    from damper_fmu.fmi import FmuInstance
+    from damper_fmu.importer.fmi import FmuInstance
 
     with FmuInstance(fmu, "bench") as inst:
         inst.initialize(frequency=12.0, **params)
@@ -40,13 +40,13 @@ def _steps(fmu, params: dict, n: int) -> float:
 
 
 def main(argv=None) -> int:
-    from damper_fmu.build import build
-    from damper_fmu.fmi import ExtractedFmu
+    from damper_fmu.packaging.build import build
+    from damper_fmu.importer.fmi import ExtractedFmu
 
     from beam_host.case import default_case
     from beam_host.experiments.frf import compute_frf, sweep_frequencies
     from beam_host.runtime import Runtime
-    from damper_fmu.fmu_file import ensure_fmu
+    from damper_fmu.packaging.fmu_file import ensure_fmu
 
     ensure_fmu()                    # the default FMU, built on first use
 

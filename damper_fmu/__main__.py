@@ -17,14 +17,14 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .build import BuildError, build
-from .cluster import ClusterUnreachable, check_scheduler
-from .component.interface import SWITCHES
-from .component.model import DamperParameters, ParameterError
-from .dem import DemError, DemSettings, check_engine, check_grains
-from .dem_table import points, run_table
-from .fmu_file import FmuError, default_fmu_path, ensure_fmu
-from .results import OutputError, check_output_dir
+from damper_fmu.packaging.build import BuildError, build
+from damper_fmu.tools.cluster import ClusterUnreachable, check_scheduler
+from damper_fmu.component.interface import SWITCHES
+from damper_fmu.component.model import DamperParameters, ParameterError
+from damper_fmu.dem import DemError, DemSettings, check_engine, check_grains
+from damper_fmu.dem.table import points, run_table
+from damper_fmu.packaging.fmu_file import FmuError, default_fmu_path, ensure_fmu
+from damper_fmu.tools.results import OutputError, check_output_dir
 
 
 def _parameter(text: str) -> tuple:
@@ -72,7 +72,7 @@ def cmd_build(args) -> int:
 
 
 def cmd_characterize(args, parser) -> int:
-    from .characterize import geomspace, run          # fmpy: only when characterizing
+    from damper_fmu.importer.characterize import geomspace, run          # fmpy: only when characterizing
 
     for lo, hi, what in ((args.fmin, args.fmax, "frequency"), (args.vmin, args.vmax, "velocity")):
         if lo > hi:
@@ -172,7 +172,7 @@ def _settings(args) -> DemSettings:
 
 
 def cmd_measured(args) -> int:
-    from .measured import MeasurementError, write_measured      # numpy, scipy, pyuff
+    from damper_fmu.shaker.measured import MeasurementError, write_measured      # numpy, scipy, pyuff
 
     prefix = "python -m damper_fmu measured: error:"
     try:

@@ -22,7 +22,7 @@ import numpy as np
 
 import beam_host as bh
 from beam_host.experiments.stepped import min_steps, steady_state_seeds
-from damper_fmu.fmu_file import ensure_fmu
+from damper_fmu.packaging.fmu_file import ensure_fmu
 
 ensure_fmu()   # the damper FMU, built on first use (library calls never build it)
 

@@ -18,7 +18,7 @@ import sys
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from damper_fmu.fmu_file import ensure_fmu
+from damper_fmu.packaging.fmu_file import ensure_fmu
 
 fmu = str(ensure_fmu(sys.argv[1] if len(sys.argv) > 1 else None))  # builds it on first use
 md = read_model_description(fmu)

@@ -12,7 +12,7 @@ points), and the frequency falls from 12.09 to about 11.9 Hz.
 """
 
 import beam_host as bh
-from damper_fmu.fmu_file import ensure_fmu
+from damper_fmu.packaging.fmu_file import ensure_fmu
 
 ensure_fmu()   # the damper FMU, built on first use (library calls never build it)
 

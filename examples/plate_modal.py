@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 import beam_host as bh
-from damper_fmu.fmu_file import ensure_fmu
+from damper_fmu.packaging.fmu_file import ensure_fmu
 
 ensure_fmu()   # the damper FMU, built on first use (library calls never build it)
 

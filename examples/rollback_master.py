@@ -25,7 +25,7 @@ import sys
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from damper_fmu.fmu_file import ensure_fmu
+from damper_fmu.packaging.fmu_file import ensure_fmu
 
 V, F, H, T_SAVE = 0.3, 12.0, 2e-3, 0.5
 

@@ -40,7 +40,7 @@ def default_fmu(tmp_path_factory):
     """The default FMU (dist/ParticleDamper.fmu) built once, before any test: library
     calls never build it (only the command line's first use does), and the tests call
     the library without an FMU path. Under a lock shared by the xdist workers."""
-    from damper_fmu.fmu_file import ensure_fmu
+    from damper_fmu.packaging.fmu_file import ensure_fmu
 
     base = tmp_path_factory.getbasetemp()
     if os.environ.get("PYTEST_XDIST_WORKER"):
@@ -52,8 +52,8 @@ def default_fmu(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def fmu(fmu_path):
-    """The built FMU extracted once (:class:`damper_fmu.fmi.ExtractedFmu`)."""
-    from damper_fmu.fmi import ExtractedFmu
+    """The built FMU extracted once (:class:`damper_fmu.importer.fmi.ExtractedFmu`)."""
+    from damper_fmu.importer.fmi import ExtractedFmu
 
     with ExtractedFmu(fmu_path) as extracted:
         yield extracted

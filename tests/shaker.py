@@ -1,5 +1,5 @@
 """A synthetic shaker test made by the project's own damper model, independent of
-the reduction in :mod:`damper_fmu.measured`.
+the reduction in :mod:`damper_fmu.shaker.measured`.
 
 The damper core (``bed_model = 1``, the bouncing bed, as the FMU steps it) is
 driven by the wall velocity v = V sin(ωt), 256 steps a period, from rest; its

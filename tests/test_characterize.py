@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from damper_fmu.characterize import COLUMNS
+from damper_fmu.importer.characterize import COLUMNS
 from figures import assert_figure
 from damper_fmu.component.model import DamperParameters, evaluate, particle_mass
 

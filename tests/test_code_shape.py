@@ -83,10 +83,10 @@ def _third_party_imports(path: Path) -> set:
     return found
 
 
-def test_only_the_damper_tools_that_draw_import_matplotlib():
-    """The figures are the host's (beam_host.reports.plots) and the characterisation and
-    DEM commands'; no other module of damper_fmu imports matplotlib."""
-    drawing = {"damper_fmu.characterize", "damper_fmu.dem_table"}
+def test_only_the_figure_saver_imports_matplotlib():
+    """One figure saver for both packages (damper_fmu.tools.figures, which imports
+    matplotlib when a figure is drawn); no other module of damper_fmu imports it."""
+    drawing = {"damper_fmu.tools.figures"}
     offenders = [name for name, path in _modules().items()
                  if name.startswith("damper_fmu") and name not in drawing
                  and "matplotlib" in _third_party_imports(path)]
@@ -187,3 +187,19 @@ def test_each_choice_table_is_defined_once():
                     if isinstance(target, ast.Name) and target.id in where:
                         where[target.id].append(name)
     assert all(len(mods) == 1 for mods in where.values()), where
+
+
+def test_the_damper_package_keeps_a_room_per_concept():
+    """damper_fmu/ holds its concepts' sub-packages (component, dem, packaging,
+    importer, shaker, tools) and, flat, only its front and its command line."""
+    flat = sorted(p.name for p in (ROOT / "damper_fmu").glob("*.py"))
+    assert flat == ["__init__.py", "__main__.py"], flat
+
+
+def test_one_job_runner_for_both_packages():
+    """Processes and Dask are started in one place, damper_fmu.tools.jobs (the
+    cluster's address is checked beside it, damper_fmu.tools.cluster)."""
+    runners = {"concurrent", "multiprocessing", "dask", "distributed"}
+    found = sorted(name for name, path in _modules().items()
+                   if runners & _third_party_imports(path))
+    assert found == ["damper_fmu.tools.cluster", "damper_fmu.tools.jobs"], found

@@ -150,7 +150,7 @@ def test_the_statistical_error_shrinks_with_more_cycles(bouncing):
 @pytest.mark.slow
 def test_the_dem_command_writes_a_table_and_resumes(tmp_path):
     import damper_fmu.__main__ as cli
-    from damper_fmu.dem_table import CONVERGENCE_COLUMNS, TABLE_COLUMNS
+    from damper_fmu.dem.table import CONVERGENCE_COLUMNS, TABLE_COLUMNS
 
     common = ["dem", "--out", str(tmp_path), "--set", "packing_ratio=0.4",
               "--grain-diameter", "4e-3", "--cycles", "2", "--max-cycles", "2", "--warmup",

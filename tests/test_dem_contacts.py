@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from damper_fmu.component.model import DamperParameters
-from damper_fmu.dem_stats import choose_modulus
+from damper_fmu.dem.stats import choose_modulus
 
 G = 9.81
 
@@ -79,9 +79,9 @@ def test_a_table_of_an_earlier_round_keeps_its_steady_runs_at_its_modulus(tmp_pa
     settings.modulus, no particle_modulus) is resumed: its steady runs are runs of
     the ladder's rung at that modulus; an unsteady one is run again."""
     from damper_fmu.dem import DemSettings
-    from damper_fmu.dem_files import previous_runs
-    from damper_fmu.dem_point import DemPoint
-    from damper_fmu.dem_table import _setup
+    from damper_fmu.dem.files import previous_runs
+    from damper_fmu.dem.point import DemPoint
+    from damper_fmu.dem.table import _setup
 
     p = DamperParameters(packing_ratio=0.4)
     s = DemSettings(modulus=5e9, fill="height", steps_per_contact=15, gas=1)
@@ -158,7 +158,7 @@ def test_the_modulus_ladder_runs_where_the_contacts_come_near_the_drive(dem, tmp
     rows, exactly."""
     import damper_fmu.__main__ as cli
     from damper_fmu.component.table import read_table
-    from damper_fmu.dem_table import LADDER_RATIO, ladder_runs
+    from damper_fmu.dem.table import LADDER_RATIO, ladder_runs
 
     p = DamperParameters(packing_ratio=0.4)
     assert ladder_runs(p, 75.0, [2e9, 2e10]) and not ladder_runs(p, 15.0, [2e9, 2e10]), \
@@ -200,7 +200,7 @@ def test_the_modulus_ladder_runs_where_the_contacts_come_near_the_drive(dem, tmp
 
 def _floor(p: DamperParameters, f: float) -> float:
     from damper_fmu.component.model import particle_mass
-    from damper_fmu.dem_point import ETA_FLOOR
+    from damper_fmu.dem.point import ETA_FLOOR
 
     return ETA_FLOOR * particle_mass(p) * 2 * math.pi * f
 
@@ -226,7 +226,7 @@ def test_the_filling_is_a_setting_recorded_in_the_table(dem, tmp_path):
 
 
 def _pour_script_of(dem, filling: str) -> str:
-    from damper_fmu import dem_script
+    from damper_fmu.dem import script as dem_script
 
     seen = []
     real = dem_script.pour_script
@@ -235,13 +235,15 @@ def _pour_script_of(dem, filling: str) -> str:
         seen.append(real(*args, **kwargs))
         return seen[-1]
 
-    original = dem.pour_script
-    dem.pour_script = spy
+    from damper_fmu.dem import run as dem_run
+
+    original = dem_run.pour_script
+    dem_run.pour_script = spy
     try:
         dem.pour(DamperParameters(packing_ratio=0.4),
                  dem.DemSettings(grain_diameter=4e-3, filling=filling, gas=0))
     finally:
-        dem.pour_script = original
+        dem_run.pour_script = original
     return seen[-1]
 
 
@@ -251,14 +253,14 @@ def test_a_large_bed_starts_on_a_lattice_packed_to_its_height(dem, monkeypatch):
     pour 90 grains of 2 mm both ways. Both keep every grain, no two overlap by
     more than the 2 % allowed, and they settle to the same bed height within two
     grain diameters (a bed of 5 grains across: the wall orders it)."""
-    from damper_fmu import dem_script
+    from damper_fmu.dem import run as dem_run, script as dem_script
 
     p = DamperParameters(packing_ratio=0.4)
     s = dem.DemSettings(grain_diameter=2e-3, gas=0)
     column = dem_script.lattice_column(90, 2e-3, 5e-3)
-    assert column < 0.5 * dem._column(p, 90, 2e-3), "the lattice's column is the shorter"
+    assert column < 0.5 * dem_run._column(p, 90, 2e-3), "the lattice's column is the shorter"
     random_start = dem.pour(p, s)
-    monkeypatch.setattr(dem, "LATTICE_GRAINS", 10)
+    monkeypatch.setattr(dem_run, "LATTICE_GRAINS", 10)
     lattice_start = dem.pour(p, s)
     assert random_start.grains == lattice_start.grains == 90, \
         (random_start.grains, lattice_start.grains)

@@ -82,7 +82,7 @@ def _cosim_time_domain() -> list:
 def _rollback_master(fmu_path) -> list:
     """A fresh instance that never rolls back: steps of H to 0.5 s, then two of H/2
     (the example's restored state must continue as it does, bit for bit)."""
-    from damper_fmu.fmi import ExtractedFmu, FmuInstance
+    from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance
 
     v, f, h = 0.3, 12.0, 2e-3
     with ExtractedFmu(fmu_path) as fmu, FmuInstance(fmu, "fresh") as inst:

@@ -146,11 +146,11 @@ def test_a_dem_table_or_dem_json_it_cannot_read_is_one_line_and_left_alone(tmp_p
 
 
 def test_two_dem_runs_into_one_folder_at_once_the_second_is_refused(tmp_path, lammps):
-    """A dem writing into a folder holds its lock (damper_fmu.results.output_lock) for
+    """A dem writing into a folder holds its lock (damper_fmu.tools.results.output_lock) for
     the whole run; a second one then stops before any work, in one line, and the
     first's files are untouched. Here this process holds the lock, as a first run
     would, so that the second surely meets it."""
-    from damper_fmu.results import output_lock
+    from damper_fmu.tools.results import output_lock
 
     out = tmp_path / "dem"
     with output_lock(out):

@@ -7,7 +7,7 @@ from fmpy.fmi1 import FMICallException
 
 from damper_fmu.component.dynamics import OUTPUT_NAMES, DamperCore
 from damper_fmu.component.model import DamperParameters, PARAMETER_INFO
-from damper_fmu.fmi import ERROR, FATAL, WARNING, FmuInstance
+from damper_fmu.importer.fmi import ERROR, FATAL, WARNING, FmuInstance
 from fmi_helpers import instance
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from damper_fmu.component.dynamics import OUTPUT_NAMES, DamperCore
 from damper_fmu.component.model import DamperParameters
-from damper_fmu.fmi import FmuInstance
+from damper_fmu.importer.fmi import FmuInstance
 from fmi_helpers import instance
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -99,7 +99,7 @@ def test_free_after_fatal_does_not_crash_the_importer(fmu_path, tmp_path):
     script = tmp_path / "fatal.py"
     script.write_text(textwrap.dedent(f"""
         import gc
-        from damper_fmu.fmi import ExtractedFmu, FmuInstance
+        from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance
         fmu = ExtractedFmu({str(fmu_path)!r})
         for k in range(30):
             inst = FmuInstance(fmu)

@@ -24,7 +24,7 @@ import pytest
 
 import other_pythons
 from damper_fmu.component import read_table
-from damper_fmu.fmi import ExtractedFmu
+from damper_fmu.importer.fmi import ExtractedFmu
 
 HERE = Path(__file__).resolve().parent
 OTHERS = other_pythons.others()
@@ -129,7 +129,7 @@ def test_win64_binary_is_shipped_as_pythonfmu_ships_it(fmu_path):
 @pytest.fixture(scope="module")
 def table_fmu(tmp_path_factory):
     """The FMU with a describing-function table embedded (bed_model 2)."""
-    from damper_fmu.build import build
+    from damper_fmu.packaging.build import build
 
     folder = tmp_path_factory.mktemp("portable_table")
     rows = ["frequency,velocity_amplitude,damping,added_mass"]

@@ -21,7 +21,7 @@ import pytest
 
 from beam_host.case import default_case
 from beam_host.dampers.dem_tables import matching_table
-from damper_fmu.fmi import ExtractedFmu, FmuError, FmuInstance
+from damper_fmu.importer.fmi import ExtractedFmu, FmuError, FmuInstance
 
 #: What a damper step reads back: everything that carries the state.
 DAMPER_OUTPUTS = ("force", "force_bottom", "force_lateral", "damping", "velocity_amplitude",
@@ -117,7 +117,7 @@ def test_a_refused_state_is_fmi2Error_and_the_unchanged_instance_steps_on(fmu):
     pythonfmu's fmi2Fatal (4): the docs promise an unchanged instance, and a
     conforming master abandons the run after Fatal. The continuation after the
     refusal is bit for bit the one of an instance that was never offered it."""
-    from damper_fmu.fmi import _c_function
+    from damper_fmu.importer.fmi import _c_function
 
     params = _damper_parameters(1)
     with FmuInstance(fmu, "reference") as ref:

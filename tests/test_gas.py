@@ -232,7 +232,7 @@ def _independent_c(p: DamperParameters, V: float, f: float, periods: int = 30,
 def _fmu_c(fmu_path, params: dict, V: float, f: float, steps: int = 2000,
            periods: int = 30, warmup: int = 12) -> float:
     """c = 2 P / V² from the FMU's energy output over ``periods`` after ``warmup``."""
-    from damper_fmu.fmi import ExtractedFmu, FmuInstance
+    from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance
 
     w, h = 2 * math.pi * f, 1.0 / (f * steps)
     with ExtractedFmu(fmu_path) as x, FmuInstance(x, "gas") as inst:

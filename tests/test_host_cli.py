@@ -134,7 +134,7 @@ def test_bad_frf_options_exit_2_and_write_nothing(tmp_path, args, needle):
 def test_fmu_rejection_names_the_hole_variable_and_range(fmu_path):
     """A bank's parameters are typed (DamperParameters refuses 1.7 itself); what reaches
     the FMU is refused there too, naming the instance (the bank's hole2)."""
-    from damper_fmu.fmi import ExtractedFmu, FmuError, FmuInstance
+    from damper_fmu.importer.fmi import ExtractedFmu, FmuError, FmuInstance
 
     params = default_case().damper_parameters(0)
     params["restitution"] = 1.7

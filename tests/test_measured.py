@@ -28,7 +28,7 @@ import damper_fmu.__main__ as cli
 from damper_fmu.component.bed import describing_function
 from damper_fmu.component.model import DamperParameters, particle_mass
 from damper_fmu.component.table import read_table
-from damper_fmu.measured import fundamental, read_dwell
+from damper_fmu.shaker.measured import fundamental, read_dwell
 import shaker
 
 P = DamperParameters(bed_model=1)
@@ -145,8 +145,8 @@ def test_the_fmu_built_from_the_measured_table_equals_it_at_its_points(shaker_te
     """The damping output at each row's (f, V) is the row's c to 1e-12: the table
     reads a row at V f / f_row, which round-off may move by an ulp off the row's
     V (the measured f and V are not round numbers)."""
-    from damper_fmu.build import build
-    from damper_fmu.fmi import ExtractedFmu, FmuInstance
+    from damper_fmu.packaging.build import build
+    from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance
 
     root, _ = shaker_test
     table = root / "table" / "table.csv"
@@ -357,7 +357,7 @@ def test_a_shaker_test_of_one_dem_point_recovers_the_dems_c_and_added_mass(tmp_p
         dem.check_engine()
     except dem.DemError as err:          # pragma: no cover - depends on the machine
         pytest.skip(f"no usable LAMMPS: {err}")
-    from damper_fmu.measured import reduce_dwell
+    from damper_fmu.shaker.measured import reduce_dwell
 
     p = DamperParameters(packing_ratio=0.4)
     f = 75.0

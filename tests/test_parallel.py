@@ -7,7 +7,7 @@ import pytest
 from beam_host.case import default_case
 from beam_host.experiments.studies import run_study
 from beam_host.runtime import Runtime
-from damper_fmu.fmu_file import FmuBlob
+from damper_fmu.packaging.fmu_file import FmuBlob
 
 VALUES = [0.35, 0.57, 0.8]
 

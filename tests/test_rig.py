@@ -7,8 +7,8 @@ import fmpy.fmi2
 import pytest
 
 import beam_host.runtime
-import damper_fmu.fmi
-import damper_fmu.fmu_file
+import damper_fmu.importer.fmi
+import damper_fmu.packaging.fmu_file
 from beam_host import cli
 
 
@@ -26,10 +26,10 @@ def counted(monkeypatch):
 
         monkeypatch.setattr(owner, name, counting)
 
-    wrap(damper_fmu.fmu_file, "check_fmu", "check_fmu")
-    wrap(damper_fmu.fmi, "check_fmu", "check_fmu")      # imported by name there
+    wrap(damper_fmu.packaging.fmu_file, "check_fmu", "check_fmu")
+    wrap(damper_fmu.importer.fmi, "check_fmu", "check_fmu")      # imported by name there
     wrap(beam_host.runtime, "check_fmu", "check_fmu")   # and there
-    wrap(damper_fmu.fmi, "extract", "extract")
+    wrap(damper_fmu.importer.fmi, "extract", "extract")
     wrap(fmpy.fmi2.FMU2Slave, "instantiate", "instantiate")
     return counts
 
@@ -56,19 +56,19 @@ def test_an_hb_frf_opens_the_fmu_once_too(tmp_path, fmu_path, counted):
 def test_a_library_call_never_builds_the_fmu(monkeypatch, tmp_path):
     """Without the default FMU a library call says how to build it and builds
     nothing; only the command line's first use (ensure_fmu) builds."""
-    import damper_fmu.build
+    import damper_fmu.packaging.build
     from beam_host.case import default_case
     from beam_host.runtime import Runtime
     from beam_host.structures.ssp import write_ssp
-    from damper_fmu.fmu_file import FmuError
+    from damper_fmu.packaging.fmu_file import FmuError
 
     missing = tmp_path / "dist" / "ParticleDamper.fmu"
-    monkeypatch.setattr(damper_fmu.fmu_file, "default_fmu_path", lambda: missing)
+    monkeypatch.setattr(damper_fmu.packaging.fmu_file, "default_fmu_path", lambda: missing)
 
     def no_build(*args, **kwargs):
         raise AssertionError("a library call built the FMU")
 
-    monkeypatch.setattr(damper_fmu.build, "build", no_build)
+    monkeypatch.setattr(damper_fmu.packaging.build, "build", no_build)
     for call in (lambda: Runtime().fmu_path,
                  lambda: write_ssp(default_case(), tmp_path / "rig.ssp")):
         with pytest.raises(FmuError) as err:

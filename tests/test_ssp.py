@@ -36,7 +36,7 @@ from beam_host.structures.ssp import PARAMETER_SET, write_ssp
 from beam_host.experiments.ssp_masters import PRINTED, TOLERANCE, ecos_binary, host_reference, read_ssp, \
     ssp_check
 from beam_host.experiments.time_history import steady_amplitude, transient
-from damper_fmu.fmi import ExtractedFmu, FmuInstance
+from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance
 
 FREQUENCY, STOP = 11.5, 2.0
 #: the masters' step for the 2 s histories (the structure is exact at any step;

@@ -19,7 +19,7 @@ import scipy.linalg
 from beam_host.case import default_case
 from beam_host.structures.modal_step import expm
 from beam_host.structures.structure import assemble
-from damper_fmu.fmi import ExtractedFmu, FmuInstance
+from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance
 
 EPS = np.finfo(float).eps
 #: A damping ratio large enough that the transient dies within a few seconds.
@@ -170,7 +170,7 @@ def test_a_value_out_of_range_is_an_error_not_a_crash(structure_fmu):
     import sys
 
     script = f"""
-from damper_fmu.fmi import ExtractedFmu, FmuInstance, FmuError
+from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance, FmuError
 with ExtractedFmu({str(structure_fmu)!r}) as u:
     for attempt in range(30):
         with FmuInstance(u, "s") as f:

@@ -51,7 +51,7 @@ def table_csv(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def table_fmu(tmp_path_factory, table_csv) -> Path:
-    from damper_fmu.build import build
+    from damper_fmu.packaging.build import build
 
     return build(tmp_path_factory.mktemp("table_fmu"), table=table_csv)
 
@@ -120,7 +120,7 @@ def _driven(fmu_path, table: Path, f: float, gamma: float, steps_per_period=100,
     of the force against the velocity's, each at its sample time), both over m_p ω."""
     import cmath
 
-    from damper_fmu.fmi import ExtractedFmu, FmuInstance
+    from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance
 
     w = 2 * math.pi * f
     V, h = gamma * 9.81 / w, 1.0 / (f * steps_per_period)
@@ -145,7 +145,7 @@ def test_the_fmu_rests_where_its_table_rests_and_lifts_where_it_lifts(tmp_path):
     (log V, f) gave η 0.26 there); at Γ 2, η 0.3 within 5 %: η, not c, is what
     interpolates across frequency. The envelope estimator's V of a sampled sine is
     within (π/100)² of V, which bounds the error at Γ 2 far inside 5 %."""
-    from damper_fmu.fmu_file import ensure_fmu
+    from damper_fmu.packaging.fmu_file import ensure_fmu
 
     table = hand_table(tmp_path / "lift.csv", LIFT_OFF)
     fmu = ensure_fmu(None)
@@ -162,7 +162,7 @@ def test_a_pure_added_mass_table_does_not_dissipate(tmp_path):
     at t_n is the second-order backward difference of the last three inputs, whose
     phase error leaves (ωh)³/4 = 6.2e-5 at ωh = 2π/100; the first-order difference
     v_n - v_(n-1) left π/N = 0.031."""
-    from damper_fmu.fmu_file import ensure_fmu
+    from damper_fmu.packaging.fmu_file import ensure_fmu
 
     table = hand_table(tmp_path / "mass.csv", [(0.1, 0.0, 1.0), (100.0, 0.0, 1.0)])
     eta, apparent = _driven(ensure_fmu(None), table, 40.0, 2.0)
@@ -205,7 +205,7 @@ def test_a_malformed_table_names_its_row_and_column(text, needle):
 
 def _run_both(fmu_path, fmu_params: dict, core_params: dict, n=300, h=1e-3):
     """The FMU through fmpy and the in-process core, stepped alike."""
-    from damper_fmu.fmi import ExtractedFmu, FmuInstance
+    from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance
 
     core = make_core(DamperParameters(**core_params), 12.0)
     out_fmu, out_core = [], []
@@ -243,7 +243,7 @@ def test_the_fmu_equals_the_table_at_its_points(table_fmu):
     """Instantaneous amplitude (amplitude_mode 1), the frequency input: at each of
     the table's points the damping output is kappa c and the force is -kappa c v
     (the first step, whose wall acceleration is 0), to the last digit."""
-    from damper_fmu.fmi import ExtractedFmu, FmuInstance
+    from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance
 
     kappa = 0.7
     with ExtractedFmu(table_fmu) as x:
@@ -260,7 +260,7 @@ def test_the_fmu_equals_the_table_at_its_points(table_fmu):
 
 
 def test_a_bad_table_fails_initialisation_with_its_row_and_column(table_fmu, tmp_path):
-    from damper_fmu.fmi import ExtractedFmu, FmuError, FmuInstance
+    from damper_fmu.importer.fmi import ExtractedFmu, FmuError, FmuInstance
 
     bad = tmp_path / "bad.csv"
     bad.write_text("frequency,velocity_amplitude,damping,added_mass\n10,0.1,1,1\n10,1,oops,1\n")
@@ -270,7 +270,7 @@ def test_a_bad_table_fails_initialisation_with_its_row_and_column(table_fmu, tmp
                 inst.initialize(bed_model=2, table_file=str(bad))
         assert "row 3, column 'damping': 'oops' is not a number" in str(err.value), err.value
         # and the FMU without a table says what to do
-    from damper_fmu.fmu_file import ensure_fmu
+    from damper_fmu.packaging.fmu_file import ensure_fmu
 
     with ExtractedFmu(ensure_fmu(None)) as x, FmuInstance(x, "none") as inst:
         with pytest.raises(FmuError) as err:

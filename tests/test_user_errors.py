@@ -333,7 +333,7 @@ def _no_dampers(monkeypatch):
     refusal must come before any computation."""
     from beam_host.dampers.fmu_backend import FmuBank
     from beam_host.dampers.inprocess import InProcessBank
-    from damper_fmu.fmi import ExtractedFmu
+    from damper_fmu.importer.fmi import ExtractedFmu
 
     def refuse(self, *args, **kwargs):
         raise AssertionError(f"{type(self).__name__} opened before the input was refused")

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from damper_fmu.fmu_file import locate_fmu
+from damper_fmu.packaging.fmu_file import locate_fmu
 
 from beam_host.case import BACKENDS
 from beam_host.dampers.bank import DamperBank, DamperError, SharedBank, TrialBank

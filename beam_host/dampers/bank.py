@@ -6,7 +6,7 @@ and returns, per hole, the outputs :data:`STEP_OUTPUTS` (bottom and wall
 forces [N], bottom and wall damping coefficients [N.s/m]). It also offers what
 harmonic balance needs, the holes' impedances z(V, f) (:meth:`DamperBank.impedances`):
 a dashpot's c_eq from one step in instantaneous mode, a bed's or a table's from
-its describing function (:mod:`damper_fmu.describing`). Two backends implement
+its describing function (:mod:`damper_fmu.importer.describing`). Two backends implement
 it: :class:`beam_host.dampers.inprocess.InProcessBank` (the damper's cores called
 directly) and :class:`beam_host.dampers.fmu_backend.FmuBank` (the FMU through
 fmpy); for the same inputs they give the same numbers.
@@ -21,8 +21,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from damper_fmu.closing import Closing
-from damper_fmu.describing import describer
+from damper_fmu.tools.closing import Closing
+from damper_fmu.importer.describing import describer
 
 __all__ = ["DamperError", "STEP_OUTPUTS", "DamperBank", "TrialBank", "Describers",
            "Impedances", "SharedBank"]

@@ -1,6 +1,6 @@
 """The ``fmu`` damper backend: one instance of the damper FMU per hole, through fmpy.
 
-Built on :class:`damper_fmu.fmi.FmuInstance` (variables by name, the FMI
+Built on :class:`damper_fmu.importer.fmi.FmuInstance` (variables by name, the FMI
 lifecycle, always freed); the per-step path is its :meth:`fast_io`, one
 fmi2SetReal, fmi2DoStep and fmi2GetReal per instance on arrays built once. The
 parameters cross into the FMU here, as its variables.
@@ -12,8 +12,8 @@ from dataclasses import asdict
 
 import numpy as np
 
-from damper_fmu.closing import Closing
-from damper_fmu.fmi import ExtractedFmu, FmuError, FmuInstance
+from damper_fmu.tools.closing import Closing
+from damper_fmu.importer.fmi import ExtractedFmu, FmuError, FmuInstance
 
 from beam_host.dampers.bank import STEP_OUTPUTS, DamperError, Impedances
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from damper_fmu.closing import Closing
+from damper_fmu.tools.closing import Closing
 from damper_fmu.component import ParameterError, StepRejected, make_core
 
 from beam_host.dampers.bank import STEP_OUTPUTS, DamperError, Impedances

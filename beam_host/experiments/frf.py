@@ -25,7 +25,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from damper_fmu.component import acceleration_ratio
-from damper_fmu.describing import gas_share, inertia_ratio
+from damper_fmu.importer.describing import gas_share, inertia_ratio
 
 from beam_host.case import Case
 from beam_host.errors import InputError

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from damper_fmu.component import headspace
-from damper_fmu.describing import inertia_ratio
+from damper_fmu.importer.describing import inertia_ratio
 
 from beam_host.case import Case
 from beam_host.dampers.dem_tables import matching_table

@@ -35,10 +35,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from damper_fmu.component import acceleration_ratio
-from damper_fmu.describing import inertia_ratio
+from damper_fmu.importer.describing import inertia_ratio
 from damper_fmu.component import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, evaluate
 
-__all__ = ["drop_percent", "drop_db", "eta_against_bounds", "gas_percent", "verdict", "dem_verdict", "dem_reason", "VERDICTS", "MODEL_NAMES",
+__all__ = ["drop_percent", "drop_db", "eta_against_bounds", "gas_percent", "verdict", "dem_verdict", "dem_reason", "verdict_text", "VERDICTS", "MODEL_NAMES",
            "verdict_sentence", "DEM_AGREEMENT_DB", "dem_support", "outside_table", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak", "Validity"]
 
 #: The verdicts, in the order the report explains them (the closed forms' first,
@@ -166,6 +166,14 @@ def dem_reason(table, gamma: float, frequency: float, gravity: float = 9.81) -> 
         return ""
     name = max(parts, key=parts.get)
     return f"{name} error {100 * parts[name]:.0f} % of c (total {100 * total:.0f} %)"
+
+
+def verdict_text(row: dict) -> str:
+    """A headline row's verdict as the report prints it: with the DEM's reason
+    (:func:`dem_reason`) where it is not the reference inside its table."""
+    reason = row.get("reason") or ""
+    return f"{row['verdict']} ({reason})" if reason and row["verdict"] == "not converged" \
+        else row["verdict"]
 
 
 def verdict_sentence(bed_model: int, verdicts) -> str:

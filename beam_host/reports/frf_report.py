@@ -17,7 +17,7 @@ __all__ = ["write_frf", "frf_uff_records"]
 
 
 def frf_uff_records(result: FrfResult) -> list:
-    """The FRFs as UFF 58 records (:func:`damper_fmu.uff.write_frf_uff`): one per
+    """The FRFs as UFF 58 records (:func:`damper_fmu.tools.uff.write_frf_uff`): one per
     measurement point and state, empty then loaded, the complex accelerance with
     the point's and the excitation's node and direction (``Case.uff_node``)."""
     case = result.case

@@ -29,7 +29,8 @@ from beam_host.experiments.paper import FREE_PACKINGS, HEADLINE_KEYS, MAP_GAMMAS
 from beam_host.solvers.peaks import BAND
 from beam_host.reports.plots import finish_figure, pyplot
 from beam_host.experiments.reading import MODEL_NAMES, accelerance_peak_ratio, dem_support, \
-    eta_against_bounds, gas_percent, outside_table, validity_at_peak, verdict_sentence
+    eta_against_bounds, gas_percent, outside_table, validity_at_peak, verdict_sentence, \
+    verdict_text
 from beam_host.reports.study_report import write_study
 
 __all__ = ["write_paper", "run_paper", "SECTIONS"]
@@ -118,7 +119,7 @@ def _headline_section(run: PaperRun, out: Path) -> str:
                         f"{r['frequency_empty']:.3f} | {r['a_p']:.3f} | "
                         f"{r['frequency_loaded']:.3f} | {r['drop_percent']:.2f} | "
                         f"{r['drop_db']:.2f} | {r['gamma']:.3f} | {r['eta_bed']:.3f} | "
-                        f"{_verdict_cell(r)} | {gas_percent(r['gas_share'])} |")
+                        f"{verdict_text(r)} | {gas_percent(r['gas_share'])} |")
         text += [""] + [verdict_sentence(model, v) for model, v in verdicts.items()]
         if grid is not None:
             text += ["", dem_support(rows)]
@@ -496,11 +497,3 @@ def run_paper(case: Case, out: Path, quick: bool = False, runtime=None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.md").unlink(missing_ok=True)
     return write_paper(out, compute_paper(case, quick, runtime))
-
-
-def _verdict_cell(row: dict) -> str:
-    """A headline row's verdict, with the DEM's reason where it is not the reference
-    inside its table."""
-    reason = row.get("reason") or ""
-    return f"{row['verdict']} ({reason})" if reason and row["verdict"] == "not converged" \
-        else row["verdict"]

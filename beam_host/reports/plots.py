@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.figures import finish_figure, pyplot
+from damper_fmu.tools.figures import finish_figure, pyplot
 
 
 def _log_ticks(ax) -> None:

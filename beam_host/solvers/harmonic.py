@@ -28,7 +28,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import scipy.linalg
 
-from damper_fmu.closing import Closing
+from damper_fmu.tools.closing import Closing
 
 from beam_host.dampers import open_bank
 from beam_host.dampers.bank import SharedBank

@@ -25,9 +25,9 @@ from pathlib import Path
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
 
-from damper_fmu.build import BuildError, build
+from damper_fmu.packaging.build import BuildError, build
 from damper_fmu.component import DamperParameters, particle_mass
-from damper_fmu.fmu_file import FmuError, locate_fmu
+from damper_fmu.packaging.fmu_file import FmuError, locate_fmu
 
 from beam_host.errors import InputError
 from beam_host.files import atomic_path

@@ -8,7 +8,7 @@ measurement points and the excitation), and written into the FMU as
 excitation's attachment vectors in that basis. Inside, :mod:`beam_host.structures.modal_step`
 (standard library only) steps it exactly; the FMU's binaries are the damper
 FMU's portable trampoline and pythonfmu's export library
-(:func:`damper_fmu.build.stage_binaries`).
+(:func:`damper_fmu.packaging.build.stage_binaries`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from xml.etree.ElementTree import Element, SubElement
 import numpy as np
 import scipy.linalg
 
-from damper_fmu.build import BuildError, declare_capabilities, installed_pythonfmu, \
+from damper_fmu.packaging.build import BuildError, declare_capabilities, installed_pythonfmu, \
     stage_binaries, write_fmu
 from damper_fmu.component import UNITS as DEFINED
 from damper_fmu.component import state as state_module

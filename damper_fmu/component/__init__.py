@@ -7,7 +7,7 @@ the porous piston, ``bed`` the bouncing bed, ``table`` the tabulated damper,
 ``dynamics`` the damper stepped in time (one FMU instance's ``doStep``),
 ``interface`` the FMU's variables, ``state`` the FMU state saved and restored
 (Structure.fmu ships it too) and ``slave`` the thin pythonfmu adapter. The
-FMU is built from exactly this folder (``damper_fmu.build``); the host uses it
+FMU is built from exactly this folder (``damper_fmu.packaging.build``); the host uses it
 through the names below (the in-process backend's cores) and never reaches into
 its modules.
 """

@@ -14,7 +14,7 @@ continuation is bit for bit the one after the ``get`` (floats pickle exactly).
 
 Serialized, a state is ``MAGIC``, the slave's tag (the model's name and the
 digest of what the FMU was built from, :meth:`SavedState._state_tag`), a NUL and
-the pickle. The FMU's binary (``damper_fmu/native/trampoline.c``) refuses bytes
+the pickle. The FMU's binary (``damper_fmu/packaging/native/trampoline.c``) refuses bytes
 without ``MAGIC`` and the model's name with ``fmi2Error`` before Python sees
 them; here a tag of another build, or a pickle that does not load, is refused at
 ``fmi2SetFMUstate`` (``fmi2Error``, the instance unchanged). Only the FMU's own

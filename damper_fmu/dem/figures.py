@@ -7,9 +7,9 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
-from .component.bed import describing_function
-from .component.model import DamperParameters, evaluate, particle_mass
-from .figures import finish_figure, pyplot
+from damper_fmu.component.bed import describing_function
+from damper_fmu.component.model import DamperParameters, evaluate, particle_mass
+from damper_fmu.tools.figures import finish_figure, pyplot
 
 __all__ = ["dem_figure", "convergence_figure"]
 

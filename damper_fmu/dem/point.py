@@ -120,7 +120,7 @@ class DemPoint:
 
 
 def describing(row: list, amplitude: float, w: float, mass: float, scale: float) -> complex:
-    """D = F₁ / V₁ of one cycle's row (see :func:`damper_fmu.dem_script.chunk_script`):
+    """D = F₁ / V₁ of one cycle's row (see :func:`damper_fmu.dem.script.chunk_script`):
     F = −(Σf + M (g + a_w)) and, over whole cycles of samples, ⟨cos⟩ = ⟨sin cos⟩ = 0,
     ⟨cos²⟩ = 1/2, so ⟨F cos⟩ = −⟨Σf cos⟩ − M V ω / 2 and ⟨F sin⟩ = −⟨Σf sin⟩."""
     f_cos = -(row[1] + 0.5 * mass * amplitude * w)
@@ -131,7 +131,7 @@ def describing(row: list, amplitude: float, w: float, mass: float, scale: float)
 def condense(p, f, V, bed, s, spc, dt, per_cycle, cycles, ends, overlaps, stats, done,
              wall, lid: bool) -> DemPoint:
     """The point's describing function and checks from LAMMPS's per-cycle rows:
-    ``cycles`` and ``ends`` as :func:`damper_fmu.dem_script.chunk_script` writes
+    ``cycles`` and ``ends`` as :func:`damper_fmu.dem.script.chunk_script` writes
     them; the first of ``ends`` is the start of the measurement."""
     w, d, scale = 2.0 * math.pi * f, bed.grain_diameter, bed.mass_scale
     grain_mass = p.particle_density * math.pi * d ** 3 / 6.0

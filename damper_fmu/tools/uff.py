@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .results import atomic_path
+from damper_fmu.tools.results import atomic_path
 
 __all__ = ["UffError", "is_uff", "read_58", "accelerance", "force_level", "write_frf_uff",
            "LENGTH_UNITS", "FORCE_UNITS", "DATA_TYPES"]

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .results import atomic_path
+from damper_fmu.tools.results import atomic_path
 
 __all__ = ["pyplot", "finish_figure"]
 

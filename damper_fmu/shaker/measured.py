@@ -43,10 +43,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .component.model import DamperParameters, particle_mass
-from .dem_table import TABLE_COLUMNS
-from .results import output_lock, write_csv, write_json
-from .uff import UffError, is_uff, read_58
+from damper_fmu.component.model import DamperParameters, particle_mass
+from damper_fmu.dem.table import TABLE_COLUMNS
+from damper_fmu.tools.results import output_lock, write_csv, write_json
+from damper_fmu.tools.uff import UffError, is_uff, read_58
 
 __all__ = ["MeasurementError", "Dwell", "fundamental", "read_dwell", "read_masses",
            "read_dwells", "reduce_table", "write_measured", "MEASURED_COLUMNS",
@@ -238,7 +238,7 @@ def _columns(path: Path, text: str, wanted: tuple, alternatives: dict) -> dict:
 
 
 def _uff_sets(path: Path) -> list:
-    """The file's dataset-58 records (:func:`damper_fmu.uff.read_58`)."""
+    """The file's dataset-58 records (:func:`damper_fmu.tools.uff.read_58`)."""
     try:
         return read_58(path)
     except UffError as err:

@@ -16,9 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
 
-from . import __version__
-from .build import BUILD_ID_FILE, BuildError, build, build_id
-from .results import atomic_path
+from damper_fmu import __version__
+from damper_fmu.packaging.build import BUILD_ID_FILE, BuildError, build, build_id
+from damper_fmu.tools.results import atomic_path
 
 __all__ = ["FmuError", "FMU_NAME", "checkout_root", "default_fmu_path", "check_fmu",
            "locate_fmu", "ensure_fmu", "FmuBlob"]
@@ -32,7 +32,7 @@ class FmuError(RuntimeError):
 
 def checkout_root() -> Path | None:
     """The source checkout this package runs from (editable install), or None."""
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     if (root / "pyproject.toml").is_file() and (root / "damper_fmu").is_dir():
         return root
     return None

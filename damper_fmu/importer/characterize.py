@@ -18,9 +18,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from .component.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, DamperParameters
-from .figures import finish_figure, pyplot
-from .results import write_csv
+from damper_fmu.component.model import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, DamperParameters
+from damper_fmu.tools.figures import finish_figure, pyplot
+from damper_fmu.tools.results import write_csv
 
 COLUMNS = ["frequency", "velocity_amplitude", "damping", "damping_bottom", "damping_lateral",
            "in_validity", "eta_bed", "gamma"]
@@ -49,7 +49,7 @@ def characterize(fmu_path: Path, frequencies: list, amplitudes: list,
     parameters : dict, optional
         FMU parameters other than the defaults (validated before the run).
     """
-    from .fmi import ExtractedFmu, FmuInstance
+    from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance
 
     params = dict(parameters or {})
     params.update(amplitude_mode=0, frequency_source=0)

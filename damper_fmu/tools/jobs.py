@@ -1,7 +1,7 @@
 """The one job runner of both packages: independent calls run serially, over
 local processes or on a Dask cluster, each result handed back as it finishes.
 
-The DEM (:mod:`damper_fmu.dem_table`) records each point as it ends;
+The DEM (:mod:`damper_fmu.dem.table`) records each point as it ends;
 :meth:`beam_host.runtime.Runtime.map` puts the results back in order. Either
 way the results equal the serial run's: each call is a pure function of its
 arguments (the FMU travels to the workers as bytes).
@@ -9,7 +9,30 @@ arguments (the FMU travels to the workers as bytes).
 
 from __future__ import annotations
 
-__all__ = ["as_completed"]
+__all__ = ["as_completed", "connect", "at_exit"]
+
+
+def connect(scheduler: str):
+    """An open dask.distributed client of the scheduler at ``scheduler`` (a caller
+    that maps many times keeps one); RuntimeError naming the extra if Dask is not
+    installed."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise RuntimeError("--scheduler needs dask.distributed "
+                           "(pip install 'dask[distributed]')") from None
+    return Client(scheduler)
+
+
+def at_exit(fn) -> None:
+    """Call ``fn()`` at the end of this process: the main one (atexit) and a
+    process pool's worker, which ends by os._exit (atexit would not run there;
+    multiprocessing's finalizers do)."""
+    import atexit
+    import multiprocessing.util
+
+    atexit.register(fn)
+    multiprocessing.util.Finalize(None, fn, exitpriority=10)
 
 
 def as_completed(fn, arglists: list, workers: int = 1, scheduler: str | None = None,

@@ -13,7 +13,7 @@ it. The outputs, rewritten as runs finish:
 
 - ``convergence.csv``: one row per point and grain size (its pours combined);
 - ``table.csv``: one row per point, extrapolated to the powder's own diameter
-  in x = d/D (:func:`damper_fmu.dem_stats.extrapolate`) with ``coarse_error``
+  in x = d/D (:func:`damper_fmu.dem.stats.extrapolate`) with ``coarse_error``
   (blank with a single size: not converged);
 - ``dem.png`` (η = c/(m_p ω) against Γ beside the closed forms) and, with
   several sizes, ``convergence.png`` (c against d/D), at the end.
@@ -30,15 +30,15 @@ import math
 from dataclasses import asdict, replace
 from pathlib import Path
 
-from .dem import ETA_FLOOR, DemError, DemPoint, DemSettings, Pour, check_grains, combine, \
+from damper_fmu.dem.run import ETA_FLOOR, DemError, DemPoint, DemSettings, Pour, check_grains, combine, \
     contact_resonance, measure_point, pour, steps_per_contact
-from .dem_engine import engine_version
-from .component.model import DamperParameters, particle_mass
-from .dem_files import PARTIAL, as_point, compatible, header, load_pours, previous_runs, \
+from damper_fmu.dem.engine import engine_version
+from damper_fmu.component.model import DamperParameters, particle_mass
+from damper_fmu.dem.files import PARTIAL, as_point, compatible, header, load_pours, previous_runs, \
     read_done, read_setup, run_key, save_pour
-from .dem_stats import choose_modulus, extrapolate
-from .jobs import as_completed
-from .results import output_lock, write_csv, write_json
+from damper_fmu.dem.stats import choose_modulus, extrapolate
+from damper_fmu.tools.jobs import as_completed
+from damper_fmu.tools.results import output_lock, write_csv, write_json
 
 __all__ = ["TABLE_COLUMNS", "CONVERGENCE_COLUMNS", "read_done", "read_setup", "points",
            "run_table", "ladder_runs", "LADDER_RATIO"]
@@ -103,7 +103,7 @@ def _point_job(params: dict, settings: DemSettings, bed: Pour, f: float, v: floa
 
 
 def _map(jobs: list, workers: int, scheduler: str | None):
-    """(key, result) as each job (key, function, args) finishes (damper_fmu.jobs)."""
+    """(key, result) as each job (key, function, args) finishes (damper_fmu.tools.jobs)."""
     calls = [(fn, args) for _, fn, args in jobs]
     for i, result in as_completed(_call, calls, workers, scheduler):
         yield jobs[i][0], result
@@ -222,7 +222,7 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list | Non
     moduli : list of float, optional
         The contact moduli [Pa] of the ladder (default ``settings.modulus`` alone):
         the coarsest size runs at each, and the finer sizes at the softest that
-        agrees with the stiffer ones (:func:`damper_fmu.dem_stats.choose_modulus`),
+        agrees with the stiffer ones (:func:`damper_fmu.dem.stats.choose_modulus`),
         where the bed's contact resonance is below LADDER_RATIO f.
 
     Returns
@@ -364,7 +364,7 @@ class _TableRun:
         paths = self.write()
         _, table, sizes = _rows(self.p, self.settings, self.grid, self.diameters, self.moduli,
                                 self.seeds, self.runs)
-        from .dem_figures import convergence_figure, dem_figure
+        from damper_fmu.dem.figures import convergence_figure, dem_figure
 
         paths.append(dem_figure(self.out / "dem.png", self.p, table))
         if len(self.diameters) > 1:

@@ -24,8 +24,8 @@ from fmpy.fmi2 import FMU2Slave, fmi2CallbackAllocateMemoryTYPE, \
     fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2Real, \
     fmi2True, fmi2ValueReference, calloc, free
 
-from .closing import Closing
-from .fmu_file import FmuError, check_fmu
+from damper_fmu.tools.closing import Closing
+from damper_fmu.packaging.fmu_file import FmuError, check_fmu
 
 __all__ = ["FmuError", "ExtractedFmu", "FmuInstance", "logging_callbacks", "FATAL", "ERROR",
            "WARNING"]

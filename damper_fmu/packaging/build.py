@@ -1,13 +1,13 @@
 """Build the particle-damper FMU: ``python -m damper_fmu build [--out DIR]``.
 
 Writes ``DIR/ParticleDamper.fmu`` (default: the folder of
-:func:`damper_fmu.fmu_file.default_fmu_path`) and prints its path. On top of
+:func:`damper_fmu.packaging.fmu_file.default_fmu_path`) and prints its path. On top of
 what pythonfmu writes, it adds units and unit definitions,
 ``InitialUnknowns`` and empty output dependencies, a generated
 documentation page, and the portable binary:
 
 - ``binaries/linux64/ParticleDamper.so``: the trampoline
-  (``damper_fmu/native/trampoline.c``, compiled here), which finds a
+  (``damper_fmu/packaging/native/trampoline.c``, compiled here), which finds a
   CPython >= 3.9 at run time and forwards the fmi2 calls to
 - ``binaries/linux64/libnopd_pythonfmu.so``: pythonfmu's export library,
   with a soname of its own;
@@ -35,13 +35,13 @@ from pathlib import Path
 from xml.dom.minidom import parseString
 from xml.etree.ElementTree import Element, SubElement, tostring
 
-from . import __version__
-from .component.interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, UNITS
-from .component.model import PARAMETER_INFO, DamperParameters, evaluate, particle_mass
-from .component.table import TableError, read_table
-from .results import atomic_path
+from damper_fmu import __version__
+from damper_fmu.component.interface import CALCULATED, INPUTS, OUTPUTS, PARAMETERS, UNITS
+from damper_fmu.component.model import PARAMETER_INFO, DamperParameters, evaluate, particle_mass
+from damper_fmu.component.table import TableError, read_table
+from damper_fmu.tools.results import atomic_path
 
-PACKAGE = Path(__file__).resolve().parent
+PACKAGE = Path(__file__).resolve().parents[1]
 #: What ships inside the FMU: exactly the modules of this sub-package.
 COMPONENT = PACKAGE / "component"
 MODEL_NAME = "ParticleDamper"
@@ -50,7 +50,7 @@ RUNTIME_PACKAGE = "nopd_particle_damper"
 SLAVE_MODULE = "nopd_particle_damper_slave"
 #: The slave inside the component; the others are the runtime package.
 SLAVE_FILE = "slave.py"
-TRAMPOLINE = PACKAGE / "native" / "trampoline.c"
+TRAMPOLINE = Path(__file__).resolve().parent / "native" / "trampoline.c"
 EXPORT_LIB = "libnopd_pythonfmu.so"
 #: The file inside the FMU naming what it was built from (see :func:`build_id`).
 BUILD_ID_FILE = f"resources/{RUNTIME_PACKAGE}/BUILD_ID"

@@ -10,10 +10,10 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-from .dem import DemError, DemPoint, Pour
-from .dem_engine import engine_version
-from .component.model import DamperParameters
-from .results import atomic_path, write_json
+from damper_fmu.dem.run import DemError, DemPoint, Pour
+from damper_fmu.dem.engine import engine_version
+from damper_fmu.component.model import DamperParameters
+from damper_fmu.tools.results import atomic_path, write_json
 
 #: The header lines of a table.csv that say how it was made ("# key: value").
 _MADE_BY, _SETUP, PARTIAL = "made by", "setup", "partial"

@@ -19,7 +19,7 @@
    bed moving with the wall: c = 0, m_eff = m_p). After warm-up, chunks of
    cycles are added until the batch-means error of c is below ``rel_error``
    of |c| (or of a floor, η 0.005, for a bed at rest) and c does not drift, or
-   until ``max_cycles`` (:mod:`damper_fmu.dem_stats`).
+   until ``max_cycles`` (:mod:`damper_fmu.dem.stats`).
 
 Checks on every point: the walls' power into the grains from their forces
 against the same from the grains' momentum (−a_w P, an independent sum: it
@@ -42,13 +42,16 @@ import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 
-from .dem_engine import DemError, check_engine, engine_version, find_lammps, run_engine
-from .dem_point import ETA_FLOOR, OVERLAP_LIMIT, POWER_LIMIT, STEADY_LIMIT, DemPoint, combine, \
+from damper_fmu.dem.engine import DemError, check_engine, engine_version, find_lammps, run_engine
+from damper_fmu.dem.point import ETA_FLOOR, OVERLAP_LIMIT, POWER_LIMIT, STEADY_LIMIT, DemPoint, combine, \
     condense, describing
-from .dem_script import chunk_script, contact_law, drop_script, pour_script
-from .dem_stats import series_statistics
-from .component.gas import drag
-from .component.model import DamperParameters, bed_height, particle_mass
+from damper_fmu.dem.contacts import contact_resonance, drop_restitution, hertz_contact_time, \
+    steps_per_contact
+from damper_fmu.dem.script import chunk_script, contact_law, pour_script
+from damper_fmu.dem.settings import FILLINGS, FILLS, DemSettings
+from damper_fmu.dem.stats import series_statistics
+from damper_fmu.component.gas import drag
+from damper_fmu.component.model import DamperParameters, bed_height, particle_mass
 
 __all__ = ["DemSettings", "Pour", "DemPoint", "DemError", "find_lammps", "check_engine",
            "engine_version", "grain_count", "check_grains", "pour", "run_point",
@@ -62,126 +65,6 @@ MAX_GRAINS = 200_000
 #: Beds of more grains than this start on a lattice packed to their height, not at
 #: random places in a tall column (dem_script.pour_script: O(n), and a short fall).
 LATTICE_GRAINS = 2000
-#: How coarse grains fill the hole (DemSettings.fill).
-FILLS = ("mass", "height")
-#: How the powder was put in (DemSettings.filling): poured with its friction, or
-#: settled dense (poured without friction, as a tapped powder, then run with it).
-FILLINGS = ("poured", "settled")
-#: The steps per contact tried for the default, fewest first.
-STEP_LADDER = (10, 12, 15, 20, 25, 30, 40, 50, 60, 80, 100, 150, 200, 300)
-#: A wall impact's restitution is kept within this fraction of the asked.
-RESTITUTION_TOLERANCE = 0.02
-
-
-@dataclass(frozen=True)
-class DemSettings:
-    """How a DEM point is run.
-
-    Parameters
-    ----------
-    grain_diameter : float, optional
-        The simulated grains' diameter d [m] (coarse-graining); default the
-        powder's own ``particle_diameter``.
-    modulus : float
-        Young's modulus of grains and walls in the contact law [Pa].
-    poisson : float
-        Poisson's ratio [-].
-    cycles : int
-        The fewest measured cycles [-].
-    max_cycles : int
-        The most measured cycles (the cap) [-].
-    warmup : int
-        Cycles before the measurement [-].
-    max_warmup : int
-        The most warm-up cycles: a point not steady over its measured cycles
-        (:attr:`DemPoint.steady`) counts them as warm-up and is measured again,
-        until it is steady or its warm-up would pass this cap (then it is
-        flagged) [-].
-    steps_per_contact : int, optional
-        Time steps per Hertzian contact's duration at the fastest impact [-];
-        default (None): :func:`steps_per_contact`.
-    rel_error : float
-        A point stops once the batch-means error of c is below this fraction of
-        |c| (or of the floor ETA_FLOOR m_p ω) and c does not drift [-].
-    pours : int
-        Independent pours a point is run on; its std_error includes their
-        spread [-].
-    seed : int
-        The first pour's random seed (pour k uses seed + k) [-].
-    mpi : int
-        MPI ranks for each LAMMPS run (1: no MPI launcher) [-].
-    lid : bool or None
-        Close the hole at its depth; None: as the parameters' ``lid`` says.
-    grains : int, optional
-        The number of grains, instead of the packing's (a test's single grain).
-    fill : str
-        "mass" keeps the powder's mass; "height" pours as many, then removes the
-        grains above the real powder's bed height and scales the forces by the
-        mass removed (coarse grains that do not fit, or to keep the headspace).
-    gas : int or None
-        1: the gas's porous piston on the grains, 0: dry; None: as the
-        parameters' ``gas_drag``.
-    filling : str
-        "poured": the grains fall in with their friction (a loosely poured
-        powder); "settled": they fall in without friction and settle dense (a
-        tapped powder), then every point runs with the friction.
-    pour_modulus : float, optional
-        The contact modulus of the pour alone [Pa] (default: ``modulus``): a
-        softer pour takes longer steps (the step goes as E^(-2/5)); each point
-        then restarts from it with its own modulus and settles in its warm-up.
-    """
-
-    grain_diameter: float | None = None
-    modulus: float = 5e9
-    poisson: float = 0.3
-    cycles: int = 8
-    max_cycles: int = 48
-    warmup: int = 3
-    max_warmup: int = 40
-    steps_per_contact: int | None = None
-    rel_error: float = 0.02
-    pours: int = 1
-    seed: int = 12345
-    mpi: int = 1
-    lid: bool | None = None
-    grains: int | None = None
-    fill: str = "mass"
-    gas: int | None = None
-    filling: str = "poured"
-    pour_modulus: float | None = None
-
-    def __post_init__(self):
-        checks = [("grain_diameter", self.grain_diameter is None
-                   or 0 < self.grain_diameter < math.inf, "finite, > 0 [m]"),
-                  ("modulus", 0 < self.modulus < math.inf, "finite, > 0 [Pa]"),
-                  ("poisson", 0 <= self.poisson < 0.5, "0 <= poisson < 0.5"),
-                  ("cycles", self.cycles >= 2, "an integer >= 2"),
-                  ("max_cycles", self.max_cycles >= self.cycles, "an integer >= cycles "
-                   f"({self.cycles})"),
-                  ("warmup", self.warmup >= 0, "an integer >= 0"),
-                  ("max_warmup", self.max_warmup >= self.warmup, "an integer >= warmup "
-                   f"({self.warmup})"),
-                  ("steps_per_contact", self.steps_per_contact is None
-                   or self.steps_per_contact >= 10, "an integer >= 10"),
-                  ("rel_error", 0 < self.rel_error < 1, "0 < rel_error < 1"),
-                  ("pours", self.pours >= 1, "an integer >= 1"),
-                  ("mpi", self.mpi >= 1, "an integer >= 1"),
-                  ("grains", self.grains is None or self.grains >= 1, "an integer >= 1"),
-                  ("fill", self.fill in FILLS, " or ".join(map(repr, FILLS))),
-                  ("filling", self.filling in FILLINGS, " or ".join(map(repr, FILLINGS))),
-                  ("pour_modulus", self.pour_modulus is None
-                   or 0 < self.pour_modulus < math.inf, "finite, > 0 [Pa]"),
-                  ("gas", self.gas in (None, 0, 1), "0 or 1")]
-        for name, ok, allowed in checks:
-            if not ok:
-                err = DemError(f"{name} = {getattr(self, name)!r}: {allowed}")
-                err.setting = name
-                raise err
-
-    def gas_on(self, p: DamperParameters) -> bool:
-        return bool(p.gas_drag if self.gas is None else self.gas)
-
-
 @dataclass(frozen=True)
 class Pour:
     """A poured and settled bed, the state every point of its size starts from."""
@@ -211,36 +94,6 @@ def grain_count(p: DamperParameters, diameter: float) -> int:
     """Grains of ``diameter`` [m] holding the hole's solid volume (at least 1)."""
     volume = solid_volume_fraction(p) * math.pi * p.hole_diameter ** 2 * p.hole_depth / 4.0
     return max(1, round(volume / (math.pi * diameter ** 3 / 6.0)))
-
-
-def hertz_contact_time(diameter: float, density: float, modulus: float, poisson: float,
-                       speed: float) -> float:
-    """The duration [s] of a Hertzian impact of a grain on a wall of the same material
-    at ``speed`` [m/s]: 2.87 (m*² / (R* E*² v))^(1/5), m* = m, R* = d/2."""
-    m = density * math.pi * diameter ** 3 / 6.0
-    e_star = modulus / (2.0 * (1.0 - poisson ** 2))      # grain on an equal wall
-    return 2.87 * (m * m / (0.5 * diameter * e_star ** 2 * speed)) ** 0.2
-
-
-def contact_resonance(p: DamperParameters, modulus: float, poisson: float) -> float:
-    """The first contact resonance f_c [Hz] of the hole's powder bed with Hertzian
-    contacts of ``modulus`` [Pa] and ``poisson`` [-] (damper-model.md section 10.2).
-
-    The bed, height H at solid fraction φ_b, is a column whose stiffness comes
-    from its grains' contacts under its own weight: at mid-depth the pressure is
-    P = ρ_p φ_b g H / 2, a grain's contact force F = P d², and a Hertzian
-    contact (R* = d/4, E* = E / (2 (1 − ν²))) there has the normal stiffness
-    k = 2 (E* √R*)^(2/3) (3F/4)^(1/3). The column's modulus M = k / d =
-    2 E*^(2/3) (3P/16)^(1/3) does not depend on d; its wave speed is
-    c = √(M / (ρ_p φ_b)) and the fixed–free column resonates at c / (4 H).
-    So f_c goes as E^(1/3): a soft contact law brings the bed's own resonance
-    down towards the drive.
-    """
-    phi, h = p.bulk_packing, bed_height(p)
-    pressure = p.particle_density * phi * p.gravity * h / 2.0
-    e_star = modulus / (2.0 * (1.0 - poisson ** 2))
-    m = 2.0 * e_star ** (2.0 / 3.0) * (3.0 * pressure / 16.0) ** (1.0 / 3.0)
-    return math.sqrt(m / (p.particle_density * phi)) / (4.0 * h)
 
 
 def check_grains(p: DamperParameters, s: DemSettings) -> None:
@@ -450,59 +303,3 @@ def run_point(p: DamperParameters, frequency: float, amplitude: float,
         where = None if keep is None else Path(keep) / f"pour{k}"
         points.append(measure_point(p, bed, frequency, amplitude, s, where))
     return combine(points)
-
-
-def drop_restitution(p: DamperParameters, speed: float,
-                     settings: DemSettings | None = None,
-                     steps: int | None = None) -> float:
-    """The restitution a grain of the DEM's contact law has against the floor: one
-    grain arrives at ``speed`` [m/s] (no gravity), and the ratio of its speeds
-    after and before the impact is returned.
-
-    Parameters
-    ----------
-    p : DamperParameters
-        The powder (density, restitution, wall friction) [SI].
-    speed : float
-        The impact speed [m/s].
-    settings : DemSettings, optional
-        Grain size, modulus (default :class:`DemSettings`).
-    steps : int, optional
-        Steps per contact (default the settings', else 150).
-    """
-    s = settings or DemSettings()
-    d = s.grain_diameter or p.particle_diameter
-    spc = steps or s.steps_per_contact or 150
-    tc = hertz_contact_time(d, p.particle_density, s.modulus, s.poisson, speed)
-    dt = tc / spc
-    n = math.ceil((0.5 * d / speed + 3.0 * tc) / dt)
-    law = contact_law(s.modulus, s.poisson, p.restitution, p.wall_friction)
-    with tempfile.TemporaryDirectory(prefix="dem-drop-") as tmp:
-        log = run_engine(drop_script(d, p.particle_density, speed, law, dt, n), Path(tmp),
-                         1, "drop.in")
-    line = next(x for x in log.splitlines() if x.startswith("REBOUND"))
-    return float(line.split()[1]) / speed
-
-
-_STEPS_CACHE: dict = {}
-
-
-def steps_per_contact(p: DamperParameters, settings: DemSettings | None = None,
-                      speeds: tuple = (0.05, 0.2, 0.5, 2.0, 5.0)) -> int:
-    """The fewest steps per contact (out of STEP_LADDER) for which a grain's impact on
-    the floor rebounds within 2 % of the asked restitution (of 0.1 below e = 0.1) at
-    every one of ``speeds`` [m/s]; the ladder's last if none does. Kept per powder
-    and contact law for the process."""
-    s = settings or DemSettings()
-    d = s.grain_diameter or p.particle_diameter
-    key = (p.particle_density, p.restitution, p.wall_friction, s.modulus, s.poisson, d, speeds)
-    if key not in _STEPS_CACHE:
-        chosen = STEP_LADDER[-1]
-        allowed = RESTITUTION_TOLERANCE * max(p.restitution, 0.1)
-        for n in STEP_LADDER:
-            if all(abs(drop_restitution(p, v, s, n) - p.restitution) <= allowed
-                   for v in speeds):
-                chosen = n
-                break
-        _STEPS_CACHE[key] = chosen
-    return _STEPS_CACHE[key]

@@ -22,11 +22,11 @@ import cmath
 import math
 from dataclasses import replace
 
-from .component.bed import describing_function, gas_share as bed_gas_share, \
+from damper_fmu.component.bed import describing_function, gas_share as bed_gas_share, \
     rigid_describing_function
-from .component.gas import drag
-from .component.model import DamperParameters, eta_bed, evaluate, headspace, particle_mass
-from .component.table import read_table
+from damper_fmu.component.gas import drag
+from damper_fmu.component.model import DamperParameters, eta_bed, evaluate, headspace, particle_mass
+from damper_fmu.component.table import read_table
 
 __all__ = ["BedDescribing", "TableDescribing", "describer", "inertia_ratio", "gas_share"]
 
