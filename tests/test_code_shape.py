@@ -203,3 +203,21 @@ def test_one_job_runner_for_both_packages():
     found = sorted(name for name, path in _modules().items()
                    if runners & _third_party_imports(path))
     assert found == ["damper_fmu.tools.cluster", "damper_fmu.tools.jobs"], found
+
+
+def test_a_command_is_one_module_and_one_registry_line():
+    """Each command states its Command, its options and its run in its own module of
+    beam_host.commands, listed once in the registry; the CLI only parses and
+    dispatches (under 300 lines)."""
+    import importlib
+
+    from beam_host.commands import NAMES
+
+    modules = sorted(p.stem for p in (ROOT / "beam_host" / "commands").glob("*.py")
+                     if p.stem not in ("__init__", "command", "options"))
+    assert sorted(n.replace("-", "_") for n in NAMES) == modules, (NAMES, modules)
+    for name in NAMES:
+        module = importlib.import_module(f"beam_host.commands.{name.replace('-', '_')}")
+        assert module.COMMAND.name == name and callable(module.run), name
+    lines = len((ROOT / "beam_host" / "cli.py").read_text().splitlines())
+    assert lines < 300, f"beam_host/cli.py: {lines} lines"

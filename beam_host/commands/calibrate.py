@@ -2,9 +2,27 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from beam_host.experiments.calibration import calibrate, check_calibration, default_fit, \
     read_measurement
 from beam_host.reports.calibration_report import write_calibration
+from beam_host.commands.command import Command
+from beam_host.commands.options import fit_names as _fit_names
+
+
+def add(p) -> None:
+    p.add_argument("--measured", type=Path, required=True, metavar="FILE",
+                   help="CSV: force [N], frequency [Hz] and one or more of P1..P6 holding "
+                   "|H| [(m/s2)/N]")
+    p.add_argument("--fit", type=_fit_names, default=None, metavar="NAMES",
+                   help="comma list out of strain_rate_invariant, damping_scale, zeta, "
+                   "bed_restitution (bed_model = 1 only); default "
+                   "strain_rate_invariant,damping_scale (damping_scale with bed_model 2)")
+
+
+COMMAND = Command("calibrate", "fit damper knobs to a measured FRF (harmonic balance at each force "
+    "level)", add, writes=True)
 
 
 def run(args, runtime) -> int:

@@ -4,6 +4,17 @@ from __future__ import annotations
 
 from beam_host.experiments.free import compute_free
 from beam_host.reports.free_report import write_free
+from beam_host.commands.command import Command
+from beam_host.commands.options import number as _number
+
+
+def add(p) -> None:
+    p.add_argument("--duration", type=_number("--duration", lambda x: 0 < x <= 100,
+                                              "0 < duration <= 100 [s]"),
+                   default=2.0, help="simulated time [s] (2)")
+
+
+COMMAND = Command("free", "free vibration from a static tip deflection", add, writes=True)
 
 
 def run(args, runtime) -> int:

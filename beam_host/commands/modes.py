@@ -7,6 +7,17 @@ import json
 from beam_host.case.imported import FILE_KINDS
 from beam_host.errors import InputError
 from beam_host.structures.structure import CONFIGURATIONS, assemble
+from beam_host.commands.command import Command
+from beam_host.commands.options import number as _number
+
+
+def add(p) -> None:
+    p.add_argument("--count", type=_number("--count", lambda n: n >= 1, "an integer >= 1", int),
+                   default=5, help="number of modes (5)")
+    p.add_argument("--json", action="store_true", help="JSON on stdout")
+
+
+COMMAND = Command("modes", "natural frequencies: bare, empty, loaded", add)
 
 
 def run(args, runtime) -> int:

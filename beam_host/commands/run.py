@@ -4,6 +4,16 @@ from __future__ import annotations
 
 from beam_host.errors import InputError
 from beam_host.reports.paper_report import run_paper
+from beam_host.commands.command import Command
+
+
+def add(p) -> None:
+    p.add_argument("--quick", action="store_true",
+                   help="shorter runs and coarser sweeps (a smoke test of the job)")
+
+
+COMMAND = Command("run", "the paper's cases into --out with report.md", add, writes=True,
+    jobs=lambda a: 15)
 
 
 def run(args, runtime) -> int:

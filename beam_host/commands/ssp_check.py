@@ -2,7 +2,27 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from beam_host.experiments.ssp_masters import MASTERS, TOLERANCE, ssp_check
+from beam_host.commands.command import Command
+from beam_host.commands.options import masters as _masters, number as _number
+
+
+def add(p) -> None:
+    p.add_argument("ssp", type=Path, help="the archive (export --kind ssp --out FILE.ssp)")
+    p.add_argument("--step", type=_number("--step", lambda x: 0 < x <= 0.01,
+                                          "0 < step <= 0.01 [s]"),
+                   default=1e-4, help="communication step [s] (1e-4)")
+    p.add_argument("--stop-time", type=_number("--stop-time", lambda x: x > 0, "> 0 [s]"),
+                   default=None, help="[s] (default: the archive's default experiment)")
+    p.add_argument("--masters", type=_masters, default=None, metavar="NAMES",
+                   help="comma list out of ecos, ecospy, libcosim, container (default: all)")
+
+
+COMMAND = Command("ssp-check", "run an SSP of export --kind ssp in every FMI master installed and "
+    "compare each with the host's co-simulation", add, fmu="",
+    common=False)
 
 
 def run(args, runtime) -> int:

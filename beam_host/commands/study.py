@@ -2,8 +2,25 @@
 
 from __future__ import annotations
 
-from beam_host.experiments.studies import DEFAULT_VALUES, check_study, run_study
+from beam_host.experiments.studies import DEFAULT_VALUES, STUDIES, check_study, run_study
 from beam_host.reports.study_report import write_study
+from beam_host.commands.command import Command
+from beam_host.commands.options import choice as _choice, number as _number, point as _point, values as _values
+
+
+def add(p) -> None:
+    p.add_argument("kind", type=_choice("study", STUDIES), help=" | ".join(STUDIES))
+    p.add_argument("--values", type=_values,
+                   help="comma-separated values of the studied parameter")
+    p.add_argument("--point", type=_point,
+                   help="measurement point: its number or name (default: the last, P6 on the "
+                   "beam)")
+    p.add_argument("--modes", type=_number("--modes", lambda n: 1 <= n <= 6, "1..6", int),
+                   default=3, help="number of first modes (3)")
+
+
+COMMAND = Command("study", "parameter study (paper Figs. 11-13), harmonic balance", add,
+    writes=True, jobs=lambda a: len(a.values or DEFAULT_VALUES[a.kind]))
 
 
 def run(args, runtime) -> int:
