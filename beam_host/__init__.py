@@ -34,15 +34,15 @@ _WHERE = {
     "harmonic_balance": "solvers.harmonic", "stepped_sine": "experiments.stepped",
     "Protocol": "experiments.stepped",
     "Structure": "structures.structure", "assemble": "structures.structure", "run_study": "experiments.studies",
-    "write_study": "reports.study_report", "DesignSettings": "experiments.design", "parse_design": "experiments.design",
-    "run_design": "experiments.design", "write_design": "reports.design_report", "transient": "experiments.time_history",
-    "Transient": "experiments.time_history", "ssp_check": "experiments.ssp_masters", "write_ssp": "structures.ssp",
+    "write_study": "reports.study_report", "DesignSettings": "design.search", "parse_design": "design.search",
+    "run_design": "design.search", "write_design": "reports.design_report", "transient": "experiments.time_history",
+    "Transient": "experiments.time_history", "ssp_check": "interop.masters", "write_ssp": "interop.ssp",
     "Peak": "solvers.peaks", "PeakDiagnostic": "experiments.frf", "StudyResult": "experiments.studies", "StudyRow": "experiments.studies",
     "FreeVibration": "experiments.free", "FreeResult": "experiments.free", "Calibration": "experiments.calibration", "Measurement": "experiments.calibration",
     "PaperRun": "experiments.paper", "compute_paper": "experiments.paper", "run_paper": "reports.paper_report",
     "write_paper": "reports.paper_report", "SteppedSine": "experiments.stepped",
-    "Psd": "experiments.psd", "RandomResult": "experiments.random_response",
-    "compute_random": "experiments.random_response", "write_random": "reports.random_report",
+    "Psd": "random_vibration.psd", "RandomResult": "random_vibration.response",
+    "compute_random": "random_vibration.response", "write_random": "reports.random_report",
 }
 
 
@@ -55,18 +55,18 @@ if TYPE_CHECKING:       # what static tools and IDEs see: every name, from its m
     from beam_host.solvers.harmonic import DampingCurve, harmonic_balance  # noqa: F401
     from beam_host.solvers.peaks import Peak  # noqa: F401
     from beam_host.structures.structure import Structure, assemble  # noqa: F401
-    from beam_host.structures.ssp import write_ssp  # noqa: F401
+    from beam_host.interop.ssp import write_ssp  # noqa: F401
     from beam_host.experiments.calibration import Calibration, Measurement, calibrate, \
         read_measurement  # noqa: F401
-    from beam_host.experiments.design import DesignSettings, parse_design, run_design  # noqa
+    from beam_host.design.search import DesignSettings, parse_design, run_design  # noqa
     from beam_host.experiments.free import FreeResult, FreeVibration, compute_free, \
         damping_vs_amplitude, decay_fit, free_vibration  # noqa: F401
     from beam_host.experiments.frf import FrfResult, PeakDiagnostic, compute_frf, \
         sweep_frequencies  # noqa: F401
     from beam_host.experiments.paper import PaperRun, compute_paper  # noqa: F401
-    from beam_host.experiments.psd import Psd  # noqa: F401
-    from beam_host.experiments.random_response import RandomResult, compute_random  # noqa
-    from beam_host.experiments.ssp_masters import ssp_check  # noqa: F401
+    from beam_host.random_vibration.psd import Psd  # noqa: F401
+    from beam_host.random_vibration.response import RandomResult, compute_random  # noqa
+    from beam_host.interop.masters import ssp_check  # noqa: F401
     from beam_host.experiments.stepped import Protocol, SteppedSine, stepped_sine  # noqa
     from beam_host.experiments.studies import StudyResult, StudyRow, run_study  # noqa: F401
     from beam_host.experiments.time_history import Transient, transient  # noqa: F401

@@ -35,8 +35,8 @@ def main(argv=None) -> int:
     from pymoo.indicators.hv import HV
 
     from beam_host.case import default_case
-    from beam_host.experiments.design import DesignSettings, parse_design, run_design
-    from beam_host.experiments.optimise import non_dominated
+    from beam_host.design.search import DesignSettings, parse_design, run_design
+    from beam_host.design.optimise import non_dominated
     from beam_host.runtime import Runtime
     from damper_fmu.packaging.fmu_file import ensure_fmu
 

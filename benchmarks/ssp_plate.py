@@ -28,8 +28,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from beam_host.case import load_case                           # noqa: E402
 from beam_host.runtime import Runtime                          # noqa: E402
-from beam_host.structures.ssp import write_ssp                            # noqa: E402
-from beam_host.experiments.ssp_masters import ecos_binary, read_ssp          # noqa: E402
+from beam_host.interop.ssp import write_ssp                            # noqa: E402
+from beam_host.interop.masters import ecos_binary, read_ssp          # noqa: E402
 from beam_host.experiments.time_history import transient                      # noqa: E402
 
 FREQUENCY, STEP = 110.0, 1e-4

@@ -95,7 +95,7 @@ def test_only_the_figure_saver_imports_matplotlib():
 
 #: beam_host's layers, bottom first: each may import only those before it (docs/host.md)
 LAYERS = ("errors", "files", "case", "structures", "dampers", "solvers", "runtime",
-          "experiments", "reports", "commands", "cli")
+          "experiments", "design", "random_vibration", "interop", "reports", "commands", "cli")
 
 
 def _layer(name: str) -> str:
@@ -221,3 +221,11 @@ def test_a_command_is_one_module_and_one_registry_line():
         assert module.COMMAND.name == name and callable(module.run), name
     lines = len((ROOT / "beam_host" / "cli.py").read_text().splitlines())
     assert lines < 300, f"beam_host/cli.py: {lines} lines"
+
+
+def test_every_name_the_host_package_offers_resolves():
+    """beam_host's front imports its names lazily, each from its module's place."""
+    import beam_host
+
+    missing = [n for n in beam_host.__all__ if getattr(beam_host, n, None) is None]
+    assert not missing, missing

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 from beam_host.case import Hole, default_case, load_case
-from beam_host.experiments.design import DesignSettings, DesignSpace, evaluate_design, parse_design, \
+from beam_host.design.search import DesignSettings, DesignSpace, evaluate_design, parse_design, \
     run_design
 from beam_host.reports.design_report import write_design
-from beam_host.experiments.optimise import Evaluation, Real, non_dominated, search
+from beam_host.design.optimise import Evaluation, Real, non_dominated, search
 from beam_host.runtime import Runtime
 from beam_host.structures.structure import assemble
 
@@ -249,7 +249,7 @@ def test_on_an_imported_structure_the_hole_goes_to_the_named_location_of_largest
         MODAL_CASE.replace("FREQS", "[10.0, 30.0]").replace("EXC", "B")
         + '\n[simulation]\nbackend = "inprocess"\n'
         + '\n[design]\nlocations = ["H1", "H2", "H3"]\n')
-    from beam_host.experiments.design import design_space
+    from beam_host.design.search import design_space
 
     case = load_case(tmp_path / "case.toml")
     space = parse_design(design_space(tmp_path / "case.toml"), case)

@@ -498,7 +498,7 @@ def test_a_controllers_uff58_psd_profile_is_read_in_si(tmp_path):
     acceleration: --input force refuses it."""
     import pyuff
 
-    from beam_host.experiments.psd import Psd
+    from beam_host.random_vibration.psd import Psd
 
     raw = pyuff.UFF(str(DATA / "sample_dataset58_psd.uff")).read_sets()
     psd = Psd.read(DATA / "sample_dataset58_psd.uff")

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import other_pythons
-from beam_host.experiments.ssp_masters import ecos_binary
+from beam_host.interop.masters import ecos_binary
 from damper_fmu.component.dynamics import OUTPUT_NAMES
 from fmi_helpers import instance
 

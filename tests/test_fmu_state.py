@@ -176,7 +176,7 @@ def test_a_damaged_state_is_refused_at_set_and_never_unpickled(fmu, tmp_path):
 
 @pytest.fixture(scope="module")
 def structure(tmp_path_factory):
-    from beam_host.structures.structure_fmu import build_structure_fmu
+    from beam_host.interop.structure_fmu import build_structure_fmu
 
     path = build_structure_fmu(default_case(), tmp_path_factory.mktemp("structure"))
     with ExtractedFmu(path) as fmu:

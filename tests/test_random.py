@@ -24,8 +24,8 @@ import pytest
 import scipy.integrate
 
 import beam_host as bh
-from beam_host.experiments.psd import Psd
-from beam_host.experiments.random_response import compute_random, linear_response, multisine
+from beam_host.random_vibration.psd import Psd
+from beam_host.random_vibration.response import compute_random, linear_response, multisine
 
 F_N, ZETA, SHAPE_H = 30.0, 0.01, 3.0
 BAND, LEVEL = (10.0, 100.0), 0.02          # Γ_rms of the hole about 1.3

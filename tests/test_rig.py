@@ -59,7 +59,7 @@ def test_a_library_call_never_builds_the_fmu(monkeypatch, tmp_path):
     import damper_fmu.packaging.build
     from beam_host.case import default_case
     from beam_host.runtime import Runtime
-    from beam_host.structures.ssp import write_ssp
+    from beam_host.interop.ssp import write_ssp
     from damper_fmu.packaging.fmu_file import FmuError
 
     missing = tmp_path / "dist" / "ParticleDamper.fmu"

@@ -32,8 +32,8 @@ import pytest
 
 import other_pythons
 from beam_host.case import default_case
-from beam_host.structures.ssp import PARAMETER_SET, write_ssp
-from beam_host.experiments.ssp_masters import PRINTED, TOLERANCE, ecos_binary, host_reference, read_ssp, \
+from beam_host.interop.ssp import PARAMETER_SET, write_ssp
+from beam_host.interop.masters import PRINTED, TOLERANCE, ecos_binary, host_reference, read_ssp, \
     ssp_check
 from beam_host.experiments.time_history import steady_amplitude, transient
 from damper_fmu.importer.fmi import ExtractedFmu, FmuInstance

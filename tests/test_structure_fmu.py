@@ -33,7 +33,7 @@ def case():
 
 @pytest.fixture(scope="module")
 def structure_fmu(case, tmp_path_factory):
-    from beam_host.structures.structure_fmu import build_structure_fmu
+    from beam_host.interop.structure_fmu import build_structure_fmu
 
     return build_structure_fmu(case, tmp_path_factory.mktemp("structure"))
 

@@ -22,7 +22,7 @@ __all__ = ["parse_case", "SECTIONS", "OPTIONAL_SECTIONS"]
 SECTIONS = ("beam", "holes", "particles", "damper", "particle_sets", "damping", "excitation",
             "simulation", "point_masses", "structure", "measurement", "design")
 #: Sections a case may leave out (the rest come from the default); [design] is
-#: read by the design command only (beam_host.experiments.design).
+#: read by the design command only (beam_host.design.search).
 OPTIONAL_SECTIONS = ("point_masses", "structure", "measurement", "design")
 POSITIVE = "> 0"
 

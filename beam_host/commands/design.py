@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from beam_host.experiments.design import DesignSettings, check_design, check_pick, \
+from beam_host.design.search import DesignSettings, check_design, check_pick, \
     design_space, parse_design, run_design
 from beam_host.reports.design_report import write_design
 from beam_host.commands.command import Command
 from beam_host.commands.options import modes as _modes, number as _number
-from beam_host.experiments.design import PICKS
+from beam_host.design.search import PICKS
 
 
 def add(p) -> None:

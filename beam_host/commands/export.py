@@ -3,8 +3,8 @@ an SSP."""
 
 from __future__ import annotations
 
-from beam_host.structures.export import export_structure
-from beam_host.structures.ssp import write_ssp
+from beam_host.interop.export import export_structure
+from beam_host.interop.ssp import write_ssp
 from beam_host.commands.command import Command
 from beam_host.commands.options import choice as _choice, number as _number
 

@@ -9,7 +9,7 @@ import math
 
 from beam_host.errors import InputError
 from beam_host.experiments.calibration import check_fit_names
-from beam_host.experiments.ssp_masters import MASTERS
+from beam_host.interop.masters import MASTERS
 
 __all__ = ["choice", "number", "point", "values", "modes", "fit_names", "masters", "band"]
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 from beam_host.errors import InputError
-from beam_host.experiments.psd import Psd
-from beam_host.experiments.random_response import compute_random
+from beam_host.random_vibration.psd import Psd
+from beam_host.random_vibration.response import compute_random
 from beam_host.reports.random_report import write_random
 from beam_host.commands.command import Command
 from beam_host.commands.options import band as _band, choice as _choice, number as _number
-from beam_host.experiments.random_response import DEFAULT_SEEDS, RANDOM_INPUTS, RANDOM_METHODS
+from beam_host.random_vibration.response import DEFAULT_SEEDS, RANDOM_INPUTS, RANDOM_METHODS
 
 
 def add(p) -> None:

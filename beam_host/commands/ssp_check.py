@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from beam_host.experiments.ssp_masters import MASTERS, TOLERANCE, ssp_check
+from beam_host.interop.masters import MASTERS, TOLERANCE, ssp_check
 from beam_host.commands.command import Command
 from beam_host.commands.options import masters as _masters, number as _number
 

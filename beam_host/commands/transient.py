@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from beam_host.experiments.time_history import transient
 from beam_host.reports.transient_report import write_transient
-from beam_host.structures.structure_fmu import hole_names
+from beam_host.structures.modal_data import hole_names
 from beam_host.case import COUPLINGS
 from beam_host.commands.command import Command, POSITIVE_HZ as _POSITIVE_HZ
 from beam_host.commands.options import choice as _choice, number as _number

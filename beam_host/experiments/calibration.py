@@ -1,6 +1,6 @@
 """``python -m beam_host calibrate``: fit damper knobs to a measured FRF.
 
-The measurement (:mod:`beam_host.experiments.measurement`) is a CSV with a
+The measurement (:mod:`beam_host.case.measured`) is a CSV with a
 header row: ``force`` [N] (the excitation amplitude of that measurement),
 ``frequency`` [Hz], and one or more of the structure's measurement points
 holding |H| [(m/s2)/N]; rows of several force levels may share the file; or UFF
@@ -29,7 +29,7 @@ import scipy.optimize
 
 from beam_host.case import Case
 from beam_host.errors import InputError
-from beam_host.experiments.measurement import Level, Measurement, MeasurementError, \
+from beam_host.case.measured import Level, Measurement, MeasurementError, \
     read_measurement
 from beam_host.runtime import own
 from beam_host.solvers.harmonic import DampingCurve, harmonic_balance

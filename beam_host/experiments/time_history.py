@@ -4,7 +4,7 @@ co-simulation with either integrator (host-and-cosim.md section 8).
 - ``integrator="generalized-alpha"`` (the host's default): the full FE
   structure, :class:`beam_host.solvers.cosim.Master`, any coupling.
 - ``integrator="exact-modal"``: Structure.fmu's own model (the reduced empty
-  structure of :func:`beam_host.structures.structure_fmu.modal_data` with the rigid
+  structure of :func:`beam_host.interop.structure_fmu.modal_data` with the rigid
   masses of the bank), advanced exactly over each step with the damper forces
   held (zero-order hold) and the sine in closed form. The model is
   :class:`beam_host.structures.modal_step.ModalModel`, the very code inside the FMU;
@@ -30,18 +30,16 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from beam_host.case import COUPLINGS
 from beam_host.errors import InputError
 from beam_host.runtime import own
 from beam_host.solvers.cosim import Master
-from beam_host.structures.modal_step import ModalModel
+from beam_host.solvers.exact_modal import ExactModal, exact_loop
 from beam_host.structures.structure import assemble
-from beam_host.structures.structure_fmu import modal_data
+from beam_host.structures.modal_data import modal_data
 
-__all__ = ["INTEGRATORS", "EXACT_COUPLINGS", "Transient", "transient", "ExactModal",
-           "exact_loop", "steady_amplitude"]
+__all__ = ["INTEGRATORS", "EXACT_COUPLINGS", "Transient", "transient", "steady_amplitude"]
 
 INTEGRATORS = ("generalized-alpha", "exact-modal")
 #: The couplings of the exact modal step.
@@ -77,48 +75,6 @@ class Transient:
     coupling: str
     step: float
     frequency: float
-
-
-class ExactModal:
-    """Structure.fmu's model with numpy's products and scipy's exp(G h).
-
-    Parameters
-    ----------
-    data : dict
-        :func:`beam_host.structures.structure_fmu.modal_data` (what the FMU carries).
-    masses : sequence of float (holes,)
-        The rigid masses at the holes [kg].
-    """
-
-    def __init__(self, data: dict, masses):
-        self.model = m = ModalModel(data["omega2"], data["damping"], data["holes"],
-                                    data["points"], data["excitation"], list(masses))
-        self.r = m.r
-        self.x = np.zeros(2 * m.r)
-        self._vel = np.array(m.holes)
-        self._acc = np.array(m.acceleration_rows)
-        self._steps = {}
-
-    def transition(self, h: float, omega: float) -> np.ndarray:
-        """The first 2r rows of exp(D G D⁻¹ h) (the FMU's, by scipy)."""
-        key = (h, omega)
-        if key not in self._steps:
-            G = np.array(self.model.balanced_generator(omega))
-            self._steps[key] = np.ascontiguousarray(scipy.linalg.expm(G * h)[:2 * self.r])
-        return self._steps[key]
-
-    def step(self, t: float, h: float, forces, amplitude: float, frequency: float) -> None:
-        """From t to t + h with ``forces`` [N] held at the holes and A sin(2πf t)."""
-        w = 2.0 * math.pi * frequency
-        x = np.concatenate([self.x, forces, [0.0, amplitude * math.sin(w * t),
-                                             amplitude * math.cos(w * t)]])
-        self.x = self.transition(h, w) @ x
-
-    def hole_velocities(self) -> np.ndarray:
-        return self._vel @ self.x[self.r:]
-
-    def point_accelerations(self, forces, excitation: float) -> np.ndarray:
-        return self._acc @ np.concatenate([self.x, forces, [excitation]])
 
 
 def _check(integrator: str, coupling: str, frequency: float, stop_time: float,
@@ -179,31 +135,6 @@ def transient(case, frequency: float, stop_time: float, step: float | None = Non
 def _exact(case, bank, frequency: float, n: int, h: float, coupling: str, fmax) -> tuple:
     model = ExactModal(modal_data(case, fmax), bank.rigid_masses)
     return exact_loop(model, bank, float(case.force_amplitude), frequency, n, h, coupling)
-
-
-def exact_loop(model: ExactModal, bank, amplitude: float, frequency: float, n: int, h: float,
-               coupling: str) -> tuple:
-    """(acceleration, hole velocity, damper force), each (n+1, ·): ``model`` and
-    ``bank`` from rest, n steps of h, ``coupling`` "explicit" or "jacobi"
-    (module docstring), under ``amplitude`` sin(2π ``frequency`` t) [N]."""
-    w = 2.0 * math.pi * frequency
-    nh = len(model.model.holes)
-    acc = np.empty((n + 1, len(model.model.points)))
-    hv, fd = np.empty((n + 1, nh)), np.zeros((n + 1, nh))
-    held = np.zeros(nh)
-    hv[0], acc[0] = model.hole_velocities(), model.point_accelerations(held, 0.0)
-    jacobi = coupling == "jacobi"
-    for k in range(n):
-        t = k * h
-        out = bank.step(t, h, hv[k], frequency)
-        force = out[:, 0] + out[:, 1]
-        if not jacobi:
-            held = force
-        model.step(t, h, held, amplitude, frequency)
-        acc[k + 1] = model.point_accelerations(held, amplitude * math.sin(w * (t + h)))
-        hv[k + 1], fd[k + 1] = model.hole_velocities(), force
-        held = force
-    return acc, hv, fd
 
 
 def _alpha(case, bank, frequency: float, n: int, h: float, coupling: str) -> tuple:

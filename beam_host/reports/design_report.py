@@ -1,6 +1,6 @@
 """The design command's files: pareto.csv, pareto.png, best.toml, design.json.
 
-Everything here reads a :class:`beam_host.experiments.design.DesignResult`; nothing is
+Everything here reads a :class:`beam_host.design.search.DesignResult`; nothing is
 computed again.
 """
 
@@ -12,7 +12,7 @@ import numpy as np
 
 from beam_host.files import atomic_path, write_csv, write_json
 
-from beam_host.experiments.design import DesignResult, pick
+from beam_host.design.search import DesignResult, pick
 from beam_host.reports.plots import finish_figure, pyplot
 from beam_host.experiments.reading import MODEL_NAMES
 
@@ -100,10 +100,10 @@ def write_design(out: Path, result: DesignResult, how: str = "knee") -> list:
     out : path
         The folder; made if missing.
     result : DesignResult
-        :func:`beam_host.experiments.design.run_design`'s result (masses in kg, peaks in
+        :func:`beam_host.design.search.run_design`'s result (masses in kg, peaks in
         (m/s²)/N).
     how : str
-        best.toml's design (:func:`beam_host.experiments.design.pick`): "knee", "lightest",
+        best.toml's design (:func:`beam_host.design.search.pick`): "knee", "lightest",
         "mode<K>" or a row number of pareto.csv.
     """
     out = Path(out)

@@ -1,6 +1,6 @@
 """The files of ``python -m beam_host random``: random.csv, random.json and random.png
-from a :class:`beam_host.experiments.random_response.RandomResult` (the computation is
-:mod:`beam_host.experiments.random_response`)."""
+from a :class:`beam_host.random_vibration.response.RandomResult` (the computation is
+:mod:`beam_host.random_vibration.response`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from beam_host.experiments.random_response import RandomResult
+from beam_host.random_vibration.response import RandomResult
 from beam_host.files import write_csv, write_json
 from beam_host.reports.plots import PANEL_MARGINS, _log_ticks, _panels, finish_figure, pyplot
 
@@ -69,7 +69,7 @@ def write_random(out: Path, result: RandomResult) -> list:
     out : path
         The folder [-]; made if missing.
     result : RandomResult
-        What :func:`beam_host.experiments.random_response.compute_random` returned
+        What :func:`beam_host.random_vibration.response.compute_random` returned
         (RMS [m/s²], PSDs [(m/s²)²/Hz], frequency [Hz]).
     """
     out = Path(out)

@@ -1,7 +1,7 @@
 """``python -m beam_host export --kind ssp``: the whole rig as an SSP 1.0 system.
 
 The archive holds ``SystemStructure.ssd`` and, in ``resources/``, the case's
-``Structure.fmu`` (:mod:`beam_host.structures.structure_fmu`) and the damper FMU (one
+``Structure.fmu`` (:mod:`beam_host.interop.structure_fmu`) and the damper FMU (one
 file; with the case's table embedded under ``bed_model = 2``). Components:
 ``structure`` and ``damper_<hole>`` for each hole. Connections
 (host-and-cosim.md section 8): ``structure.v_<hole>`` → ``damper_<hole>.velocity``,
@@ -31,7 +31,8 @@ from damper_fmu.packaging.fmu_file import FmuError, locate_fmu
 
 from beam_host.errors import InputError
 from beam_host.files import atomic_path
-from beam_host.structures.structure_fmu import build_structure_fmu, hole_names
+from beam_host.structures.modal_data import hole_names
+from beam_host.interop.structure_fmu import build_structure_fmu
 
 __all__ = ["PARAMETER_SET", "write_ssp", "rig_parameters"]
 

@@ -45,7 +45,7 @@ from damper_fmu.component import DamperParameters
 
 from beam_host.dampers import open_bank
 from beam_host.errors import InputError
-from beam_host.experiments.time_history import ExactModal, exact_loop
+from beam_host.solvers.exact_modal import ExactModal, exact_loop
 
 __all__ = ["MASTERS", "TOLERANCE", "PRINTED", "SspSystem", "MasterRun", "SspCheck",
            "read_ssp", "host_reference", "run_master", "ssp_check", "ecos_binary"]

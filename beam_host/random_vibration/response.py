@@ -57,7 +57,7 @@ import scipy.linalg
 import scipy.special
 
 from beam_host.errors import InputError
-from beam_host.experiments.psd import Psd
+from beam_host.random_vibration.psd import Psd
 from beam_host.runtime import own
 from beam_host.solvers.cosim import Master
 from beam_host.structures.structure import assemble

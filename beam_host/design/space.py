@@ -20,7 +20,7 @@ from damper_fmu.component import headspace, particle_mass
 
 from beam_host.case import Case, read_toml
 from beam_host.errors import CaseError, InputError, no_extra
-from beam_host.experiments.optimise import Choice, Real
+from beam_host.design.optimise import Choice, Real
 
 __all__ = ["DesignSpace", "DesignSettings", "parse_design", "design_space",
            "packing_for_headspace", "added_mass", "lightest_mass", "check_design",
@@ -53,7 +53,7 @@ class DesignSpace:
 
     @property
     def variables(self) -> list:
-        """The optimiser's variables (:mod:`beam_host.experiments.optimise`), in pareto.csv's order."""
+        """The optimiser's variables (:mod:`beam_host.design.optimise`), in pareto.csv's order."""
         out = []
         for name in ("packing", "headspace"):
             bounds = getattr(self, name)

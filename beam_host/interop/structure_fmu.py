@@ -28,11 +28,11 @@ from damper_fmu.packaging.build import BuildError, declare_capabilities, install
 from damper_fmu.component import UNITS as DEFINED
 from damper_fmu.component import state as state_module
 
+from beam_host.structures import modal_step
 from beam_host.structures.modal_step import ModalModel
-from beam_host.structures.reduction import reduce
-from beam_host.structures.structure import assemble
+from beam_host.structures.modal_data import DEFAULT_FMAX, modal_data
 
-__all__ = ["MODEL", "modal_data", "build_structure_fmu", "DEFAULT_FMAX"]
+__all__ = ["MODEL", "build_structure_fmu"]
 
 MODEL = "Structure"
 SLAVE_MODULE = "nopd_structure_slave"
@@ -41,33 +41,10 @@ MODAL_MODULE = "nopd_structure_modal"
 STATE_MODULE = "nopd_structure_state"
 EXPORT_LIB = "libnopd_structure_pythonfmu.so"
 #: The highest frequency of interest [Hz] when the case names none (run's sweep).
-DEFAULT_FMAX = 450.0
-HERE = Path(__file__).resolve().parent
+HERE = Path(modal_step.__file__).resolve().parent     # the structure's modules that ship
 STATE = Path(state_module.__file__)
 UNITS = {"F_": "N", "v_": "m/s", "a_": "m/s2", "rigid_mass_": "kg", "excitation_amplitude": "N",
          "excitation_frequency": "Hz", "frequency": "Hz", "energy": "J"}
-
-
-def hole_names(case) -> list:
-    """The holes' names: their locations on an imported structure, else H1, H2, ..."""
-    return [h.location or f"H{i + 1}" for i, h in enumerate(case.holes)]
-
-
-def modal_data(case, fmax: float | None = None) -> dict:
-    """The reduced empty structure of ``case`` (module docstring), as plain lists."""
-    st = assemble(case, "empty")
-    fmax = float(fmax or getattr(case.structure, "fmax", None) or DEFAULT_FMAX)
-    excitation = st.force_vector(case.excite_point)
-    P = np.column_stack([st.holes, st.points, excitation])
-    red = reduce(st.K, st.M, (), fmax, loads=P)
-    T = red.basis
-    Z = T.T @ (st.C0 @ T)
-    return {"omega2": red.omega2.tolist(), "damping": (0.5 * (Z + Z.T)).tolist(),
-            "holes": (st.holes.T @ T).tolist(), "points": (st.points.T @ T).tolist(),
-            "excitation": (excitation @ T).tolist(), "hole_names": hole_names(case),
-            "point_names": list(st.point_names), "modes": int(red.modes),
-            "fmax": fmax, "excitation_amplitude": 0.0,
-            "excitation_frequency": 10.0, "excitation_point": case.excite_name}
 
 
 def _stage(resources: Path, data: dict) -> None:

@@ -20,7 +20,7 @@ Each writes ``case.toml``, the case with ``[structure]`` naming the files
 (relative paths): ``--case DIR/case.toml`` gives the built-in results back.
 
 ``--kind fmu`` writes ``Structure.fmu`` for any case's structure (built-in or
-imported): :mod:`beam_host.structures.structure_fmu`.
+imported): :mod:`beam_host.interop.structure_fmu`.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ from beam_host.files import atomic_path, write_csv
 from beam_host.case import case_to_toml
 from beam_host.errors import InputError
 from beam_host.structures.structure import assemble
-from beam_host.structures.structure_fmu import build_structure_fmu
+from beam_host.interop.structure_fmu import build_structure_fmu
 
 __all__ = ["EXPORT_KINDS", "export_structure", "beam_locations"]
 

@@ -1,6 +1,6 @@
 """Design the damper: which layout to drill for a mass budget (host-and-cosim.md, 9).
 
-What a design may change is :mod:`beam_host.experiments.design_space`'s. The
+What a design may change is :mod:`beam_host.design.space`'s. The
 prediction uses the case's damper model (``[damper] bed_model``, or
 ``--bed-model``; 2 with a describing-function table, ``--table``).
 
@@ -11,7 +11,7 @@ added mass Σ m_p. Designs heavier than the mass budget, or whose holes
 overlap, are infeasible. Every design is flagged where it leaves the
 model's validity (:func:`beam_host.experiments.reading.verdict` at each peak, and a
 packing above random close packing). The search is NSGA-II
-(:mod:`beam_host.experiments.optimise`); the answer is the Pareto front of every
+(:mod:`beam_host.design.optimise`); the answer is the Pareto front of every
 feasible evaluation.
 """
 
@@ -28,10 +28,10 @@ from damper_fmu.component import RANDOM_CLOSE_PACKING
 
 from beam_host.case import Case, case_to_toml
 from beam_host.errors import CaseError, InputError
-from beam_host.experiments.design_space import DEFAULT_PACKING, DesignSettings, DesignSpace, \
+from beam_host.design.space import DEFAULT_PACKING, DesignSettings, DesignSpace, \
     added_mass, check_design, design_space, lightest_mass, overlap, packing_for_headspace, \
     parse_design
-from beam_host.experiments.optimise import Archive, Evaluation, non_dominated, search
+from beam_host.design.optimise import Archive, Evaluation, non_dominated, search
 from beam_host.experiments.reading import validity_at_peak, verdict
 from beam_host.experiments.studies import loaded_peak
 from beam_host.runtime import own
