@@ -173,10 +173,50 @@ def _check(name: str, value: object):
 class DamperParameters:
     """Parameters of one particle-filled hole, validated once on creation.
 
-    All fields are SI (see :data:`PARAMETER_INFO` for units and ranges).
+    All fields are SI (:data:`PARAMETER_INFO` has each one's allowed range).
     Defaults are the paper's tungsten powder in a 10 mm x 12 mm hole, with
     the paper's model (``bed_model = 0``) and its reading of the packing
     ratio (``packing_definition = 0``).
+
+    Attributes
+    ----------
+    packing_ratio : float
+        α_p: the solid volume over the hole's (packing_definition 0), or the
+        fraction of the hole the bed fills (1) [-].
+    particle_density : float
+        ρ_p, the grains' material [kg/m³].
+    particle_diameter : float
+        d_p [m].
+    restitution, particle_friction, wall_friction : float
+        e_p, μ_p and μ_w [-].
+    strain_rate_invariant : float
+        I_2D, the deviatoric strain-rate invariant (calibration) [1/s²].
+    hole_diameter, hole_depth : float
+        D and h [m].
+    gas_density : float
+        ρ_g [kg/m³].
+    gravity : float
+        g along the hole's axis [m/s²].
+    coefficient_set, amplitude_mode, frequency_source, packing_definition : int
+        Switches (0/1, :data:`PARAMETER_INFO`) [-].
+    damping_scale : float
+        κ, the calibration's factor on the collision and friction damping [-].
+    bulk_packing : float
+        φ_b, the bed's solid fraction [-].
+    bed_model : int
+        0 the paper's dashpot, 1 the bouncing bed, 2 a table [-].
+    bed_restitution : float
+        e_b of the bed against the bottom or the lid [-].
+    lid, gas_drag : int
+        Switches (0/1) [-].
+    table_file : str
+        bed_model 2's table ("" : the embedded one).
+    gas_viscosity : float
+        μ of the gas [Pa·s].
+    particle_modulus : float
+        E_p, the grains' Young's modulus (the DEM's contacts converge to it) [Pa].
+    particle_poisson : float
+        ν_p [-].
 
     Raises
     ------

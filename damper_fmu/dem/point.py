@@ -26,7 +26,61 @@ ETA_FLOOR = 0.005
 
 @dataclass
 class DemPoint:
-    """One DEM point's result (SI units); with several pours, their aggregate."""
+    """One DEM point's result (SI units); with several pours, their aggregate.
+
+    Attributes
+    ----------
+    frequency : float
+        f [Hz].
+    velocity_amplitude : float
+        The wall's V [m/s].
+    gamma : float
+        Γ = V ω / g [-].
+    damping : float
+        c, the describing function's real part [N·s/m].
+    added_mass : float
+        m_eff [kg].
+    energy_per_cycle : float
+        π c V² / ω [J].
+    std_error : float
+        c's batch-means standard error [N·s/m].
+    grain_diameter : float
+        d of the simulated grains [m].
+    grain_mass : float
+        One grain's mass [kg].
+    bed_height : float
+        The poured bed's top [m].
+    bulk_packing : float
+        Its solid fraction [-].
+    headspace : float
+        Hole depth − bed height [m].
+    overlap_grains, overlap_walls : float
+        The largest overlaps, grain-grain and grain-wall, over d [-].
+    wall_power : float
+        The walls' mean power into the grains, from their forces [W].
+    momentum_power : float
+        The same from the grains' momentum, −⟨a_w P⟩ [W].
+    gas_power : float
+        The gas's mean dissipated power [W].
+    energy_change : float
+        The grains' energy change over the measured cycles [J].
+    energy_dissipated : float
+        The energy dissipated over them [J].
+    drift : float
+        c's relative change over the window [-].
+    lag1 : float
+        The lag-1 autocorrelation of the per-cycle c [-].
+    time_step : float
+        The step [s].
+    wall_time : float
+        The run's time [s].
+    mass_scale : float
+        The powder's mass over the simulated grains' [-].
+    rel_error : float
+        The error asked, a fraction of c [-].
+    modulus : float or None
+        The contact law's Young's modulus [Pa].
+    """
 
     frequency: float
     velocity_amplitude: float
