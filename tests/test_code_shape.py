@@ -229,3 +229,60 @@ def test_every_name_the_host_package_offers_resolves():
 
     missing = [n for n in beam_host.__all__ if getattr(beam_host, n, None) is None]
     assert not missing, missing
+
+
+def _float_parameters() -> tuple:
+    """(documented, all): the float parameters of public functions and dataclass
+    fields, and those whose docstring entry (numpydoc ``name : type`` or an inline
+    mention) gives a unit in brackets, [Hz] or [-]."""
+    import re
+
+    def entry(doc: str, name: str):
+        lines = doc.splitlines()
+        for i, line in enumerate(lines):
+            text = line.strip()
+            if re.match(r"^[\w, ]+ :", text) and name in [x.strip() for x in
+                                                          text.split(":")[0].split(",")]:
+                indent, block = len(line) - len(line.lstrip()), [text]
+                for more in lines[i + 1:]:
+                    if more.strip() and len(more) - len(more.lstrip()) <= indent:
+                        break
+                    block.append(more.strip())
+                return " ".join(block)
+        found = re.search(rf"``{name}``[^.;\n]*?\[[^\]]+\]|\b{name}\b[^.;\n]{{0,40}}\[[^\]]+\]",
+                          doc)
+        return found.group(0) if found else None
+
+    def floaty(annotation) -> bool:
+        return annotation is not None and re.search(r"\bfloat\b", ast.unparse(annotation))
+
+    def has_unit(text) -> bool:
+        return text is not None and re.search(r"\[[^\]]*\]", text) is not None
+
+    documented = total = 0
+    for path in _modules().values():
+        source = path.read_text()
+        for node in ast.walk(ast.parse(source)):
+            if isinstance(node, ast.FunctionDef) and not node.name.startswith("_"):
+                doc = ast.get_docstring(node) or ""
+                for a in node.args.args + node.args.kwonlyargs:
+                    if a.arg not in ("self", "cls") and floaty(a.annotation):
+                        total += 1
+                        documented += has_unit(entry(doc, a.arg))
+            elif isinstance(node, ast.ClassDef) and not node.name.startswith("_") and any(
+                    "dataclass" in ast.unparse(d) for d in node.decorator_list):
+                doc = ast.get_docstring(node) or ""
+                for item in node.body:
+                    if isinstance(item, ast.AnnAssign) and isinstance(item.target, ast.Name) \
+                            and floaty(item.annotation):
+                        total += 1
+                        line = source.splitlines()[item.lineno - 1]
+                        documented += has_unit(entry(doc, item.target.id)) or \
+                            re.search(r"#.*\[[^\]]+\]", line) is not None
+    return documented, total
+
+
+def test_nine_float_parameters_in_ten_carry_their_unit():
+    documented, total = _float_parameters()
+    assert documented >= 0.9 * total, \
+        f"{documented} of {total} float parameters give their unit ({documented / total:.0%})"

@@ -69,6 +69,20 @@ def shared_settings(table: dict, base: DamperParameters | None = None) -> Damper
 
 @dataclass(frozen=True)
 class Beam:
+    """The built-in cantilever (the case's ``[beam]``).
+
+    Attributes
+    ----------
+    length, width, thickness : float
+        L, b and t [m].
+    youngs_modulus : float
+        E [Pa].
+    density : float
+        ρ [kg/m³].
+    elements : int
+        Euler–Bernoulli elements [-].
+    """
+
     length: float
     width: float
     thickness: float
@@ -89,7 +103,19 @@ class Beam:
 class Hole:
     """A powder-filled hole: at ``position`` [m] along the built-in beam, or at a
     named ``location`` of an imported structure. ``packing_ratio`` is this hole's
-    own packing (``None``: the case's shared ``[particles] packing_ratio``)."""
+    own packing (``None``: the case's shared ``[particles] packing_ratio``).
+
+    Attributes
+    ----------
+    position : float or None
+        Along the built-in beam [m].
+    diameter, depth : float
+        D and h [m].
+    location : str or None
+        The imported structure's location.
+    packing_ratio : float or None
+        This hole's α_p [-].
+    """
 
     position: float | None
     diameter: float
@@ -104,6 +130,16 @@ class Hole:
 
 @dataclass(frozen=True)
 class PointMass:
+    """A rigid point mass on the built-in beam (``[[point_masses]]``).
+
+    Attributes
+    ----------
+    position : float
+        Along the beam [m].
+    mass : float
+        [kg].
+    """
+
     position: float
     mass: float
 
@@ -112,7 +148,21 @@ class PointMass:
 class Case:
     """A validated case. ``damper`` is the [damper] table, every hole's shared damper
     settings; ``dampers[i]`` is hole i's :class:`DamperParameters`, built from it and
-    checked once by :func:`beam_host.case.model.validate`."""
+    checked once by :func:`beam_host.case.model.validate`.
+
+    Attributes
+    ----------
+    packing_ratio : float
+        The shared α_p [-].
+    zeta : float
+        The empty structure's Rayleigh damping ratio at ``damping_modes`` [-].
+    force_amplitude : float
+        The excitation's F0 [N].
+    step : float
+        The communication step H [s].
+    rho_inf : float
+        Generalized-α's high-frequency spectral radius [-].
+    """
 
     beam: Beam
     holes: tuple

@@ -22,7 +22,13 @@ def excitation(case, excite):
 
 
 def check_fmax(case, fmax: float) -> None:
-    """An imported matrix model is reduced for frequencies up to its [structure] fmax."""
+    """An imported matrix model is reduced for frequencies up to its [structure] fmax.
+
+    Parameters
+    ----------
+    fmax : float
+        --fmax [Hz].
+    """
     if case.imported and case.structure.kind == "matrices" and fmax > case.structure.fmax:
         raise InputError("--fmax", fmax, f"<= structure.fmax = {case.structure.fmax:g} Hz, "
                          "the frequency the imported matrices were reduced for (raise fmax "

@@ -59,20 +59,56 @@ class DamperBank(Protocol):
     force_coupled: np.ndarray
 
     def reset(self, frequency: float) -> None:
-        """Every damper back to its initial state, the ``frequency`` input at ``frequency``."""
+        """Every damper back to its initial state, the ``frequency`` input at ``frequency``.
+
+        Parameters
+        ----------
+        frequency : float
+            The frequency input [Hz].
+        """
 
     def reconfigure(self, params: tuple, frequency: float) -> None:
-        """New parameters for every damper (the same holes), from their initial state."""
+        """New parameters for every damper (the same holes), from their initial state.
+
+        Parameters
+        ----------
+        params : tuple
+            One DamperParameters per hole.
+        frequency : float
+            The frequency input [Hz].
+        """
 
     def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
-        """Step every damper over [t, t+h]; (holes, len(STEP_OUTPUTS)) outputs."""
+        """Step every damper over [t, t+h]; (holes, len(STEP_OUTPUTS)) outputs.
+
+        Parameters
+        ----------
+        t, h : float
+            The step's start and length [s].
+        velocities : sequence of float
+            The holes' velocities [m/s].
+        frequency : float
+            The frequency input [Hz].
+        """
 
     def impedances(self, amplitudes, frequency: float, step: float | None = None,
                    bed_steps: int | None = None) -> np.ndarray:
         """z_j(V_j, f) of every hole [N.s/m]: the hole's force phasor is -z_j times its
         velocity phasor. Real c_eq for dashpots (the bank's dampers in instantaneous
         mode), complex -D for beds and tables; ``step`` [s] gives their rigid part the
-        stepping's own inertia at that step; ``bed_steps`` the beds' steps per period."""
+        stepping's own inertia at that step; ``bed_steps`` the beds' steps per period.
+
+        Parameters
+        ----------
+        amplitudes : sequence of float
+            The holes' velocity amplitudes V_j [m/s].
+        frequency : float
+            f [Hz].
+        step : float, optional
+            The stepping's step [s].
+        bed_steps : int, optional
+            Steps per period of a bed's describing function [-].
+        """
 
     def energies(self) -> np.ndarray:
         """Energy dissipated by each damper since its start [J]."""
@@ -90,7 +126,19 @@ class TrialBank(DamperBank, Protocol):
               start_velocities=None) -> np.ndarray:
         """The outputs :meth:`step` would give, no state changed; with
         ``start_velocities`` a bed's wall moves linearly from them to
-        ``velocities`` over the step (the monolithic reference)."""
+        ``velocities`` over the step (the monolithic reference).
+
+        Parameters
+        ----------
+        t, h : float
+            The step's start and length [s].
+        velocities : sequence of float
+            The holes' velocities at t + h [m/s].
+        frequency : float
+            The frequency input [Hz].
+        start_velocities : sequence of float, optional
+            At t [m/s].
+        """
 
 
 class Describers:
@@ -110,7 +158,21 @@ class Describers:
 
     def impedances(self, dashpots, amplitudes, frequency: float, step, bed_steps) -> np.ndarray:
         """z of every hole: ``dashpots`` (the damping outputs of one instantaneous
-        step, real) where the hole is a dashpot, -D of its describing function else."""
+        step, real) where the hole is a dashpot, -D of its describing function else.
+
+        Parameters
+        ----------
+        dashpots : sequence of float
+            The damping outputs [N·s/m].
+        amplitudes : sequence of float
+            V_j [m/s].
+        frequency : float
+            f [Hz].
+        step : float or None
+            The stepping's step [s].
+        bed_steps : int or None
+            Steps per period [-].
+        """
         if not self.complex:
             return np.asarray(dashpots, dtype=float)
         z = np.asarray(dashpots, dtype=float).astype(complex)

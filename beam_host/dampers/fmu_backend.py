@@ -61,7 +61,13 @@ class FmuBank(Impedances, Closing):
 
     def reset(self, frequency: float, fresh: bool = False) -> None:
         """fmi2Reset every instance (unless ``fresh``) and initialise it again
-        with the same parameters, for a run that starts at t = 0."""
+        with the same parameters, for a run that starts at t = 0.
+
+        Parameters
+        ----------
+        frequency : float
+            The frequency input [Hz].
+        """
         for inst, p in zip(self._instances, self.params):
             if not fresh:
                 inst.reset()
@@ -73,7 +79,15 @@ class FmuBank(Impedances, Closing):
 
     def reconfigure(self, params: tuple, frequency: float) -> None:
         """New parameters for every instance (the same holes): fmi2Reset and
-        initialise again with them."""
+        initialise again with them.
+
+        Parameters
+        ----------
+        params : tuple
+            One DamperParameters per hole.
+        frequency : float
+            The frequency input [Hz].
+        """
         if len(params) != len(self._instances):
             raise ValueError(f"{len(params)} parameter sets for {len(self._instances)} "
                              "instances")
@@ -88,7 +102,17 @@ class FmuBank(Impedances, Closing):
         self.force_coupled = np.array([p.bed_model in (1, 2) for p in self.params], dtype=bool)
 
     def step(self, t: float, h: float, velocities, frequency: float) -> np.ndarray:
-        """One doStep of every instance: set velocity and frequency, step, read."""
+        """One doStep of every instance: set velocity and frequency, step, read.
+
+        Parameters
+        ----------
+        t, h : float
+            The step's start and length [s].
+        velocities : sequence of float
+            The holes' velocities [m/s].
+        frequency : float
+            The frequency input [Hz].
+        """
         out = np.empty((len(self._instances), len(STEP_OUTPUTS)))
         values = [0.0, float(frequency)]
         for j, io in enumerate(self._io):

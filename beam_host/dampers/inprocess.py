@@ -37,7 +37,13 @@ class InProcessBank(Impedances, Closing):
         self.reconfigure(params, frequency)
 
     def reset(self, frequency: float) -> None:
-        """Every damper back to its initial state."""
+        """Every damper back to its initial state.
+
+        Parameters
+        ----------
+        frequency : float
+            The frequency input [Hz].
+        """
         try:
             self.cores = [make_core(p, frequency) for p in self.params]
         except (ParameterError, ValueError) as err:       # a table made for another hole
@@ -48,7 +54,15 @@ class InProcessBank(Impedances, Closing):
         self._instant = 0.0
 
     def reconfigure(self, params: tuple, frequency: float) -> None:
-        """New parameters for every damper (the same holes), from their initial state."""
+        """New parameters for every damper (the same holes), from their initial state.
+
+        Parameters
+        ----------
+        params : tuple
+            One DamperParameters per hole.
+        frequency : float
+            The frequency input [Hz].
+        """
         self.params = tuple(params)
         self._describe(self.params)
         self.reset(frequency)
@@ -70,7 +84,19 @@ class InProcessBank(Impedances, Closing):
 
     def trial(self, t: float, h: float, velocities, frequency: float,
               start_velocities=None) -> np.ndarray:
-        """Like :meth:`step` without changing any state (monolithic iterations)."""
+        """Like :meth:`step` without changing any state (monolithic iterations).
+
+        Parameters
+        ----------
+        t, h : float
+            The step's start and length [s].
+        velocities : sequence of float
+            The holes' velocities at t + h [m/s].
+        frequency : float
+            The frequency input [Hz].
+        start_velocities : sequence of float, optional
+            At t [m/s].
+        """
         return self._outputs(t, h, velocities, frequency, False, start_velocities)
 
     def energies(self) -> np.ndarray:

@@ -32,7 +32,8 @@ __all__ = ["Real", "Choice", "Evaluation", "Archive", "search", "non_dominated"]
 
 @dataclass(frozen=True)
 class Real:
-    """A real design variable in [low, high]."""
+    """A real design variable ``name`` in ``low`` .. ``high`` [the variable's unit:
+    m for positions and sizes, - for packings]."""
 
     name: str
     low: float

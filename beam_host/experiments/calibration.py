@@ -41,7 +41,22 @@ __all__ = ["KNOBS", "DEFAULT_FIT", "TABLE_FIT", "default_fit", "Measurement", "L
 
 @dataclass(frozen=True)
 class Knob:
-    """A fittable parameter: where it lives in the case, its range, its scale."""
+    """A fittable parameter: where it lives in the case, its range, its scale.
+
+    Attributes
+    ----------
+    name : str
+        The case's field (a damper parameter, or ``zeta``).
+    lower, upper : float
+        Its range [the parameter's unit: 1/s² for strain_rate_invariant, - else].
+    grid : tuple
+        The coarse grid's values [same unit].
+    log : bool
+        Searched in log of the value.
+    diff_step : float
+        The Jacobian's finite-difference step, relative to max(1, |x|) in the
+        search scale [-].
+    """
 
     name: str
     lower: float
@@ -57,14 +72,17 @@ class Knob:
         return float(getattr(case.damper, self.name))
 
     def set(self, case: Case, value: float) -> Case:
+        """``case`` with this knob at ``value`` [the parameter's unit]."""
         if self.name == "zeta":
             return case.with_options(zeta=value)
         return case.with_options(**{self.name: value})
 
     def to_x(self, value: float) -> float:
+        """The search's coordinate of ``value`` [the parameter's unit]: its log, or itself."""
         return math.log(value) if self.log else value
 
     def from_x(self, x: float) -> float:
+        """The value at the search's coordinate ``x`` [log of, or the parameter's unit]."""
         return math.exp(x) if self.log else x
 
 
@@ -120,9 +138,10 @@ def forward(case: Case, measurement: Measurement, curve: DampingCurve) -> list:
 @dataclass
 class Calibration:
     """What a fit gave. ``fitted``: name -> (value, relative standard deviation);
-    ``residual_rms`` of log10|H|; ``case`` the calibrated case; ``model`` the
-    fitted |H| at every measured row (as :func:`forward`); ``searches`` every local
-    search: its start, its end and its residual rms."""
+    ``residual_rms`` of log10|H| [-]; ``seconds`` the fit's time [s]; ``case`` the
+    calibrated case; ``model`` the fitted |H| at every measured row (as
+    :func:`forward`); ``searches`` every local search: its start, its end and its
+    residual rms."""
 
     fitted: dict
     residual_rms: float

@@ -42,7 +42,8 @@ class FreeVibration:
     """Release from a static tip deflection; time first.
 
     ``time`` (n+1,), ``acceleration`` and ``displacement`` (n+1, points) at
-    the measurement points [m/s2, m]; energies [J]; ``particle_masses``
+    the measurement points [m/s2, m]; energies (``initial_energy``,
+    ``final_energy``, ``structural_dissipation`` [J]); ``particle_masses``
     (holes,) [kg], zeros when empty.
     """
 

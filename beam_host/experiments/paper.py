@@ -261,7 +261,13 @@ def headline_rows(result: FrfResult, bed_model: int, points, table=None,
     (:mod:`beam_host.experiments.reading`) and the gas's share of the bed's
     damping there (blank, ``None``, where no gas acts). With ``table`` (the DEM
     table's :class:`~damper_fmu.component.DescribingTable`) the DEM's rows get
-    :func:`~beam_host.experiments.reading.dem_verdict`'s verdict."""
+    :func:`~beam_host.experiments.reading.dem_verdict`'s verdict.
+
+    Parameters
+    ----------
+    gravity : float
+        g [m/s²].
+    """
     rows = []
     for pk in result.peaks:
         if pk.point_name not in points:

@@ -51,13 +51,25 @@ MODEL_NAMES = {0: "paper's model", 1: "bouncing bed", 2: "DEM table"}
 
 def drop_percent(a_f: float, a_p: float) -> float:
     """The peak's drop [%]: 100 (1 - a_p / a_f), a_f the peak without powder and
-    a_p with it (any one unit, e.g. (m/s²)/N)."""
+    a_p with it (any one unit, e.g. (m/s²)/N).
+
+    Parameters
+    ----------
+    a_f, a_p : float
+        The empty and loaded peaks [(m/s²)/N].
+    """
     return 100.0 * (1.0 - a_p / a_f)
 
 
 def eta_against_bounds(eta: float) -> str:
     """η_bed as the report prints it, with the bound it breaks: 0.5 (a free mass on
-    any dashpot), 4/π (a perfectly plastic bed striking twice a cycle)."""
+    any dashpot), 4/π (a perfectly plastic bed striking twice a cycle).
+
+    Parameters
+    ----------
+    eta : float
+        η_bed [-].
+    """
     if eta > ETA_PLASTIC_IMPACT:
         return f"{eta:.2f} (> 4/π)"
     if eta > ETA_FREE_MASS:
@@ -72,7 +84,13 @@ def gas_percent(share) -> str:
 
 
 def drop_db(a_f: float, a_p: float) -> float:
-    """The peak's drop [dB]: 20 log10(a_f / a_p) (positive when the powder lowers it)."""
+    """The peak's drop [dB]: 20 log10(a_f / a_p) (positive when the powder lowers it).
+
+    Parameters
+    ----------
+    a_f, a_p : float
+        The empty and loaded peaks [(m/s²)/N].
+    """
     return 20.0 * math.log10(a_f / a_p)
 
 
@@ -226,7 +244,15 @@ def zeta_from_peaks(zeta_empty: float, a_f: float, a_p: float) -> float:
     unchanged: the peak of one mode is |φ|² / (2 ζ sqrt(1 - ζ²)), so
     ζ sqrt(1 - ζ²) scales as a_f / a_p. ``inf`` where no ζ < 1/√2 gives so low a
     peak (the mode has no peak left). An estimate: the powder's mass also
-    changes the mode."""
+    changes the mode.
+
+    Parameters
+    ----------
+    zeta_empty : float
+        ζ of the empty mode [-].
+    a_f, a_p : float
+        The empty and loaded peaks [(m/s²)/N].
+    """
     y = zeta_empty * math.sqrt(1.0 - zeta_empty ** 2) * a_f / a_p
     if y >= 0.5:
         return math.inf
@@ -321,7 +347,13 @@ def outside_table(rows, table, gravity: float = 9.81) -> str:
     """A sentence on the DEM table's peaks that lie outside it (where its η and
     m_eff are held at the nearest edge), from the first screen's rows (``mode``,
     ``point``, ``model``, ``frequency_loaded`` [Hz], ``gamma``); "" if none.
-    V at a peak is Γ g / ω; ``table`` a :class:`damper_fmu.component.table.DescribingTable`."""
+    V at a peak is Γ g / ω; ``table`` a :class:`damper_fmu.component.table.DescribingTable`.
+
+    Parameters
+    ----------
+    gravity : float
+        g [m/s²].
+    """
     out = []
     for r in rows:
         if r["model"] != MODEL_NAMES[2]:

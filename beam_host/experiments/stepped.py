@@ -198,6 +198,17 @@ def periodic_state(structure, h: float, load, amplitude: float, frequency: float
 
     The state an endless dwell converges to, for this very discretisation:
     (K + k_m M + s_v C0) X = -i amplitude load.
+
+    Parameters
+    ----------
+    h : float
+        The step [s].
+    amplitude : float
+        The load's amplitude [N].
+    frequency : float
+        f [Hz].
+    rho_inf : float
+        ρ∞ [-].
     """
     k_m, s_v, s_a = steady_state_symbols(2.0 * math.pi * frequency, h, rho_inf)
     X = scipy.linalg.solve(structure.K + k_m * structure.M + s_v * structure.C0,

@@ -94,6 +94,11 @@ def study_case(case: Case, kind: str, value: float) -> tuple:
     A value whose holes no longer fit in the beam (deeper than the
     thickness, wider than the width, or overlapping their neighbours) gives
     the warning and no case.
+
+    Parameters
+    ----------
+    value : float
+        The studied parameter's value [its unit: m, kg/m³ or -].
     """
     shared = tuple(replace(h, packing_ratio=None) for h in case.holes)   # one packing
     if kind == "packing":
@@ -139,7 +144,13 @@ def loaded_peak(loaded, curve, excite: int, force: float, point: int, window: tu
     structure's refined peak at ``point`` (1-based) inside ``window`` (Hz), by
     harmonic balance with ``curve``: an upward sweep over ``points`` frequencies
     (continuation), then a bounded search between the best one's neighbours,
-    started from the nearest sweep point's solution."""
+    started from the nearest sweep point's solution.
+
+    Parameters
+    ----------
+    force : float
+        The excitation's amplitude [N].
+    """
     grid = np.linspace(*window, points)
     sweep = harmonic_balance(loaded, grid, excite, force, curve)
 

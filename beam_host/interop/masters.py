@@ -99,7 +99,8 @@ class SspSystem:
 @dataclass(frozen=True)
 class MasterRun:
     """One master's run; ``values`` (steps, outputs) at t = h, 2h, ..., n h, or
-    None with ``skipped`` (not installed) or ``failed`` saying why."""
+    None with ``skipped`` (not installed) or ``failed`` saying why; ``seconds`` its
+    wall time [s]."""
 
     master: str
     values: np.ndarray | None

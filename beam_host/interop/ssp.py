@@ -45,7 +45,13 @@ FMU_TYPE = "application/x-fmu-sharedlibrary"
 
 
 def rig_parameters(case, frequency: float) -> dict:
-    """component -> {parameter: value} of the rig's SSP (module docstring)."""
+    """component -> {parameter: value} of the rig's SSP (module docstring).
+
+    Parameters
+    ----------
+    frequency : float
+        The excitation's frequency [Hz].
+    """
     holes = hole_names(case)
     dampers = case.dampers
     structure = {"excitation_amplitude": float(case.force_amplitude),
@@ -88,7 +94,13 @@ def _component(elements, name: str, source: str, connectors, parameters: dict) -
 
 def system_description(case, values: dict, stop_time: float) -> Element:
     """SystemStructure.ssd of the rig (module docstring); ``values`` its
-    :func:`rig_parameters`."""
+    :func:`rig_parameters`.
+
+    Parameters
+    ----------
+    stop_time : float
+        The default experiment's stop time [s].
+    """
     holes = hole_names(case)
     root = Element("ssd:SystemStructureDescription", {f"xmlns:{k}": v for k, v in NS.items()},
                    version="1.0", name="nopd_rig")

@@ -30,7 +30,7 @@ from damper_fmu.component import state as state_module
 
 from beam_host.structures import modal_step
 from beam_host.structures.modal_step import ModalModel
-from beam_host.structures.modal_data import DEFAULT_FMAX, modal_data
+from beam_host.structures.modal_data import modal_data
 
 __all__ = ["MODEL", "build_structure_fmu"]
 
@@ -111,7 +111,13 @@ def shipped_transitions(data: dict, prepared) -> list:
 def build_structure_fmu(case, out_dir, fmax: float | None = None, prepared=()) -> Path:
     """Write ``out_dir/Structure.fmu`` for ``case``'s structure; return its path.
     ``prepared``: (step [s], frequency [Hz], rigid masses [kg]) the FMU ships its
-    step for (:func:`shipped_transitions`)."""
+    step for (:func:`shipped_transitions`).
+
+    Parameters
+    ----------
+    fmax : float, optional
+        The modes kept up to this frequency [Hz].
+    """
     data = modal_data(case, fmax)
     if prepared:
         data["transitions"] = shipped_transitions(data, prepared)

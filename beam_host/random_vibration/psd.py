@@ -84,7 +84,15 @@ class Psd:
 
     @classmethod
     def flat(cls, f1: float, f2: float, level: float) -> "Psd":
-        """S = ``level`` on [f1, f2], 0 outside (``--band F1,F2 --level S``)."""
+        """S = ``level`` on [f1, f2], 0 outside (``--band F1,F2 --level S``).
+
+        Parameters
+        ----------
+        f1, f2 : float
+            The band [Hz].
+        level : float
+            The PSD's level [N²/Hz, or (m/s²)²/Hz].
+        """
         for name, value in (("--band", f1), ("--band", f2)):
             if not (math.isfinite(value) and value > 0):
                 raise InputError(name, value, "> 0 [Hz]")

@@ -125,7 +125,13 @@ class Master:
 
     def set_state(self, u, v=None, t: float = 0.0, force=None) -> None:
         """Start from displacement u, velocity v at time t (acceleration from
-        M a = F - C0 v - K u)."""
+        M a = F - C0 v - K u).
+
+        Parameters
+        ----------
+        t : float
+            The time of the state [s].
+        """
         self.u = np.array(u, dtype=float)
         self.v = np.zeros_like(self.u) if v is None else np.array(v, dtype=float)
         F = np.zeros_like(self.u) if force is None else force
@@ -138,6 +144,11 @@ class Master:
 
         ``s_v`` and ``s_a`` are the velocity and acceleration symbols of the
         motion (:func:`beam_host.solvers.integrator.steady_state_symbols`).
+
+        Parameters
+        ----------
+        t : float
+            The phase origin [s].
         """
         X = np.asarray(X, dtype=complex)
         self.u, self.v, self.a = X.real.copy(), (s_v * X).real, (s_a * X).real
@@ -168,6 +179,14 @@ class Master:
             Drive frequency [Hz].
         damper_frequency : float, optional
             The dampers' ``frequency`` input (default: ``frequency``).
+        h : float
+            The step [s].
+        amplitude : float
+            The load's amplitude [N].
+        damper_frequency : float, optional
+            The dampers' frequency input, if not ``frequency`` [Hz].
+        phase_origin : float
+            The sine's zero [s].
 
         Raises
         ------

@@ -256,13 +256,15 @@ class PassivityMonitor:
         self.hint = hint or DASHPOT_HINT
 
     def add_work(self, external: float, damper: float) -> None:
-        """One step's external work and the dampers' work on the structure [J]."""
+        """One step's ``external`` work and the dampers' work on the structure,
+        ``damper`` [J]."""
         self.budget += abs(external)
         self.damper_work += damper
 
     def check(self, k: int, last: int, energy, t_next: float, h: float) -> None:
         """At the end of a window (or the run), the two conditions; ``energy()``
-        is the structure's current energy."""
+        is the structure's current energy [J], ``t_next`` the window's end and
+        ``h`` the step [s]."""
         if not (k % self.WINDOW == self.WINDOW - 1 or k == last):
             return
         e = energy()

@@ -36,7 +36,15 @@ class ExactModal:
         self._steps = {}
 
     def transition(self, h: float, omega: float) -> np.ndarray:
-        """The first 2r rows of exp(D G D⁻¹ h) (the FMU's, by scipy)."""
+        """The first 2r rows of exp(D G D⁻¹ h) (the FMU's, by scipy).
+
+        Parameters
+        ----------
+        h : float
+            The step [s].
+        omega : float
+            The excitation's ω [rad/s].
+        """
         key = (h, omega)
         if key not in self._steps:
             G = np.array(self.model.balanced_generator(omega))
@@ -44,7 +52,19 @@ class ExactModal:
         return self._steps[key]
 
     def step(self, t: float, h: float, forces, amplitude: float, frequency: float) -> None:
-        """From t to t + h with ``forces`` [N] held at the holes and A sin(2πf t)."""
+        """From t to t + h with ``forces`` [N] held at the holes and A sin(2πf t).
+
+        Parameters
+        ----------
+        t, h : float
+            The step's start and length [s].
+        forces : sequence of float
+            The holes' forces [N].
+        amplitude : float
+            A [N].
+        frequency : float
+            f [Hz].
+        """
         w = 2.0 * math.pi * frequency
         x = np.concatenate([self.x, forces, [0.0, amplitude * math.sin(w * t),
                                              amplitude * math.cos(w * t)]])
@@ -61,7 +81,13 @@ def exact_loop(model: ExactModal, bank, amplitude: float, frequency: float, n: i
                coupling: str) -> tuple:
     """(acceleration, hole velocity, damper force), each (n+1, ·): ``model`` and
     ``bank`` from rest, n steps of h, ``coupling`` "explicit" or "jacobi"
-    (module docstring), under ``amplitude`` sin(2π ``frequency`` t) [N]."""
+    (module docstring), under ``amplitude`` sin(2π ``frequency`` t) [N].
+
+    Parameters
+    ----------
+    h : float
+        The step [s].
+    """
     w = 2.0 * math.pi * frequency
     nh = len(model.model.holes)
     acc = np.empty((n + 1, len(model.model.points)))

@@ -30,7 +30,15 @@ __all__ = ["GeneralizedAlpha", "discrete_phase", "alpha_parameters", "steady_sta
 
 
 def discrete_phase(omega: float, h: float) -> float:
-    """Phase [rad] that one average-acceleration step gives an undamped mode."""
+    """Phase [rad] that one average-acceleration step gives an undamped mode.
+
+    Parameters
+    ----------
+    omega : float
+        ω [rad/s].
+    h : float
+        The step [s].
+    """
     return 2.0 * math.atan(omega * h / 2.0)
 
 
@@ -46,7 +54,17 @@ def alpha_parameters(rho_inf: float) -> tuple:
 
 
 def period_steps(frequency: float, step: float, min_steps: int) -> tuple:
-    """(N, h): N = max(ceil(T / step), min_steps) steps of h = T / N per period T = 1/f."""
+    """(N, h): N = max(ceil(T / step), min_steps) steps of h = T / N per period T = 1/f.
+
+    Parameters
+    ----------
+    frequency : float
+        f [Hz].
+    step : float
+        The longest step allowed [s].
+    min_steps : int
+        The fewest steps a period [-].
+    """
     T = 1.0 / frequency
     n = max(int(math.ceil(T / step - 1e-9)), int(min_steps))
     return n, T / n
@@ -71,6 +89,15 @@ def steady_state_symbols(omega: float, h: float, rho_inf: float) -> tuple:
     so |s_a| errs at second order and its phase at first (none for
     rho_inf = 1). An endless dwell converges to this state, so it is the
     stepped sine's steady state for this very discretisation.
+
+    Parameters
+    ----------
+    omega : float
+        ω [rad/s].
+    h : float
+        The step [s].
+    rho_inf : float
+        ρ∞ [-].
     """
     am, af, beta, gamma = alpha_parameters(rho_inf)
     z = complex(math.cos(omega * h), math.sin(omega * h))

@@ -74,7 +74,8 @@ class BeamModel:
         return self.K.shape[0]
 
     def attachment(self, x: float) -> np.ndarray:
-        """p(x): the deflection at x is p.u; a point force F at x is F p."""
+        """p(x): the deflection at x [m along the beam] is p.u; a point force F at x is
+        F p."""
         if not 0.0 <= x <= self.length * (1 + 1e-12):
             raise ValueError(f"position x = {x!r} m is outside the beam [0, {self.length}]")
         le = self.length / self.elements
@@ -87,7 +88,9 @@ class BeamModel:
         return full[2:]
 
     def remove_hole(self, x: float, diameter: float, depth: float, density: float) -> None:
-        """Take a drilled cylinder's material out of the mass matrix.
+        """Take a drilled cylinder's material out of the mass matrix: the hole's
+        centre ``x``, its ``diameter`` and ``depth`` [m], the beam's ``density``
+        [kg/m³].
 
         The hole (axis through the thickness, centre x) removes, at each
         position x + s of its footprint, a chord of width 2 sqrt(r^2 - s^2)

@@ -22,7 +22,13 @@ def hole_names(case) -> list:
 
 
 def modal_data(case, fmax: float | None = None) -> dict:
-    """The reduced empty structure of ``case`` (module docstring), as plain lists."""
+    """The reduced empty structure of ``case`` (module docstring), as plain lists.
+
+    Parameters
+    ----------
+    fmax : float, optional
+        The modes kept up to this frequency [Hz] (default the case's, else DEFAULT_FMAX).
+    """
     st = assemble(case, "empty")
     fmax = float(fmax or getattr(case.structure, "fmax", None) or DEFAULT_FMAX)
     excitation = st.force_vector(case.excite_point)

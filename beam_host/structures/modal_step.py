@@ -154,11 +154,25 @@ class ModalModel:
         self.shipped = {}
 
     def set_modal_velocity(self, k: int, value: float) -> None:
-        """q̇_k = ``value`` (0-based k), the rest of the state unchanged."""
+        """q̇_k = ``value`` (0-based k), the rest of the state unchanged.
+
+        Parameters
+        ----------
+        k : int
+            The mode (0-based).
+        value : float
+            q̇_k, of the mass-normalised modes [√kg·m/s].
+        """
         self.x[self.r + k] = float(value)
 
     def generator(self, omega: float):
-        """G of the module docstring (state q, q̇, F_h, F_e, s, c)."""
+        """G of the module docstring (state q, q̇, F_h, F_e, s, c).
+
+        Parameters
+        ----------
+        omega : float
+            The excitation's ω [rad/s].
+        """
         r, nh = self.r, self.nh
         n = 2 * r + nh + 3
         G = [[0.0] * n for _ in range(n)]
@@ -176,7 +190,13 @@ class ModalModel:
         return G
 
     def balanced_generator(self, omega: float):
-        """D G D⁻¹, D = (ω_k for q, 1 for the rest): G in the balanced coordinates."""
+        """D G D⁻¹, D = (ω_k for q, 1 for the rest): G in the balanced coordinates.
+
+        Parameters
+        ----------
+        omega : float
+            The excitation's ω [rad/s].
+        """
         G = self.generator(omega)
         D = self.scale + [1.0] * (len(G) - self.r)
         return [[G[i][j] * D[i] / D[j] for j in range(len(G))] for i in range(len(G))]
@@ -198,7 +218,15 @@ class ModalModel:
         step sizes a few ulps apart (1e-4, 9.999999999999996e-05, ...); each
         would cost a new exponential (seconds in pure Python). Rounding h to
         12 digits changes it by at most 5e-13 of itself, a phase error of
-        5e-13 ω h per step: round-off beside the step's own."""
+        5e-13 ω h per step: round-off beside the step's own.
+
+        Parameters
+        ----------
+        h : float
+            The step [s].
+        omega : float
+            The excitation's ω [rad/s].
+        """
         h = float(f"{h:.12g}")
         key = (h, omega)
         if key not in self._steps and key in self.shipped:
@@ -211,7 +239,17 @@ class ModalModel:
     def step(self, t: float, h: float, forces, excitation: float, amplitude: float,
              frequency: float) -> None:
         """Advance from t to t + h with the hole forces ``forces`` [N] and the
-        excitation force ``excitation`` [N] held, plus A sin(2πf t) [N]."""
+        excitation force ``excitation`` [N] held, plus A sin(2πf t) [N].
+
+        Parameters
+        ----------
+        t, h : float
+            The step's start and length [s].
+        amplitude : float
+            A [N].
+        frequency : float
+            f [Hz].
+        """
         w = 2.0 * math.pi * frequency
         x = self.x + list(forces) + [excitation, amplitude * math.sin(w * t),
                                      amplitude * math.cos(w * t)]
@@ -223,7 +261,13 @@ class ModalModel:
         return [sum(map(mul, row, qd)) for row in self.holes]
 
     def point_accelerations(self, forces, excitation_total: float) -> list:
-        """Φ_p q̈ [m/s²] for the present state and forces."""
+        """Φ_p q̈ [m/s²] for the present state and forces.
+
+        Parameters
+        ----------
+        excitation_total : float
+            The excitation force at this instant [N].
+        """
         x = self.x + list(forces) + [excitation_total]
         return [sum(map(mul, row, x)) for row in self.acceleration_rows]
 

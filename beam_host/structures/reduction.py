@@ -100,7 +100,13 @@ def reduce(K, M, dofs, fmax: float, tol: float = REDUCTION_TOL, loads=None) -> R
     (e.g. the attachment vectors of the holes, points and excitation): the
     static correction starts from K^-1 loads instead of a unit load at every
     DOF they touch, and the receptance is checked along them. ``dofs`` is then
-    ignored."""
+    ignored.
+
+    Parameters
+    ----------
+    tol : float
+        The reduction's tolerance [-].
+    """
     K = scipy.sparse.csc_matrix(K)
     M = scipy.sparse.csc_matrix(M)
     n = K.shape[0]

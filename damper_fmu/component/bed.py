@@ -64,7 +64,15 @@ class BedState:
         return BedState(self.mode, self.s, self.u, self.x)
 
     def energy(self, mass: float, gravity: float) -> float:
-        """Kinetic and potential energy of the bed, m u^2 / 2 + m g (x + s) [J]."""
+        """Kinetic and potential energy of the bed, m u^2 / 2 + m g (x + s) [J].
+
+        Parameters
+        ----------
+        mass : float
+            The bed's mass [kg].
+        gravity : float
+            g [m/s²].
+        """
         return 0.5 * mass * self.u * self.u + mass * gravity * (self.x + self.s)
 
 
@@ -110,7 +118,17 @@ def advance(state: BedState, h: float, v0: float, a: float, p: DamperParameters,
     state (a new object). ``gas`` is the porous piston's drag (default
     :func:`damper_fmu.component.gas.drag` of ``p``); without one (``gas_drag = 0``)
     the flight is the parabola of the module's docstring, with one the closed form
-    of :class:`damper_fmu.component.gas.Segment`."""
+    of :class:`damper_fmu.component.gas.Segment`.
+
+    Parameters
+    ----------
+    h : float
+        The step [s].
+    v0 : float
+        The wall's velocity at the step's start [m/s].
+    a : float
+        The wall's acceleration over the step [m/s²].
+    """
     gas = drag(p) if gas is None else gas
     if gas.linear != 0.0 or gas.quadratic != 0.0:
         return _advance_gas(state, h, v0, a, p, gas)
@@ -285,7 +303,19 @@ def rigid_describing_function(mass: float, frequency: float, h: float | None = N
     """D = F/v of a bed that never leaves the bottom (Gamma < 1): -i w m for the
     continuous motion, or with ``h`` the exact discrete one of the stepping,
     -m (1 - z^-1)(2 - z^-1) / h with z = exp(i w h) (the force of step n against
-    the velocity input at t_n)."""
+    the velocity input at t_n).
+
+    Parameters
+    ----------
+    mass : float
+        The bed's mass [kg].
+    frequency : float
+        f [Hz].
+    h : float, optional
+        The stepping's step [s].
+    rho_inf : float, optional
+        Not used: the bed's own stepping has no ρ∞ [-].
+    """
     w = 2.0 * math.pi * frequency
     if h is None:
         return -1j * w * mass
@@ -313,7 +343,13 @@ def _driven(p: DamperParameters, amplitude: float, frequency: float, n: int, war
 def gas_share(p: DamperParameters, amplitude: float, frequency: float,
               steps_per_period: int = 256, warmup: int = 6, periods: int = 8) -> float:
     """The gas's share [1] of the bed's dissipation under v_w = V sin ωt (0 for a bed
-    at rest or without the gas), by the same stepping as the FMU."""
+    at rest or without the gas), by the same stepping as the FMU.
+
+    Parameters
+    ----------
+    amplitude, frequency : float
+        V [m/s] and f [Hz].
+    """
     if amplitude * 2.0 * math.pi * frequency <= p.gravity or p.gas_drag == 0:
         return 0.0
     impacts = gas = 0.0

@@ -56,6 +56,15 @@ class AmplitudeEstimator:
         """V after adding the sample v over [t, t+h], without storing it.
 
         Returns (V, token); pass the token to :meth:`commit` to store.
+
+        Parameters
+        ----------
+        t, h : float
+            The sample's interval [t, t + h] [s].
+        v : float
+            The velocity sample [m/s].
+        period : float
+            The envelope's window [s].
         """
         t0 = t if self._t0 is None else self._t0
         s_prev = self._s[-1] if self._s else self._s0
@@ -100,7 +109,15 @@ class FrequencyEstimator:
         self._crossings = []     # the last five crossing instants
 
     def peek(self, t: float, v: float) -> tuple:
-        """(f or None, token) after the sample v at t; :meth:`commit` stores it."""
+        """(f or None, token) after the sample v at t; :meth:`commit` stores it.
+
+        Parameters
+        ----------
+        t : float
+            The sample's time [s].
+        v : float
+            The velocity sample [m/s].
+        """
         last, crossings = self._last, self._crossings
         if v != 0.0:
             if last is not None and (last[1] < 0.0) != (v < 0.0):
@@ -192,6 +209,17 @@ class _Core:
         StepRejected
             For a non-finite input, ``frequency <= 0`` while it is the
             frequency in use, or ``h <= 0``; nothing is changed.
+
+        Parameters
+        ----------
+        t, h : float
+            The step's start and length [s].
+        velocity : float
+            The wall's velocity input [m/s].
+        frequency : float
+            The frequency input [Hz].
+        start_velocity : float, optional
+            The wall's velocity at t, when it moves linearly over the step (the monolithic reference) [m/s].
         """
         outputs, commit = self._compute(t, h, velocity, frequency, start_velocity)
         commit()
@@ -199,7 +227,19 @@ class _Core:
 
     def trial(self, t: float, h: float, velocity: float, frequency: float,
               start_velocity: float | None = None) -> DamperOutputs:
-        """The outputs :meth:`step` would give, without changing any state."""
+        """The outputs :meth:`step` would give, without changing any state.
+
+        Parameters
+        ----------
+        t, h : float
+            The step's start and length [s].
+        velocity : float
+            The wall's velocity input [m/s].
+        frequency : float
+            The frequency input [Hz].
+        start_velocity : float, optional
+            As :meth:`step` [m/s].
+        """
         return self._compute(t, h, velocity, frequency, start_velocity)[0]
 
     def _inputs(self, t, h, velocity, frequency) -> tuple:
@@ -383,6 +423,13 @@ def wall_acceleration(velocity: float, history: list) -> float:
     step that started at t_k. A force −m a over [t_n, t_n+h] then does no net work
     against a sine sampled at t_n to O((ωh)³) per cycle (a backward difference
     v_n − v_{n−1} lags by h/2 and dissipates about π/N m ω at N steps a period).
+
+    Parameters
+    ----------
+    velocity : float
+        The current velocity input [m/s].
+    history : list
+        The last inputs, (time [s], velocity [m/s]).
     """
     if not history:
         return 0.0
@@ -463,7 +510,15 @@ class TableCore(_Core):
 def make_core(params: DamperParameters, frequency: float = 10.0, table=None):
     """The core of ``params.bed_model``: :class:`DamperCore` (0), :class:`BedCore` (1)
     or :class:`TableCore` (2; ``table`` a :class:`damper_fmu.component.table.DescribingTable`,
-    default read from ``params.table_file``)."""
+    default read from ``params.table_file``).
+
+    Parameters
+    ----------
+    params : DamperParameters
+        
+    frequency : float
+        The frequency input to start from [Hz].
+    """
     if params.bed_model == 1:
         return BedCore(params, frequency)
     if params.bed_model == 2:

@@ -56,7 +56,13 @@ class GasDrag(NamedTuple):
         return -(self.linear + self.quadratic * abs(u)) * u
 
     def power(self, u: float) -> float:
-        """The power it dissipates [W], A H (a u² + b |u|³) ≥ 0."""
+        """The power it dissipates [W], A H (a u² + b |u|³) ≥ 0.
+
+        Parameters
+        ----------
+        u : float
+            The bed's velocity relative to the hole [m/s].
+        """
         return (self.linear + self.quadratic * abs(u)) * u * u
 
 
@@ -96,7 +102,13 @@ def diffusion_time(p: DamperParameters) -> float:
 
 def diffusion_ratio(p: DamperParameters, frequency: float) -> float:
     """τ f: the quasi-static porous piston holds while this stays below
-    :data:`VALIDITY_FRACTION`."""
+    :data:`VALIDITY_FRACTION`.
+
+    Parameters
+    ----------
+    frequency : float
+        f [Hz].
+    """
     return diffusion_time(p) * frequency
 
 
@@ -137,7 +149,13 @@ class Segment:
         return 1.0, tau
 
     def state(self, tau: float) -> tuple:
-        """(r, s − s₀) at τ."""
+        """(r, s − s₀) at τ.
+
+        Parameters
+        ----------
+        tau : float
+            Time since the segment's start [s].
+        """
         A, B, C, r0 = self.A, self.B, self.C, self.r0
         if A == 0.0:
             if B == 0.0:
@@ -182,7 +200,17 @@ class Segment:
 
 def segment(drag: GasDrag, mass: float, g_e: float, r0: float) -> Segment:
     """The flight from relative velocity ``r0`` under effective gravity ``g_e``
-    [m/s²] until r changes sign (at r₀ = 0, the sign it takes: against g_e)."""
+    [m/s²] until r changes sign (at r₀ = 0, the sign it takes: against g_e).
+
+    Parameters
+    ----------
+    mass : float
+        The bed's mass [kg].
+    g_e : float
+        The effective gravity [m/s²].
+    r0 : float
+        The starting relative velocity [m/s].
+    """
     sign = 1.0 if r0 > 0.0 or (r0 == 0.0 and g_e < 0.0) else -1.0
     return Segment(sign * drag.quadratic / mass, drag.linear / mass, g_e, r0)
 
@@ -190,7 +218,17 @@ def segment(drag: GasDrag, mass: float, g_e: float, r0: float) -> Segment:
 def reach(seg: Segment, s0: float, target: float, limit: float) -> float:
     """The τ in [0, ``limit``] at which s = ``target`` on ``seg`` (s is monotone there,
     towards ``target``), to the last bit (bisection safeguarding Newton, s' = r): 0
-    if it starts there, inf if s does not reach it by ``limit``."""
+    if it starts there, inf if s does not reach it by ``limit``.
+
+    Parameters
+    ----------
+    s0 : float
+        The relative position at the segment's start [m].
+    target : float
+        The position sought [m].
+    limit : float
+        The longest time searched [s].
+    """
     def gap(tau):
         return s0 + seg.state(tau)[1] - target
 

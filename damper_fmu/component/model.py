@@ -103,7 +103,13 @@ def mixture_density(p: DamperParameters) -> float:
 
 
 def janssen_coefficient(particle_friction: float) -> float:
-    """Janssen's stress-redirection coefficient J = 1 - sin(atan(mu_p)) (Jaky)."""
+    """Janssen's stress-redirection coefficient J = 1 - sin(atan(mu_p)) (Jaky).
+
+    Parameters
+    ----------
+    particle_friction : float
+        μ_p [-].
+    """
     return 1.0 - math.sin(math.atan(particle_friction))
 
 
@@ -119,6 +125,11 @@ def split_ratio(x: float) -> float:
 
     epsilon = (x - 1 + exp(-x)) / (1 - exp(-x)); below x = 1e-3 its series
     x/2 + x^2/12 - x^4/720 avoids cancellation, and epsilon(0) = 0.
+
+    Parameters
+    ----------
+    x : float
+        The Janssen exponent 4 μ_w J h / D of the bed [-].
     """
     if x < _SMALL_X:
         return x / 2.0 + x * x / 12.0 - x ** 4 / 720.0
@@ -203,6 +214,11 @@ def coefficients(p: DamperParameters, frequency: float) -> Coefficients:
 
     With coefficient_set = 1 the third coefficients carry 1 instead of 4
     (eq 4's bracket 3/2 : 3/2 : -3/8).
+
+    Parameters
+    ----------
+    frequency : float
+        f [Hz].
     """
     k1, k2, k3 = _k_terms(p)
     alpha = k1 / k3                                              # eq 8
@@ -288,11 +304,31 @@ def evaluate(p: DamperParameters, velocity_amplitude: float, frequency: float,
 
 
 def acceleration_ratio(amplitude: float, frequency: float, gravity: float) -> float:
-    """Γ = V ω / g [1]: the wall's acceleration amplitude over g (below 1 a bed rests)."""
+    """Γ = V ω / g [1]: the wall's acceleration amplitude over g (below 1 a bed rests).
+
+    Parameters
+    ----------
+    amplitude : float
+        V [m/s].
+    frequency : float
+        f [Hz].
+    gravity : float
+        g [m/s²].
+    """
     return amplitude * 2.0 * math.pi * frequency / gravity
 
 
 def eta_bed(damping: float, mass: float, frequency: float) -> float:
     """The bed-inertia ratio eta_bed = c / (m_p 2 pi f) [1] (spec sections 6, 9); 0
-    without powder mass."""
+    without powder mass.
+
+    Parameters
+    ----------
+    damping : float
+        c [N·s/m].
+    mass : float
+        m_p [kg].
+    frequency : float
+        f [Hz].
+    """
     return damping / (mass * 2.0 * math.pi * frequency) if mass > 0.0 else 0.0

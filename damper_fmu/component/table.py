@@ -106,14 +106,28 @@ class _Frequency:
         self.steady = None if steady is None else tuple(steady[k] for k in order)
 
     def share(self, values, amplitude: float):
-        """A column's value at ``amplitude``, linear in log V between the rows."""
+        """A column's value at ``amplitude``, linear in log V between the rows.
+
+        Parameters
+        ----------
+        values : sequence of float
+            One value per row (any unit).
+        amplitude : float
+            V at this frequency [m/s].
+        """
         j, t, _ = _weights(self.log_v, math.log(amplitude)) if amplitude > 0.0 \
             else (0, 0.0, True)
         return values[j] if t == 0.0 else (1.0 - t) * values[j] + t * values[j + 1]
 
     def at(self, amplitude: float) -> tuple:
         """(c, m_eff, outside) at velocity amplitude ``amplitude`` here (the rows'
-        values themselves at their amplitudes)."""
+        values themselves at their amplitudes).
+
+        Parameters
+        ----------
+        amplitude : float
+            V at this frequency [m/s].
+        """
         if amplitude > 0.0:
             j, t, outside = _weights(self.log_v, math.log(amplitude))
         else:
@@ -150,7 +164,13 @@ class DescribingTable:
 
     def gas_share(self, amplitude: float, frequency: float) -> float | None:
         """The gas's share of the dissipation at (V, f), linear in log Γ at the nearest
-        table frequency (None if the table has no ``gas_share`` column)."""
+        table frequency (None if the table has no ``gas_share`` column).
+
+        Parameters
+        ----------
+        amplitude, frequency : float
+            V [m/s] and f [Hz].
+        """
         row = self._nearest(frequency)
         if row.gas is None:
             return None
@@ -176,13 +196,25 @@ class DescribingTable:
         """The table's total error (``std_error`` + ``coarse_error`` +
         ``modulus_error``) over c at (V, f), linear in log Γ at the nearest table
         frequency; None where one of them is unknown there (a single grain size, a
-        modulus not converged, or a table without the column) or c is 0."""
+        modulus not converged, or a table without the column) or c is 0.
+
+        Parameters
+        ----------
+        amplitude, frequency : float
+            V [m/s] and f [Hz].
+        """
         return self._relative(amplitude, frequency,
                               ("std_errors", "coarse_errors", "modulus_errors"))
 
     def error_parts(self, amplitude: float, frequency: float) -> dict:
         """{"statistical", "grain size", "modulus": error over c, or None where
-        unknown} at (V, f), as :meth:`relative_error` (the verdict's reasons)."""
+        unknown} at (V, f), as :meth:`relative_error` (the verdict's reasons).
+
+        Parameters
+        ----------
+        amplitude, frequency : float
+            V [m/s] and f [Hz].
+        """
         names = (("statistical", "std_errors"), ("grain size", "coarse_errors"),
                  ("modulus", "modulus_errors"))
         return {label: self._relative(amplitude, frequency, (column,))
@@ -190,7 +222,13 @@ class DescribingTable:
 
     def steady_at(self, amplitude: float, frequency: float) -> bool | None:
         """Whether the rows bracketing V at the nearest table frequency were all
-        steady (None if the table has no ``steady`` column)."""
+        steady (None if the table has no ``steady`` column).
+
+        Parameters
+        ----------
+        amplitude, frequency : float
+            V [m/s] and f [Hz].
+        """
         row = self._nearest(frequency)
         if row.steady is None:
             return None
@@ -200,11 +238,23 @@ class DescribingTable:
 
     def statistical_error(self, amplitude: float, frequency: float) -> float | None:
         """The table's ``std_error`` over c at (V, f), as :meth:`relative_error`; None
-        where a row there has none (a single dwell, or no such column) or c is 0."""
+        where a row there has none (a single dwell, or no such column) or c is 0.
+
+        Parameters
+        ----------
+        amplitude, frequency : float
+            V [m/s] and f [Hz].
+        """
         return self._relative(amplitude, frequency, ("std_errors",))
 
     def amplitudes(self, frequency: float) -> tuple:
-        """The velocity amplitudes [m/s] of one table frequency's rows."""
+        """The velocity amplitudes [m/s] of one table frequency's rows.
+
+        Parameters
+        ----------
+        frequency : float
+            One of the table's frequencies [Hz].
+        """
         return self._rows[self.frequencies.index(frequency)].amplitudes
 
     def lookup(self, amplitude: float, frequency: float) -> tuple:

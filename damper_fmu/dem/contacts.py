@@ -25,7 +25,21 @@ RESTITUTION_TOLERANCE = 0.02
 def hertz_contact_time(diameter: float, density: float, modulus: float, poisson: float,
                        speed: float) -> float:
     """The duration [s] of a Hertzian impact of a grain on a wall of the same material
-    at ``speed`` [m/s]: 2.87 (m*² / (R* E*² v))^(1/5), m* = m, R* = d/2."""
+    at ``speed`` [m/s]: 2.87 (m*² / (R* E*² v))^(1/5), m* = m, R* = d/2.
+
+    Parameters
+    ----------
+    diameter : float
+        d [m].
+    density : float
+        ρ_p [kg/m³].
+    modulus : float
+        E [Pa].
+    poisson : float
+        ν [-].
+    speed : float
+        The impact speed [m/s].
+    """
     m = density * math.pi * diameter ** 3 / 6.0
     e_star = modulus / (2.0 * (1.0 - poisson ** 2))      # grain on an equal wall
     return 2.87 * (m * m / (0.5 * diameter * e_star ** 2 * speed)) ** 0.2

@@ -31,7 +31,21 @@ def unreadable(path: Path, err: Exception) -> DemError:
 
 
 def run_key(f: float, v: float, d: float, seed: int, modulus: float) -> tuple:
-    """A run's key: (f [Hz], V [m/s], d [m], seed, E [Pa])."""
+    """A run's key: (f [Hz], V [m/s], d [m], seed, E [Pa]).
+
+    Parameters
+    ----------
+    f : float
+        [Hz].
+    v : float
+        The wall's V [m/s].
+    d : float
+        The grain size [m].
+    seed : int
+        The pour's seed.
+    modulus : float
+        E [Pa].
+    """
     return (float(f), float(v), float(d), int(seed), float(modulus))
 
 

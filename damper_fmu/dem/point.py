@@ -176,7 +176,21 @@ class DemPoint:
 def describing(row: list, amplitude: float, w: float, mass: float, scale: float) -> complex:
     """D = F₁ / V₁ of one cycle's row (see :func:`damper_fmu.dem.script.chunk_script`):
     F = −(Σf + M (g + a_w)) and, over whole cycles of samples, ⟨cos⟩ = ⟨sin cos⟩ = 0,
-    ⟨cos²⟩ = 1/2, so ⟨F cos⟩ = −⟨Σf cos⟩ − M V ω / 2 and ⟨F sin⟩ = −⟨Σf sin⟩."""
+    ⟨cos²⟩ = 1/2, so ⟨F cos⟩ = −⟨Σf cos⟩ − M V ω / 2 and ⟨F sin⟩ = −⟨Σf sin⟩.
+
+    Parameters
+    ----------
+    row : list
+        One cycle's row.
+    amplitude : float
+        V [m/s].
+    w : float
+        ω [rad/s].
+    mass : float
+        The simulated grains' mass M [kg].
+    scale : float
+        The powder's mass over M [-].
+    """
     f_cos = -(row[1] + 0.5 * mass * amplitude * w)
     f_sin = -row[2]
     return 2.0 * scale * (f_cos - 1j * f_sin) / (-1j * amplitude)

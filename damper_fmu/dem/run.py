@@ -183,7 +183,15 @@ def impact_speed(p: DamperParameters, bed: Pour, frequency: float, amplitude: fl
     """The fastest impact expected [m/s], for the time step: the relative speed a
     grain gains crossing the free height s (the headspace and a grain's size) at
     the wall's acceleration V ω, at most 2 V, plus a free fall over the hole's
-    depth."""
+    depth.
+
+    Parameters
+    ----------
+    frequency : float
+        f [Hz].
+    amplitude : float
+        The wall's V [m/s].
+    """
     s = max(bed.headspace, 0.0) + bed.grain_diameter
     relative = min(2.0 * amplitude, math.sqrt(2.0 * amplitude * 2.0 * math.pi * frequency * s))
     return relative + math.sqrt(2.0 * p.gravity * p.hole_depth) + 1e-3

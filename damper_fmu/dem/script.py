@@ -21,7 +21,19 @@ __all__ = ["contact_law", "pour_script", "chunk_script", "drop_script"]
 
 def contact_law(modulus: float, poisson: float, restitution: float, friction: float) -> str:
     """Hertz with ``coeff_restitution`` damping (a binary impact rebounds with the
-    restitution asked) and Mindlin friction."""
+    restitution asked) and Mindlin friction.
+
+    Parameters
+    ----------
+    modulus : float
+        E [Pa].
+    poisson : float
+        ν [-].
+    restitution : float
+        e [-].
+    friction : float
+        μ [-].
+    """
     return (f"hertz/material {modulus!r} {restitution!r} {poisson!r} damping "
             f"coeff_restitution tangential mindlin NULL 1.0 {friction!r}")
 
@@ -51,7 +63,17 @@ LATTICE_SPACING = 1.1
 
 def lattice_column(n: int, d: float, radius: float) -> float:
     """The height [m] of a column of simple-cubic layers (spacing LATTICE_SPACING d,
-    inside radius − 0.55 d) that holds ``n`` grains, with one layer to spare."""
+    inside radius − 0.55 d) that holds ``n`` grains, with one layer to spare.
+
+    Parameters
+    ----------
+    n : int
+        Grains [-].
+    d : float
+        Their diameter [m].
+    radius : float
+        The hole's radius [m].
+    """
     a = LATTICE_SPACING * d
     r = radius - 0.55 * d
     k = math.floor(r / a)
@@ -74,7 +96,19 @@ def pour_script(hole: dict, n: int, d: float, density: float, seed: int, laws: t
     and every grain displaced at random by up to ±0.04 d (O(n): a large bed, and
     a short fall).
 
-    ``hole``: radius, depth [m]; ``laws``: (grain-grain, grain-wall) contact laws."""
+    ``hole``: radius, depth [m]; ``laws``: (grain-grain, grain-wall) contact laws.
+
+    Parameters
+    ----------
+    d : float
+        The grains' diameter [m].
+    density : float
+        Their material's density [kg/m³].
+    dt : float
+        The step [s].
+    trim_height : float or None
+        The height above which grains are removed [m].
+    """
     R, h, g = hole["radius"], hole["depth"], hole["gravity"]
     if lattice:
         column = lattice_column(n, d, R) + 2 * d
@@ -136,7 +170,15 @@ def chunk_script(hole: dict, laws: tuple, d: float, dt: float, lid: bool, point:
     and Σf at every measured step (a shaker test's force record, tests).
 
     ``point``: w [rad/s], V [m/s], per_cycle [steps], first (bool: time from 0),
-    gas1, gas2 (A H a / m_p, A H b / m_p)."""
+    gas1, gas2 (A H a / m_p, A H b / m_p).
+
+    Parameters
+    ----------
+    d : float
+        The grains' diameter [m].
+    dt : float
+        The step [s].
+    """
     R, h, g = hole["radius"], hole["depth"], hole["gravity"]
     w, V, n = point["w"], point["V"], point["per_cycle"]
     start = "reset_timestep 0 time 0.0\n" if point["first"] else ""
@@ -211,7 +253,19 @@ def _start(n: int, d: float, seed: int, column: float) -> str:
 def drop_script(d: float, density: float, speed: float, law: str, dt: float,
                 steps: int) -> str:
     """One grain arriving at ``speed`` on the floor, no gravity; prints its rebound
-    velocity (REBOUND)."""
+    velocity (REBOUND).
+
+    Parameters
+    ----------
+    d : float
+        The grain's diameter [m].
+    density : float
+        Its density [kg/m³].
+    speed : float
+        Its speed at the floor [m/s].
+    dt : float
+        The step [s].
+    """
     return f"""\
 units si
 atom_style sphere

@@ -51,7 +51,7 @@ class SeriesStats:
     """What a point's per-cycle values say.
 
     mean : float
-        Over the window (whole blocks of the period).
+        Over the window (whole blocks of the period) [the values' unit].
     std_error : float
         Of the mean, by batch means [same unit].
     period : int
@@ -63,11 +63,11 @@ class SeriesStats:
     discarded : int
         Cycles dropped at the start because the values drifted there.
     drift : float
-        The trend's change over the window, relative to max(|mean|, floor).
+        The trend's change over the window, relative to max(|mean|, floor) [-].
     drifting : bool
         Whether the window itself still drifts.
     lag1 : float
-        Lag-1 autocorrelation of the per-cycle values in the window.
+        Lag-1 autocorrelation of the per-cycle values in the window [-].
     """
 
     mean: float
@@ -89,8 +89,8 @@ def _f_survival(f: float, d1: int, d2: int) -> float:
 
 def detect_period(x, max_period: int = MAX_PERIOD, alpha: float = 0.01) -> int:
     """The shortest period L = 2..max_period [cycles] whose phase means explain at
-    least half of the variance of ``x`` at significance ``alpha`` (an F test of the
-    L phases, at least three values each), else 1."""
+    least half of the variance of ``x`` at significance ``alpha`` [-] (an F test of
+    the L phases, at least three values each), else 1."""
     x = np.asarray(x, dtype=float)
     for L in range(2, max_period + 1):
         k = len(x) // L
@@ -220,15 +220,15 @@ class Extrapolation:
     """A value extrapolated over grain sizes to the powder's own.
 
     value : float
-        At the powder's diameter.
+        At the powder's diameter [the values' unit, N·s/m for c].
     std_error : float
         The statistical error carried to it (the sizes' errors through the
-        extrapolation's weights).
+        extrapolation's weights) [same unit].
     coarse_error : float or None
         The extrapolation's own uncertainty; None with a single size (not
-        converged).
+        converged) [same unit].
     order : float or None
-        The order p fitted on the three finest sizes, None where their
+        The order p [-] fitted on the three finest sizes, None where their
         differences are not resolved above their noise (or fewer sizes).
     extrapolants : dict
         Every reasonable extrapolant, by name.
@@ -284,7 +284,7 @@ def extrapolate(sizes, values, errors, target: float) -> Extrapolation:
     values, errors : sequence of float
         The value and its standard error at each size.
     target : float
-        x of the powder itself (smaller than the sizes run).
+        x of the powder itself (smaller than the sizes run) [-].
 
     Notes
     -----

@@ -63,7 +63,19 @@ LADDER_RATIO = 50.0
 
 def points(frequencies, amplitudes=None, gammas=None, gravity: float = 9.81) -> list:
     """The (f, V) points: every frequency with every amplitude, or with every Γ
-    (V = Γ g / (2π f))."""
+    (V = Γ g / (2π f)).
+
+    Parameters
+    ----------
+    frequencies : sequence of float
+        f [Hz].
+    amplitudes : sequence of float, optional
+        V [m/s].
+    gammas : sequence of float, optional
+        Γ [-].
+    gravity : float
+        g [m/s²].
+    """
     if (amplitudes is None) == (gammas is None):
         raise DemError("give either amplitudes or gammas")
     out = []

@@ -165,6 +165,11 @@ class FmuInstance(Closing):
         FmuError
             If the FMU rejects the values; the message is the FMU's first
             error-level log line (which names the variable, value and range).
+
+        Parameters
+        ----------
+        start : float
+            The start time [s].
         """
         self.slave.setupExperiment(startTime=start)
         self.slave.enterInitializationMode()
@@ -176,7 +181,13 @@ class FmuInstance(Closing):
         self._initialized = True
 
     def step(self, t: float, h: float) -> None:
-        """fmi2DoStep over [t, t+h]; raises FmuError with the FMU's message."""
+        """fmi2DoStep over [t, t+h]; raises FmuError with the FMU's message.
+
+        Parameters
+        ----------
+        t, h : float
+            The step's start and length [s].
+        """
         try:
             self.slave.doStep(t, h)
         except FMICallException:
