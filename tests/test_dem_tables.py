@@ -86,6 +86,11 @@ def test_the_dem_is_the_reference_only_inside_its_table_with_a_small_error():
     assert dem_verdict(_table(0.5 * limit, 0.0, steady=0), 1.5, 30.0) == "not converged", \
         "an unsteady row is never the reference"
     assert dem_verdict(_table(0.5 * limit, 0.0, steady=1), 1.5, 30.0) == "reference"
+    zero = parse_table("frequency,velocity_amplitude,damping,added_mass,std_error,coarse_error,"
+                       "modulus_error\n30,0.05,0,0.006,0.002,0.3,0\n30,0.5,0,0.006,0.002,0.3,0\n",
+                       "hand-made")
+    assert dem_reason(zero, 1.5, 30.0).startswith("c is 0 within its errors"), \
+        dem_reason(zero, 1.5, 30.0)
     text = verdict_sentence(2, ["reference", "extrapolated", "not converged", "reference"])
     assert "reference at 2 of 4" in text and "1 extrapolated" in text \
         and "1 not converged" in text, text

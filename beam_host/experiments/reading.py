@@ -175,6 +175,8 @@ def dem_reason(table, gamma: float, frequency: float, gravity: float = 9.81) -> 
     v = gamma * gravity / (2.0 * math.pi * frequency)
     if table.steady_at(v, frequency) is False:
         return "not steady at the warm-up cap"
+    if table.lookup(v, frequency)[0] <= 0.0:
+        return "c is 0 within its errors (a resting bed, or sizes extrapolated below 0)"
     parts = table.error_parts(v, frequency)
     unknown = [name for name, x in parts.items() if x is None]
     if unknown:
