@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 
 from damper_fmu.component import particle_mass
 
@@ -226,6 +225,8 @@ MIN_DECAY_CYCLES = 8
 def _mode_filter(dt: float, f1: float, f2: float):
     """The FIR low-pass that keeps mode 1 (f1) and stops the next one (f2), or None
     if ``dt`` cannot resolve it."""
+    import scipy.signal      # here: a command line that does not run it stays light
+
     nyquist = 0.5 / dt
     if not (0 < f1 < f2) or f1 + 0.5 * (f2 - f1) >= nyquist:
         return None
@@ -244,6 +245,8 @@ def _mode_peaks(time, signal, f1: float, f2: float, floor: float = 1e-6) -> tupl
     fir = _mode_filter(dt, f1, f2)
     if fir is None or len(fir) >= len(signal):
         return np.zeros(0), np.zeros(0)
+    import scipy.signal
+
     x = scipy.signal.fftconvolve(signal, fir, mode="valid")
     k = np.nonzero((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:]) & (x[1:-1] > 0))[0] + 1
     if len(k) == 0:
