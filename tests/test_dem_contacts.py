@@ -125,6 +125,7 @@ def dem():
     return module
 
 
+@pytest.mark.slow
 def test_a_point_not_steady_is_warmed_up_until_it_is(dem):
     """Started with no warm-up (the drive switched on at once), a bed near lift-off
     is not steady over its first cycles; with a warm-up cap it counts them as
@@ -150,6 +151,7 @@ def test_a_point_not_steady_is_warmed_up_until_it_is(dem):
         (warmed.steps, warmed.warmup_cycles, warmed.cycles, per_cycle)
 
 
+@pytest.mark.slow
 def test_the_modulus_ladder_runs_where_the_contacts_come_near_the_drive(dem, tmp_path):
     """--modulus 2e9,2e10: at 75 Hz (the bed's contact resonance at 2 GPa is 12x f)
     the coarsest size runs at both and the finer one at the chosen modulus; at
@@ -205,6 +207,7 @@ def _floor(p: DamperParameters, f: float) -> float:
     return ETA_FLOOR * particle_mass(p) * 2 * math.pi * f
 
 
+@pytest.mark.slow
 def test_the_filling_is_a_setting_recorded_in_the_table(dem, tmp_path):
     """--filling settled pours the grains without friction (then every point runs
     with it); the setup records it, and a rerun with the other filling into the same
@@ -247,6 +250,7 @@ def _pour_script_of(dem, filling: str) -> str:
     return seen[-1]
 
 
+@pytest.mark.slow
 def test_a_large_bed_starts_on_a_lattice_packed_to_its_height(dem, monkeypatch):
     """Beds above LATTICE_GRAINS start on a jittered simple cubic lattice (O(n), a
     short fall) instead of random places in a tall column (O(n²)): lowered here to

@@ -51,6 +51,34 @@ def test_a_shipped_table_covers_the_rigs_modes_dense_at_lift_off(name):
     assert len(setup["grain_diameters"]) >= 2, f"{name}: one grain size, not converged"
 
 
+
+@pytest.mark.parametrize("name", ["default-rig-p0.40", "default-rig-p0.57"])
+def test_a_shipped_table_is_converged_in_its_contacts(name):
+    """Round 5 (damper-model.md section 10.2): every row at 75 Hz and above ran the
+    modulus ladder (its modulus_error known) up to the powder's own modulus; no
+    resting row (Γ < 1) holds more than η = 0.1, the bed's own dissipation at rest
+    being its contacts' vibration, small at the real stiffness; and no row whose
+    runs stayed unsteady at the warm-up cap is the reference."""
+    from damper_fmu.component import DamperParameters, particle_mass
+
+    path = next(p for p in shipped_tables() if p.parent.name == name)
+    table = read_table(path)
+    assert table.setup["moduli"][-1] == table.setup["parameters"]["particle_modulus"], \
+        f"{name}: the ladder ends at {table.setup['moduli'][-1]:g} Pa"
+    m_p = particle_mass(DamperParameters(**table.setup["parameters"]))
+    for r in _rows(path):
+        f, gamma, c = float(r["frequency"]), float(r["gamma"]), float(r["damping"])
+        where = f"{name}, {f:g} Hz, Γ {gamma:.2g}"
+        if f >= 75.0:
+            assert r["modulus_error"] != "", f"{where}: modulus_error unknown"
+        if gamma < 1.0:
+            eta = c / (m_p * 2 * math.pi * f)
+            assert eta <= 0.1, f"{where}: η_bed = {eta:.3f} at rest"
+        if r["steady"] == "0":
+            assert dem_verdict(table, gamma, f) == "not converged", \
+                f"{where}: an unsteady row is {dem_verdict(table, gamma, f)!r}"
+
+
 def _table(coarse: float | None, modulus: float | None = 0.0, steady: int | None = None):
     """c = 0.1 N s/m at 10 and 100 Hz over Γ 0.5-5; std_error 0.002; the optional
     columns coarse_error, modulus_error, steady where given."""
