@@ -212,11 +212,12 @@ def verdict_sentence(bed_model: int, verdicts) -> str:
                     f"extrapolated (outside the table), {verdicts.count('not converged')} "
                     "with a larger spread.")
         ref = verdicts.count("reference")
-        return (f"{name}: the reference at {ref} of {n} peaks (inside the table, its "
-                f"statistical plus coarse-graining error below {DEM_AGREEMENT_DB:g} dB of "
-                f"effect on the peak); {verdicts.count('extrapolated')} extrapolated (outside "
-                f"the table), {verdicts.count('not converged')} not converged (a larger or "
-                "unknown error). A many-body DEM of this hole's powder, docs/validation.md.")
+        return (f"{name}: the reference at {ref} of {n} peaks (inside the table, steady, "
+                f"its statistical, grain-size and modulus errors together below "
+                f"{DEM_AGREEMENT_DB:g} dB of effect on the peak); "
+                f"{verdicts.count('extrapolated')} extrapolated (outside the table), "
+                f"{verdicts.count('not converged')} not converged (the reason beside each). "
+                "A many-body DEM of this hole's powder, docs/validation.md.")
     if bed_model == 0:
         tail = ("; where it is not trusted it claims more damping than the powder's inertia "
                 "allows (η_bed > 0.5) or damping where a real bed rests (Γ < 1): calibrate "
