@@ -287,9 +287,10 @@ def test_the_points_on_a_dask_cluster_and_on_two_processes_equal_the_serial_ones
                                   dashboard_address=None) as cluster:
         assert cli.main(common + ["--out", str(tmp_path / "dask"), "--scheduler",
                                   cluster.scheduler_address]) == 0
-    # all but the "# made by" line, which names each run's own command
+    # all but the "# made by" line, which names each run's own command, and the
+    # "# cost" line, its own run times
     tables = {name: [line for line in (tmp_path / name / "table.csv").read_text().splitlines()
-                     if not line.startswith("# made by")]
+                     if not line.startswith(("# made by", "# cost"))]
               for name in ("serial", "pool", "dask")}
     assert tables["pool"] == tables["serial"], "the 2-process table differs from the serial"
     assert tables["dask"] == tables["serial"], "the Dask table differs from the serial"

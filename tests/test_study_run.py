@@ -166,7 +166,7 @@ def check_first_screen(report: str, folder) -> None:
 
     from beam_host.case import default_case
     from beam_host.dampers.dem_tables import matching_table
-    from beam_host.experiments.reading import dem_verdict
+    from beam_host.experiments.reading import dem_reason, dem_verdict
     from damper_fmu.component import read_table
 
     table = read_table(matching_table(default_case()))
@@ -204,6 +204,11 @@ def check_first_screen(report: str, folder) -> None:
             if model == "DEM table":      # inside the table, its error small: reference
                 want = dem_verdict(table, gamma, f_p)
                 assert want != "extrapolated", f"a rig peak outside the shipped table: {r}"
+                reason = dem_reason(table, gamma, f_p)
+                if want == "not converged":       # the report says why, beside it
+                    want = f"{want} ({reason})"
+                else:
+                    assert reason == "", (r, reason)
             elif model == "paper's model":
                 want = "locked bed" if gamma < 1 else \
                     ("outside the bound" if eta > 0.5 else "trusted")

@@ -342,14 +342,8 @@ def _linearized(case, psd: Psd, input_: str, r, tol: float = 1e-4,
 
 
 def multisine(psd: Psd, samples: int, step: float, seed: int) -> np.ndarray:
-    """One period (``samples`` values at t_k = k ``step``) of the random-phase
-    multisine of ``psd`` on the grid k/(samples·step): mean square Σ S Δf.
-
-    Parameters
-    ----------
-    step : float
-        The time step [s].
-    """
+    """One period (``samples`` values at t_k = k ``step`` [s]) of the random-phase
+    multisine of ``psd`` on the grid k/(samples·step): mean square Σ S Δf."""
     rng = np.random.default_rng(seed)
     df = 1.0 / (samples * step)
     k = np.arange(samples // 2 + 1)

@@ -175,18 +175,13 @@ class Master:
         waveform : array (n+1,), optional
             The load's time history at t_0 ... t_n [N per unit of ``load``] (a random
             excitation), instead of the sine.
-        frequency : float
-            Drive frequency [Hz].
-        damper_frequency : float, optional
-            The dampers' ``frequency`` input (default: ``frequency``).
-        h : float
-            The step [s].
+        h, phase_origin : float
+            The step and the sine's zero [s].
         amplitude : float
             The load's amplitude [N].
-        damper_frequency : float, optional
-            The dampers' frequency input, if not ``frequency`` [Hz].
-        phase_origin : float
-            The sine's zero [s].
+        frequency, damper_frequency : float
+            The drive's frequency and the dampers' ``frequency`` input (default:
+            ``frequency``) [Hz].
 
         Raises
         ------

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 from .bed import BedState, advance
 from .gas import VALIDITY_FRACTION, diffusion_ratio, diffusion_time, drag
-from .table import read_table, setup_mismatch
+from .table import read_table, setup_mismatch, wall_acceleration
 from .model import ETA_FREE_MASS, DamperParameters, ParameterError, coefficients, eta_bed, \
     evaluate, headspace, janssen_coefficient, janssen_exponent, particle_mass, rigid_mass, \
     split_ratio, static_forces
@@ -59,12 +59,8 @@ class AmplitudeEstimator:
 
         Parameters
         ----------
-        t, h : float
-            The sample's interval [t, t + h] [s].
-        v : float
-            The velocity sample [m/s].
-        period : float
-            The envelope's window [s].
+        t, h, v, period : float
+            The sample's interval [t, t + h] [s], its value [m/s], the window [s].
         """
         t0 = t if self._t0 is None else self._t0
         s_prev = self._s[-1] if self._s else self._s0
@@ -113,10 +109,8 @@ class FrequencyEstimator:
 
         Parameters
         ----------
-        t : float
-            The sample's time [s].
-        v : float
-            The velocity sample [m/s].
+        t, v : float
+            The sample's time [s] and value [m/s].
         """
         last, crossings = self._last, self._crossings
         if v != 0.0:
@@ -212,14 +206,10 @@ class _Core:
 
         Parameters
         ----------
-        t, h : float
-            The step's start and length [s].
-        velocity : float
-            The wall's velocity input [m/s].
-        frequency : float
-            The frequency input [Hz].
-        start_velocity : float, optional
-            The wall's velocity at t, when it moves linearly over the step (the monolithic reference) [m/s].
+        t, h, velocity, frequency, start_velocity : float
+            The step's start and length [s], the wall's velocity input [m/s], the
+            frequency input [Hz]; optional, the wall's velocity at t when it moves
+            linearly over the step (the monolithic reference) [m/s].
         """
         outputs, commit = self._compute(t, h, velocity, frequency, start_velocity)
         commit()
@@ -231,14 +221,8 @@ class _Core:
 
         Parameters
         ----------
-        t, h : float
-            The step's start and length [s].
-        velocity : float
-            The wall's velocity input [m/s].
-        frequency : float
-            The frequency input [Hz].
-        start_velocity : float, optional
-            As :meth:`step` [m/s].
+        t, h, velocity, frequency, start_velocity : float
+            As :meth:`step`'s [s, s, m/s, Hz, m/s].
         """
         return self._compute(t, h, velocity, frequency, start_velocity)[0]
 
@@ -413,34 +397,6 @@ class BedCore(_Core):
         return self._bed
 
 
-def wall_acceleration(velocity: float, history: list) -> float:
-    """The wall's acceleration at the current input from the last ones: the
-    derivative at t_n of the quadratic through the last three velocity inputs
-    (second-order backward differences, any step sizes), of the line through the
-    last two after one step, 0 at the first.
-
-    ``history``: [(v_{n-1}, h_{n-1}), (v_{n-2}, h_{n-2})], newest first, h_k the
-    step that started at t_k. A force −m a over [t_n, t_n+h] then does no net work
-    against a sine sampled at t_n to O((ωh)³) per cycle (a backward difference
-    v_n − v_{n−1} lags by h/2 and dissipates about π/N m ω at N steps a period).
-
-    Parameters
-    ----------
-    velocity : float
-        The current velocity input [m/s].
-    history : list
-        The last inputs, (time [s], velocity [m/s]).
-    """
-    if not history:
-        return 0.0
-    v1, h1 = history[0]
-    if len(history) == 1:
-        return (velocity - v1) / h1
-    v2, h2 = history[1]
-    return (velocity * (2.0 * h1 + h2) / (h1 * (h1 + h2)) - v1 * (h1 + h2) / (h1 * h2)
-            + v2 * h1 / (h2 * (h1 + h2)))
-
-
 class TableCore(_Core):
     """One hole with a describing-function table (bed_model 2, ``damper_fmu.component.table``).
 
@@ -514,8 +470,6 @@ def make_core(params: DamperParameters, frequency: float = 10.0, table=None):
 
     Parameters
     ----------
-    params : DamperParameters
-        
     frequency : float
         The frequency input to start from [Hz].
     """

@@ -39,7 +39,7 @@ import json
 import math
 
 __all__ = ["TableError", "DescribingTable", "parse_table", "read_table", "REQUIRED",
-           "SETUP_KEYS", "setup_mismatch"]
+           "SETUP_KEYS", "setup_mismatch", "wall_acceleration"]
 
 #: The columns a table must have.
 REQUIRED = ("frequency", "velocity_amplitude", "damping", "added_mass")
@@ -403,3 +403,29 @@ def setup_mismatch(table: DescribingTable, params) -> tuple | None:
         if name in made_for and not _same(made_for[name], getattr(params, name)):
             return name, made_for[name], getattr(params, name)
     return None
+
+
+def wall_acceleration(velocity: float, history: list) -> float:
+    """The wall's acceleration at the current input from the last ones: the
+    derivative at t_n of the quadratic through the last three velocity inputs
+    (second-order backward differences, any step sizes), of the line through the
+    last two after one step, 0 at the first.
+
+    ``history``: [(v_{n-1}, h_{n-1}), (v_{n-2}, h_{n-2})], newest first, h_k the
+    step that started at t_k. A force −m a over [t_n, t_n+h] then does no net work
+    against a sine sampled at t_n to O((ωh)³) per cycle (a backward difference
+    v_n − v_{n−1} lags by h/2 and dissipates about π/N m ω at N steps a period).
+
+    Parameters
+    ----------
+    velocity, history : float, list
+        The current input [m/s]; the last ones, (time [s], velocity [m/s]).
+    """
+    if not history:
+        return 0.0
+    v1, h1 = history[0]
+    if len(history) == 1:
+        return (velocity - v1) / h1
+    v2, h2 = history[1]
+    return (velocity * (2.0 * h1 + h2) / (h1 * (h1 + h2)) - v1 * (h1 + h2) / (h1 * h2)
+            + v2 * h1 / (h2 * (h1 + h2)))

@@ -11,7 +11,16 @@ table (damper-model.md sections 10 and 10.2).
 The package's names are those of :mod:`~damper_fmu.dem.run`.
 """
 
-from .run import DemSettings, Pour, DemPoint, DemError, find_lammps, check_engine, engine_version, grain_count, check_grains, pour, run_point, measure_point, combine, impact_speed, drop_restitution, steps_per_contact, OVERLAP_LIMIT, STEADY_LIMIT, POWER_LIMIT, ETA_FLOOR, MAX_GRAINS, FILLS, FILLINGS, contact_resonance
+from .run import (
+    DemSettings, Pour, DemPoint, DemError, find_lammps, check_engine, engine_version,
+    grain_count, check_grains, pour, run_point, measure_point, combine, impact_speed,
+    drop_restitution, steps_per_contact, OVERLAP_LIMIT, STEADY_LIMIT, POWER_LIMIT,
+    ETA_FLOOR, MAX_GRAINS, FILLS, FILLINGS, contact_resonance)
 from .contacts import RESTITUTION_TOLERANCE, STEP_LADDER, hertz_contact_time
 
-__all__ = ['RESTITUTION_TOLERANCE', 'STEP_LADDER', 'hertz_contact_time', 'DemSettings', 'Pour', 'DemPoint', 'DemError', 'find_lammps', 'check_engine', 'engine_version', 'grain_count', 'check_grains', 'pour', 'run_point', 'measure_point', 'combine', 'impact_speed', 'drop_restitution', 'steps_per_contact', 'OVERLAP_LIMIT', 'STEADY_LIMIT', 'POWER_LIMIT', 'ETA_FLOOR', 'MAX_GRAINS', 'FILLS', 'FILLINGS', 'contact_resonance']
+__all__ = ["RESTITUTION_TOLERANCE", "STEP_LADDER", "hertz_contact_time", "DemSettings",
+           "Pour", "DemPoint", "DemError", "find_lammps", "check_engine", "engine_version",
+           "grain_count", "check_grains", "pour", "run_point", "measure_point", "combine",
+           "impact_speed", "drop_restitution", "steps_per_contact", "OVERLAP_LIMIT",
+           "STEADY_LIMIT", "POWER_LIMIT", "ETA_FLOOR", "MAX_GRAINS", "FILLS", "FILLINGS",
+           "contact_resonance"]

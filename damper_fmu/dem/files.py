@@ -18,8 +18,8 @@ from damper_fmu.tools.results import atomic_path, write_json
 #: The header lines of a table.csv that say how it was made ("# key: value").
 _MADE_BY, _SETUP, PARTIAL = "made by", "setup", "partial"
 
-__all__ = ["read_setup", "read_done", "header", "PARTIAL", "compatible", "previous_runs", "load_pours", "save_pour", "as_point", "run_key",
-           "unreadable"]
+__all__ = ["read_setup", "read_done", "header", "PARTIAL", "compatible", "previous_runs",
+           "load_pours", "save_pour", "as_point", "run_key", "unreadable"]
 
 
 def unreadable(path: Path, err: Exception) -> DemError:

@@ -174,10 +174,8 @@ def chunk_script(hole: dict, laws: tuple, d: float, dt: float, lid: bool, point:
 
     Parameters
     ----------
-    d : float
-        The grains' diameter [m].
-    dt : float
-        The step [s].
+    d, dt : float
+        The grains' diameter [m] and the step [s].
     """
     R, h, g = hole["radius"], hole["depth"], hole["gravity"]
     w, V, n = point["w"], point["V"], point["per_cycle"]

@@ -249,13 +249,8 @@ def read_dwell(path, settle: float | None = None) -> Dwell:
     """One dwell's time histories: a CSV ``time,force,acceleration`` [s, N, m/s²]
     (an optional ``# frequency: F`` comment line gives f [Hz]; else it is
     estimated), or a UFF 58 file with a time record of the force (ordinate data
-    type 13) and one of the acceleration (12).
-
-    Parameters
-    ----------
-    settle : float
-        The time left out at the start [s].
-    """
+    type 13) and one of the acceleration (12); ``settle`` is the time [s] left
+    out at its start."""
     path = Path(path)
     if is_uff(path):
         records = [s for s in _uff_sets(path) if s.get("func_type") == _UFF_TIME_RESPONSE]
@@ -370,13 +365,8 @@ def _checked(path: Path, dwells: list) -> list:
 def read_dwells(path, settle: float | None = None, flag: str = "--dwells") -> list:
     """The dwells of ``path``: a folder of time-history files (one dwell each,
     ``*.csv``, ``*.uff``, ``*.unv``, by name), or a file of effective masses
-    (``flag`` names the option in messages).
-
-    Parameters
-    ----------
-    settle : float
-        The time left out at each dwell's start [s].
-    """
+    (``flag`` names the option in messages); ``settle`` is the time [s] left out
+    at each dwell's start."""
     path = Path(path)
     if path.is_dir():
         files = sorted(p for p in path.iterdir()
