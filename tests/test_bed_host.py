@@ -144,6 +144,7 @@ def test_free_and_frf_cosim_with_beds_through_the_fmu(fmu_path, tmp_path):
     assert summary["seed_rejected_loaded"] == [], summary["seed_rejected_loaded"]
 
 
+@pytest.mark.slow
 def test_an_unstable_seed_is_rejected_though_it_is_periodic():
     """Packing 0.9 at 11.2 Hz: the fixed point c = c_eq(V(c)) has three solutions
     on the time stepping (the damped one, |H_tip| 1.49; one with every series

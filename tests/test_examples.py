@@ -157,7 +157,12 @@ def _agrees(printed: str, value: float, digits: int) -> bool:
     return abs(got - value) <= ulp
 
 
-@pytest.mark.parametrize("name", sorted(REFERENCES))
+#: The examples of 5 s or more, left out of the everyday subset (-m "not slow").
+SLOW_EXAMPLES = ("op2_part.py", "cosim_time_domain.py")
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_EXAMPLES
+                                  else n for n in sorted(REFERENCES)])
 def test_example_prints_the_independent_value_its_header_states(name, tmp_path, fmu_path):
     path = EXAMPLES / name
     references = REFERENCES[name](fmu_path) if name == "rollback_master.py" \
