@@ -31,14 +31,14 @@ from damper_fmu.packaging.fmu_file import FmuError, ensure_fmu
 from beam_host.case import BACKENDS, COUPLINGS, load_case
 from beam_host.dampers.bank import DamperError
 from beam_host.errors import InputError
-from beam_host.commands import commands
+from beam_host.commands import NAMES, command
 from beam_host.commands.command import Command
 from beam_host.commands.options import choice as _choice, number as _number
 from beam_host.files import OutputError, check_output_dir
 from beam_host.runtime import Runtime, default_workers
 from beam_host.solvers.coupling import CouplingError
 
-__all__ = ["main", "build_parser", "effective_case", "option_name", "COMMANDS", "Command"]
+__all__ = ["main", "build_parser", "effective_case", "option_name", "Command"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -94,22 +94,29 @@ def _parallel(p: argparse.ArgumentParser) -> None:
                    "FMU travels to the workers as bytes")
 
 
-#: Every command, from the registry (beam_host.commands.NAMES).
-COMMANDS = commands()
-_BY_NAME = {c.name: c for c in COMMANDS}
+
+
+def __getattr__(name: str):
+    """``COMMANDS``: every command, from the registry (importing each command's module;
+    a run imports only its own)."""
+    if name == "COMMANDS":
+        return tuple(command(n) for n in NAMES)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 #: Library parameter names whose option is named otherwise (the rest are --<name>).
 _OPTION_OF = {"packing_ratio": "--packing", "particle_set": "--particles",
               "measurement": "--measured", "kind": "study", "ssp": "ssp"}
 
 
-def option_name(name: str) -> str:
+def option_name(name: str, among: tuple | None = None) -> str:
     """The option (or argument) that sets the library parameter ``name`` (an error the
-    library raises about a parameter is reported under it); ``name`` if none does."""
+    library raises about a parameter is reported under it) among the options of the
+    commands ``among`` (default: all); ``name`` if none does."""
     if name in _OPTION_OF:
         return _OPTION_OF[name]
     flag = "--" + name.replace("_", "-")
-    known = {s for c in COMMANDS for s in _parser_options(c)}
+    commands_ = among if among is not None else tuple(command(n) for n in NAMES)
+    known = {s for c in commands_ for s in _parser_options(c)}
     return flag if flag in known else name
 
 
@@ -130,12 +137,18 @@ def _parser_options(command: Command) -> frozenset:
     return frozenset(s for a in p._actions for s in a.option_strings)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The parser; with ``only`` (a command's name) that command's options alone, the
+    others named without them (so that a run imports only its own command)."""
     parser = _Parser(prog="python -m beam_host",
                      description="FE cantilever co-simulated with the particle-damper FMU")
     sub = parser.add_subparsers(dest="command", required=True)
-    for c in COMMANDS:
-        _add_options(sub.add_parser(c.name, help=c.help), c)
+    for name in NAMES:
+        if only is None or name == only:
+            c = command(name)
+            _add_options(sub.add_parser(c.name, help=c.help), c)
+        else:
+            sub.add_parser(name)
     return parser
 
 
@@ -202,16 +215,18 @@ def _dispatch(command: Command, args) -> int:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    command = _BY_NAME[args.command]
+    argv = sys.argv[1:] if argv is None else list(argv)
+    named = next((a for a in argv if not a.startswith("-")), None)
+    args = build_parser(named if named in NAMES else None).parse_args(argv)
+    this = command(args.command)
     prefix = f"python -m beam_host {args.command}: error:"
     try:
         # the matrices are small (a few hundred unknowns): one BLAS thread is
         # faster, and gives the same digits as the runtime's parallel jobs
         with threadpool_limits(limits=1), _warnings_as_lines():
-            return _dispatch(command, args)
+            return _dispatch(this, args)
     except InputError as err:
-        flag = option_name(err.name)
+        flag = option_name(err.name, (this,))
         text = str(err) if flag == err.name else f"{flag}: {err.allowed}" \
             if err.value is None else f"{flag} = {err.value!r}: {err.allowed}"
         print(f"{prefix} {text}", file=sys.stderr)
