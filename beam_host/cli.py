@@ -1,9 +1,10 @@
 """``python -m beam_host COMMAND``: parse the command line and dispatch.
 
 Every command is one module of :mod:`beam_host.commands`, registered in its
-``NAMES``: its :class:`~beam_host.commands.command.Command` (its options, whether it
-writes into ``--out``, whether it steps the damper FMU, how many jobs it runs in
-parallel), its options' builder and its ``run``. Before any work this module checks the output folder and the FMU
+``NAMES``: its :class:`~beam_host.commands.command.Command` (its options, whether
+it writes into ``--out``, whether it steps the damper FMU, how many jobs it runs
+in parallel), its options' builder and its ``run``; a run builds and imports only
+its own. Before any work this module checks the output folder and the FMU
 (building the default FMU on first use), turns the options into a case and opens
 the :class:`beam_host.runtime.Runtime`. Bad options, case files or damper
 parameters end the command with status 2 and one line naming the field, its value
@@ -31,7 +32,7 @@ from damper_fmu.packaging.fmu_file import FmuError, ensure_fmu
 from beam_host.case import BACKENDS, COUPLINGS, load_case
 from beam_host.dampers.bank import DamperError
 from beam_host.errors import InputError
-from beam_host.commands import NAMES, command
+from beam_host.commands import NAMES, command_of, commands
 from beam_host.commands.command import Command
 from beam_host.commands.options import choice as _choice, number as _number
 from beam_host.files import OutputError, check_output_dir
@@ -95,14 +96,6 @@ def _parallel(p: argparse.ArgumentParser) -> None:
 
 
 
-
-def __getattr__(name: str):
-    """``COMMANDS``: every command, from the registry (importing each command's module;
-    a run imports only its own)."""
-    if name == "COMMANDS":
-        return tuple(command(n) for n in NAMES)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
 #: Library parameter names whose option is named otherwise (the rest are --<name>).
 _OPTION_OF = {"packing_ratio": "--packing", "particle_set": "--particles",
               "measurement": "--measured", "kind": "study", "ssp": "ssp"}
@@ -115,8 +108,8 @@ def option_name(name: str, among: tuple | None = None) -> str:
     if name in _OPTION_OF:
         return _OPTION_OF[name]
     flag = "--" + name.replace("_", "-")
-    commands_ = among if among is not None else tuple(command(n) for n in NAMES)
-    known = {s for c in commands_ for s in _parser_options(c)}
+    known = {s for c in (among if among is not None else commands())
+             for s in _parser_options(c)}
     return flag if flag in known else name
 
 
@@ -145,7 +138,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for name in NAMES:
         if only is None or name == only:
-            c = command(name)
+            c = command_of(name)
             _add_options(sub.add_parser(c.name, help=c.help), c)
         else:
             sub.add_parser(name)
@@ -218,7 +211,7 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     named = next((a for a in argv if not a.startswith("-")), None)
     args = build_parser(named if named in NAMES else None).parse_args(argv)
-    this = command(args.command)
+    this = command_of(args.command)
     prefix = f"python -m beam_host {args.command}: error:"
     try:
         # the matrices are small (a few hundred unknowns): one BLAS thread is

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import importlib
 
-__all__ = ["NAMES", "command", "commands"]
+__all__ = ["NAMES", "command_of", "commands"]
 
 #: The commands, in the order ``--help`` lists them.
 NAMES = (
@@ -33,11 +33,11 @@ NAMES = (
 )
 
 
-def command(name: str):
+def command_of(name: str):
     """The :class:`~beam_host.commands.command.Command` of ``name`` (its module imported)."""
     return importlib.import_module(f"beam_host.commands.{name.replace('-', '_')}").COMMAND
 
 
 def commands() -> tuple:
     """Every command's :class:`~beam_host.commands.command.Command`, in NAMES' order."""
-    return tuple(command(name) for name in NAMES)
+    return tuple(command_of(name) for name in NAMES)
