@@ -22,7 +22,7 @@ from damper_fmu.tools.cluster import ClusterUnreachable, check_scheduler
 from damper_fmu.component.interface import SWITCHES
 from damper_fmu.component.model import DamperParameters, ParameterError
 from damper_fmu.dem import DemError, DemSettings, check_engine, check_grains
-from damper_fmu.dem.table import points, run_table
+from damper_fmu.dem.table import run_table
 from damper_fmu.packaging.fmu_file import FmuError, default_fmu_path, ensure_fmu
 from damper_fmu.tools.results import OutputError, check_output_dir
 
@@ -119,15 +119,14 @@ def cmd_dem(args) -> int:
         diameters = args.grain_diameter or [p.particle_diameter]
         for d in diameters:
             check_grains(p, DemSettings(grain_diameter=d))
-        grid = points(args.frequencies, args.amplitudes, args.gammas, p.gravity)
         check_output_dir(args.out)
         check_engine()
         if args.scheduler is not None:
             check_scheduler(args.scheduler)
         workers = args.workers or max(1, os.cpu_count() or 1)
         show = args.progress or sys.stderr.isatty()
-        total = len(grid) * len(diameters) * settings.pours
-        with tqdm(total=total, desc="dem", unit="run", disable=not show) as bar:
+        # run_table sets the total: the runs its grid, sizes, pours and modulus ladder ask
+        with tqdm(total=None, desc="dem", unit="run", disable=not show) as bar:
             paths = run_table(args.out, params, args.frequencies, args.amplitudes, settings,
                               diameters, args.gammas, workers, args.scheduler, progress=bar,
                               command="python -m damper_fmu " + shlex.join(args.argv),

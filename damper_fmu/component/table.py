@@ -337,6 +337,8 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
     coarse = header.index("coarse_error") if "coarse_error" in header else None
     modulus = header.index("modulus_error") if "modulus_error" in header else None
     steady = header.index("steady") if "steady" in header else None
+    optional_columns = ((share, "gas_share"), (stat, "std_error"), (coarse, "coarse_error"),
+                        (modulus, "modulus_error"), (steady, "steady"))
     points = {}
     for n, r in rows[1:]:
         if len(r) != len(header):
@@ -350,8 +352,7 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
             raise TableError(f"{source}, row {n}: the point f = {f!r} Hz, V = {v!r} m/s "
                              f"again (first in row {points[(f, v)][2]})")
         optional = []
-        for index, name in ((share, "gas_share"), (stat, "std_error"), (coarse, "coarse_error"),
-                            (modulus, "modulus_error"), (steady, "steady")):
+        for index, name in optional_columns:
             cell = r[index].strip() if index is not None else ""
             optional.append(_cell(source, n, name, cell, False) if cell else None)
         points[(f, v)] = (c, m, n, optional)
@@ -359,8 +360,8 @@ def parse_table(text: str, source: str = "table") -> DescribingTable:
         raise TableError(f"{source}: no data rows")
     by_f = {}
     for (f, v), (c, m, _, optional) in points.items():
-        for column, value in zip(by_f.setdefault(f, tuple([] for _ in range(8))),
-                                 (v, c, m, *optional)):
+        columns = by_f.setdefault(f, tuple([] for _ in range(3 + len(optional))))
+        for column, value in zip(columns, (v, c, m, *optional)):
             column.append(value)
 
     def whole(column):              # an optional column counts where every row has it

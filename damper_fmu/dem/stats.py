@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["SeriesStats", "detect_period", "batch_error", "series_statistics",
-           "Extrapolation", "extrapolate", "ModulusChoice", "choose_modulus", "MAX_PERIOD",
+           "Extrapolation", "extrapolate", "ModulusChoice", "choose_modulus", "is_real_modulus", "MAX_PERIOD",
            "MIN_BLOCKS"]
 
 #: The longest period detected [cycles].
@@ -351,6 +351,12 @@ class ModulusChoice:
     converged: bool
 
 
+def is_real_modulus(modulus: float, real: float) -> bool:
+    """Whether a contact ``modulus`` [Pa] is the powder's own ``real`` one [Pa] (or
+    stiffer), to round-off in the two numbers' decimal forms."""
+    return modulus >= real * (1.0 - 1e-9)
+
+
 def choose_modulus(moduli, values, errors, floor: float, rel_error: float,
                    real: float) -> ModulusChoice:
     """The softest modulus of a ladder whose c agrees with every stiffer one's.
@@ -385,7 +391,7 @@ def choose_modulus(moduli, values, errors, floor: float, rel_error: float,
     if any(b <= a for a, b in zip(e, e[1:])):
         raise ValueError(f"moduli = {e}: ascending, each once")
     k = len(e) - 1
-    tail = abs(c[k] - c[k - 1]) if k >= 1 and e[k] < real * (1.0 - 1e-9) else 0.0
+    tail = abs(c[k] - c[k - 1]) if k >= 1 and not is_real_modulus(e[k], real) else 0.0
     for i in range(k + 1):
         diffs = [abs(c[i] - c[j]) for j in range(i + 1, k + 1)]
         ok = all(d <= rel_error * max(abs(c[j]), floor) + math.hypot(s[i], s[j])

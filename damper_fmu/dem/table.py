@@ -36,7 +36,7 @@ from damper_fmu.dem.engine import engine_version
 from damper_fmu.component.model import DamperParameters, particle_mass
 from damper_fmu.dem.files import PARTIAL, as_point, compatible, header, load_pours, previous_runs, \
     read_done, read_setup, run_key, save_pour
-from damper_fmu.dem.stats import choose_modulus, extrapolate
+from damper_fmu.dem.stats import choose_modulus, extrapolate, is_real_modulus
 from damper_fmu.tools.jobs import as_completed
 from damper_fmu.tools.results import output_lock, write_csv, write_json
 
@@ -187,7 +187,7 @@ def _rows(p: DamperParameters, settings: DemSettings, grid: list, diameters: lis
         if choice is not None:
             modulus_error = choice.modulus_error
         else:                                  # one modulus: known only if it is the real one
-            modulus_error = 0.0 if modulus >= p.particle_modulus * (1 - 1e-9) else ""
+            modulus_error = 0.0 if is_real_modulus(modulus, p.particle_modulus) else ""
         finest = done[min(diameters)]
         w = 2.0 * math.pi * f
         share = finest.gas_power / finest.wall_power if finest.wall_power > 0 else 0.0
@@ -316,6 +316,7 @@ class _TableRun:
         self.runs = previous_runs(out / "dem.json", self.setup)
         self.beds = load_pours(out, diameters, self.seeds)
         self.grid = []
+        self.table, self.sizes = [], {}         # the rows of the last write
 
     def pour(self, wanted: list, workers: int, scheduler) -> None:
         """Pour the beds ``wanted`` [(d, seed)], at the softest modulus (every modulus
@@ -344,8 +345,10 @@ class _TableRun:
         (the command has not finished): marked so in each (``# partial: K of N
         points``, and ``partial``, ``points_done``, ``points`` in dem.json), so that
         no reader takes them for whole."""
-        convergence, table, _ = _rows(self.p, self.settings, self.grid, self.diameters,
-                                      self.moduli, self.seeds, self.runs)
+        convergence, table, self.sizes = _rows(self.p, self.settings, self.grid,
+                                               self.diameters, self.moduli, self.seeds,
+                                               self.runs)
+        self.table = table
         comments = list(self.comments) + [self.cost()]
         if partial:
             comments.append(f"{PARTIAL}: {len(table)} of {len(self.grid)} points")
@@ -374,8 +377,7 @@ class _TableRun:
 
     def finish(self) -> list:
         paths = self.write()
-        _, table, sizes = _rows(self.p, self.settings, self.grid, self.diameters, self.moduli,
-                                self.seeds, self.runs)
+        table, sizes = self.table, self.sizes
         from damper_fmu.dem.figures import convergence_figure, dem_figure
 
         paths.append(dem_figure(self.out / "dem.png", self.p, table))

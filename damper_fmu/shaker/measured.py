@@ -436,6 +436,7 @@ def reduce_table(p: DamperParameters, dwells: list, empty: list | None = None) -
             std = float(np.std(c, ddof=1) / math.sqrt(len(c))) if len(c) > 1 else None
             shares = [d.harmonic_share for d in members if d.harmonic_share is not None]
             rows.append([f, v, v * w / p.gravity, damping, added, math.pi * damping * v * v / w,
+                         # dem's other columns (coarse_error ... steady) are blank here
                          std, *[None] * (len(TABLE_COLUMNS) - 7), len(members),
                          max(shares) if shares else None])
     return sorted(rows, key=lambda r: (r[0], r[1]))

@@ -12,16 +12,16 @@ from __future__ import annotations
 __all__ = ["as_completed", "connect", "at_exit"]
 
 
-def connect(scheduler: str):
+def connect(scheduler: str, timeout: float | None = None):
     """An open dask.distributed client of the scheduler at ``scheduler`` (a caller
-    that maps many times keeps one); RuntimeError naming the extra if Dask is not
-    installed."""
+    that maps many times keeps one), waiting at most ``timeout`` [s] for it (None:
+    Dask's default); RuntimeError naming the extra if Dask is not installed."""
     try:
         from dask.distributed import Client
     except ImportError:
         raise RuntimeError("--scheduler needs dask.distributed "
                            "(pip install 'dask[distributed]')") from None
-    return Client(scheduler)
+    return Client(scheduler) if timeout is None else Client(scheduler, timeout=timeout)
 
 
 def at_exit(fn) -> None:
@@ -55,10 +55,10 @@ def as_completed(fn, arglists: list, workers: int = 1, scheduler: str | None = N
     """
     arglists = list(arglists)
     if client is not None or scheduler is not None:
-        from dask.distributed import Client, as_completed as finished
+        from dask.distributed import as_completed as finished
 
         own = client is None
-        client = client if client is not None else Client(scheduler, timeout=10)
+        client = client if client is not None else connect(scheduler, timeout=10)
         try:
             futures = {client.submit(fn, *args, pure=False): i
                        for i, args in enumerate(arglists)}
