@@ -274,3 +274,69 @@ def test_a_large_bed_starts_on_a_lattice_packed_to_its_height(dem, monkeypatch):
                           replace(s, cycles=2, max_cycles=2, warmup=1))
     assert max(r.overlap_grains, r.overlap_walls) < dem.OVERLAP_LIMIT, \
         (r.overlap_grains, r.overlap_walls)
+
+
+
+def _stiffened(dem, p, s, folder):
+    """The bed, and the grains' kinetic energy [J] printed while it was stiffened."""
+    bed = dem.pour(p, s, keep=folder)
+    rows = [line.split() for line in (folder / "stiffen.log").read_text().splitlines()]
+    ke = [float(r[2]) for r in rows if len(r) == 4 and r[0].isdigit()]
+    return bed, np.array(ke)
+
+
+@pytest.mark.slow
+def test_a_bed_poured_soft_is_stiffened_a_modulus_at_a_time(dem, tmp_path, monkeypatch):
+    """A bed settled at E₀ holds overlaps δ₀ ∝ E₀^(-2/3); switched to E₁ at once they
+    store E₁/E₀ times its elastic energy U₀ and throw the bed up. In stages of 10x
+    the first releases 9 U₀ and the next 9 U₀ 10^(-2/3): against (E₁/E₀ − 1) U₀ =
+    99 U₀ at once (90 grains of 2 mm, 10 MPa to 1 GPa), 11x less. The kinetic
+    share of a release need not be the same each time: the test asks for the
+    peak kinetic energy at once to be over 11/2 times the staged one's, and the
+    staged bed to end the lower by as much (the one thrown up is still moving)."""
+    from damper_fmu.dem import run as dem_run
+
+    p = DamperParameters(packing_ratio=0.4)
+    s = dem.DemSettings(grain_diameter=2e-3, gas=0, modulus=1e9, pour_modulus=1e7,
+                        steps_per_contact=15)
+    staged, ke_staged = _stiffened(dem, p, s, tmp_path / "staged")
+    assert staged.modulus == 1e9, f"the bed is settled at {staged.modulus} Pa, not 1e9"
+    assert (tmp_path / "staged" / "stiffen.in").read_text().count("pair_coeff") == 2, \
+        "10 MPa to 1 GPa in two stages of 10x"
+    monkeypatch.setattr(dem_run, "STIFFEN_FACTOR", 1e9)           # one stage
+    at_once, ke_at_once = _stiffened(dem, p, s, tmp_path / "at-once")
+    assert (tmp_path / "at-once" / "stiffen.in").read_text().count("pair_coeff") == 1
+    assert ke_at_once.max() > 5.5 * ke_staged.max(), \
+        f"peak kinetic energy {ke_at_once.max():.3g} J at once, {ke_staged.max():.3g} J staged"
+    assert ke_at_once[-1] > 5.5 * ke_staged[-1], \
+        f"at the end: {ke_at_once[-1]:.3g} J at once, {ke_staged[-1]:.3g} J staged"
+    assert at_once.grains == staged.grains, (at_once.grains, staged.grains)
+    assert staged.wall_time > 0 and staged.bed_height < p.hole_depth, staged
+
+
+@pytest.mark.slow
+def test_a_soft_pour_kept_from_an_earlier_round_is_stiffened_not_poured_again(dem, tmp_path):
+    """A pour saved before pours recorded their modulus, in a table poured soft
+    (--pour-modulus), was settled at that modulus: the rerun stiffens it (its
+    recorded wall time grows from the one kept) and records the modulus reached."""
+    import damper_fmu.__main__ as cli
+    from damper_fmu.dem.files import save_pour
+
+    p = DamperParameters(packing_ratio=0.4, gas_drag=0)
+    out = tmp_path / "resumed"
+    soft = replace(dem.pour(p, dem.DemSettings(grain_diameter=2e-3, gas=0, modulus=1e7,
+                                               steps_per_contact=15)), wall_time=1000.0)
+    save_pour(out, soft)
+    meta = out / "pours" / "d0.002-seed12345.json"
+    info = json.loads(meta.read_text())
+    del info["modulus"]                                  # as an earlier round wrote it
+    meta.write_text(json.dumps(info))
+    assert cli.main(["dem", "--out", str(out), "--set", "packing_ratio=0.4", "--set",
+                     "gas_drag=0", "--grain-diameter", "2e-3", "--modulus", "1e9",
+                     "--pour-modulus", "1e7", "--steps-per-contact", "15", "--cycles", "2",
+                     "--max-cycles", "2", "--warmup", "1", "--max-warmup", "2",
+                     "--frequencies", "75", "--gammas", "3", "--workers", "1"]) == 0
+    kept = json.loads(meta.read_text())
+    assert kept["modulus"] == 1e9, kept
+    assert kept["wall_time"] > 1000.0, f"re-poured: wall time {kept['wall_time']} s"
+    assert kept["grains"] == soft.grains and kept["sha256"] != info["sha256"], kept

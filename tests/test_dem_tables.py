@@ -134,3 +134,20 @@ def test_a_table_made_for_another_packing_is_refused(tmp_path):
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1, done.stderr
     assert "packing_ratio" in lines[0] and "0.57" in lines[0] and "0.4" in lines[0], lines[0]
+
+
+def test_the_report_says_how_a_table_was_made_from_its_setup():
+    """The report's line on the DEM table names its filling, grain sizes and moduli as
+    its setup header records them, and says nothing it does not record."""
+    from beam_host.experiments.reading import FILLING_WORDS, table_making
+
+    path = next(p for p in shipped_tables() if p.parent.name == "default-rig-p0.40")
+    setup = read_table(path).setup
+    text = table_making(setup)
+    assert text.startswith(FILLING_WORDS[setup["settings"]["filling"]]), text
+    assert "grains of 2.5, 1.5 mm, extrapolated" in text, text
+    assert "contact moduli 5e+09, 5e+10, 4.1e+11 Pa (per point" in text, text
+    one = {"grain_diameters": [0.002], "moduli": [2e9], "settings": {"filling": "settled"}}
+    assert table_making(one) == (FILLING_WORDS["settled"]
+                                 + "; grains of 2 mm; contact moduli 2e+09 Pa"), table_making(one)
+    assert table_making(None) == table_making({}) == "", "a table without a setup header"

@@ -39,7 +39,8 @@ from damper_fmu.importer.describing import inertia_ratio
 from damper_fmu.component import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, evaluate
 
 __all__ = ["drop_percent", "drop_db", "eta_against_bounds", "gas_percent", "verdict", "dem_verdict", "dem_reason", "verdict_text", "VERDICTS", "MODEL_NAMES",
-           "verdict_sentence", "DEM_AGREEMENT_DB", "dem_support", "outside_table", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak", "Validity"]
+           "verdict_sentence", "DEM_AGREEMENT_DB", "dem_support", "outside_table", "accelerance_peak_ratio", "zeta_from_peaks", "validity_at_peak", "Validity",
+           "table_making", "FILLING_WORDS"]
 
 #: The verdicts, in the order the report explains them (the closed forms' first,
 #: then a DEM table's: :func:`dem_verdict`).
@@ -370,3 +371,29 @@ def outside_table(rows, table, gravity: float = 9.81) -> str:
     return (f"Outside the DEM table ({table.describe()}), where its η and m_eff are held at "
             "the nearest edge: " + ", ".join(out)
             + ". Those peaks are an extrapolation; extend the table there to trust them.")
+
+
+#: The fillings (damper_fmu.dem.settings.FILLINGS) in a report's words.
+FILLING_WORDS = {"poured": "the powder poured in with its friction",
+                 "settled": "the powder settled dense (poured without friction, as if tapped)"}
+
+
+def table_making(setup: dict | None) -> str:
+    """How a DEM table was made, in words, from its ``# setup:`` header: the filling,
+    the grain sizes and the contact moduli ("" for what the header does not say)."""
+    setup = setup or {}
+    settings = setup.get("settings") or {}
+    parts = []
+    if settings.get("filling"):
+        parts.append(FILLING_WORDS.get(settings["filling"], str(settings["filling"])))
+    sizes = setup.get("grain_diameters") or []
+    if sizes:
+        parts.append("grains of " + ", ".join(f"{1e3 * d:g}" for d in sizes) + " mm"
+                     + (", extrapolated to the powder's size" if len(sizes) > 1 else ""))
+    moduli = setup.get("moduli") or []
+    if moduli:
+        parts.append("contact moduli " + ", ".join(f"{e:.3g}" for e in moduli) + " Pa"
+                     + (" (per point, the softest that agrees with the stiffer ones)"
+                        if len(moduli) > 1 else ""))
+    return "; ".join(parts)
+

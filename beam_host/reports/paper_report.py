@@ -29,8 +29,8 @@ from beam_host.experiments.paper import FREE_PACKINGS, HEADLINE_KEYS, MAP_GAMMAS
 from beam_host.solvers.peaks import BAND
 from beam_host.reports.plots import finish_figure, pyplot
 from beam_host.experiments.reading import MODEL_NAMES, accelerance_peak_ratio, dem_support, \
-    eta_against_bounds, gas_percent, outside_table, validity_at_peak, verdict_sentence, \
-    verdict_text
+    eta_against_bounds, gas_percent, outside_table, table_making, validity_at_peak, \
+    verdict_sentence, verdict_text
 from beam_host.reports.study_report import write_study
 
 __all__ = ["write_paper", "run_paper", "SECTIONS"]
@@ -83,17 +83,17 @@ def _headline_section(run: PaperRun, out: Path) -> str:
             "bed* (Γ < 1, or no headspace: a real bed moves with the wall). The DEM table's: "
             "*reference* (inside the table, its total error below 3 dB of effect on the peak), "
             "*extrapolated* (outside it), *not converged* (a larger or unknown error).", ""]
+    grid = read_table(plan.table) if plan.table else None
     if plan.table:
+        making = table_making(grid.setup)
         text += [f"The DEM table: `{_shown(plan.table)}`"
                  + (" (shipped with the tool for this hole and powder)"
-                    if Path(plan.table).is_relative_to(SHIPPED) else "") + ".", ""]
+                    if Path(plan.table).is_relative_to(SHIPPED) else "")
+                 + (f": {making}" if making else "") + ".", ""]
     else:
         text += ["No DEM table fits this case's holes and powder, so only the two closed forms "
                  "are compared. Make one with `python -m damper_fmu dem` (docs/validation.md, "
                  "“The powder by DEM”) and name it as `[damper] table`.", ""]
-    grid = None
-    if plan.table:
-        grid = read_table(plan.table)
     for excited, number in plan.headline_points():
         points = tuple(dict.fromkeys((excited, "P6")))
         rows, verdicts, results_of = [], {}, {}

@@ -135,7 +135,10 @@ def _pour_files(out: Path, d: float, seed: int) -> tuple:
     return out / "pours" / f"{base}.json", out / "pours" / f"{base}.restart"
 
 
-def load_pours(out: Path, diameters, seeds) -> dict:
+def load_pours(out: Path, diameters, seeds, settled: float | None = None) -> dict:
+    """The pours kept in ``out/pours`` {(d, seed): Pour}; one written before pours
+    recorded their modulus is taken as settled at ``settled`` [Pa] (the modulus it
+    was poured at: the setup's ``pour_modulus``, else its softest modulus)."""
     found = {}
     for d in diameters:
         for seed in seeds:
@@ -145,6 +148,7 @@ def load_pours(out: Path, diameters, seeds) -> dict:
                     info = json.loads(meta.read_text())
                     restart = data.read_bytes()
                     if hashlib.sha256(restart).hexdigest() == info.pop("sha256", None):
+                        info.setdefault("modulus", settled)
                         found[(d, seed)] = Pour(restart=restart, **info)
                 except (OSError, ValueError, TypeError, AttributeError):
                     continue

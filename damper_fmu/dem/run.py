@@ -47,14 +47,14 @@ from damper_fmu.dem.point import ETA_FLOOR, OVERLAP_LIMIT, POWER_LIMIT, STEADY_L
     condense, describing
 from damper_fmu.dem.contacts import contact_resonance, drop_restitution, hertz_contact_time, \
     steps_per_contact
-from damper_fmu.dem.script import chunk_script, contact_law, pour_script
+from damper_fmu.dem.script import chunk_script, contact_law, pour_script, stiffen_script
 from damper_fmu.dem.settings import FILLINGS, FILLS, DemSettings
 from damper_fmu.dem.stats import series_statistics
 from damper_fmu.component.gas import drag
 from damper_fmu.component.model import DamperParameters, bed_height, particle_mass
 
 __all__ = ["DemSettings", "Pour", "DemPoint", "DemError", "find_lammps", "check_engine",
-           "engine_version", "grain_count", "check_grains", "pour", "run_point",
+           "engine_version", "grain_count", "check_grains", "pour", "stiffen", "run_point",
            "measure_point", "combine", "impact_speed", "drop_restitution", "steps_per_contact",
            "OVERLAP_LIMIT",
            "STEADY_LIMIT", "POWER_LIMIT", "ETA_FLOOR", "MAX_GRAINS", "FILLS", "FILLINGS",
@@ -65,6 +65,13 @@ MAX_GRAINS = 200_000
 #: Beds of more grains than this start on a lattice packed to their height, not at
 #: random places in a tall column (dem_script.pour_script: O(n), and a short fall).
 LATTICE_GRAINS = 2000
+#: A bed poured soft (``pour_modulus``) is stiffened to the run's modulus in stages
+#: of at most this factor (dem_script.stiffen_script), each STIFFEN_TIME [s] long
+#: at most.
+STIFFEN_FACTOR = 10.0
+STIFFEN_TIME = 0.004
+
+
 @dataclass(frozen=True)
 class Pour:
     """A poured and settled bed, the state every point of its size starts from."""
@@ -78,6 +85,7 @@ class Pour:
     headspace: float       # hole depth - bed height [m]
     restart: bytes         # LAMMPS's binary restart
     wall_time: float       # [s]
+    modulus: float | None = None   # the contact modulus it was settled at [Pa]
 
     @property
     def mass_scale(self) -> float:
@@ -139,9 +147,8 @@ def pour(p: DamperParameters, settings: DemSettings | None = None, seed: int | N
     keep : path, optional
         A folder to keep LAMMPS's files in (default: a temporary one).
     """
-    s = settings or DemSettings()
-    if s.pour_modulus is not None:
-        s = replace(s, modulus=s.pour_modulus)
+    run = settings or DemSettings()
+    s = run if run.pour_modulus is None else replace(run, modulus=run.pour_modulus)
     check_grains(p, s)
     d = s.grain_diameter or p.particle_diameter
     n = s.grains or grain_count(p, d)
@@ -164,14 +171,61 @@ def pour(p: DamperParameters, settings: DemSettings | None = None, seed: int | N
     kept = len(z)
     bulk = kept * math.pi * d ** 3 / 6.0 / (math.pi * p.hole_diameter ** 2 / 4.0 * top)
     result = Pour(d, seed, n, kept, top, bulk, p.hole_depth - top, restart,
-                  time.perf_counter() - start)
+                  time.perf_counter() - start, s.modulus)
     if _lid(p, s) and top > p.hole_depth and s.fill == "mass":
         raise DemError(f"the poured bed of {n} grains of {1e3 * d:g} mm reaches "
                        f"{1e3 * top:.2f} mm, above the hole's depth {1e3 * p.hole_depth:g} mm: "
                        f"at packing_ratio = {p.packing_ratio!r} they do not fit under the lid "
                        "(coarse grains pack looser in a narrow hole); use a smaller "
                        "--grain-diameter, a lower packing_ratio, or --fill height")
-    return result
+    return stiffen(p, run, result, keep)
+
+
+def stiffen(p: DamperParameters, settings: DemSettings, bed: Pour,
+            keep: Path | None = None) -> Pour:
+    """``bed`` settled at ``settings.modulus``: a bed poured softer is brought there
+    in stages of at most STIFFEN_FACTOR (:func:`damper_fmu.dem.script.stiffen_script`:
+    at once, the soft overlaps would throw the bed up); a bed at that modulus or
+    stiffer is returned as it is. The bed's height is measured again and the
+    stages' time added to its ``wall_time``.
+
+    Parameters
+    ----------
+    settings : DemSettings
+        Its ``modulus`` [Pa] is the one to reach; its ``filling``, the friction.
+    keep : path, optional
+        A folder to keep LAMMPS's files in.
+    """
+    s, soft = settings, bed.modulus
+    if soft is None or soft >= s.modulus:
+        return bed
+    d, n = bed.grain_diameter, bed.grains
+    k = math.ceil(math.log(s.modulus / soft) / math.log(STIFFEN_FACTOR) - 1e-9)
+    spc = s.steps_per_contact or steps_per_contact(p, s)
+    fall = math.sqrt(2.0 * p.gravity * p.hole_depth) + 1e-3
+    stages = []
+    for i in range(1, k + 1):
+        e = s.modulus if i == k else soft * (s.modulus / soft) ** (i / k)
+        grains, walls = _laws(p, replace(s, modulus=e), friction=s.filling == "poured")
+        dt = hertz_contact_time(d, p.particle_density, e, s.poisson, fall) / spc
+        stages.append((grains, walls, dt, math.ceil(STIFFEN_TIME / dt)))
+    mass = p.particle_density * math.pi * d ** 3 / 6.0
+    still = n * mass * p.gravity * 1e-4 * d        # as the pour's
+    check = max(1, math.ceil(0.05 * STIFFEN_TIME / stages[-1][2]))
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="dem-stiffen-") as tmp:
+        folder = Path(keep) if keep is not None else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "pour.restart").write_bytes(bed.restart)
+        run_engine(stiffen_script(_hole(p), stages, d, still, check), folder, s.mpi,
+                   "stiffen.in")
+        top = max(float(line.split()[3]) for line in
+                  (folder / "bed.txt").read_text().splitlines()[9:] if line.strip()) + 0.5 * d
+        restart = (folder / "pour.restart").read_bytes()
+    bulk = n * math.pi * d ** 3 / 6.0 / (math.pi * p.hole_diameter ** 2 / 4.0 * top)
+    return replace(bed, bed_height=top, bulk_packing=bulk, headspace=p.hole_depth - top,
+                   restart=restart, modulus=s.modulus,
+                   wall_time=bed.wall_time + time.perf_counter() - start)
 
 
 def _column(p: DamperParameters, n: int, d: float) -> float:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["contact_law", "pour_script", "chunk_script", "drop_script"]
+__all__ = ["contact_law", "pour_script", "stiffen_script", "chunk_script", "drop_script"]
 
 
 def contact_law(modulus: float, poisson: float, restitution: float, friction: float) -> str:
@@ -148,6 +148,50 @@ fix still all halt {check} v_ke < {still!r} error continue
 run {steps}
 {trim}unfix still
 print "POURED zmax=$(c_zmax:%.12g) ke=$(c_ke:%.12g)"
+write_dump all custom bed.txt id x y z modify format float %.12g
+write_restart pour.restart
+print "DONE"
+"""
+
+
+def stiffen_script(hole: dict, stages: list, d: float, still: float, check: int) -> str:
+    """Bring a bed poured with soft contacts to stiffer ones, a modulus at a time:
+    from ``pour.restart``, each stage sets its contact laws and step and runs until
+    the grains' kinetic energy is below ``still`` [J] (tested, and printed in the
+    log, every ``check`` steps) or its step count is reached. Writes ``bed.txt`` and ``pour.restart``.
+
+    A bed settled at E₀ holds its overlaps δ₀ ∝ E₀^(-2/3) (Hertz under the same
+    weights); with E₁ at once they store E₁/E₀ times the bed's elastic energy,
+    which throws the bed up (25 201 grains of 0.3 mm from 5·10⁷ to 5·10¹⁰ Pa rise
+    at 0.24 m/s). A stage of a factor k releases (k − 1) times the last stage's
+    elastic energy, itself k^(-2/3) of the one before: with k ≤ 10 each release is
+    a small fraction of the grains' weight times their size.
+
+    ``stages``: [(grain-grain law, grain-wall law, dt [s], steps)], softest first.
+
+    Parameters
+    ----------
+    d : float
+        The grains' diameter [m].
+    still : float
+        The kinetic energy [J] below which a stage ends.
+    """
+    parts = []
+    for grains, walls, dt, steps in stages:
+        parts.append(f"{_common(hole, grains, walls, dt, d, False)}"
+                     f"fix still all halt {check} v_ke < {still!r} error continue\n"
+                     f"run {steps}\nunfix still\n")
+    return f"""\
+# Stiffening a poured bed of damper_fmu.dem: {len(stages)} stages
+read_restart pour.restart
+fix grav all gravity {hole['gravity']!r} vector 0 0 -1
+compute ke all ke
+variable ke equal c_ke
+compute zmax all reduce max z
+thermo_style custom step time c_ke c_zmax
+thermo {check}
+thermo_modify lost error
+{"".join(parts)}print "STIFFENED zmax=$(c_zmax:%.12g) ke=$(c_ke:%.12g)"
 write_dump all custom bed.txt id x y z modify format float %.12g
 write_restart pour.restart
 print "DONE"

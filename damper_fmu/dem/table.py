@@ -31,7 +31,7 @@ from dataclasses import asdict, replace
 from pathlib import Path
 
 from damper_fmu.dem.run import ETA_FLOOR, DemError, DemPoint, DemSettings, Pour, check_grains, combine, \
-    contact_resonance, measure_point, pour, steps_per_contact
+    contact_resonance, measure_point, pour, steps_per_contact, stiffen
 from damper_fmu.dem.engine import engine_version
 from damper_fmu.component.model import DamperParameters, particle_mass
 from damper_fmu.dem.files import PARTIAL, as_point, compatible, header, load_pours, previous_runs, \
@@ -106,8 +106,9 @@ def _check_setup(path: Path, found, wanted: dict) -> None:
                        f"than asked now; give another --out, or the same settings")
 
 
-def _pour_job(params: dict, settings: DemSettings, seed: int) -> Pour:
-    return pour(DamperParameters(**params), settings, seed)
+def _pour_job(params: dict, settings: DemSettings, seed: int, soft: Pour | None) -> Pour:
+    p = DamperParameters(**params)
+    return pour(p, settings, seed) if soft is None else stiffen(p, settings, soft)
 
 
 def _point_job(params: dict, settings: DemSettings, bed: Pour, f: float, v: float) -> DemPoint:
@@ -314,15 +315,18 @@ class _TableRun:
         _check_setup(out / "table.csv", read_setup(out / "table.csv"), self.setup)
         self.comments = header(command, self.setup)
         self.runs = previous_runs(out / "dem.json", self.setup)
-        self.beds = load_pours(out, diameters, self.seeds)
+        beds = load_pours(out, diameters, self.seeds, settings.pour_modulus or settings.modulus)
+        # a bed kept softer than the softest modulus is stiffened before it is used
+        self.soft = {k: b for k, b in beds.items() if b.modulus < settings.modulus}
+        self.beds = {k: b for k, b in beds.items() if k not in self.soft}
         self.grid = []
         self.table, self.sizes = [], {}         # the rows of the last write
 
     def pour(self, wanted: list, workers: int, scheduler) -> None:
         """Pour the beds ``wanted`` [(d, seed)], at the softest modulus (every modulus
         starts from them: a stiffer contact law settles them in the warm-up)."""
-        jobs = [((d, s), _pour_job, (self.params, replace(self.settings, grain_diameter=d), s))
-                for d, s in wanted]
+        jobs = [((d, s), _pour_job, (self.params, replace(self.settings, grain_diameter=d), s,
+                                     self.soft.get((d, s)))) for d, s in wanted]
         for (d, s), bed in _map(jobs, workers, scheduler):
             self.beds[(d, s)] = bed
             save_pour(self.out, bed)
