@@ -241,8 +241,8 @@ def _add_dem(sub) -> None:
                     "where the bed's contact resonance is below 50 f")
     dm.add_argument("--pour-modulus", type=_positive("--pour-modulus", "Pa"),
                     help="the pour's contact modulus alone [Pa] (default: the softest "
-                    "--modulus); softer pours take longer steps, and each point settles "
-                    "its own modulus in the warm-up")
+                    "--modulus); softer pours take longer steps, and the bed is then "
+                    "stiffened to the softest --modulus in stages of 10x")
     dm.add_argument("--filling", choices=("poured", "settled"), default="poured",
                     help="poured: the grains fall in with their friction (default); "
                     "settled: without it, dense as a tapped powder, then run with it")

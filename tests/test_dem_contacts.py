@@ -340,3 +340,26 @@ def test_a_soft_pour_kept_from_an_earlier_round_is_stiffened_not_poured_again(de
     assert kept["modulus"] == 1e9, kept
     assert kept["wall_time"] > 1000.0, f"re-poured: wall time {kept['wall_time']} s"
     assert kept["grains"] == soft.grains and kept["sha256"] != info["sha256"], kept
+
+
+@pytest.mark.slow
+def test_a_second_grain_size_added_to_a_table_keeps_the_first_sizes_runs(dem, tmp_path):
+    """docs/validation.md, 'What to run for your own hole': a coarse table first, then
+    a second size into the same --out. The first size's run is kept (the same
+    details, wall time included), the new size runs, and the table becomes the
+    extrapolation, with a coarse_error."""
+    import damper_fmu.__main__ as cli
+
+    out = tmp_path / "grown"
+    common = ["dem", "--out", str(out), "--set", "packing_ratio=0.4", "--set", "gas_drag=0",
+              "--cycles", "2", "--max-cycles", "2", "--warmup", "1", "--max-warmup", "2",
+              "--frequencies", "75", "--gammas", "3", "--workers", "1", "--fill", "height"]
+    assert cli.main(common + ["--grain-diameter", "4e-3"]) == 0
+    first = json.loads((out / "dem.json").read_text())["runs"]
+    assert cli.main(common + ["--grain-diameter", "4e-3,3.5e-3"]) == 0
+    runs = json.loads((out / "dem.json").read_text())["runs"]
+    assert len(first) == 1 and first[0] in runs, "the 4 mm run is kept as it was"
+    assert sorted(r["grain_diameter"] for r in runs) == [3.5e-3, 4e-3], runs
+    with open(out / "table.csv") as fh:
+        row = next(csv.DictReader(line for line in fh if not line.startswith("#")))
+    assert row["coarse_error"] != "", row

@@ -57,9 +57,10 @@ _NEW_SETTINGS = {"filling": "poured", "pour_modulus": None, "max_warmup": _ANY}
 
 def compatible(found: dict, wanted: dict) -> list:
     """The setup entries in which a table made earlier (``found``) differs from the
-    one asked now: [] when its runs are runs of this table. Parameters added since
-    count as equal at their defaults; a table from before the modulus ladder ran at
-    its ``settings.modulus``, one rung of the ladder."""
+    one asked now: [] when its runs are runs of this table. Its grain sizes and
+    moduli may differ (a run keeps its own). Parameters added since count as equal
+    at their defaults; a table from before the modulus ladder ran at its
+    ``settings.modulus``, one rung of the ladder."""
     defaults = asdict(DamperParameters())
     differ = [f"parameters.{k}" for k, v in wanted["parameters"].items()
               if found.get("parameters", {}).get(k, defaults[k] if k in _NEW_PARAMETERS
@@ -72,8 +73,6 @@ def compatible(found: dict, wanted: dict) -> list:
             same = k in _NEW_SETTINGS and (_NEW_SETTINGS[k] is _ANY or _NEW_SETTINGS[k] == v)
         if not same:
             differ.append(f"settings.{k}")
-    if found.get("grain_diameters") != wanted["grain_diameters"]:
-        differ.append("grain diameters")
     return differ
 
 

@@ -97,7 +97,7 @@ def _setup(p: DamperParameters, settings: DemSettings, diameters: list, moduli: 
 
 def _check_setup(path: Path, found, wanted: dict) -> None:
     """A rerun adds points only to a table of the same hole, powder and settings (its
-    moduli may change: each run keeps its own)."""
+    grain sizes and moduli may change: each run keeps its own)."""
     if found is None or found == wanted:
         return
     differ = compatible(found, wanted)
