@@ -35,6 +35,7 @@ impact's restitution within 2 % of the asked (:func:`steps_per_contact`).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import re
 import tempfile
@@ -47,7 +48,8 @@ from damper_fmu.dem.point import ETA_FLOOR, OVERLAP_LIMIT, POWER_LIMIT, STEADY_L
     condense, describing
 from damper_fmu.dem.contacts import contact_resonance, drop_restitution, hertz_contact_time, \
     steps_per_contact
-from damper_fmu.dem.script import chunk_script, contact_law, pour_script, stiffen_script
+from damper_fmu.dem.script import chunk_script, contact_law, pour_script, rest_energy, \
+    stiffen_script
 from damper_fmu.dem.settings import FILLINGS, FILLS, DemSettings
 from damper_fmu.dem.stats import series_statistics
 from damper_fmu.component.gas import drag
@@ -132,6 +134,27 @@ def _lid(p: DamperParameters, s: DemSettings) -> bool:
     return (p.lid == 1) if s.lid is None else s.lid
 
 
+@contextlib.contextmanager
+def _work_folder(keep: Path | None, prefix: str):
+    """LAMMPS's working folder: ``keep`` if given (kept), else a temporary one."""
+    with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
+        folder = Path(keep) if keep is not None else Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        yield folder
+
+
+def _heights(folder: Path) -> list:
+    """The grains' centre heights z [m] in ``folder/bed.txt`` (a LAMMPS dump)."""
+    return [float(line.split()[3]) for line in
+            (folder / "bed.txt").read_text().splitlines()[9:] if line.strip()]
+
+
+def _bulk(p: DamperParameters, n: int, d: float, top: float) -> float:
+    """The solid fraction [-] of ``n`` grains of diameter ``d`` [m] filling the hole
+    to ``top`` [m]."""
+    return n * math.pi * d ** 3 / 6.0 / (math.pi * p.hole_diameter ** 2 / 4.0 * top)
+
+
 def pour(p: DamperParameters, settings: DemSettings | None = None, seed: int | None = None,
          keep: Path | None = None) -> Pour:
     """Pour and settle the hole's grains (see the module's step 1).
@@ -158,19 +181,15 @@ def pour(p: DamperParameters, settings: DemSettings | None = None, seed: int | N
     dt = hertz_contact_time(d, p.particle_density, s.modulus, s.poisson, fall) / spc
     trim = bed_height(p) - 0.5 * d if s.fill == "height" else None
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="dem-pour-") as tmp:
-        folder = Path(keep) if keep is not None else Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
+    with _work_folder(keep, "dem-pour-") as folder:
         laws = _laws(p, s, friction=s.filling == "poured")
         run_engine(pour_script(_hole(p), n, d, p.particle_density, seed, laws, dt, trim,
                                lattice=n > LATTICE_GRAINS), folder, s.mpi, "pour.in")
-        z = [float(line.split()[3]) for line in
-             (folder / "bed.txt").read_text().splitlines()[9:] if line.strip()]
+        z = _heights(folder)
         restart = (folder / "pour.restart").read_bytes()
     top = max(z) + 0.5 * d
     kept = len(z)
-    bulk = kept * math.pi * d ** 3 / 6.0 / (math.pi * p.hole_diameter ** 2 / 4.0 * top)
-    result = Pour(d, seed, n, kept, top, bulk, p.hole_depth - top, restart,
+    result = Pour(d, seed, n, kept, top, _bulk(p, kept, d, top), p.hole_depth - top, restart,
                   time.perf_counter() - start, s.modulus)
     if _lid(p, s) and top > p.hole_depth and s.fill == "mass":
         raise DemError(f"the poured bed of {n} grains of {1e3 * d:g} mm reaches "
@@ -209,21 +228,17 @@ def stiffen(p: DamperParameters, settings: DemSettings, bed: Pour,
         grains, walls = _laws(p, replace(s, modulus=e), friction=s.filling == "poured")
         dt = hertz_contact_time(d, p.particle_density, e, s.poisson, fall) / spc
         stages.append((grains, walls, dt, math.ceil(STIFFEN_TIME / dt)))
-    mass = p.particle_density * math.pi * d ** 3 / 6.0
-    still = n * mass * p.gravity * 1e-4 * d        # as the pour's
+    still = rest_energy(n, d, p.particle_density, p.gravity)       # as the pour's
     check = max(1, math.ceil(0.05 * STIFFEN_TIME / stages[-1][2]))
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="dem-stiffen-") as tmp:
-        folder = Path(keep) if keep is not None else Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
+    with _work_folder(keep, "dem-stiffen-") as folder:
         (folder / "pour.restart").write_bytes(bed.restart)
         run_engine(stiffen_script(_hole(p), stages, d, still, check), folder, s.mpi,
                    "stiffen.in")
-        top = max(float(line.split()[3]) for line in
-                  (folder / "bed.txt").read_text().splitlines()[9:] if line.strip()) + 0.5 * d
+        top = max(_heights(folder)) + 0.5 * d
         restart = (folder / "pour.restart").read_bytes()
-    bulk = n * math.pi * d ** 3 / 6.0 / (math.pi * p.hole_diameter ** 2 / 4.0 * top)
-    return replace(bed, bed_height=top, bulk_packing=bulk, headspace=p.hole_depth - top,
+    return replace(bed, bed_height=top, bulk_packing=_bulk(p, n, d, top),
+                   headspace=p.hole_depth - top,
                    restart=restart, modulus=s.modulus,
                    wall_time=bed.wall_time + time.perf_counter() - start)
 
@@ -285,9 +300,7 @@ def measure_point(p: DamperParameters, bed: Pour, frequency: float, amplitude: f
     mass = bed.grains * p.particle_density * math.pi * d ** 3 / 6.0
     start = time.perf_counter()
     warmed, steps = s.warmup, s.warmup * per_cycle
-    with tempfile.TemporaryDirectory(prefix="dem-") as tmp:
-        folder = Path(keep) if keep is not None else Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
+    with _work_folder(keep, "dem-") as folder:
         (folder / "pour.restart").write_bytes(bed.restart)
         source, chunk = "pour.restart", 0
         while True:             # a measurement; again, after more warm-up, if not steady

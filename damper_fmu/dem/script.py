@@ -16,7 +16,14 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["contact_law", "pour_script", "stiffen_script", "chunk_script", "drop_script"]
+__all__ = ["rest_energy", "contact_law", "pour_script", "stiffen_script", "chunk_script", "drop_script"]
+
+
+def rest_energy(n: int, d: float, density: float, gravity: float) -> float:
+    """The kinetic energy [J] below which ``n`` grains of diameter ``d`` [m] and
+    ``density`` [kg/m³] count as at rest: their weight falling 1e-4 d, on average
+    (``gravity`` [m/s²])."""
+    return n * density * math.pi * d ** 3 / 6.0 * gravity * 1e-4 * d
 
 
 def contact_law(modulus: float, poisson: float, restitution: float, friction: float) -> str:
@@ -116,9 +123,7 @@ def pour_script(hole: dict, n: int, d: float, density: float, seed: int, laws: t
         column = max(h, n * math.pi * d ** 3 / 6.0 / (0.15 * math.pi * (R - d) ** 2)) + 2 * d
     settle = max(0.05, 4.0 * math.sqrt(2.0 * column / g))
     steps = math.ceil(settle / dt)
-    mass = density * math.pi * d ** 3 / 6.0
-    # at rest: less kinetic energy than the grains falling 1e-4 d, on average
-    still = n * mass * g * 1e-4 * d
+    still = rest_energy(n, d, density, g)
     check = max(1, math.ceil(0.002 / dt))
     trim = ""
     if trim_height is not None:

@@ -37,8 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["SeriesStats", "detect_period", "batch_error", "series_statistics",
-           "Extrapolation", "extrapolate", "ModulusChoice", "choose_modulus", "is_real_modulus", "MAX_PERIOD",
-           "MIN_BLOCKS"]
+           "Extrapolation", "extrapolate", "ModulusChoice", "choose_modulus",
+           "is_real_modulus", "MAX_PERIOD", "MIN_BLOCKS"]
 
 #: The longest period detected [cycles].
 MAX_PERIOD = 4
