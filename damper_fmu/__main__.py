@@ -131,7 +131,7 @@ def cmd_dem(args) -> int:
                               diameters, args.gammas, workers, args.scheduler, progress=bar,
                               command="python -m damper_fmu " + shlex.join(args.argv),
                               warn=lambda text: bar.write(f"warning: {text}", file=sys.stderr),
-                              moduli=args.modulus)
+                              moduli=args.modulus, anchors=args.anchor)
     except ClusterUnreachable as err:
         print(f"{prefix} {err}", file=sys.stderr)
         return 3
@@ -243,6 +243,11 @@ def _add_dem(sub) -> None:
                     help="the pour's contact modulus alone [Pa] (default: the softest "
                     "--modulus); softer pours take longer steps, and the bed is then "
                     "stiffened to the softest --modulus in stages of 10x")
+    dm.add_argument("--anchor", action="append", default=[], metavar="FOLDER",
+                    help="a finished dem --out folder of the same hole, powder and settings "
+                    "at other grain sizes (e.g. the powder's own); its runs at this table's "
+                    "points join their extrapolation in d/D, or, at another modulus, widen "
+                    "its coarse_error to their distance (repeatable)")
     dm.add_argument("--filling", choices=("poured", "settled"), default="poured",
                     help="poured: the grains fall in with their friction (default); "
                     "settled: without it, dense as a tapped powder, then run with it")

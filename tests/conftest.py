@@ -57,3 +57,15 @@ def fmu(fmu_path):
 
     with ExtractedFmu(fmu_path) as extracted:
         yield extracted
+
+
+@pytest.fixture(scope="session")
+def dem():
+    """damper_fmu.dem with a usable LAMMPS; the test skips, saying why, without one
+    (``pip install -e ".[dem]"``, which .ci/run does)."""
+    module = pytest.importorskip("damper_fmu.dem")
+    try:
+        module.check_engine()
+    except module.DemError as err:            # pragma: no cover - depends on the machine
+        pytest.skip(f"no usable LAMMPS: {err}")
+    return module

@@ -115,14 +115,7 @@ def test_a_table_of_an_earlier_round_keeps_its_steady_runs_at_its_modulus(tmp_pa
 
 # ---- LAMMPS runs ---------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def dem():
-    module = pytest.importorskip("damper_fmu.dem")
-    try:
-        module.check_engine()
-    except module.DemError as err:            # pragma: no cover - depends on the machine
-        pytest.skip(f"no usable LAMMPS: {err}")
-    return module
+# (the ``dem`` fixture, in conftest.py, skips them without a usable LAMMPS)
 
 
 @pytest.mark.slow
@@ -363,3 +356,26 @@ def test_a_second_grain_size_added_to_a_table_keeps_the_first_sizes_runs(dem, tm
     with open(out / "table.csv") as fh:
         row = next(csv.DictReader(line for line in fh if not line.startswith("#")))
     assert row["coarse_error"] != "", row
+
+
+@pytest.mark.slow
+def test_a_ladders_stiffer_rung_starts_from_its_bed_stiffened_in_stages(dem):
+    """A point at a modulus above its bed's (a ladder's stiffer rung, 1e7 → 1e9 Pa)
+    first brings the bed there in stages (damper_fmu.dem.run.stiffen), not at
+    once: its c is that of the same point driven from the bed stiffened
+    beforehand, to round-off (serial LAMMPS repeats itself bit for bit), and it
+    says so (start "stiffened"); a bed already at the point's modulus is
+    "settled"."""
+    p = DamperParameters(packing_ratio=0.4, gas_drag=0)
+    soft = dem.DemSettings(grain_diameter=4e-3, gas=0, modulus=1e7, steps_per_contact=15,
+                           cycles=2, max_cycles=2, warmup=1, max_warmup=1)
+    stiff = replace(soft, modulus=1e9)
+    bed = dem.pour(p, soft)
+    v = 3.0 * G / (2 * math.pi * 75.0)
+    rung = dem.measure_point(p, bed, 75.0, v, stiff)
+    from damper_fmu.dem.run import stiffen
+
+    before = dem.measure_point(p, stiffen(p, stiff, bed), 75.0, v, stiff)
+    assert (rung.start, before.start) == ("stiffened", "settled"), (rung.start, before.start)
+    np.testing.assert_allclose(rung.damping, before.damping, rtol=1e-12,
+                               err_msg="the rung's c against the point from the stiffened bed")

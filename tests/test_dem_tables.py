@@ -17,6 +17,7 @@ import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from beam_host.case import default_case
@@ -151,3 +152,43 @@ def test_the_report_says_how_a_table_was_made_from_its_setup():
     assert table_making(one) == (FILLING_WORDS["settled"]
                                  + "; grains of 2 mm; contact moduli 2e+09 Pa"), table_making(one)
     assert table_making(None) == table_making({}) == "", "a table without a setup header"
+    anchored = dict(one, anchors=["beam_host/data/dem/anchors/p0.40-real-size"])
+    assert table_making(anchored) == table_making(one) + (
+        "; with the runs of p0.40-real-size at other grain sizes (anchors)"), table_making(anchored)
+
+
+def test_the_filling_check_compares_both_fillings_at_one_grain_size():
+    """The 0.57 table's companion is the settled folder; at one of its points the
+    ratio is the settled row's c over the poured 2.5 mm run's at the row's modulus,
+    read straight from the CSV files (the interpolation at a grid point is exact
+    but for round-off: rtol 1e-12). The 0.40 table has no companion, and the
+    report says so instead of a ratio."""
+    from beam_host.dampers.dem_tables import SHIPPED
+    from beam_host.experiments.filling import companion, filling_check, filling_sentence
+
+    poured = SHIPPED / "default-rig-p0.57" / "table.csv"
+    assert companion(poured) == SHIPPED / "anchors" / "p0.57-settled" / "table.csv", \
+        companion(poured)
+    assert companion(SHIPPED / "default-rig-p0.40" / "table.csv") is None, "a 0.40 companion"
+    check = filling_check(poured)
+    assert (check.filling, check.other_filling, check.diameter) == ("poured", "settled", 2.5e-3)
+    settled = {(r["frequency"], r["gamma"]): r for r in _rows(check.source)}
+    chosen = {(r["frequency"], r["gamma"]): r["modulus"] for r in _rows(poured)}
+    runs = [r for r in _rows(poured.parent / "convergence.csv")
+            if float(r["grain_diameter"]) == 2.5e-3
+            and r["modulus"] == chosen[(r["frequency"], r["gamma"])]]
+    checked = 0
+    for r in runs:
+        if (r["frequency"], r["gamma"]) in settled and float(r["damping"]) > 0:
+            want = float(settled[(r["frequency"], r["gamma"])]["damping"]) / float(r["damping"])
+            got = check.ratio(float(r["gamma"]), float(r["frequency"]))
+            np.testing.assert_allclose(got, want, rtol=1e-12, err_msg=f"at {r['frequency']} "
+                                       f"Hz, Γ {r['gamma']}: settled over poured at 2.5 mm")
+            checked += 1
+    assert checked >= 20, f"only {checked} points in common"
+    rows = [dict(mode=3, point="P6", model="DEM table", gamma=3.0, frequency_loaded=210.0),
+            dict(mode=3, point="P6", model="paper's model", gamma=3.0, frequency_loaded=210.0)]
+    text = filling_sentence(rows, check)
+    k = check.ratio(3.0, 210.0)
+    assert f"mode 3 at P6 (Γ 3) ×{k:.2f}" in text and text.count("×") == 1, text
+    assert "not varied" in filling_sentence(rows, None), filling_sentence(rows, None)

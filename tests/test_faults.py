@@ -65,12 +65,9 @@ def _dem_runs(out: Path) -> list:
 
 
 @pytest.fixture(scope="module")
-def lammps():
-    dem = pytest.importorskip("damper_fmu.dem")
-    try:
-        dem.check_engine()
-    except dem.DemError as err:           # pragma: no cover - depends on the machine
-        pytest.skip(f"no usable LAMMPS: {err}")
+def lammps(dem):
+    """A usable LAMMPS (conftest's ``dem`` skips without one)."""
+    return dem
 
 
 @pytest.mark.slow

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -380,7 +381,8 @@ FILLING_WORDS = {"poured": "the powder poured in with its friction",
 
 def table_making(setup: dict | None) -> str:
     """How a DEM table was made, in words, from its ``# setup:`` header: the filling,
-    the grain sizes and the contact moduli ("" for what the header does not say)."""
+    the grain sizes, the contact moduli and the anchor folders (``dem --anchor``;
+    "" for what the header does not say)."""
     setup = setup or {}
     settings = setup.get("settings") or {}
     parts = []
@@ -395,5 +397,9 @@ def table_making(setup: dict | None) -> str:
         parts.append("contact moduli " + ", ".join(f"{e:.3g}" for e in moduli) + " Pa"
                      + (" (per point, the softest that agrees with the stiffer ones)"
                         if len(moduli) > 1 else ""))
+    anchors = setup.get("anchors") or []
+    if anchors:
+        parts.append("with the runs of " + ", ".join(Path(str(a)).name for a in anchors)
+                     + " at other grain sizes (anchors)")
     return "; ".join(parts)
 

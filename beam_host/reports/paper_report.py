@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
-from damper_fmu.component import read_table
 from damper_fmu.component import ETA_FREE_MASS, ETA_PLASTIC_IMPACT, RANDOM_CLOSE_PACKING, \
-    headspace
+    headspace, read_table
 from beam_host.files import atomic_path, write_csv, write_json
 
 from beam_host.case import Case
 from beam_host.dampers.dem_tables import SHIPPED
+from beam_host.experiments.filling import filling_lines
 from beam_host.reports.free_report import write_free
 from beam_host.reports.frf_report import write_frf
 from beam_host.experiments.paper import FREE_PACKINGS, HEADLINE_KEYS, MAP_GAMMAS, MODEL_KEYS, STUDY_KINDS, \
@@ -125,6 +125,7 @@ def _headline_section(run: PaperRun, out: Path) -> str:
             text += ["", dem_support(rows)]
             beyond = outside_table(rows, grid, plan.tungsten.damper.gravity)
             text += ["", beyond] if beyond else []
+            text += filling_lines(rows, plan.table, grid, plan.tungsten.damper.gravity)
         frfs = ", ".join(f"[{MODEL_NAMES[m]}](headline_{excited.lower()}_{MODEL_KEYS[m]}/frf.csv)"
                          for m in plan.models)
         text += ["", f"![{excited}]({figure.name})", "",

@@ -80,6 +80,11 @@ class DemPoint:
         The error asked, a fraction of c [-].
     modulus : float or None
         The contact law's Young's modulus [Pa].
+    start : str
+        How the point's bed met its modulus: "settled" (poured or stiffened to it
+        before), "stiffened" (a softer bed, a ladder's softest rung's, stiffened
+        to it in stages for this point: damper_fmu.dem.run.stiffen), "" unknown (a
+        run from before the stiffer rungs were stiffened: it switched at once).
     """
 
     frequency: float
@@ -123,6 +128,7 @@ class DemPoint:
     rel_error: float = 0.02    # the error asked
     warmup_cycles: int | None = None   # cycles run before the measured ones (None: unknown)
     modulus: float | None = None       # the contact law's Young's modulus [Pa]
+    start: str = ""                    # "settled", "stiffened" or "" (unknown: at once)
 
     @property
     def unsteadiness(self) -> float:

@@ -277,13 +277,19 @@ def measure_point(p: DamperParameters, bed: Pour, frequency: float, amplitude: f
                   settings: DemSettings | None = None, keep: Path | None = None,
                   history: bool = False) -> DemPoint:
     """One pour's describing function at ``frequency`` [Hz] and the wall's velocity
-    amplitude ``amplitude`` [m/s], from the poured ``bed`` (steps 2 and 3). With
+    amplitude ``amplitude`` [m/s], from the poured ``bed`` (steps 2 and 3); a bed
+    settled softer than ``settings.modulus`` (a ladder's stiffer rung) is first
+    stiffened to it (:func:`stiffen`; the result's ``start``). With
     ``keep`` and ``history``, the folder also keeps every measured step's Σf
     (``history_<chunk>.txt``: step, Σf [N]), a synthetic shaker test's record."""
     s = settings or DemSettings()
     if not (frequency > 0 and amplitude > 0 and math.isfinite(frequency)
             and math.isfinite(amplitude)):
         raise DemError(f"frequency = {frequency!r}, amplitude = {amplitude!r}: both > 0")
+    start = time.perf_counter()
+    how = "settled"
+    if bed.modulus is not None and bed.modulus < s.modulus:     # a ladder's stiffer rung
+        bed, how = stiffen(p, s, bed), "stiffened"
     d, w = bed.grain_diameter, 2.0 * math.pi * frequency
     spc = s.steps_per_contact or steps_per_contact(p, s)
     speed = impact_speed(p, bed, frequency, amplitude)
@@ -298,7 +304,6 @@ def measure_point(p: DamperParameters, bed: Pour, frequency: float, amplitude: f
     hole, laws, lid = _hole(p), _laws(p, s), _lid(p, s)
     floor = ETA_FLOOR * m_p * w
     mass = bed.grains * p.particle_density * math.pi * d ** 3 / 6.0
-    start = time.perf_counter()
     warmed, steps = s.warmup, s.warmup * per_cycle
     with _work_folder(keep, "dem-") as folder:
         (folder / "pour.restart").write_bytes(bed.restart)
@@ -339,7 +344,7 @@ def measure_point(p: DamperParameters, bed: Pour, frequency: float, amplitude: f
             if history:
                 for k in range(first, chunk):
                     (folder / f"history_{k}.txt").unlink(missing_ok=True)
-    return replace(result, warmup_cycles=warmed, steps=steps)
+    return replace(result, warmup_cycles=warmed, steps=steps, start=how)
 
 
 def run_point(p: DamperParameters, frequency: float, amplitude: float,

@@ -32,6 +32,7 @@ from pathlib import Path
 
 from damper_fmu.dem.run import ETA_FLOOR, DemError, DemPoint, DemSettings, Pour, check_grains, combine, \
     contact_resonance, measure_point, pour, steps_per_contact, stiffen
+from damper_fmu.dem.anchors import Anchors, read_anchors, widened
 from damper_fmu.dem.engine import engine_version
 from damper_fmu.component.model import DamperParameters, particle_mass
 from damper_fmu.dem.files import PARTIAL, as_point, compatible, header, load_pours, previous_runs, \
@@ -153,43 +154,48 @@ def _choice(p: DamperParameters, settings: DemSettings, f: float, v: float, diam
     return choice.modulus, choice
 
 
+def _convergence_row(f: float, v: float, d: float, e: float, q: DemPoint) -> list:
+    return [f, v, d, q.grains, q.damping, q.added_mass, q.std_error, q.pours, q.gamma,
+            q.cycles, q.bulk_packing, q.headspace, q.mass_scale, int(q.converged), e,
+            int(q.steady), "" if q.warmup_cycles is None else q.warmup_cycles]
+
+
 def _rows(p: DamperParameters, settings: DemSettings, grid: list, diameters: list,
-          moduli: list, seeds: list, runs: dict) -> tuple:
+          moduli: list, seeds: list, runs: dict, anchors: Anchors = Anchors()) -> tuple:
     """convergence.csv's and table.csv's rows from the runs finished so far (a point
     appears once all its pours, and in the table once its modulus ladder and all
-    its sizes at the chosen modulus, are done)."""
+    its sizes at the chosen modulus, are done), with the ``anchors``' runs there
+    (damper_fmu.dem.anchors: more sizes, or checks that widen coarse_error)."""
     convergence, table, sizes = [], [], {}
     for f, v in grid:
         for e in moduli:
             for d in diameters:
                 q = _combined(runs, f, v, d, seeds, e)
                 if q is not None:
-                    convergence.append([f, v, d, q.grains, q.damping, q.added_mass,
-                                        q.std_error, q.pours, q.gamma, q.cycles,
-                                        q.bulk_packing, q.headspace, q.mass_scale,
-                                        int(q.converged), e, int(q.steady),
-                                        "" if q.warmup_cycles is None else q.warmup_cycles])
+                    convergence.append(_convergence_row(f, v, d, e, q))
         modulus, choice = _choice(p, settings, f, v, diameters, moduli, seeds, runs)
         if modulus is None:
             continue
         done = {d: _combined(runs, f, v, d, seeds, modulus) for d in diameters}
         if any(q is None for q in done.values()):
             continue
+        extra, checks = anchors.at(f, v, modulus, p.particle_diameter)
+        convergence += [_convergence_row(f, v, d, modulus, q) for d, q in extra.items()]
+        done.update(extra)
         sizes[(f, v)] = done
-        x = [d / p.hole_diameter for d in diameters]
+        ds = sorted(done, reverse=True)
+        x = [d / p.hole_diameter for d in ds]
         x0 = p.particle_diameter / p.hole_diameter
-        c = extrapolate(x, [done[d].damping for d in diameters],
-                        [done[d].std_error for d in diameters], x0)
-        m = extrapolate(x, [done[d].added_mass for d in diameters],
-                        [0.0] * len(diameters), x0)
-        damping, coarse = c.value, c.coarse_error
+        c = extrapolate(x, [done[d].damping for d in ds], [done[d].std_error for d in ds], x0)
+        m = extrapolate(x, [done[d].added_mass for d in ds], [0.0] * len(ds), x0)
+        damping, coarse = c.value, widened(c.coarse_error, c.value, checks)
         if damping < 0.0:                      # a bed at rest: c is 0 within the error
             coarse, damping = max(coarse or 0.0, -damping), 0.0
         if choice is not None:
             modulus_error = choice.modulus_error
         else:                                  # one modulus: known only if it is the real one
             modulus_error = 0.0 if is_real_modulus(modulus, p.particle_modulus) else ""
-        finest = done[min(diameters)]
+        finest = done[ds[-1]]
         w = 2.0 * math.pi * f
         share = finest.gas_power / finest.wall_power if finest.wall_power > 0 else 0.0
         table.append([f, v, v * w / p.gravity, damping, m.value,
@@ -203,7 +209,8 @@ def _rows(p: DamperParameters, settings: DemSettings, grid: list, diameters: lis
 def run_table(out: Path, params: dict, frequencies: list, amplitudes: list | None,
               settings: DemSettings, diameters: list | None = None,
               gammas: list | None = None, workers: int = 1, scheduler: str | None = None,
-              progress=None, command: str = "", warn=None, moduli: list | None = None) -> list:
+              progress=None, command: str = "", warn=None, moduli: list | None = None,
+              anchors: list | None = None) -> list:
     """Compute the missing pours and points and write the outputs (module doc).
 
     Parameters
@@ -237,6 +244,10 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list | Non
         the coarsest size runs at each, and the finer sizes at the softest that
         agrees with the stiffer ones (:func:`damper_fmu.dem.stats.choose_modulus`),
         where the bed's contact resonance is below LADDER_RATIO f.
+    anchors : list of str, optional
+        Finished dem folders of the same hole, powder and settings at other grain
+        sizes (:mod:`damper_fmu.dem.anchors`): their runs at the table's points
+        join the rows' extrapolation, or widen their coarse_error.
 
     Returns
     -------
@@ -262,16 +273,18 @@ def run_table(out: Path, params: dict, frequencies: list, amplitudes: list | Non
     if settings.steps_per_contact is None:
         settings = replace(settings, steps_per_contact=steps_per_contact(
             p, replace(settings, grain_diameter=diameters[-1])))
+    found = read_anchors(anchors, _setup(p, settings, diameters, moduli), diameters)
     with output_lock(out):
         return _run_table(Path(out), p, params, settings, diameters, moduli, frequencies,
-                          amplitudes, gammas, workers, scheduler, progress, command, warn)
+                          amplitudes, gammas, workers, scheduler, progress, command, warn,
+                          found)
 
 
 def _run_table(out, p, params, settings, diameters, moduli, frequencies, amplitudes, gammas,
-               workers, scheduler, progress, command, warn) -> list:
+               workers, scheduler, progress, command, warn, anchors) -> list:
     import warnings
 
-    run = _TableRun(out, params, settings, diameters, moduli, command)
+    run = _TableRun(out, params, settings, diameters, moduli, command, anchors)
     grid = points(frequencies, amplitudes, gammas, p.gravity)
     run.grid = sorted(set(grid) | {(k[0], k[1]) for k in run.runs})
     # first the ladder at the coarsest size (or, off the ladder, every size at the
@@ -306,12 +319,15 @@ class _TableRun:
     """One dem command's state: the setup, the pours and runs done, the outputs."""
 
     def __init__(self, out: Path, params: dict, settings: DemSettings, diameters: list,
-                 moduli: list, command: str):
+                 moduli: list, command: str, anchors: Anchors = Anchors()):
         self.out, self.params, self.settings, self.command = out, params, settings, command
         self.p = DamperParameters(**params)
         self.diameters, self.moduli = diameters, moduli
         self.seeds = [settings.seed + k for k in range(settings.pours)]
         self.setup = _setup(self.p, settings, diameters, moduli)
+        self.anchors = anchors
+        if anchors.folders:
+            self.setup["anchors"] = self.anchors.describe()
         _check_setup(out / "table.csv", read_setup(out / "table.csv"), self.setup)
         self.comments = header(command, self.setup)
         self.runs = previous_runs(out / "dem.json", self.setup)
@@ -351,7 +367,7 @@ class _TableRun:
         no reader takes them for whole."""
         convergence, table, self.sizes = _rows(self.p, self.settings, self.grid,
                                                self.diameters, self.moduli, self.seeds,
-                                               self.runs)
+                                               self.runs, self.anchors)
         self.table = table
         comments = list(self.comments) + [self.cost()]
         if partial:
@@ -375,9 +391,11 @@ class _TableRun:
                       if k[4] > self.moduli[0])
         pours = sum(b.wall_time for b in self.beds.values())
         ranks = self.settings.mpi
+        anchors = (f"; and {self.anchors.wall_time:.0f} s in the --anchor runs"
+                   if self.anchors.folders else "")
         return (f"cost: {runs + pours:.0f} s of run time at {ranks} MPI rank(s) a run "
                 f"({pours:.0f} s pouring; {stiffer:.0f} s at the moduli above "
-                f"{self.moduli[0]:.3g} Pa)")
+                f"{self.moduli[0]:.3g} Pa){anchors}")
 
     def finish(self) -> list:
         paths = self.write()
