@@ -5,7 +5,9 @@
 - one at the powder's own size and another modulus widens the row's coarse_error
   to its distance from the row;
 - an anchor that is partial, made for another powder, or repeats a size of the
-  table is refused in one line, before any run.
+  table is refused in one line, before any run;
+- a table rewritten without its ``pours/`` (not kept in git) keeps its pours'
+  records and their cost.
 
 Coarse grains (4, 3.5 and 3 mm, the "powder" set to 3 mm) and two cycles keep
 the LAMMPS runs to seconds. The refusals need no LAMMPS.
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -44,11 +47,13 @@ def test_an_anchor_joins_the_extrapolation_at_its_modulus_and_widens_it_at_anoth
                      "--modulus", "5e9", "--gammas", "2"]) == 0
     assert cli.main(["dem", "--out", str(other), *COMMON, "--grain-diameter", "3e-3",
                      "--modulus", "2e10", "--gammas", "4"]) == 0
-    runs = len(json.loads((table / "dem.json").read_text())["runs"])
+    first = json.loads((table / "dem.json").read_text())
+    shutil.rmtree(table / "pours")          # as in a clone: pours/ is not kept in git
     assert cli.main(["dem", "--out", str(table), *COMMON, *sizes, "--gammas", "2,4",
                      "--anchor", str(same), "--anchor", str(other)]) == 0
     info = json.loads((table / "dem.json").read_text())
-    assert len(info["runs"]) == runs, "the anchors' runs were copied or rerun into the table"
+    assert info["runs"] == first["runs"], "the table's runs changed, or the anchors' joined them"
+    assert info["pours"] == first["pours"], "the pours' records were lost with pours/"
     assert info["setup"]["anchors"] == [str(same), str(other)], info["setup"]
     after = {r["gamma"]: r for r in _csv(table / "table.csv")}
     conv = _csv(table / "convergence.csv")
@@ -76,6 +81,8 @@ def test_an_anchor_joins_the_extrapolation_at_its_modulus_and_widens_it_at_anoth
     cost = next(line for line in (table / "table.csv").read_text().splitlines()
                 if line.startswith("# cost:"))
     assert "s in the --anchor runs" in cost, cost
+    poured = sum(q["wall_time"] for q in first["pours"])
+    assert f"({poured:.0f} s pouring;" in cost, (poured, cost)
 
 
 def _anchor(folder, setup, partial=False, diameter=3e-4):

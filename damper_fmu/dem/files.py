@@ -19,7 +19,7 @@ from damper_fmu.tools.results import atomic_path, write_json
 _MADE_BY, _SETUP, PARTIAL = "made by", "setup", "partial"
 
 __all__ = ["read_setup", "read_done", "header", "PARTIAL", "compatible", "previous_runs",
-           "load_pours", "save_pour", "as_point", "run_key", "unreadable"]
+           "load_pours", "save_pour", "as_point", "run_key", "unreadable", "previous_pours"]
 
 
 def unreadable(path: Path, err: Exception) -> DemError:
@@ -194,3 +194,15 @@ def previous_runs(path: Path, setup: dict) -> dict:
 def as_point(details: dict) -> DemPoint:
     names = DemPoint.__dataclass_fields__
     return DemPoint(**{k: v for k, v in details.items() if k in names})
+
+
+def previous_pours(path: Path) -> dict:
+    """The pours' records a dem.json holds (without their restarts, which are in
+    ``pours/``): {(d, seed): details}, so that a rerun without ``pours/`` (it is
+    not kept in git) still records them and their cost. Call it only for a
+    dem.json whose runs :func:`previous_runs` kept."""
+    try:
+        info = json.loads(Path(path).read_text(encoding="utf-8"))
+        return {(float(b["grain_diameter"]), int(b["seed"])): b for b in info.get("pours", [])}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return {}

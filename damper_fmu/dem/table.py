@@ -35,8 +35,8 @@ from damper_fmu.dem.run import ETA_FLOOR, DemError, DemPoint, DemSettings, Pour,
 from damper_fmu.dem.anchors import Anchors, read_anchors, widened
 from damper_fmu.dem.engine import engine_version
 from damper_fmu.component.model import DamperParameters, particle_mass
-from damper_fmu.dem.files import PARTIAL, as_point, compatible, header, load_pours, previous_runs, \
-    read_done, read_setup, run_key, save_pour
+from damper_fmu.dem.files import PARTIAL, as_point, compatible, header, load_pours, \
+    previous_pours, previous_runs, read_done, read_setup, run_key, save_pour
 from damper_fmu.dem.stats import choose_modulus, extrapolate, is_real_modulus
 from damper_fmu.tools.jobs import as_completed
 from damper_fmu.tools.results import output_lock, write_csv, write_json
@@ -331,6 +331,8 @@ class _TableRun:
         _check_setup(out / "table.csv", read_setup(out / "table.csv"), self.setup)
         self.comments = header(command, self.setup)
         self.runs = previous_runs(out / "dem.json", self.setup)
+        # the pours' records, for those whose restarts are not here (pours/ is not in git)
+        self.poured = previous_pours(out / "dem.json") if self.runs else {}
         beds = load_pours(out, diameters, self.seeds, settings.pour_modulus or settings.modulus)
         # a bed kept softer than the softest modulus is stiffened before it is used
         self.soft = {k: b for k, b in beds.items() if b.modulus < settings.modulus}
@@ -375,13 +377,18 @@ class _TableRun:
         info = dict(command=self.command, engine=engine_version(), setup=self.setup,
                     partial=partial, points_done=len(table), points=len(self.grid),
                     powder_mass=particle_mass(self.p),
-                    pours=[{k: v for k, v in asdict(b).items() if k != "restart"}
-                           for _, b in sorted(self.beds.items())],
+                    pours=[record for _, record in sorted(self._pours().items())],
                     runs=[self.runs[k] for k in sorted(self.runs)])
         return [write_json(self.out / "dem.json", info),
                 write_csv(self.out / "convergence.csv", list(CONVERGENCE_COLUMNS),
                           convergence, comments),
                 write_csv(self.out / "table.csv", list(TABLE_COLUMNS), table, comments)]
+
+    def _pours(self) -> dict:
+        """{(d, seed): a pour's record}: the beds here, and those only dem.json recorded."""
+        here = {k: {n: v for n, v in asdict(b).items() if n != "restart"}
+                for k, b in self.beds.items()}
+        return {**self.poured, **here}
 
     def cost(self) -> str:
         """The ``# cost:`` header line: the runs' and pours' time, and the stiffer
@@ -389,7 +396,7 @@ class _TableRun:
         runs = sum(r.get("wall_time", 0.0) for r in self.runs.values())
         stiffer = sum(r.get("wall_time", 0.0) for k, r in self.runs.items()
                       if k[4] > self.moduli[0])
-        pours = sum(b.wall_time for b in self.beds.values())
+        pours = sum(float(b.get("wall_time", 0.0)) for b in self._pours().values())
         ranks = self.settings.mpi
         anchors = (f"; and {self.anchors.wall_time:.0f} s in the --anchor runs"
                    if self.anchors.folders else "")
