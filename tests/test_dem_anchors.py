@@ -109,6 +109,7 @@ def _setup(**parameters) -> dict:
     ("packing", "was made with other parameters.packing_ratio than this table"),
     ("size", "its grain size 2.5 mm is one of the table's --grain-diameter"),
     ("twice", "given twice"),
+    ("garbage", "its dem.json cannot be read (not what dem writes"),
 ])
 def test_a_bad_anchor_is_named_with_what_is_wrong(tmp_path, case, needle):
     from damper_fmu.dem.anchors import read_anchors
@@ -119,6 +120,8 @@ def test_a_bad_anchor_is_named_with_what_is_wrong(tmp_path, case, needle):
     if case != "missing":
         _anchor(folder, _setup(packing_ratio=0.57) if case == "packing" else setup,
                 partial=case == "partial", diameter=2.5e-3 if case == "size" else 3e-4)
+    if case == "garbage":
+        (folder / "dem.json").write_text("[1, 2]")
     folders = [str(folder)] * (2 if case == "twice" else 1)
     with pytest.raises(DemError) as err:
         read_anchors(folders, setup, [2.5e-3, 1.5e-3])

@@ -167,10 +167,11 @@ def test_the_filling_check_compares_both_fillings_at_one_grain_size():
     from beam_host.experiments.filling import companion, filling_check, filling_sentence
 
     poured = SHIPPED / "default-rig-p0.57" / "table.csv"
-    assert companion(poured) == SHIPPED / "anchors" / "p0.57-settled" / "table.csv", \
-        companion(poured)
-    assert companion(SHIPPED / "default-rig-p0.40" / "table.csv") is None, "a 0.40 companion"
-    check = filling_check(poured)
+    assert companion(read_table(poured), poured) == \
+        SHIPPED / "anchors" / "p0.57-settled" / "table.csv", "the 0.57 table's companion"
+    p40 = SHIPPED / "default-rig-p0.40" / "table.csv"
+    assert companion(read_table(p40), p40) is None, "a 0.40 companion"
+    check = filling_check(read_table(poured), poured)
     assert (check.filling, check.other_filling, check.diameter) == ("poured", "settled", 2.5e-3)
     settled = {(r["frequency"], r["gamma"]): r for r in _rows(check.source)}
     chosen = {(r["frequency"], r["gamma"]): r["modulus"] for r in _rows(poured)}

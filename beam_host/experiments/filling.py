@@ -31,10 +31,9 @@ def _filling(table: DescribingTable) -> str:
     return ((table.setup or {}).get("settings") or {}).get("filling", "poured")
 
 
-def companion(path: Path) -> Path | None:
-    """The shipped folder's table.csv with the other filling for the table at
-    ``path`` (same SETUP_KEYS, a grain size in common), None if none ships."""
-    table = read_table(path)
+def companion(table: DescribingTable, path: Path) -> Path | None:
+    """The shipped folder's table.csv with the other filling for ``table`` (read from
+    ``path``): the same SETUP_KEYS and a grain size in common; None if none ships."""
     if not table.setup or not table.setup.get("parameters"):
         return None
     mine = DamperParameters(**table.setup["parameters"])
@@ -105,16 +104,19 @@ class FillingCheck:
         return c_other / c
 
 
-def filling_check(path: Path) -> FillingCheck | None:
-    """The table at ``path`` against its companion (:func:`companion`), at their
-    largest common grain size; None if no companion ships (or the table has no
-    convergence.csv beside it)."""
-    other = companion(path)
+def filling_check(table: DescribingTable, path: Path) -> FillingCheck | None:
+    """The DEM table at ``path`` (already read as ``table``) against its companion
+    (:func:`companion`), at their largest common grain size; None if none ships,
+    the table has no convergence.csv beside it, or it was measured on a shaker
+    (it has no filling)."""
+    if (table.setup or {}).get("source") == "measured":
+        return None
+    other = companion(table, path)
     if other is None or not (Path(path).parent / "convergence.csv").exists():
         return None
-    mine, theirs = read_table(path), read_table(other)
-    d = max(set(mine.setup["grain_diameters"]) & set(theirs.setup["grain_diameters"]))
-    return FillingCheck(size_table(path, d), size_table(other, d), _filling(mine),
+    theirs = read_table(other)
+    d = max(set(table.setup["grain_diameters"]) & set(theirs.setup["grain_diameters"]))
+    return FillingCheck(size_table(path, d), size_table(other, d), _filling(table),
                         _filling(theirs), d, other)
 
 
@@ -138,10 +140,11 @@ def filling_sentence(rows, check: FillingCheck | None, gravity: float = 9.81) ->
             f"({1e3 * check.diameter:g} mm grains, `{where}`; – outside either table).")
 
 
-def filling_lines(rows, path, table: DescribingTable, gravity: float = 9.81) -> list:
-    """The report's lines on the filling for the DEM table at ``path`` (already read
-    as ``table``): ["", :func:`filling_sentence`], or [] for a table measured on a
-    shaker (it has no filling)."""
+def filling_lines(rows, table: DescribingTable, check: FillingCheck | None,
+                  gravity: float = 9.81) -> list:
+    """The report's lines on the filling of the DEM ``table`` at its peaks ``rows``:
+    ["", :func:`filling_sentence`], or [] for a table measured on a shaker (it has
+    no filling)."""
     if (table.setup or {}).get("source") == "measured":
         return []
-    return ["", filling_sentence(rows, filling_check(Path(path)), gravity)]
+    return ["", filling_sentence(rows, check, gravity)]

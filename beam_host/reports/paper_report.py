@@ -21,7 +21,7 @@ from beam_host.files import atomic_path, write_csv, write_json
 
 from beam_host.case import Case
 from beam_host.dampers.dem_tables import SHIPPED
-from beam_host.experiments.filling import filling_lines
+from beam_host.experiments.filling import filling_check, filling_lines
 from beam_host.reports.free_report import write_free
 from beam_host.reports.frf_report import write_frf
 from beam_host.experiments.paper import FREE_PACKINGS, HEADLINE_KEYS, MAP_GAMMAS, MODEL_KEYS, STUDY_KINDS, \
@@ -74,9 +74,8 @@ def _headline_section(run: PaperRun, out: Path) -> str:
     text = ["## How much the resonances drop, and which model to trust", "",
             f"The case above ({plan.tungsten.describe()}), {plan.freqs[0]:g}–"
             f"{plan.freqs[-1]:g} Hz by harmonic balance ({plan.tungsten.backend} dampers), each "
-            "peak refined "
-            "to its maximum. Drop = 100 (1 − a_p/a_f) % = 20 log10(a_f/a_p) dB, a_f the "
-            "peak without powder, a_p with it. Γ = Vω/g and η_bed = c/(m_p ω) at the loaded "
+            "peak refined to its maximum. Drop = 100 (1 − a_p/a_f) % = 20 log10(a_f/a_p) dB, a_f "
+            "the peak without powder, a_p with it. Γ = Vω/g and η_bed = c/(m_p ω) at the loaded "
             "peak, for the hole that moves most. Verdicts (rules in “Reading the results” "
             "below): *trusted*; *outside the bound* (the paper's model above η_bed = 0.5, "
             "more than any dashpot on a free mass can absorb; the bed above 4/π); *locked "
@@ -84,6 +83,7 @@ def _headline_section(run: PaperRun, out: Path) -> str:
             "*reference* (inside the table, its total error below 3 dB of effect on the peak), "
             "*extrapolated* (outside it), *not converged* (a larger or unknown error).", ""]
     grid = read_table(plan.table) if plan.table else None
+    filling = filling_check(grid, Path(plan.table)) if plan.table else None
     if plan.table:
         making = table_making(grid.setup)
         text += [f"The DEM table: `{_shown(plan.table)}`"
@@ -125,7 +125,7 @@ def _headline_section(run: PaperRun, out: Path) -> str:
             text += ["", dem_support(rows)]
             beyond = outside_table(rows, grid, plan.tungsten.damper.gravity)
             text += ["", beyond] if beyond else []
-            text += filling_lines(rows, plan.table, grid, plan.tungsten.damper.gravity)
+            text += filling_lines(rows, grid, filling, plan.tungsten.damper.gravity)
         frfs = ", ".join(f"[{MODEL_NAMES[m]}](headline_{excited.lower()}_{MODEL_KEYS[m]}/frf.csv)"
                          for m in plan.models)
         text += ["", f"![{excited}]({figure.name})", "",

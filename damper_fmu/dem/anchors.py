@@ -21,13 +21,12 @@ stiffened in stages: validation.md "Pouring soft") may differ.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from damper_fmu.dem.run import DemError, combine
-from damper_fmu.dem.files import as_point, compatible, unreadable
+from damper_fmu.dem.files import as_point, compatible, read_dem_json, unreadable
 
 __all__ = ["Anchors", "read_anchors", "widened"]
 
@@ -69,22 +68,14 @@ class Anchors:
                 checks.append(point)
         return sizes, checks
 
-    def describe(self) -> list:
-        """What the table's setup records: each folder as typed."""
-        return list(self.folders)
-
 
 def _read(folder: str) -> dict:
-    path = Path(folder) / "dem.json"
-    if not path.exists():
+    info = read_dem_json(Path(folder) / "dem.json", "--anchor")
+    if info is None:
         raise DemError(f"--anchor {folder!r}: no dem.json there (an anchor is the --out "
                        "folder of a finished dem run)")
-    try:
-        info = json.loads(path.read_text(encoding="utf-8"))
-        if not isinstance(info, dict) or not isinstance(info.get("runs"), list):
-            raise ValueError("no runs")
-    except (OSError, ValueError) as err:
-        raise unreadable(path, err) from None
+    if not isinstance(info.get("runs"), list):
+        raise unreadable(Path(folder) / "dem.json", ValueError("no runs"), "--anchor")
     if info.get("partial"):
         raise DemError(f"--anchor {folder!r}: its dem.json is partial ({info.get('points_done')}"
                        f" of {info.get('points')} points); finish that run first")
@@ -111,7 +102,7 @@ def read_anchors(folders, setup: dict, diameters) -> Anchors:
             try:
                 d, e = float(r["grain_diameter"]), float(r["modulus"])
             except (KeyError, TypeError, ValueError) as err:
-                raise unreadable(Path(folder) / "dem.json", err) from None
+                raise unreadable(Path(folder) / "dem.json", err, "--anchor") from None
             if any(math.isclose(d, x, rel_tol=1e-9) for x in diameters):
                 raise DemError(f"--anchor {folder!r}: its grain size {1e3 * d:g} mm is one of "
                                "the table's --grain-diameter; an anchor adds other sizes")

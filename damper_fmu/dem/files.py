@@ -19,15 +19,19 @@ from damper_fmu.tools.results import atomic_path, write_json
 _MADE_BY, _SETUP, PARTIAL = "made by", "setup", "partial"
 
 __all__ = ["read_setup", "read_done", "header", "PARTIAL", "compatible", "previous_runs",
-           "load_pours", "save_pour", "as_point", "run_key", "unreadable", "previous_pours"]
+           "load_pours", "save_pour", "as_point", "run_key", "unreadable", "previous",
+           "read_dem_json"]
 
 
-def unreadable(path: Path, err: Exception) -> DemError:
+def unreadable(path: Path, err: Exception, flag: str = "--out") -> DemError:
+    """The error for a file of the folder given as ``flag`` that cannot be read."""
     why = (err.strerror if isinstance(err, OSError) and err.strerror
            else "not UTF-8 text" if isinstance(err, UnicodeDecodeError)
            else f"not what dem writes: {err}")
-    return DemError(f"--out {str(path.parent)!r}: its {path.name} cannot be read ({why}); "
-                    "move it away, or give another --out")
+    then = ("move it away, or give another --out" if flag == "--out"
+            else f"give {flag} a folder that a finished dem run wrote")
+    return DemError(f"{flag} {str(path.parent)!r}: its {path.name} cannot be read ({why}); "
+                    f"{then}")
 
 
 def run_key(f: float, v: float, d: float, seed: int, modulus: float) -> tuple:
@@ -163,21 +167,34 @@ def save_pour(out: Path, bed: Pour) -> None:
     write_json(meta, info)
 
 
-def previous_runs(path: Path, setup: dict) -> dict:
-    """The runs a dem.json of a compatible setup holds: {(f, V, d, seed, E): details};
-    a run that was not steady and has no record of its warm-up (made before the
-    warm-up ran until steady) is left out, to be run again."""
-    if not path.exists():
-        return {}
+def read_dem_json(path: Path, flag: str = "--out") -> dict | None:
+    """A dem.json's object (None if there is none); one that cannot be read, or is
+    not a JSON object, is a DemError naming it by the folder's ``flag`` (its runs
+    are never overwritten)."""
+    if not Path(path).exists():
+        return None
     try:
-        info = json.loads(path.read_text(encoding="utf-8"))
+        info = json.loads(Path(path).read_text(encoding="utf-8"))
         if not isinstance(info, dict):
             raise ValueError("not a JSON object")
-    except (OSError, ValueError) as err:        # never overwrite runs it may hold
-        raise unreadable(path, err) from None
+    except (OSError, ValueError) as err:
+        raise unreadable(Path(path), err, flag) from None
+    return info
+
+
+def previous(path: Path, setup: dict) -> tuple:
+    """(runs, pours) that a dem.json of a compatible setup holds: the runs {(f, V, d,
+    seed, E): details}, and the pours' records {(d, seed): details} (without their
+    restarts, which are in ``pours/``), so that a rerun without ``pours/``, which is
+    not kept in git, still records them and their cost. A run that was not steady
+    and has no record of its warm-up (made before the warm-up ran until steady) is
+    left out, to be run again."""
+    info = read_dem_json(path)
+    if info is None:
+        return {}, {}
     found = info.get("setup") or {}
     if found != setup and compatible(found, setup):
-        return {}
+        return {}, {}
     runs = {}
     for r in info.get("runs", []):
         modulus = r.get("modulus") or _run_modulus(found)
@@ -188,21 +205,17 @@ def previous_runs(path: Path, setup: dict) -> dict:
             continue
         runs[run_key(r["frequency"], r["velocity_amplitude"], r["grain_diameter"], r["seed"],
                   modulus)] = r
-    return runs
+    pours = {(float(b["grain_diameter"]), int(b["seed"])): b for b in info.get("pours", [])
+             if isinstance(b, dict) and "grain_diameter" in b and "seed" in b}
+    return runs, pours
+
+
+def previous_runs(path: Path, setup: dict) -> dict:
+    """The runs of :func:`previous`: {(f, V, d, seed, E): details}."""
+    return previous(path, setup)[0]
 
 
 def as_point(details: dict) -> DemPoint:
     names = DemPoint.__dataclass_fields__
     return DemPoint(**{k: v for k, v in details.items() if k in names})
 
-
-def previous_pours(path: Path) -> dict:
-    """The pours' records a dem.json holds (without their restarts, which are in
-    ``pours/``): {(d, seed): details}, so that a rerun without ``pours/`` (it is
-    not kept in git) still records them and their cost. Call it only for a
-    dem.json whose runs :func:`previous_runs` kept."""
-    try:
-        info = json.loads(Path(path).read_text(encoding="utf-8"))
-        return {(float(b["grain_diameter"]), int(b["seed"])): b for b in info.get("pours", [])}
-    except (OSError, ValueError, KeyError, TypeError, AttributeError):
-        return {}

@@ -36,7 +36,7 @@ from damper_fmu.dem.anchors import Anchors, read_anchors, widened
 from damper_fmu.dem.engine import engine_version
 from damper_fmu.component.model import DamperParameters, particle_mass
 from damper_fmu.dem.files import PARTIAL, as_point, compatible, header, load_pours, \
-    previous_pours, previous_runs, read_done, read_setup, run_key, save_pour
+    previous, read_done, read_setup, run_key, save_pour
 from damper_fmu.dem.stats import choose_modulus, extrapolate, is_real_modulus
 from damper_fmu.tools.jobs import as_completed
 from damper_fmu.tools.results import output_lock, write_csv, write_json
@@ -327,12 +327,11 @@ class _TableRun:
         self.setup = _setup(self.p, settings, diameters, moduli)
         self.anchors = anchors
         if anchors.folders:
-            self.setup["anchors"] = self.anchors.describe()
+            self.setup["anchors"] = list(anchors.folders)
         _check_setup(out / "table.csv", read_setup(out / "table.csv"), self.setup)
         self.comments = header(command, self.setup)
-        self.runs = previous_runs(out / "dem.json", self.setup)
-        # the pours' records, for those whose restarts are not here (pours/ is not in git)
-        self.poured = previous_pours(out / "dem.json") if self.runs else {}
+        # the runs kept, and the pours' records for those whose restarts are not here
+        self.runs, self.poured = previous(out / "dem.json", self.setup)
         beds = load_pours(out, diameters, self.seeds, settings.pour_modulus or settings.modulus)
         # a bed kept softer than the softest modulus is stiffened before it is used
         self.soft = {k: b for k, b in beds.items() if b.modulus < settings.modulus}
