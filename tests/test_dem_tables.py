@@ -191,5 +191,30 @@ def test_the_filling_check_compares_both_fillings_at_one_grain_size():
             dict(mode=3, point="P6", model="paper's model", gamma=3.0, frequency_loaded=210.0)]
     text = filling_sentence(rows, check)
     k = check.ratio(3.0, 210.0)
-    assert f"mode 3 at P6 (Γ 3) ×{k:.2f}" in text and text.count("×") == 1, text
+    assert f"mode 3 at P6 (Γ 3, 210 Hz) ×{k:.2f}" in text and text.count("×") == 1, text
+    # between two of the poured table's frequencies, at the one both tables ran
+    assert check.nearest(11.76) == 11.0 and check.nearest(300.0) == 415.0, \
+        (check.nearest(11.76), check.nearest(300.0))
+    assert check.ratio(3.0, 11.76) == check.ratio(3.0, 11.0), "not at the common 11 Hz"
     assert "not varied" in filling_sentence(rows, None), filling_sentence(rows, None)
+
+
+def test_a_partial_table_beside_the_shipped_ones_is_no_companion(tmp_path, monkeypatch):
+    """A dem run still writing into a shipped folder leaves a table marked partial:
+    the report's search for the other filling passes over it, and the run whose
+    table it would have been goes on without the sentence's ratios."""
+    import shutil
+
+    from beam_host.dampers.dem_tables import SHIPPED
+    from beam_host.experiments import filling
+
+    for name in ("default-rig-p0.57", "anchors/p0.57-settled"):
+        shutil.copytree(SHIPPED / name, tmp_path / name)
+    monkeypatch.setattr(filling, "SHIPPED", tmp_path)
+    poured = tmp_path / "default-rig-p0.57" / "table.csv"
+    settled = tmp_path / "anchors" / "p0.57-settled" / "table.csv"
+    assert filling.companion(read_table(poured), poured) == settled, "the copy's companion"
+    text = settled.read_text()
+    settled.write_text(text.replace("# cost:", "# partial: 3 of 24 points\n# cost:", 1))
+    assert filling.companion(read_table(poured), poured) is None, \
+        "a partial table was taken for the companion"

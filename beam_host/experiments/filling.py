@@ -6,9 +6,9 @@ made for the same hole, powder, packing and gas
 (:data:`damper_fmu.component.table.SETUP_KEYS`) with the other filling
 (``settings.filling``: poured or settled), at one of the table's grain sizes.
 At a peak (Γ, f) the filling's ratio is c_companion / c_table, both at that one
-grain size: the table's own runs there come from its convergence.csv, each at
-the modulus its row chose. Both are interpolated as the FMU interpolates a
-table (linear in log Γ, then in log f).
+grain size and at the frequency both ran nearest f (log f), interpolated in
+log Γ as the FMU interpolates a table: the table's own runs there come from
+its convergence.csv, each at the modulus its row chose.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from damper_fmu.component import DescribingTable, read_table, setup_mismatch
+from damper_fmu.component import DescribingTable, TableError, read_table, setup_mismatch
 from damper_fmu.component.model import DamperParameters
 
 from beam_host.dampers.dem_tables import SHIPPED
@@ -33,7 +33,9 @@ def _filling(table: DescribingTable) -> str:
 
 def companion(table: DescribingTable, path: Path) -> Path | None:
     """The shipped folder's table.csv with the other filling for ``table`` (read from
-    ``path``): the same SETUP_KEYS and a grain size in common; None if none ships."""
+    ``path``): the same SETUP_KEYS and a grain size in common; None if none ships.
+    A table that cannot be read, or is partial (its dem run unfinished), is
+    passed over."""
     if not table.setup or not table.setup.get("parameters"):
         return None
     mine = DamperParameters(**table.setup["parameters"])
@@ -41,7 +43,10 @@ def companion(table: DescribingTable, path: Path) -> Path | None:
     for other in sorted(SHIPPED.rglob("table.csv")):
         if other.resolve() == Path(path).resolve():
             continue
-        found = read_table(other)
+        try:
+            found = read_table(other)
+        except TableError:      # a partial table (its run not finished) is no companion
+            continue
         theirs = set((found.setup or {}).get("grain_diameters") or [])
         if (found.setup and _filling(found) != _filling(table) and sizes & theirs
                 and setup_mismatch(found, mine) is None):
@@ -94,11 +99,20 @@ class FillingCheck:
     diameter: float
     source: Path
 
+    def nearest(self, frequency: float) -> float:
+        """The frequency of both tables nearest ``frequency`` [Hz] in log f (their
+        grids differ: between two of one's frequencies the other's interpolation
+        would mix in a mode whose c is orders of magnitude apart)."""
+        common = set(self.table.frequencies) & set(self.other.frequencies)
+        return min(common, key=lambda f: abs(math.log(f / frequency)))
+
     def ratio(self, gamma: float, frequency: float, gravity: float = 9.81) -> float | None:
-        """c_other / c_table at (Γ, f [Hz]); None outside either or where c_table is 0."""
-        v = gamma * gravity / (2.0 * math.pi * frequency)
-        c, _, out = self.table.lookup(v, frequency)
-        c_other, _, out_other = self.other.lookup(v, frequency)
+        """c_other / c_table at Γ and the common frequency :meth:`nearest` f [Hz];
+        None outside either table's Γ range there, or where c_table is 0."""
+        f = self.nearest(frequency)
+        v = gamma * gravity / (2.0 * math.pi * f)
+        c, _, out = self.table.lookup(v, f)
+        c_other, _, out_other = self.other.lookup(v, f)
         if out or out_other or c <= 0.0:
             return None
         return c_other / c
@@ -132,12 +146,14 @@ def filling_sentence(rows, check: FillingCheck | None, gravity: float = 9.81) ->
         if r["model"] != MODEL_NAMES[2]:
             continue
         k = check.ratio(r["gamma"], r["frequency_loaded"], gravity)
-        parts.append(f"mode {r['mode']} at {r['point']} (Γ {r['gamma']:.2g}) ×"
+        parts.append(f"mode {r['mode']} at {r['point']} (Γ {r['gamma']:.2g}, "
+                     f"{check.nearest(r['frequency_loaded']):g} Hz) ×"
                      + ("–" if k is None else f"{k:.2f}"))
     where = f"{check.source.parent.parent.name}/{check.source.parent.name}"
     return (f"How much the filling matters: with the powder {check.other_filling} instead of "
             f"{check.filling}, the DEM's c at these peaks changes by {', '.join(parts)} "
-            f"({1e3 * check.diameter:g} mm grains, `{where}`; – outside either table).")
+            f"({1e3 * check.diameter:g} mm grains, at the frequency both tables ran nearest "
+            f"the peak, `{where}`; – outside either table).")
 
 
 def filling_lines(rows, table: DescribingTable, check: FillingCheck | None,
