@@ -110,6 +110,7 @@ def _setup(**parameters) -> dict:
     ("size", "its grain size 2.5 mm is one of the table's --grain-diameter"),
     ("twice", "given twice"),
     ("garbage", "its dem.json cannot be read (not what dem writes"),
+    ("copied", "is also in --anchor"),
 ])
 def test_a_bad_anchor_is_named_with_what_is_wrong(tmp_path, case, needle):
     from damper_fmu.dem.anchors import read_anchors
@@ -123,6 +124,9 @@ def test_a_bad_anchor_is_named_with_what_is_wrong(tmp_path, case, needle):
     if case == "garbage":
         (folder / "dem.json").write_text("[1, 2]")
     folders = [str(folder)] * (2 if case == "twice" else 1)
+    if case == "copied":                 # one run in two folders
+        shutil.copytree(folder, tmp_path / "b")
+        folders = [str(tmp_path / "b"), str(folder)]
     with pytest.raises(DemError) as err:
         read_anchors(folders, setup, [2.5e-3, 1.5e-3])
     assert str(err.value).startswith(f"--anchor {str(folder)!r}") and needle in str(err.value), \

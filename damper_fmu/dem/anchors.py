@@ -85,9 +85,10 @@ def _read(folder: str) -> dict:
 def read_anchors(folders, setup: dict, diameters) -> Anchors:
     """The runs of the anchor ``folders`` for a table of ``setup`` (its header's
     setup) and grain sizes ``diameters`` [m]; a folder that is missing, partial,
-    made for another hole, powder or settings, or that repeats one of the table's
-    sizes is a DemError naming it."""
-    runs, wall, seen = {}, 0.0, set()
+    made for another hole, powder or settings, that repeats one of the table's
+    sizes, or that holds a run another anchor holds too (it would count as a
+    second pour) is a DemError naming it."""
+    runs, wall, seen, where = {}, 0.0, set(), {}
     for folder in folders or ():
         if folder in seen:
             raise DemError(f"--anchor {folder!r}: given twice")
@@ -106,6 +107,12 @@ def read_anchors(folders, setup: dict, diameters) -> Anchors:
             if any(math.isclose(d, x, rel_tol=1e-9) for x in diameters):
                 raise DemError(f"--anchor {folder!r}: its grain size {1e3 * d:g} mm is one of "
                                "the table's --grain-diameter; an anchor adds other sizes")
+            key = (*_key(r["frequency"], r["velocity_amplitude"]), d, r.get("seed"), e)
+            if key in where:
+                raise DemError(f"--anchor {folder!r}: its run at {key[0]:g} Hz, V = "
+                               f"{key[1]:g} m/s, {1e3 * d:g} mm, E = {e:.3g} Pa is also in "
+                               f"--anchor {where[key]!r}; give each run once")
+            where[key] = folder
             point = runs.setdefault(_key(r["frequency"], r["velocity_amplitude"]), {})
             point.setdefault((d, e), []).append(r)
             wall += float(r.get("wall_time", 0.0))
