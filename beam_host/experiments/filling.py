@@ -36,6 +36,12 @@ def companion(table: DescribingTable, path: Path) -> Path | None:
     ``path``): the same SETUP_KEYS and a grain size in common; None if none ships.
     A table that cannot be read, or is partial (its dem run unfinished), is
     passed over."""
+    found = _companion(table, path)
+    return None if found is None else found[0]
+
+
+def _companion(table: DescribingTable, path: Path) -> tuple | None:
+    """(:func:`companion`'s path, its table read), or None."""
     if not table.setup or not table.setup.get("parameters"):
         return None
     mine = DamperParameters(**table.setup["parameters"])
@@ -50,7 +56,7 @@ def companion(table: DescribingTable, path: Path) -> Path | None:
         theirs = set((found.setup or {}).get("grain_diameters") or [])
         if (found.setup and _filling(found) != _filling(table) and sizes & theirs
                 and setup_mismatch(found, mine) is None):
-            return other
+            return other, found
     return None
 
 
@@ -125,10 +131,10 @@ def filling_check(table: DescribingTable, path: Path) -> FillingCheck | None:
     (it has no filling)."""
     if (table.setup or {}).get("source") == "measured":
         return None
-    other = companion(table, path)
-    if other is None or not (Path(path).parent / "convergence.csv").exists():
+    found = _companion(table, path)
+    if found is None or not (Path(path).parent / "convergence.csv").exists():
         return None
-    theirs = read_table(other)
+    other, theirs = found
     d = max(set(table.setup["grain_diameters"]) & set(theirs.setup["grain_diameters"]))
     return FillingCheck(size_table(path, d), size_table(other, d), _filling(table),
                         _filling(theirs), d, other)
